@@ -1,0 +1,37 @@
+//! Clips made by code: demos, examples and test subjects that need no file.
+
+mod robot;
+mod walker;
+
+pub use robot::robot;
+pub use walker::walker;
+
+use crate::channels::ChannelLayout;
+use crate::skeleton::JointDef;
+use glam::Vec3;
+
+/// Builds a joint list one joint at a time; each call returns the new joint's index.
+#[derive(Default)]
+struct Builder {
+    joints: Vec<JointDef>,
+}
+
+impl Builder {
+    fn joint(
+        &mut self,
+        name: &str,
+        parent: Option<usize>,
+        offset: [f32; 3],
+        channels: ChannelLayout,
+    ) -> usize {
+        self.joints
+            .push(JointDef::new(name, parent, Vec3::from(offset)).with_channels(channels));
+        self.joints.len() - 1
+    }
+
+    fn end(&mut self, parent: usize, offset: [f32; 3]) {
+        let name = format!("{}_end", self.joints[parent].name);
+        self.joints
+            .push(JointDef::end_site(name, parent, Vec3::from(offset)));
+    }
+}

@@ -1,0 +1,498 @@
+//! A clip: a skeleton, a frame time, and per-frame local rotations and translations of
+//! every joint, stored frame-major (`rotations[f * joints + j]`).
+//!
+//! A clip read from BVH also keeps the channel values as the file gave them, so that an
+//! unedited clip writes back number for number; any edit drops them, and writing then
+//! converts the quaternions back to each joint's Euler order, continuous from frame to
+//! frame.
+
+use crate::channels::Channel;
+use crate::math::{euler_to_quat, quat_to_euler_near, SlerpWeights};
+use crate::pose::{forward_kinematics, Pose, PoseRef};
+use crate::skeleton::Skeleton;
+use glam::{Mat4, Quat, Vec3};
+use std::borrow::Cow;
+
+/// How BVH position channels combine with a joint's OFFSET.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PositionMode {
+    /// The channels replace the OFFSET components they name (Blender, MotionBuilder,
+    /// bvhio). The default: what captures with a non-zero root OFFSET need.
+    #[default]
+    Replace,
+    /// OFFSET plus channel (three.js, fairmotion).
+    Add,
+}
+
+/// What sampling does with a time outside the clip.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Wrap {
+    /// Before the start, the first frame; after the end, the last.
+    #[default]
+    Clamp,
+    /// Time wraps modulo the duration `(frames - 1) * frame_time`, so the last frame is
+    /// followed by the second (the last frame of a cycle usually repeats the first).
+    Loop,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClipError {
+    #[error("the frame time must be a positive finite number of seconds, found {0}")]
+    FrameTime(f64),
+    #[error("{what} has {found} values, expected {expected} ({frames} frames of {per_frame})")]
+    Length {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+        frames: usize,
+        per_frame: usize,
+    },
+    #[error("the clip has no frames to sample")]
+    NoFrames,
+    #[error("the sampling time must be finite, found {0}")]
+    Time(f64),
+    #[error("the pose buffer has {found} joints, the clip's skeleton has {expected}")]
+    PoseSize { expected: usize, found: usize },
+    #[error("the frame rate must be a positive finite number, found {0}")]
+    Fps(f64),
+    #[error("the interval {start} s to {end} s holds no frame of the clip (0 to {duration} s)")]
+    Interval { start: f64, end: f64, duration: f64 },
+    #[error("the channel values hold {0}, which is not a finite number")]
+    NotFinite(f32),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    skeleton: Skeleton,
+    frame_time: f64,
+    frames: usize,
+    rotations: Vec<Quat>,
+    translations: Vec<Vec3>,
+    positions: PositionMode,
+    /// Channel values as read, in degrees and file units, frame-major; `None` once the
+    /// clip has been edited.
+    source: Option<Vec<f32>>,
+}
+
+fn check_frame_time(dt: f64) -> Result<(), ClipError> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(ClipError::FrameTime(dt))
+    }
+}
+
+impl Clip {
+    /// A clip from per-frame local rotations and translations of every joint.
+    pub fn new(
+        skeleton: Skeleton,
+        frame_time: f64,
+        rotations: Vec<Quat>,
+        translations: Vec<Vec3>,
+    ) -> Result<Clip, ClipError> {
+        check_frame_time(frame_time)?;
+        let j = skeleton.len();
+        let frames = if j == 0 { 0 } else { rotations.len() / j };
+        let check = |what, found: usize| {
+            if found == frames * j {
+                Ok(())
+            } else {
+                Err(ClipError::Length {
+                    what,
+                    expected: frames * j,
+                    found,
+                    frames,
+                    per_frame: j,
+                })
+            }
+        };
+        check("rotations", rotations.len())?;
+        check("translations", translations.len())?;
+        Ok(Clip {
+            skeleton,
+            frame_time,
+            frames,
+            rotations,
+            translations,
+            positions: PositionMode::Replace,
+            source: None,
+        })
+    }
+
+    /// A clip from BVH channel values: `values[f * C + c]` for frame `f` and channel `c`
+    /// of `C = skeleton.channel_count()`, joints in order and each joint's channels in
+    /// its layout's order; angles in degrees. The values are kept for writing back.
+    pub fn from_channels(
+        skeleton: Skeleton,
+        frame_time: f64,
+        values: Vec<f32>,
+        positions: PositionMode,
+    ) -> Result<Clip, ClipError> {
+        check_frame_time(frame_time)?;
+        let per_frame = skeleton.channel_count();
+        let j = skeleton.len();
+        let frames = values.len().checked_div(per_frame).unwrap_or(0);
+        if frames * per_frame != values.len() {
+            return Err(ClipError::Length {
+                what: "channel values",
+                expected: frames * per_frame,
+                found: values.len(),
+                frames,
+                per_frame,
+            });
+        }
+        if let Some(&bad) = values.iter().find(|v| !v.is_finite()) {
+            return Err(ClipError::NotFinite(bad));
+        }
+        // With no channels at all, every frame is the rest pose; the count is unknown
+        // from the values, so such a clip has none.
+        let mut rotations = vec![Quat::IDENTITY; frames * j];
+        let mut translations = vec![Vec3::ZERO; frames * j];
+        let layouts: Vec<_> = (0..j).map(|i| *skeleton.channels(i)).collect();
+        for f in 0..frames {
+            let row = &values[f * per_frame..(f + 1) * per_frame];
+            let mut c = 0;
+            for (i, layout) in layouts.iter().enumerate() {
+                let offset = skeleton.offset(i);
+                let mut t = offset;
+                let mut axes = [crate::math::Axis::X; 3];
+                let mut angles = [0.0f32; 3];
+                let mut n = 0;
+                for ch in layout.channels() {
+                    let v = row[c];
+                    c += 1;
+                    match ch {
+                        Channel::Position(a) => {
+                            let k = a.index();
+                            t[k] = match positions {
+                                PositionMode::Replace => v,
+                                PositionMode::Add => offset[k] + v,
+                            };
+                        }
+                        Channel::Rotation(a) => {
+                            axes[n] = a;
+                            angles[n] = v.to_radians();
+                            n += 1;
+                        }
+                    }
+                }
+                rotations[f * j + i] =
+                    skeleton.rest()[i].rotation * euler_to_quat(&axes[..n], &angles[..n]);
+                translations[f * j + i] = t;
+            }
+        }
+        Ok(Clip {
+            skeleton,
+            frame_time,
+            frames,
+            rotations,
+            translations,
+            positions,
+            source: Some(values),
+        })
+    }
+
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// Seconds between frames.
+    pub fn frame_time(&self) -> f64 {
+        self.frame_time
+    }
+
+    pub fn fps(&self) -> f64 {
+        1.0 / self.frame_time
+    }
+
+    pub fn num_frames(&self) -> usize {
+        self.frames
+    }
+
+    pub fn num_joints(&self) -> usize {
+        self.skeleton.len()
+    }
+
+    /// Time of the last frame: `(frames - 1) * frame_time`, 0 for fewer than two frames.
+    pub fn duration(&self) -> f64 {
+        self.frames.saturating_sub(1) as f64 * self.frame_time
+    }
+
+    pub fn position_mode(&self) -> PositionMode {
+        self.positions
+    }
+
+    /// All local rotations, frame-major.
+    pub fn rotations(&self) -> &[Quat] {
+        &self.rotations
+    }
+
+    /// All local translations, frame-major.
+    pub fn translations(&self) -> &[Vec3] {
+        &self.translations
+    }
+
+    /// Mutable rotations: the clip counts as edited from here on.
+    pub fn rotations_mut(&mut self) -> &mut [Quat] {
+        self.source = None;
+        &mut self.rotations
+    }
+
+    /// Mutable translations: the clip counts as edited from here on.
+    pub fn translations_mut(&mut self) -> &mut [Vec3] {
+        self.source = None;
+        &mut self.translations
+    }
+
+    /// Whether the channel values read from the file are still those of the clip.
+    pub fn has_source_channels(&self) -> bool {
+        self.source.is_some()
+    }
+
+    /// Frame `i` exactly, borrowed. Panics if `i >= num_frames()` (an index from the
+    /// caller, not from a file).
+    pub fn frame(&self, i: usize) -> PoseRef<'_> {
+        let j = self.skeleton.len();
+        PoseRef {
+            rotations: &self.rotations[i * j..(i + 1) * j],
+            translations: &self.translations[i * j..(i + 1) * j],
+            scales: &[],
+        }
+    }
+
+    /// Fractional frame index for time `t` (seconds), after wrapping.
+    fn frame_position(&self, t: f64, wrap: Wrap) -> Result<f64, ClipError> {
+        if !t.is_finite() {
+            return Err(ClipError::Time(t));
+        }
+        if self.frames == 0 {
+            return Err(ClipError::NoFrames);
+        }
+        let last = (self.frames - 1) as f64;
+        let mut u = t / self.frame_time;
+        if wrap == Wrap::Loop && last > 0.0 {
+            u = u.rem_euclid(last);
+        }
+        u = u.clamp(0.0, last);
+        // A time that names a frame up to rounding gives that frame exactly.
+        let r = u.round();
+        if (u - r).abs() < 1e-6 {
+            u = r;
+        }
+        Ok(u)
+    }
+
+    /// The pose at time `t`: slerp between the two frames around `t` for rotations,
+    /// linear for translations. `out` must have one entry per joint (see
+    /// [`Pose::identity`]); nothing is allocated.
+    pub fn sample(&self, t: f64, wrap: Wrap, out: &mut Pose) -> Result<(), ClipError> {
+        let j = self.skeleton.len();
+        if out.rotations.len() != j || out.translations.len() != j {
+            return Err(ClipError::PoseSize {
+                expected: j,
+                found: out.rotations.len().min(out.translations.len()),
+            });
+        }
+        let u = self.frame_position(t, wrap)?;
+        let i0 = u.floor() as usize;
+        let i1 = (i0 + 1).min(self.frames - 1);
+        let alpha = (u - i0 as f64) as f32;
+        let (r0, r1) = (
+            &self.rotations[i0 * j..][..j],
+            &self.rotations[i1 * j..][..j],
+        );
+        let (t0, t1) = (
+            &self.translations[i0 * j..][..j],
+            &self.translations[i1 * j..][..j],
+        );
+        let w = SlerpWeights::new(alpha);
+        for k in 0..j {
+            out.rotations[k] = w.apply(r0[k], r1[k]);
+            out.translations[k] = t0[k].lerp(t1[k], alpha);
+        }
+        out.scales.clear();
+        Ok(())
+    }
+
+    /// Model-space positions of every joint at every frame into `out`
+    /// (`frames * joints`, frame-major).
+    pub fn world_positions(&self, out: &mut [Vec3]) -> Result<(), ClipError> {
+        let j = self.skeleton.len();
+        if out.len() != self.frames * j {
+            return Err(ClipError::Length {
+                what: "position output",
+                expected: self.frames * j,
+                found: out.len(),
+                frames: self.frames,
+                per_frame: j,
+            });
+        }
+        let mut model = vec![Mat4::IDENTITY; j];
+        for f in 0..self.frames {
+            forward_kinematics(&self.skeleton, self.frame(f), &mut model)
+                .expect("frame sizes match the skeleton");
+            for (o, m) in out[f * j..(f + 1) * j].iter_mut().zip(&model) {
+                *o = m.w_axis.truncate();
+            }
+        }
+        Ok(())
+    }
+
+    /// Smallest box holding every joint at every frame, `(min, max)`; `None` without
+    /// frames.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        if self.frames == 0 || self.skeleton.is_empty() {
+            return None;
+        }
+        let mut p = vec![Vec3::ZERO; self.frames * self.skeleton.len()];
+        self.world_positions(&mut p).ok()?;
+        let min = p.iter().fold(Vec3::splat(f32::INFINITY), |a, &b| a.min(b));
+        let max = p
+            .iter()
+            .fold(Vec3::splat(f32::NEG_INFINITY), |a, &b| a.max(b));
+        Some((min, max))
+    }
+
+    /// A new clip of the same motion at `fps` frames per second, sampled by slerp,
+    /// from time 0 to the last whole new frame within the duration.
+    pub fn resample(&self, fps: f64) -> Result<Clip, ClipError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(ClipError::Fps(fps));
+        }
+        self.sample_range(0.0, self.duration(), 1.0 / fps)
+    }
+
+    /// The part of the clip from `start` to `end` seconds (clamped to the clip), at the
+    /// same frame rate. When `start` and `end` fall on frames, the frames are kept as
+    /// they are (channel values included); otherwise they are sampled.
+    pub fn trim(&self, start: f64, end: f64) -> Result<Clip, ClipError> {
+        let duration = self.duration();
+        let (s, e) = (start.max(0.0), end.min(duration));
+        if !(s.is_finite() && e.is_finite()) || s > e + 1e-9 || self.frames == 0 {
+            return Err(ClipError::Interval {
+                start,
+                end,
+                duration,
+            });
+        }
+        let (a, b) = (s / self.frame_time, e / self.frame_time);
+        let on_frame = |u: f64| (u - u.round()).abs() < 1e-6;
+        if !(on_frame(a) && on_frame(b)) {
+            return self.sample_range(s, e, self.frame_time);
+        }
+        let (a, b) = (
+            a.round() as usize,
+            (b.round() as usize).min(self.frames - 1),
+        );
+        let j = self.skeleton.len();
+        let per = self.skeleton.channel_count();
+        Ok(Clip {
+            skeleton: self.skeleton.clone(),
+            frame_time: self.frame_time,
+            frames: b + 1 - a,
+            rotations: self.rotations[a * j..(b + 1) * j].to_vec(),
+            translations: self.translations[a * j..(b + 1) * j].to_vec(),
+            positions: self.positions,
+            source: self
+                .source
+                .as_ref()
+                .map(|v| v[a * per..(b + 1) * per].to_vec()),
+        })
+    }
+
+    /// Frames sampled every `step` seconds from `start` while not past `end`.
+    fn sample_range(&self, start: f64, end: f64, step: f64) -> Result<Clip, ClipError> {
+        if self.frames == 0 {
+            return Err(ClipError::NoFrames);
+        }
+        let count = ((end - start) / step + 1e-6).floor() as usize + 1;
+        let j = self.skeleton.len();
+        let mut rotations = Vec::with_capacity(count * j);
+        let mut translations = Vec::with_capacity(count * j);
+        let mut pose = Pose::identity(j);
+        for k in 0..count {
+            self.sample(start + k as f64 * step, Wrap::Clamp, &mut pose)?;
+            rotations.extend_from_slice(&pose.rotations);
+            translations.extend_from_slice(&pose.translations);
+        }
+        let mut clip = Clip::new(self.skeleton.clone(), step, rotations, translations)?;
+        clip.positions = self.positions;
+        Ok(clip)
+    }
+
+    /// The clip in other units: every offset and translation times `s`.
+    pub fn scaled(&self, s: f32) -> Clip {
+        let mut source = self.source.clone();
+        if let Some(values) = &mut source {
+            let per = self.skeleton.channel_count();
+            let mut is_pos = Vec::with_capacity(per);
+            for i in 0..self.skeleton.len() {
+                is_pos.extend(
+                    self.skeleton
+                        .channels(i)
+                        .channels()
+                        .map(|c| matches!(c, Channel::Position(_))),
+                );
+            }
+            for row in values.chunks_exact_mut(per.max(1)) {
+                for (v, &p) in row.iter_mut().zip(&is_pos) {
+                    if p {
+                        *v *= s;
+                    }
+                }
+            }
+        }
+        Clip {
+            skeleton: self.skeleton.scaled(s),
+            frame_time: self.frame_time,
+            frames: self.frames,
+            rotations: self.rotations.clone(),
+            translations: self.translations.iter().map(|&t| t * s).collect(),
+            positions: self.positions,
+            source,
+        }
+    }
+
+    /// The channel values of every frame, as a BVH MOTION section lists them: those
+    /// read from the file while the clip is unedited, otherwise computed from the
+    /// rotations (Euler angles in each joint's order, in degrees, continuous from frame
+    /// to frame) and translations.
+    pub fn channel_values(&self) -> Cow<'_, [f32]> {
+        if let Some(v) = &self.source {
+            return Cow::Borrowed(v);
+        }
+        let sk = &self.skeleton;
+        let j = sk.len();
+        let per = sk.channel_count();
+        let mut out = Vec::with_capacity(self.frames * per);
+        let mut prev = vec![[0.0f32; 3]; j];
+        for f in 0..self.frames {
+            for i in 0..j {
+                let layout = sk.channels(i);
+                if layout.is_empty() {
+                    continue;
+                }
+                let (axes, n) = layout.rotation_axes_array();
+                let q = sk.rest()[i].rotation.inverse() * self.rotations[f * j + i];
+                let e = quat_to_euler_near(&axes[..n], q, prev[i]);
+                prev[i] = e;
+                let t = self.translations[f * j + i];
+                let offset = sk.offset(i);
+                let mut r = 0;
+                for ch in layout.channels() {
+                    out.push(match ch {
+                        Channel::Position(a) => match self.positions {
+                            PositionMode::Replace => t[a.index()],
+                            PositionMode::Add => t[a.index()] - offset[a.index()],
+                        },
+                        Channel::Rotation(_) => {
+                            r += 1;
+                            e[r - 1].to_degrees()
+                        }
+                    });
+                }
+            }
+        }
+        Cow::Owned(out)
+    }
+}

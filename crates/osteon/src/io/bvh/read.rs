@@ -1,0 +1,906 @@
+//! The BVH reader: one pass over the bytes.
+//!
+//! The hierarchy is read as tokens (whitespace of any kind separates them, and `{` and
+//! `}` stand alone even when glued to a name), with an explicit stack instead of
+//! recursion so that deep nesting cannot overflow. The MOTION section is read line by
+//! line, with no allocation per line: numbers go straight into the clip's channel
+//! array. Memory stays proportional to the file: the declared frame count never sizes
+//! an allocation by itself.
+
+use super::{Policy, ReadOptions, Warning, WarningKind};
+use crate::channels::{Channel, ChannelLayout};
+use crate::clip::Clip;
+use crate::io::{Error, ParseError};
+use crate::skeleton::{JointDef, Skeleton};
+use glam::{Quat, Vec3};
+use std::path::Path;
+
+/// A BVH file read: the clip, the frame count its header declared, and what was worth
+/// a warning.
+#[derive(Debug, Clone)]
+pub struct Bvh {
+    pub clip: Clip,
+    pub declared_frames: usize,
+    pub warnings: Vec<Warning>,
+}
+
+/// Every problem found in a file, for `osteon validate`.
+#[derive(Debug, Clone, Default)]
+pub struct Report {
+    pub errors: Vec<ParseError>,
+    pub warnings: Vec<Warning>,
+}
+
+/// Reads a BVH file with the default options.
+pub fn read_bvh(path: impl AsRef<Path>) -> Result<Bvh, Error> {
+    read_bvh_with(path, &ReadOptions::default())
+}
+
+pub fn read_bvh_with(path: impl AsRef<Path>, options: &ReadOptions) -> Result<Bvh, Error> {
+    let path = path.as_ref();
+    let bytes = read_file(path)?;
+    parse_bvh(&bytes, options).map_err(|e| Error::Parse(e.in_file(path)))
+}
+
+/// Reads the file, refusing at once one that does not start like a BVH file, so that a
+/// large file of something else is not loaded whole.
+fn read_file(path: &Path) -> Result<Vec<u8>, Error> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut head = vec![0u8; 4096];
+    let mut n = 0;
+    while n < head.len() {
+        match f.read(&mut head[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::io(path, e)),
+        }
+    }
+    head.truncate(n);
+    let start = head.iter().position(|b| !b.is_ascii_whitespace());
+    if let Some(s) = start {
+        let word = &head[s..head.len().min(s + 9)];
+        if head.len() - s >= 9 && !word.eq_ignore_ascii_case(b"HIERARCHY") {
+            let mut c = Cursor::new(&head);
+            c.skip_ws();
+            let tok = c.token();
+            return Err(Error::Parse(
+                c.error_at(
+                    &tok,
+                    format!("expected HIERARCHY, found {}", tok.describe()),
+                )
+                .in_file(path),
+            ));
+        }
+    }
+    let mut bytes = head;
+    f.read_to_end(&mut bytes).map_err(|e| Error::io(path, e))?;
+    Ok(bytes)
+}
+
+/// Parses BVH text; the first error found stops it.
+pub fn parse_bvh(bytes: &[u8], options: &ReadOptions) -> Result<Bvh, ParseError> {
+    let mut p = Parser::new(bytes, *options, 1);
+    let result = p.run();
+    match (result, p.errors.into_iter().next()) {
+        (_, Some(e)) => Err(e),
+        (Some(bvh), None) => Ok(bvh),
+        (None, None) => Err(ParseError::new(1, 1, "the file could not be read")),
+    }
+}
+
+/// Parses BVH text and lists every problem: all bad frame lines, not just the first.
+pub fn validate_bvh(bytes: &[u8], options: &ReadOptions) -> Report {
+    let mut p = Parser::new(bytes, *options, 1000);
+    let result = p.run();
+    let mut warnings = p.warnings;
+    if let Some(b) = result {
+        warnings = b.warnings;
+    }
+    Report {
+        errors: p.errors,
+        warnings,
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Token<'a> {
+    text: &'a [u8],
+    line: usize,
+    column: usize,
+}
+
+impl Token<'_> {
+    fn is(&self, word: &str) -> bool {
+        self.text.eq_ignore_ascii_case(word.as_bytes())
+    }
+
+    fn describe(&self) -> String {
+        if self.text.is_empty() {
+            "the end of the file".to_string()
+        } else {
+            let s = String::from_utf8_lossy(&self.text[..self.text.len().min(40)]);
+            format!("'{s}'")
+        }
+    }
+}
+
+/// A position in the text with its line and column.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    line: usize,
+    line_start: usize,
+}
+
+#[inline(always)]
+fn is_blank(b: u8) -> bool {
+    b == b' ' || b == b'\t' || b == 0x0b || b == 0x0c
+}
+
+impl<'a> Cursor<'a> {
+    fn new(bytes: &'a [u8]) -> Self {
+        // A UTF-8 byte order mark is skipped.
+        let pos = if bytes.starts_with(&[0xef, 0xbb, 0xbf]) {
+            3
+        } else {
+            0
+        };
+        Cursor {
+            bytes,
+            pos,
+            line: 1,
+            line_start: pos,
+        }
+    }
+
+    fn column(&self) -> usize {
+        self.pos - self.line_start + 1
+    }
+
+    fn at_end(&self) -> bool {
+        self.pos >= self.bytes.len()
+    }
+
+    /// Consumes one line ending (LF, CRLF or a lone CR) if there is one.
+    #[inline(always)]
+    fn newline(&mut self) -> bool {
+        match self.bytes.get(self.pos) {
+            Some(b'\n') => self.pos += 1,
+            Some(b'\r') => {
+                self.pos += 1;
+                if self.bytes.get(self.pos) == Some(&b'\n') {
+                    self.pos += 1;
+                }
+            }
+            _ => return false,
+        }
+        self.line += 1;
+        self.line_start = self.pos;
+        true
+    }
+
+    #[inline(always)]
+    fn skip_blanks(&mut self) {
+        while let Some(&b) = self.bytes.get(self.pos) {
+            if !is_blank(b) {
+                break;
+            }
+            self.pos += 1;
+        }
+    }
+
+    fn skip_ws(&mut self) {
+        loop {
+            self.skip_blanks();
+            if !self.newline() {
+                break;
+            }
+        }
+    }
+
+    /// Whether only blanks remain on this line.
+    fn at_line_end(&mut self) -> bool {
+        self.skip_blanks();
+        matches!(self.bytes.get(self.pos), None | Some(b'\n') | Some(b'\r'))
+    }
+
+    /// The next token after whitespace: `{`, `}`, or a run of other non-space bytes.
+    fn token(&mut self) -> Token<'a> {
+        self.skip_ws();
+        let (line, column, start) = (self.line, self.column(), self.pos);
+        if let Some(&b) = self.bytes.get(self.pos) {
+            if b == b'{' || b == b'}' {
+                self.pos += 1;
+            } else {
+                while let Some(&b) = self.bytes.get(self.pos) {
+                    if b.is_ascii_whitespace() || is_blank(b) || b == b'{' || b == b'}' {
+                        break;
+                    }
+                    self.pos += 1;
+                }
+            }
+        }
+        Token {
+            text: &self.bytes[start..self.pos],
+            line,
+            column,
+        }
+    }
+
+    fn peek_token(&mut self) -> Token<'a> {
+        let (p, l, s) = (self.pos, self.line, self.line_start);
+        let t = self.token();
+        (self.pos, self.line, self.line_start) = (p, l, s);
+        t
+    }
+
+    fn error_at(&self, tok: &Token, message: impl Into<String>) -> ParseError {
+        ParseError::new(tok.line, tok.column, message)
+    }
+
+    fn error_here(&self, message: impl Into<String>) -> ParseError {
+        ParseError::new(self.line, self.column(), message)
+    }
+}
+
+/// A joint being read, with the line it was declared on.
+struct PendingJoint {
+    def: JointDef,
+    line: usize,
+    has_offset: bool,
+}
+
+struct Parser<'a> {
+    c: Cursor<'a>,
+    /// Joint names so far, with the line each was declared on.
+    names: std::collections::HashMap<String, usize>,
+    /// The last line of the MOTION section that held data.
+    last_data_line: usize,
+    options: ReadOptions,
+    max_errors: usize,
+    errors: Vec<ParseError>,
+    warnings: Vec<Warning>,
+}
+
+fn parse_f32(tok: &Token) -> Option<f32> {
+    match fast_float2::parse::<f32, _>(tok.text) {
+        Ok(v) if v.is_finite() => Some(v),
+        _ => None,
+    }
+}
+
+impl<'a> Parser<'a> {
+    fn new(bytes: &'a [u8], options: ReadOptions, max_errors: usize) -> Self {
+        Parser {
+            c: Cursor::new(bytes),
+            names: std::collections::HashMap::new(),
+            last_data_line: 0,
+            options,
+            max_errors,
+            errors: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
+    /// Records an error; `false` when no more are wanted.
+    fn fail(&mut self, e: ParseError) -> bool {
+        self.errors.push(e);
+        self.errors.len() < self.max_errors
+    }
+
+    fn run(&mut self) -> Option<Bvh> {
+        match self.hierarchy() {
+            Ok(joints) => self.motion(joints),
+            Err(e) => {
+                self.fail(e);
+                None
+            }
+        }
+    }
+
+    fn expect_keyword(&mut self, word: &str) -> Result<Token<'a>, ParseError> {
+        let t = self.c.token();
+        if t.is(word) {
+            Ok(t)
+        } else {
+            Err(self
+                .c
+                .error_at(&t, format!("expected {word}, found {}", t.describe())))
+        }
+    }
+
+    fn expect_open(&mut self, what: &str) -> Result<(), ParseError> {
+        let t = self.c.token();
+        if t.text == b"{" {
+            Ok(())
+        } else {
+            Err(self.c.error_at(
+                &t,
+                format!("expected '{{' to open {what}, found {}", t.describe()),
+            ))
+        }
+    }
+
+    /// A joint name: the tokens up to the end of the line or a `{`, joined by spaces.
+    fn name(&mut self, keyword: &Token) -> Result<Option<String>, ParseError> {
+        let mut parts: Vec<&[u8]> = Vec::new();
+        while !self.c.at_line_end() {
+            if self.c.bytes[self.c.pos] == b'{' {
+                break;
+            }
+            let t = self.c.token();
+            if t.text == b"}" {
+                return Err(self.c.error_at(&t, "expected a joint name, found '}'"));
+            }
+            parts.push(t.text);
+        }
+        if parts.is_empty() {
+            return Ok(None);
+        }
+        let joined = parts.join(&b' ');
+        match String::from_utf8(joined) {
+            Ok(s) => Ok(Some(s)),
+            Err(_) => Err(self
+                .c
+                .error_at(keyword, "expected a joint name in UTF-8, found other bytes")),
+        }
+    }
+
+    fn offset(&mut self) -> Result<Vec3, ParseError> {
+        let mut v = [0.0f32; 3];
+        for (k, slot) in v.iter_mut().enumerate() {
+            let t = self.c.token();
+            *slot = parse_f32(&t).ok_or_else(|| {
+                self.c.error_at(
+                    &t,
+                    format!(
+                        "expected a finite number (OFFSET value {} of 3), found {}",
+                        k + 1,
+                        t.describe()
+                    ),
+                )
+            })?;
+        }
+        Ok(Vec3::from(v))
+    }
+
+    fn channels(&mut self) -> Result<ChannelLayout, ParseError> {
+        let t = self.c.token();
+        let n = std::str::from_utf8(t.text)
+            .ok()
+            .and_then(|s| s.parse::<usize>().ok())
+            .filter(|&n| n <= 6)
+            .ok_or_else(|| {
+                self.c.error_at(
+                    &t,
+                    format!(
+                        "expected a channel count from 0 to 6, found {}",
+                        t.describe()
+                    ),
+                )
+            })?;
+        let mut list = Vec::with_capacity(n);
+        let mut first = None;
+        for k in 0..n {
+            let t = self.c.token();
+            first.get_or_insert(t);
+            let ch = Channel::parse(t.text).ok_or_else(|| {
+                self.c.error_at(
+                    &t,
+                    format!(
+                        "expected channel {} of {n} (Xposition ... Zrotation), found {}",
+                        k + 1,
+                        t.describe()
+                    ),
+                )
+            })?;
+            list.push(ch);
+        }
+        ChannelLayout::new(&list).map_err(|dup| {
+            let at = first.unwrap_or(t);
+            self.c
+                .error_at(&at, format!("channel {} is listed twice", dup.name()))
+        })
+    }
+
+    fn hierarchy(&mut self) -> Result<Vec<PendingJoint>, ParseError> {
+        self.expect_keyword("HIERARCHY")?;
+        let mut joints: Vec<PendingJoint> = Vec::new();
+        let mut stack: Vec<usize> = Vec::new();
+        loop {
+            let t = self.c.token();
+            if stack.is_empty() {
+                if t.is("ROOT") {
+                    self.open_joint(&t, None, &mut joints, &mut stack)?;
+                } else if t.is("MOTION") || t.text.is_empty() {
+                    if joints.is_empty() {
+                        return Err(self
+                            .c
+                            .error_at(&t, format!("expected ROOT, found {}", t.describe())));
+                    }
+                    if t.text.is_empty() {
+                        self.warnings.push(Warning {
+                            line: Some(t.line),
+                            kind: WarningKind::NoMotion,
+                        });
+                    }
+                    return Ok(joints);
+                } else {
+                    return Err(self.c.error_at(
+                        &t,
+                        format!("expected ROOT or MOTION, found {}", t.describe()),
+                    ));
+                }
+                continue;
+            }
+            let top = *stack.last().expect("non-empty");
+            if t.is("OFFSET") {
+                if joints[top].has_offset {
+                    return Err(self.c.error_at(&t, "a second OFFSET for this joint"));
+                }
+                joints[top].def.rest.translation = self.offset()?;
+                joints[top].has_offset = true;
+            } else if t.is("CHANNELS") {
+                joints[top].def.channels = self.channels()?;
+            } else if t.is("JOINT") {
+                self.open_joint(&t, Some(top), &mut joints, &mut stack)?;
+            } else if t.is("End") {
+                self.end_site(&t, top, &mut joints)?;
+            } else if t.text == b"}" {
+                if !joints[top].has_offset {
+                    return Err(self.c.error_at(
+                        &t,
+                        format!("joint '{}' closes without an OFFSET", joints[top].def.name),
+                    ));
+                }
+                stack.pop();
+            } else {
+                return Err(self.c.error_at(
+                    &t,
+                    format!(
+                        "expected OFFSET, CHANNELS, JOINT, End Site or '}}' in joint '{}', found {}",
+                        joints[top].def.name,
+                        t.describe()
+                    ),
+                ));
+            }
+        }
+    }
+
+    fn open_joint(
+        &mut self,
+        keyword: &Token,
+        parent: Option<usize>,
+        joints: &mut Vec<PendingJoint>,
+        stack: &mut Vec<usize>,
+    ) -> Result<(), ParseError> {
+        let name = self.name(keyword)?.ok_or_else(|| {
+            self.c.error_at(
+                keyword,
+                format!(
+                    "expected a joint name after {}",
+                    String::from_utf8_lossy(keyword.text)
+                ),
+            )
+        })?;
+        let name = self.unique_name(name, keyword)?;
+        self.expect_open(&format!("joint '{name}'"))?;
+        joints.push(PendingJoint {
+            def: JointDef::new(name, parent, Vec3::ZERO),
+            line: keyword.line,
+            has_offset: false,
+        });
+        stack.push(joints.len() - 1);
+        Ok(())
+    }
+
+    /// The name itself when it is new; a duplicate is an error naming both lines, or
+    /// (lenient) gets the first free `name_2`, `name_3` ... with a warning.
+    fn unique_name(&mut self, name: String, at: &Token) -> Result<String, ParseError> {
+        let line = at.line;
+        let Some(&first_line) = self.names.get(&name) else {
+            self.names.insert(name.clone(), line);
+            return Ok(name);
+        };
+        if self.options.duplicate_names == Policy::Error {
+            return Err(ParseError::new(
+                line,
+                at.column,
+                format!("joint name '{name}' is already used on line {first_line}; names must be unique"),
+            ));
+        }
+        let renamed = self.free_name(&name, 2, |k| format!("{name}_{k}"));
+        self.names.insert(renamed.clone(), line);
+        self.warnings.push(Warning {
+            line: Some(line),
+            kind: WarningKind::RenamedDuplicate {
+                name,
+                renamed: renamed.clone(),
+                first_line,
+            },
+        });
+        Ok(renamed)
+    }
+
+    /// `base` if free, else the first free `candidate(k)` for k = `from`, `from + 1` ...
+    fn free_name(&self, base: &str, from: usize, candidate: impl Fn(usize) -> String) -> String {
+        if !self.names.contains_key(base) {
+            return base.to_string();
+        }
+        (from..)
+            .map(candidate)
+            .find(|n| !self.names.contains_key(n))
+            .expect("some suffix is free")
+    }
+
+    fn end_site(
+        &mut self,
+        keyword: &Token,
+        parent: usize,
+        joints: &mut Vec<PendingJoint>,
+    ) -> Result<(), ParseError> {
+        let t = self.c.token();
+        if !t.is("Site") {
+            return Err(self.c.error_at(
+                &t,
+                format!("expected Site after End, found {}", t.describe()),
+            ));
+        }
+        let given = self.name(keyword)?;
+        let name = match given {
+            Some(n) => self.unique_name(n, keyword)?,
+            None => {
+                // Unnamed end sites are named after their joint, as `osteon fk` lists them.
+                let base = format!("{}_end", joints[parent].def.name);
+                let n = self.free_name(&base, 1, |k| format!("{base}{k}"));
+                self.names.insert(n.clone(), keyword.line);
+                n
+            }
+        };
+        self.expect_open("End Site")?;
+        let mut offset = None;
+        loop {
+            let t = self.c.token();
+            if t.is("OFFSET") && offset.is_none() {
+                offset = Some(self.offset()?);
+            } else if t.is("CHANNELS") {
+                let layout = self.channels()?;
+                if !layout.is_empty() {
+                    return Err(self.c.error_at(&t, "an End Site cannot have channels"));
+                }
+            } else if t.text == b"}" {
+                break;
+            } else {
+                return Err(self.c.error_at(
+                    &t,
+                    format!(
+                        "expected OFFSET or '}}' in End Site, found {}",
+                        t.describe()
+                    ),
+                ));
+            }
+        }
+        let offset =
+            offset.ok_or_else(|| self.c.error_here("End Site closes without an OFFSET"))?;
+        joints.push(PendingJoint {
+            def: JointDef::end_site(name, parent, offset),
+            line: keyword.line,
+            has_offset: true,
+        });
+        Ok(())
+    }
+
+    /// `Frames: N` and `Frame Time: T`, with or without spaces around the colon.
+    fn label_value(&mut self, words: &[&str]) -> Result<Token<'a>, ParseError> {
+        let label = words.join(" ");
+        let first = self.c.peek_token();
+        let bad = |c: &Cursor| {
+            c.error_at(
+                &first,
+                format!("expected '{label}:', found {}", first.describe()),
+            )
+        };
+        for w in words {
+            self.c.skip_ws();
+            let end = self.c.pos + w.len();
+            if end > self.c.bytes.len()
+                || !self.c.bytes[self.c.pos..end].eq_ignore_ascii_case(w.as_bytes())
+            {
+                return Err(bad(&self.c));
+            }
+            self.c.pos = end;
+        }
+        self.c.skip_blanks();
+        if self.c.bytes.get(self.c.pos) != Some(&b':') {
+            return Err(bad(&self.c));
+        }
+        self.c.pos += 1;
+        Ok(self.c.token())
+    }
+
+    fn motion(&mut self, pending: Vec<PendingJoint>) -> Option<Bvh> {
+        let lines: Vec<usize> = pending.iter().map(|j| j.line).collect();
+        let defs: Vec<JointDef> = pending.into_iter().map(|j| j.def).collect();
+        let skeleton = match Skeleton::new(defs) {
+            Ok(s) => s,
+            Err(e) => {
+                self.fail(ParseError::new(1, 1, e.to_string()));
+                return None;
+            }
+        };
+        self.skeleton_warnings(&skeleton, &lines);
+        let no_motion = self
+            .warnings
+            .iter()
+            .any(|w| w.kind == WarningKind::NoMotion);
+        if no_motion {
+            let clip = Clip::new(skeleton, 1.0 / 30.0, Vec::new(), Vec::new()).ok()?;
+            return Some(self.finish(clip, 0));
+        }
+        let header = (|| {
+            let t = self.label_value(&["Frames"])?;
+            let frames = std::str::from_utf8(t.text)
+                .ok()
+                .and_then(|s| s.parse::<u64>().ok())
+                .ok_or_else(|| {
+                    self.c.error_at(
+                        &t,
+                        format!("expected a whole number of frames, found {}", t.describe()),
+                    )
+                })?;
+            let t = self.label_value(&["Frame", "Time"])?;
+            let dt = match fast_float2::parse::<f64, _>(t.text) {
+                Ok(v) if v.is_finite() && v > 0.0 => v,
+                Ok(v) if v.is_finite() => {
+                    return Err(self.c.error_at(
+                        &t,
+                        format!("expected a positive frame time in seconds, found {v}"),
+                    ))
+                }
+                _ => {
+                    return Err(self.c.error_at(
+                        &t,
+                        format!("expected a frame time in seconds, found {}", t.describe()),
+                    ))
+                }
+            };
+            if !self.c.at_line_end() {
+                let t = self.c.token();
+                return Err(self.c.error_at(
+                    &t,
+                    format!(
+                        "expected the end of the Frame Time line, found {}",
+                        t.describe()
+                    ),
+                ));
+            }
+            Ok((frames, dt))
+        })();
+        let (declared, dt) = match header {
+            Ok(h) => h,
+            Err(e) => {
+                self.fail(e);
+                return None;
+            }
+        };
+        let header_line = self.c.line;
+        let per_frame = skeleton.channel_count();
+        let remaining = self.c.bytes.len() - self.c.pos;
+        let (values, read, lines) = self.frames(per_frame, declared, remaining)?;
+        let declared_usize = declared.min(usize::MAX as u64) as usize;
+        if (lines as u64) < declared {
+            let msg = format!(
+                "the frame data ends at line {} after {read} frames, Frames: declares {declared}",
+                self.last_data_line
+            );
+            if self.options.missing_frames == Policy::Error {
+                self.fail(ParseError::new(self.last_data_line, 1, msg));
+                return None;
+            }
+            self.warnings.push(Warning {
+                line: Some(header_line),
+                kind: WarningKind::MissingFrames {
+                    declared: declared_usize,
+                    read,
+                },
+            });
+        } else if (lines as u64) > declared {
+            if self.options.extra_frames == Policy::Error {
+                self.fail(ParseError::new(
+                    header_line,
+                    1,
+                    format!("Frames: declares {declared} frames, the file has {read} frame lines"),
+                ));
+                return None;
+            }
+            self.warnings.push(Warning {
+                line: Some(header_line),
+                kind: WarningKind::ExtraFrames {
+                    declared: declared_usize,
+                    read,
+                },
+            });
+        }
+        if !self.errors.is_empty() {
+            return None;
+        }
+        let clip = if per_frame == 0 {
+            // No channels: every frame is the rest pose.
+            let j = skeleton.len();
+            let rot: Vec<Quat> = (0..read)
+                .flat_map(|_| skeleton.rest().iter().map(|t| t.rotation))
+                .collect();
+            let tr: Vec<Vec3> = (0..read)
+                .flat_map(|_| skeleton.rest().iter().map(|t| t.translation))
+                .collect();
+            debug_assert_eq!(rot.len(), read * j);
+            Clip::new(skeleton, dt, rot, tr)
+        } else {
+            Clip::from_channels(skeleton, dt, values, self.options.positions)
+        };
+        match clip {
+            Ok(clip) => Some(self.finish(clip, declared_usize)),
+            Err(e) => {
+                self.fail(ParseError::new(header_line, 1, e.to_string()));
+                None
+            }
+        }
+    }
+
+    fn finish(&mut self, clip: Clip, declared_frames: usize) -> Bvh {
+        Bvh {
+            clip,
+            declared_frames,
+            warnings: std::mem::take(&mut self.warnings),
+        }
+    }
+
+    fn skeleton_warnings(&mut self, sk: &Skeleton, lines: &[usize]) {
+        let mut zero = Vec::new();
+        for i in 0..sk.len() {
+            let layout = sk.channels(i);
+            let offset = sk.offset(i);
+            let ambiguous = layout.channels().any(|c| match c {
+                Channel::Position(a) => offset[a.index()] != 0.0,
+                Channel::Rotation(_) => false,
+            });
+            if ambiguous {
+                self.warnings.push(Warning {
+                    line: Some(lines[i]),
+                    kind: WarningKind::AmbiguousPositions {
+                        joint: sk.name(i).to_string(),
+                    },
+                });
+            }
+            if sk.parent(i).is_some() && offset == Vec3::ZERO && !layout.has_position() {
+                zero.push(sk.name(i).to_string());
+            }
+        }
+        if !zero.is_empty() {
+            self.warnings.push(Warning {
+                line: None,
+                kind: WarningKind::ZeroLengthBones { joints: zero },
+            });
+        }
+    }
+
+    /// The frame lines: returns the values and the number of frames read. Stops early
+    /// (None) once the error budget is spent.
+    /// Returns the values, the frames read and the frame lines seen (bad ones included).
+    fn frames(
+        &mut self,
+        per_frame: usize,
+        declared: u64,
+        remaining: usize,
+    ) -> Option<(Vec<f32>, usize, usize)> {
+        // Each value takes at least two bytes ("0 "): never reserve more than the file
+        // could hold, whatever Frames: says.
+        let cap = (declared.min(u32::MAX as u64) as usize)
+            .saturating_mul(per_frame)
+            .min(remaining / 2 + per_frame);
+        let mut values: Vec<f32> = Vec::with_capacity(cap);
+        let mut read = 0usize;
+        let mut bad_lines = 0usize;
+        let bytes = self.c.bytes;
+        self.last_data_line = self.c.line;
+        loop {
+            // Start of a line (or of the rest of the header line).
+            self.c.skip_blanks();
+            if self.c.at_end() {
+                break;
+            }
+            if self.c.newline() {
+                continue;
+            }
+            let line_start_len = values.len();
+            let mut bad: Option<ParseError> = None;
+            loop {
+                let pos = self.c.pos;
+                match fast_float2::parse_partial::<f32, _>(&bytes[pos..]) {
+                    Ok((v, n))
+                        if n > 0
+                            && v.is_finite()
+                            && bytes
+                                .get(pos + n)
+                                .is_none_or(|&b| b.is_ascii_whitespace() || is_blank(b)) =>
+                    {
+                        values.push(v);
+                        self.c.pos = pos + n;
+                    }
+                    _ => {
+                        let t = self.c.token();
+                        bad = Some(self.c.error_at(
+                            &t,
+                            format!("expected a finite number, found {}", t.describe()),
+                        ));
+                        break;
+                    }
+                }
+                self.c.skip_blanks();
+                match bytes.get(self.c.pos) {
+                    None | Some(b'\n') | Some(b'\r') => break,
+                    _ => {}
+                }
+            }
+            let count = values.len() - line_start_len;
+            if bad.is_none() && count != per_frame {
+                bad = Some(ParseError::new(
+                    self.c.line,
+                    1,
+                    format!(
+                        "frame line {} has {count} values, the hierarchy has {per_frame} channels",
+                        read + bad_lines + 1
+                    ),
+                ));
+            }
+            if let Some(e) = bad {
+                values.truncate(line_start_len);
+                bad_lines += 1;
+                if !self.fail(e) {
+                    return None;
+                }
+                // Skip the rest of the line and go on, to report every bad line.
+                while !self.c.at_line_end() {
+                    self.c.token();
+                }
+            } else {
+                read += 1;
+                self.last_data_line = self.c.line;
+            }
+        }
+        if per_frame == 0 {
+            // Frame lines are empty: the declared count is all there is.
+            read = declared.min(1_000_000) as usize;
+            return Some((values, read, read));
+        }
+        Some((values, read, read + bad_lines))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ARM: &str = "HIERARCHY\nROOT Bras\n{\n OFFSET 20 20 0\n CHANNELS 1 Zrotation\n JOINT AvantBras\n {\n  OFFSET 80 0 0\n  CHANNELS 1 Zrotation\n  End Site\n  {\n   OFFSET 20 0 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.5\n0 0\n90 -90\n";
+
+    #[test]
+    fn reads_a_small_arm() {
+        let b = parse_bvh(ARM.as_bytes(), &ReadOptions::default()).unwrap();
+        let sk = b.clip.skeleton();
+        assert_eq!(sk.names(), ["Bras", "AvantBras", "AvantBras_end"]);
+        assert_eq!(sk.parents(), [-1, 0, 1]);
+        assert_eq!(b.clip.num_frames(), 2);
+        assert_eq!(b.clip.frame_time(), 0.5);
+        assert!(b.warnings.is_empty(), "{:?}", b.warnings);
+    }
+
+    #[test]
+    fn errors_name_line_and_column() {
+        let bad = ARM.replace("80 0 0", "80 zero 0");
+        let e = parse_bvh(bad.as_bytes(), &ReadOptions::default()).unwrap_err();
+        assert_eq!((e.line, e.column), (8, 13), "{e}");
+        assert!(e.message.contains("'zero'"), "{e}");
+    }
+}

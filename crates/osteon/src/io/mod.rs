@@ -1,0 +1,7 @@
+//! Reading and writing files: BVH motion capture (more formats follow).
+
+pub mod atomic;
+pub mod bvh;
+mod error;
+
+pub use error::{Error, ParseError};

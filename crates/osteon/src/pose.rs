@@ -1,0 +1,169 @@
+//! Poses: local joint transforms, and forward kinematics to model space.
+//!
+//! Forward kinematics is one pass over the flat joint array,
+//! `model[i] = model[parent(i)] * local[i]`, valid because parents come first. It
+//! writes into a buffer the caller owns and allocates nothing, like ozz-animation's
+//! local-to-model job: check the sizes, then run.
+
+use crate::skeleton::Skeleton;
+use glam::{Mat4, Quat, Vec3};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PoseError {
+    #[error("{what} has {found} entries, the skeleton has {expected} joints")]
+    Length {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    #[error("the two poses belong to skeletons with different joints")]
+    DifferentSkeletons,
+}
+
+fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), PoseError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(PoseError::Length {
+            what,
+            expected,
+            found,
+        })
+    }
+}
+
+/// A local pose borrowed from somewhere (a clip frame, a [`Pose`]): per joint a
+/// rotation and a translation relative to the parent, and optionally a scale (an empty
+/// `scales` slice means unit scale everywhere).
+#[derive(Debug, Clone, Copy)]
+pub struct PoseRef<'a> {
+    pub rotations: &'a [Quat],
+    pub translations: &'a [Vec3],
+    pub scales: &'a [Vec3],
+}
+
+/// An owned local pose, the output of sampling and blending.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Pose {
+    pub rotations: Vec<Quat>,
+    pub translations: Vec<Vec3>,
+    pub scales: Vec<Vec3>,
+}
+
+impl Pose {
+    /// The skeleton's rest pose.
+    pub fn rest(skeleton: &Skeleton) -> Pose {
+        Pose {
+            rotations: skeleton.rest().iter().map(|t| t.rotation).collect(),
+            translations: skeleton.rest().iter().map(|t| t.translation).collect(),
+            scales: Vec::new(),
+        }
+    }
+
+    /// A pose of `joints` joints, all identity; a buffer to sample into.
+    pub fn identity(joints: usize) -> Pose {
+        Pose {
+            rotations: vec![Quat::IDENTITY; joints],
+            translations: vec![Vec3::ZERO; joints],
+            scales: Vec::new(),
+        }
+    }
+
+    pub fn as_ref(&self) -> PoseRef<'_> {
+        PoseRef {
+            rotations: &self.rotations,
+            translations: &self.translations,
+            scales: &self.scales,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.rotations.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rotations.is_empty()
+    }
+}
+
+/// Forward kinematics: model-space matrices of every joint of `pose` into `model`.
+/// Errors when a slice's length is not the skeleton's joint count; never allocates.
+pub fn forward_kinematics(
+    skeleton: &Skeleton,
+    pose: PoseRef<'_>,
+    model: &mut [Mat4],
+) -> Result<(), PoseError> {
+    let n = skeleton.len();
+    check_len("rotations", n, pose.rotations.len())?;
+    check_len("translations", n, pose.translations.len())?;
+    if !pose.scales.is_empty() {
+        check_len("scales", n, pose.scales.len())?;
+    }
+    check_len("model output", n, model.len())?;
+    let parents = skeleton.parents();
+    if pose.scales.is_empty() {
+        for i in 0..n {
+            let local = Mat4::from_rotation_translation(pose.rotations[i], pose.translations[i]);
+            model[i] = match parents[i] {
+                p if p >= 0 => model[p as usize] * local,
+                _ => local,
+            };
+        }
+    } else {
+        for i in 0..n {
+            let local = Mat4::from_scale_rotation_translation(
+                pose.scales[i],
+                pose.rotations[i],
+                pose.translations[i],
+            );
+            model[i] = match parents[i] {
+                p if p >= 0 => model[p as usize] * local,
+                _ => local,
+            };
+        }
+    }
+    Ok(())
+}
+
+/// Joint positions in model space (the translation column of each model matrix).
+pub fn joint_positions(model: &[Mat4], out: &mut [Vec3]) -> Result<(), PoseError> {
+    check_len("position output", model.len(), out.len())?;
+    for (o, m) in out.iter_mut().zip(model) {
+        *o = m.w_axis.truncate();
+    }
+    Ok(())
+}
+
+/// World-to-local matrices: the inverse of each model matrix, taking a model-space
+/// point into the joint's frame.
+pub fn model_inverses(model: &[Mat4], out: &mut [Mat4]) -> Result<(), PoseError> {
+    check_len("inverse output", model.len(), out.len())?;
+    for (o, m) in out.iter_mut().zip(model) {
+        *o = glam::Affine3A::from_mat4(*m).inverse().into();
+    }
+    Ok(())
+}
+
+/// The distance between two poses used to compare frames (motion graphs): the sum over
+/// joints of the squared distance between their model-space positions. The two must
+/// belong to skeletons with the same joints.
+pub fn pose_distance(
+    a: &Skeleton,
+    model_a: &[Mat4],
+    b: &Skeleton,
+    model_b: &[Mat4],
+) -> Result<f64, PoseError> {
+    if !a.same_hierarchy(b) {
+        return Err(PoseError::DifferentSkeletons);
+    }
+    check_len("first model pose", a.len(), model_a.len())?;
+    check_len("second model pose", b.len(), model_b.len())?;
+    Ok(model_a
+        .iter()
+        .zip(model_b)
+        .map(|(x, y)| {
+            let d = (x.w_axis - y.w_axis).truncate();
+            (d.x as f64).powi(2) + (d.y as f64).powi(2) + (d.z as f64).powi(2)
+        })
+        .sum())
+}

@@ -1,0 +1,61 @@
+//! Shared by the integration tests: where the project's own test files and the real
+//! data live.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A file the project wrote itself, in `tests/data/`.
+pub fn test_file(name: &str) -> PathBuf {
+    repo_root().join("tests/data").join(name)
+}
+
+/// The real data folder (`OSTEON_DATA`, default `../shared/data` beside the checkout).
+/// `None` when it is missing, with a message; under `CI=true` a missing folder fails.
+pub fn shared_data() -> Option<PathBuf> {
+    let dir = std::env::var("OSTEON_DATA").unwrap_or_else(|_| "../shared/data".into());
+    let mut path = PathBuf::from(&dir);
+    if path.is_relative() {
+        path = repo_root().join(path);
+    }
+    if path.is_dir() {
+        return Some(path);
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!(
+            "real data folder {} is missing (OSTEON_DATA={dir}), and CI=true",
+            path.display()
+        );
+    }
+    eprintln!(
+        "skipped: real data folder {} not found (set OSTEON_DATA)",
+        path.display()
+    );
+    None
+}
+
+/// Every `.bvh` file of the real data, sorted.
+pub fn real_bvh_files() -> Vec<PathBuf> {
+    let Some(dir) = shared_data() else {
+        return Vec::new();
+    };
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("bvh"))
+        .expect("the bvh folder of the real data")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+        .collect();
+    v.sort();
+    assert!(!v.is_empty(), "no BVH files in the real data");
+    v
+}
+
+/// A fresh empty folder for a test's output.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("osteon-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
