@@ -7,7 +7,8 @@
 //! frame.
 
 use crate::channels::Channel;
-use crate::math::{euler_to_quat, quat_to_euler_near, SlerpWeights};
+use crate::math::euler::mul_axis_deg;
+use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
 use crate::pose::{forward_kinematics, Pose, PoseRef};
 use crate::skeleton::Skeleton;
 use glam::{Mat4, Quat, Vec3};
@@ -61,6 +62,51 @@ pub enum ClipError {
     NotFinite(f32),
 }
 
+/// How one joint's channels become its local transform, worked out once per clip.
+struct JointPlan {
+    /// Where the joint's channels start in a frame row.
+    start: usize,
+    /// The translation before position channels are added: the OFFSET with the
+    /// components the channels name set to 0 (replace) or kept (add).
+    translation: Vec3,
+    positions: [(u8, u8); 3],
+    n_positions: usize,
+    rotations: [(u8, Axis); 3],
+    n_rotations: usize,
+    rest_rotation: Quat,
+}
+
+impl JointPlan {
+    fn new(sk: &Skeleton, joint: usize, mode: PositionMode) -> JointPlan {
+        let start = (0..joint).map(|i| sk.channels(i).len()).sum();
+        let mut p = JointPlan {
+            start,
+            translation: sk.offset(joint),
+            positions: [(0, 0); 3],
+            n_positions: 0,
+            rotations: [(0, Axis::X); 3],
+            n_rotations: 0,
+            rest_rotation: sk.rest()[joint].rotation,
+        };
+        for (slot, c) in sk.channels(joint).channels().enumerate() {
+            match c {
+                Channel::Position(a) => {
+                    if mode == PositionMode::Replace {
+                        p.translation[a.index()] = 0.0;
+                    }
+                    p.positions[p.n_positions] = (slot as u8, a.index() as u8);
+                    p.n_positions += 1;
+                }
+                Channel::Rotation(a) => {
+                    p.rotations[p.n_rotations] = (slot as u8, a);
+                    p.n_rotations += 1;
+                }
+            }
+        }
+        p
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Clip {
     skeleton: Skeleton,
@@ -92,7 +138,7 @@ impl Clip {
     ) -> Result<Clip, ClipError> {
         check_frame_time(frame_time)?;
         let j = skeleton.len();
-        let frames = if j == 0 { 0 } else { rotations.len() / j };
+        let frames = rotations.len().checked_div(j).unwrap_or(0);
         let check = |what, found: usize| {
             if found == frames * j {
                 Ok(())
@@ -144,41 +190,24 @@ impl Clip {
         if let Some(&bad) = values.iter().find(|v| !v.is_finite()) {
             return Err(ClipError::NotFinite(bad));
         }
-        // With no channels at all, every frame is the rest pose; the count is unknown
-        // from the values, so such a clip has none.
-        let mut rotations = vec![Quat::IDENTITY; frames * j];
-        let mut translations = vec![Vec3::ZERO; frames * j];
-        let layouts: Vec<_> = (0..j).map(|i| *skeleton.channels(i)).collect();
-        for f in 0..frames {
-            let row = &values[f * per_frame..(f + 1) * per_frame];
-            let mut c = 0;
-            for (i, layout) in layouts.iter().enumerate() {
-                let offset = skeleton.offset(i);
-                let mut t = offset;
-                let mut axes = [crate::math::Axis::X; 3];
-                let mut angles = [0.0f32; 3];
-                let mut n = 0;
-                for ch in layout.channels() {
-                    let v = row[c];
-                    c += 1;
-                    match ch {
-                        Channel::Position(a) => {
-                            let k = a.index();
-                            t[k] = match positions {
-                                PositionMode::Replace => v,
-                                PositionMode::Add => offset[k] + v,
-                            };
-                        }
-                        Channel::Rotation(a) => {
-                            axes[n] = a;
-                            angles[n] = v.to_radians();
-                            n += 1;
-                        }
-                    }
+        let plans: Vec<JointPlan> = (0..j)
+            .map(|i| JointPlan::new(&skeleton, i, positions))
+            .collect();
+        let mut rotations = Vec::with_capacity(frames * j);
+        let mut translations = Vec::with_capacity(frames * j);
+        for row in values.chunks_exact(per_frame.max(1)).take(frames) {
+            for p in &plans {
+                let ch = &row[p.start..];
+                let mut t = p.translation;
+                for &(slot, axis) in &p.positions[..p.n_positions] {
+                    t[axis as usize] += ch[slot as usize];
                 }
-                rotations[f * j + i] =
-                    skeleton.rest()[i].rotation * euler_to_quat(&axes[..n], &angles[..n]);
-                translations[f * j + i] = t;
+                let mut q = p.rest_rotation;
+                for &(slot, axis) in &p.rotations[..p.n_rotations] {
+                    q = mul_axis_deg(q, axis, ch[slot as usize]);
+                }
+                rotations.push(q);
+                translations.push(t);
             }
         }
         Ok(Clip {
@@ -405,7 +434,9 @@ impl Clip {
         if self.frames == 0 {
             return Err(ClipError::NoFrames);
         }
-        let count = ((end - start) / step + 1e-6).floor() as usize + 1;
+        // A frame time read from a file is rounded (0.0083333 for 1/120 s): a last frame
+        // short of `end` by a thousandth of a step still counts.
+        let count = ((end - start) / step + 1e-3).floor() as usize + 1;
         let j = self.skeleton.len();
         let mut rotations = Vec::with_capacity(count * j);
         let mut translations = Vec::with_capacity(count * j);

@@ -8,6 +8,9 @@
 //! intrinsic, multiplied in the channel order the file gives, degrees in files and
 //! radians inside.
 
+// Index loops read best in kernels that walk several parallel arrays at once.
+#![allow(clippy::needless_range_loop)]
+
 pub mod builtin;
 pub mod channels;
 pub mod clip;

@@ -103,10 +103,10 @@ pub fn forward_kinematics(
     let parents = skeleton.parents();
     if pose.scales.is_empty() {
         for i in 0..n {
-            let local = Mat4::from_rotation_translation(pose.rotations[i], pose.translations[i]);
+            let (q, t) = (pose.rotations[i], pose.translations[i]);
             model[i] = match parents[i] {
-                p if p >= 0 => model[p as usize] * local,
-                _ => local,
+                p if p >= 0 => compose_rigid(&model[p as usize], q, t),
+                _ => Mat4::from_rotation_translation(q, t),
             };
         }
     } else {
@@ -123,6 +123,21 @@ pub fn forward_kinematics(
         }
     }
     Ok(())
+}
+
+/// `parent * [R(q) t; 0 1]` for an affine `parent`: the product of the 3x3 parts and
+/// `parent * t`, skipping the constant bottom row that a full 4x4 product recomputes.
+#[inline(always)]
+fn compose_rigid(parent: &Mat4, q: Quat, t: Vec3) -> Mat4 {
+    let r = glam::Mat3A::from_quat(q);
+    let (c0, c1, c2) = (parent.x_axis, parent.y_axis, parent.z_axis);
+    let col = |v: glam::Vec3A| c0 * v.x + c1 * v.y + c2 * v.z;
+    Mat4::from_cols(
+        col(r.x_axis),
+        col(r.y_axis),
+        col(r.z_axis),
+        c0 * t.x + c1 * t.y + c2 * t.z + parent.w_axis,
+    )
 }
 
 /// Joint positions in model space (the translation column of each model matrix).

@@ -3,5 +3,6 @@
 pub mod atomic;
 pub mod bvh;
 mod error;
+pub mod number;
 
 pub use error::{Error, ParseError};

@@ -45,7 +45,8 @@ fn series(t: f32) -> [f32; TERMS] {
 fn horner(c: &[f32; TERMS], u: f32) -> f32 {
     let mut acc = c[TERMS - 1];
     for i in (0..TERMS - 1).rev() {
-        acc = acc.mul_add(u, c[i]);
+        // Not mul_add: without FMA in the target that is a call to libm's fmaf.
+        acc = acc * u + c[i];
     }
     acc
 }

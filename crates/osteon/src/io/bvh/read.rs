@@ -10,6 +10,7 @@
 use super::{Policy, ReadOptions, Warning, WarningKind};
 use crate::channels::{Channel, ChannelLayout};
 use crate::clip::Clip;
+use crate::io::number::{self, parse_f32_at};
 use crate::io::{Error, ParseError};
 use crate::skeleton::{JointDef, Skeleton};
 use glam::{Quat, Vec3};
@@ -265,10 +266,7 @@ struct Parser<'a> {
 }
 
 fn parse_f32(tok: &Token) -> Option<f32> {
-    match fast_float2::parse::<f32, _>(tok.text) {
-        Ok(v) if v.is_finite() => Some(v),
-        _ => None,
-    }
+    number::parse_f32(tok.text)
 }
 
 impl<'a> Parser<'a> {
@@ -817,19 +815,12 @@ impl<'a> Parser<'a> {
             let line_start_len = values.len();
             let mut bad: Option<ParseError> = None;
             loop {
-                let pos = self.c.pos;
-                match fast_float2::parse_partial::<f32, _>(&bytes[pos..]) {
-                    Ok((v, n))
-                        if n > 0
-                            && v.is_finite()
-                            && bytes
-                                .get(pos + n)
-                                .is_none_or(|&b| b.is_ascii_whitespace() || is_blank(b)) =>
-                    {
+                match parse_f32_at(bytes, self.c.pos) {
+                    Some((v, end)) => {
                         values.push(v);
-                        self.c.pos = pos + n;
+                        self.c.pos = end;
                     }
-                    _ => {
+                    None => {
                         let t = self.c.token();
                         bad = Some(self.c.error_at(
                             &t,

@@ -1,0 +1,54 @@
+# The README's commands. `make demo` and `make test` work on a fresh machine with the
+# Rust toolchain: cargo fetches the pinned dependencies (Cargo.lock).
+
+CARGO ?= cargo
+OSTEON_DATA ?= ../shared/data
+export OSTEON_DATA
+BIN := target/release/osteon
+OUT := out
+
+.PHONY: all build demo test bench bench-peers fuzz fmt lint clean
+
+all: build
+
+build:
+	$(CARGO) build --release --locked
+
+# The main job on built-in data: make the lecture's robot arm and a walking humanoid,
+# describe them, and print the joint positions halfway through the walk.
+demo: build
+	@mkdir -p $(OUT)
+	$(BIN) example robot $(OUT)/robot.bvh
+	$(BIN) example walker $(OUT)/walker.bvh
+	$(BIN) info $(OUT)/walker.bvh
+	$(BIN) fk $(OUT)/walker.bvh --time 0.55 --format csv
+	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker_30fps.bvh --fps 30
+	@echo "demo files are in $(OUT)/"
+
+# Every test: unit, integration, property and real-data tests, the command line's
+# tests, then formatting.
+test:
+	$(CARGO) test --release --locked --workspace
+	$(CARGO) fmt --all -- --check
+
+# Criterion benchmarks (BVH read and write, FK, sampling), then the peers side by side.
+bench:
+	$(CARGO) bench --locked -p osteon
+	$(MAKE) bench-peers
+
+bench-peers: build
+	bash bench/peers/run.sh
+
+# Coverage-guided fuzzing of the BVH reader (needs cargo-fuzz; see fuzz/README.md).
+fuzz:
+	cd fuzz && RUSTC_BOOTSTRAP=1 cargo fuzz run bvh_read -- -max_total_time=$${FUZZ_SECONDS:-60}
+
+fmt:
+	$(CARGO) fmt --all
+
+lint:
+	$(CARGO) clippy --all-targets --release -- -D warnings
+
+clean:
+	$(CARGO) clean
+	rm -rf $(OUT)

@@ -1,0 +1,270 @@
+//! The `osteon` command as a user runs it: exit codes, output formats, messages.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn osteon(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_osteon"))
+        .args(args)
+        .output()
+        .expect("the osteon binary runs")
+}
+
+fn data(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("osteon-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn fk_json(args: &[&str]) -> (Vec<String>, Vec<[f64; 3]>) {
+    let o = osteon(args);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let names = v["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    let pos = v["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let p = p.as_array().unwrap();
+            [
+                p[0].as_f64().unwrap(),
+                p[1].as_f64().unwrap(),
+                p[2].as_f64().unwrap(),
+            ]
+        })
+        .collect();
+    (names, pos)
+}
+
+fn close(a: [f64; 3], b: [f64; 3]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3)
+}
+
+#[test]
+fn info_shows_tree_channels_frames_and_warnings() {
+    let o = osteon(&["info", &data("lecture_arm.bvh")]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(out.contains("joints: 4 (+ 2 end sites)"), "{out}");
+    assert!(out.contains("frames: 3 at 3.0000 fps"), "{out}");
+    assert!(
+        out.contains("AvantBras offset (80.000, 0.000, 0.000) channels 1: Zrotation"),
+        "{out}"
+    );
+    assert!(out.contains("PinceBas_end (end site)"), "{out}");
+    let o = osteon(&["info", &data("extra_frames.bvh")]);
+    let (out, _) = text(&o);
+    assert!(out.contains("declares 2 frames, the file has 3"), "{out}");
+    let o = osteon(&["info", &data("root_offset_positions.bvh")]);
+    assert!(text(&o)
+        .0
+        .contains("joint 'Hips' has position channels and a non-zero OFFSET"));
+}
+
+#[test]
+fn fk_json_at_a_frame_and_between_frames() {
+    let (names, pos) = fk_json(&[
+        "fk",
+        &data("lecture_arm.bvh"),
+        "--frame",
+        "1",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(names[0], "Bras");
+    assert_eq!(names[5], "PinceBas_end");
+    assert!(close(pos[1], [20.0, 100.0, 0.0]), "{:?}", pos[1]);
+    // Halfway between frame 0 (0°) and frame 1 (90°): 45°, by slerp.
+    let (_, pos) = fk_json(&[
+        "fk",
+        &data("lecture_arm.bvh"),
+        "--time",
+        "0.166665",
+        "--format",
+        "json",
+    ]);
+    let h = 80.0 * std::f64::consts::FRAC_1_SQRT_2;
+    assert!(close(pos[1], [20.0 + h, 20.0 + h, 0.0]), "{:?}", pos[1]);
+}
+
+#[test]
+fn fk_csv_has_a_header_and_a_row_per_joint() {
+    let o = osteon(&["fk", &data("multi_root.bvh"), "--frame", "1"]);
+    let (out, _) = text(&o);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "joint,x,y,z");
+    assert_eq!(lines.len(), 6);
+    assert_eq!(lines[1], "A,4,5,6");
+}
+
+#[test]
+fn fk_refuses_frames_and_times_outside_the_clip() {
+    let o = osteon(&["fk", &data("lecture_arm.bvh"), "--frame", "3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o)
+        .1
+        .contains("frame 3 does not exist: the clip has 3 frames"));
+    let o = osteon(&["fk", &data("lecture_arm.bvh"), "--time", "5"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("outside the clip"));
+}
+
+#[test]
+fn examples_convert_and_read_back() {
+    let dir = scratch("convert");
+    let robot = dir.join("robot.bvh");
+    let o = osteon(&["example", "robot", robot.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let clip = osteon::io::bvh::read_bvh(&robot).unwrap().clip;
+    assert_eq!(
+        clip.skeleton().names()[..3],
+        ["Bras", "AvantBras", "PinceHaut"]
+    );
+    assert_eq!(clip.num_frames(), 121);
+
+    let fast = dir.join("robot60.bvh");
+    let o = osteon(&[
+        "convert",
+        robot.to_str().unwrap(),
+        fast.to_str().unwrap(),
+        "--fps",
+        "60",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let c60 = osteon::io::bvh::read_bvh(&fast).unwrap().clip;
+    assert_eq!(c60.num_frames(), 241);
+    assert_eq!(c60.frame_time(), 1.0 / 60.0);
+    assert_eq!(c60.skeleton().names(), clip.skeleton().names());
+    // Every other frame of the 60 fps clip is a frame of the original.
+    let v30 = clip.channel_values();
+    let v60 = c60.channel_values();
+    for (a, b) in v30.chunks(4).zip(v60.chunks(4).step_by(2)) {
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() < 1e-3, "{x} vs {y}");
+        }
+    }
+
+    let cut = dir.join("cut.bvh");
+    let o = osteon(&[
+        "convert",
+        robot.to_str().unwrap(),
+        cut.to_str().unwrap(),
+        "--start",
+        "1",
+        "--end",
+        "2",
+        "--scale",
+        "0.01",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let c = osteon::io::bvh::read_bvh(&cut).unwrap().clip;
+    assert_eq!(c.num_frames(), 31);
+    assert!((c.skeleton().offset(1).x - 0.8).abs() < 1e-6);
+    assert_eq!(c.channel_values()[..4], v30[30 * 4..31 * 4]);
+
+    let walker = dir.join("walker.bvh");
+    assert!(osteon(&["example", "walker", walker.to_str().unwrap()])
+        .status
+        .success());
+    let w = osteon::io::bvh::read_bvh(&walker).unwrap().clip;
+    let joints = (0..w.num_joints())
+        .filter(|&j| !w.skeleton().is_end_site(j))
+        .count();
+    assert_eq!(joints, 21);
+}
+
+#[test]
+fn validate_lists_problems_with_line_and_column_and_fails() {
+    let o = osteon(&[
+        "validate",
+        &data("lecture_arm.bvh"),
+        &data("bad_value_count.bvh"),
+        &data("nan_value.bvh"),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let (out, _) = text(&o);
+    assert!(out.contains("lecture_arm.bvh: ok"), "{out}");
+    assert!(
+        out.contains("bad_value_count.bvh:34:1: frame line 2 has 3 values"),
+        "{out}"
+    );
+    assert!(
+        out.contains("bad_value_count.bvh:35:1: frame line 3 has 5 values"),
+        "{out}"
+    );
+    assert!(
+        out.contains("nan_value.bvh:34:3: expected a finite number, found 'nan'"),
+        "{out}"
+    );
+    assert!(out.contains("3 file(s), 2 invalid"), "{out}");
+    let o = osteon(&[
+        "validate",
+        &data("lecture_arm.bvh"),
+        &data("multi_root.bvh"),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+}
+
+#[test]
+fn errors_go_to_stderr_with_file_line_and_column() {
+    let o = osteon(&["info", &data("garbage_value.bvh")]);
+    assert_eq!(o.status.code(), Some(1));
+    let (out, err) = text(&o);
+    assert!(out.is_empty());
+    assert!(
+        err.contains("garbage_value.bvh:33:5: expected a finite number, found '1.5x'"),
+        "{err}"
+    );
+    let o = osteon(&["info", "/nonexistent/walk.bvh"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("/nonexistent/walk.bvh"));
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(osteon(&["fk"]).status.code(), Some(2));
+    assert_eq!(
+        osteon(&["example", "dragon", "x.bvh"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(osteon(&["frobnicate"]).status.code(), Some(2));
+}
+
+#[test]
+fn a_failed_write_leaves_no_file() {
+    let dir = scratch("nowrite");
+    let missing = dir.join("no/such/dir/out.bvh");
+    let o = osteon(&["example", "robot", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!Path::new(&missing).exists());
+    let o = osteon(&[
+        "convert",
+        &data("lecture_arm.bvh"),
+        dir.join("x.glb").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("unsupported output format"));
+}

@@ -1,0 +1,180 @@
+//! Decimal numbers in text files, parsed to correctly rounded f32.
+//!
+//! Motion capture writes numbers like `-12.345678`: a sign, at most 19 digits, a point.
+//! Those take a fast path: the digits as an integer `m < 2^53`, then `d = m · 10^-k` in
+//! f64 (a multiplication: a division would stall the loop), within 2 f64 ulps of the
+//! exact value, then rounded to f32. Each f32 rounding boundary (a midpoint between two
+//! f32 values) is an f64; when `d` is more than 4 ulps from every boundary, the exact
+//! value rounds to the same f32, so the result is the correctly rounded f32. Numbers
+//! near a boundary, exponents and long mantissas go to `fast-float2` (Eisel-Lemire).
+
+const NEG_POW10: [f64; 23] = [
+    1e0, 1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14,
+    1e-15, 1e-16, 1e-17, 1e-18, 1e-19, 1e-20, 1e-21, 1e-22,
+];
+
+/// Whitespace that may end a number.
+#[inline(always)]
+pub fn is_space(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\n' | b'\r' | 0x0b | 0x0c)
+}
+
+/// The finite number starting at `bytes[pos]` and ending at whitespace or the end of
+/// the text: `Some((value, end))`, or `None` when the token there is not a finite
+/// decimal number.
+#[inline(always)]
+pub fn parse_f32_at(bytes: &[u8], pos: usize) -> Option<(f32, usize)> {
+    match fast_path(bytes, pos) {
+        Some(r) => Some(r),
+        None => slow_path(bytes, pos),
+    }
+}
+
+#[inline(always)]
+fn fast_path(bytes: &[u8], mut p: usize) -> Option<(f32, usize)> {
+    let neg = match bytes.get(p) {
+        Some(b'-') => {
+            p += 1;
+            true
+        }
+        Some(b'+') => {
+            p += 1;
+            false
+        }
+        _ => false,
+    };
+    let mut m: u64 = 0;
+    let mut digits = 0usize;
+    while let Some(&b) = bytes.get(p) {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        m = m.wrapping_mul(10).wrapping_add(d as u64);
+        digits += 1;
+        p += 1;
+    }
+    let mut frac = 0usize;
+    if bytes.get(p) == Some(&b'.') {
+        p += 1;
+        while let Some(&b) = bytes.get(p) {
+            let d = b.wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            m = m.wrapping_mul(10).wrapping_add(d as u64);
+            frac += 1;
+            p += 1;
+        }
+    }
+    let total = digits + frac;
+    if total == 0 || total > 19 || frac > 22 || m > (1u64 << 53) {
+        return None;
+    }
+    if let Some(&b) = bytes.get(p) {
+        if !is_space(b) {
+            return None;
+        }
+    }
+    let d = m as f64 * NEG_POW10[frac];
+    // The 29 low bits of the f64 mantissa are those f32 drops; 0x1000_0000 is the
+    // midpoint. Near it, the exact value might round the other way.
+    let low = (d.to_bits() & 0x1fff_ffff) as i64;
+    if (low - 0x1000_0000).abs() <= 4 {
+        return None;
+    }
+    let v = d as f32;
+    Some((if neg { -v } else { v }, p))
+}
+
+#[cold]
+fn slow_path(bytes: &[u8], pos: usize) -> Option<(f32, usize)> {
+    let rest = &bytes[pos..];
+    let end = rest.iter().position(|&b| is_space(b)).unwrap_or(rest.len());
+    match fast_float2::parse::<f32, _>(&rest[..end]) {
+        Ok(v) if v.is_finite() => Some((v, pos + end)),
+        _ => None,
+    }
+}
+
+/// A whole token as a finite f32.
+pub fn parse_f32(token: &[u8]) -> Option<f32> {
+    match parse_f32_at(token, 0) {
+        Some((v, end)) if end == token.len() => Some(v),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn agrees_with_std_on_many_forms() {
+        let cases = [
+            "0",
+            "-0",
+            "1",
+            "-1",
+            ".5",
+            "-.0083333",
+            "0.0083333",
+            "1e-05",
+            "4.0020632E-7",
+            "+2",
+            "123456789.123456789",
+            "16777217",
+            "3.4028235e38",
+            "1.17549435e-38",
+            "1.4e-45",
+            "0.000000000000000000000000000000000000000001",
+            "12345678901234567890",
+            "7.",
+            "-90.000000",
+        ];
+        for s in cases {
+            let got = parse_f32(s.as_bytes()).unwrap_or_else(|| panic!("{s}"));
+            let want: f32 = s.parse().unwrap();
+            assert_eq!(got.to_bits(), want.to_bits(), "{s}");
+        }
+    }
+
+    #[test]
+    fn rejects_non_numbers_and_non_finite() {
+        for s in [
+            "",
+            "-",
+            ".",
+            "nan",
+            "inf",
+            "-infinity",
+            "1.5x",
+            "1,5",
+            "0x10",
+            "1e400",
+            "--1",
+            "1.2.3",
+        ] {
+            assert_eq!(parse_f32(s.as_bytes()), None, "{s}");
+        }
+    }
+
+    #[test]
+    fn correctly_rounded_on_random_decimals() {
+        // A deterministic sweep of 7- to 17-digit decimals, compared with std's parser.
+        let mut x: u64 = 0x9e3779b97f4a7c15;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let digits = 7 + (x % 11) as usize;
+            let m = x % 10u64.pow(digits as u32);
+            let k = (x >> 40) as usize % (digits + 1);
+            let s = format!("{m:0digits$}");
+            let s = format!("{}.{}", &s[..digits - k], &s[digits - k..]);
+            let got = parse_f32(s.as_bytes()).unwrap();
+            let want: f32 = s.parse().unwrap();
+            assert_eq!(got.to_bits(), want.to_bits(), "{s}");
+        }
+    }
+}
