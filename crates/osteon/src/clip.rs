@@ -77,8 +77,7 @@ struct JointPlan {
 }
 
 impl JointPlan {
-    fn new(sk: &Skeleton, joint: usize, mode: PositionMode) -> JointPlan {
-        let start = (0..joint).map(|i| sk.channels(i).len()).sum();
+    fn new(sk: &Skeleton, joint: usize, start: usize, mode: PositionMode) -> JointPlan {
         let mut p = JointPlan {
             start,
             translation: sk.offset(joint),
@@ -190,8 +189,13 @@ impl Clip {
         if let Some(&bad) = values.iter().find(|v| !v.is_finite()) {
             return Err(ClipError::NotFinite(bad));
         }
+        let mut start = 0;
         let plans: Vec<JointPlan> = (0..j)
-            .map(|i| JointPlan::new(&skeleton, i, positions))
+            .map(|i| {
+                let p = JointPlan::new(&skeleton, i, start, positions);
+                start += skeleton.channels(i).len();
+                p
+            })
             .collect();
         let mut rotations = Vec::with_capacity(frames * j);
         let mut translations = Vec::with_capacity(frames * j);

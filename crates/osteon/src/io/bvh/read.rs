@@ -16,6 +16,9 @@ use crate::skeleton::{JointDef, Skeleton};
 use glam::{Quat, Vec3};
 use std::path::Path;
 
+/// Frames a hierarchy without channels may declare: each is a copy of the rest pose.
+const MAX_EMPTY_FRAMES: u64 = 1_000_000;
+
 /// A BVH file read: the clip, the frame count its header declared, and what was worth
 /// a warning.
 #[derive(Debug, Clone)]
@@ -862,9 +865,17 @@ impl<'a> Parser<'a> {
             }
         }
         if per_frame == 0 {
-            // Frame lines are empty: the declared count is all there is.
-            read = declared.min(1_000_000) as usize;
-            return Some((values, read, read));
+            // No channels: the frame lines are empty and the declared count is all
+            // there is; every frame is the rest pose, so bound what it may cost.
+            if declared > MAX_EMPTY_FRAMES {
+                self.fail(ParseError::new(
+                    self.last_data_line,
+                    1,
+                    format!("Frames: declares {declared} frames for a hierarchy with no channels (at most {MAX_EMPTY_FRAMES})"),
+                ));
+                return None;
+            }
+            return Some((values, declared as usize, declared as usize));
         }
         Some((values, read, read + bad_lines))
     }

@@ -10,6 +10,8 @@ use crate::skeleton::Skeleton;
 use std::io::Write;
 use std::path::Path;
 
+const MAX_INDENT: usize = 32;
+
 /// Writes `clip` to `path` through a temporary file (see [`write_atomic`]).
 pub fn write_bvh(path: impl AsRef<Path>, clip: &Clip) -> Result<(), Error> {
     write_atomic(path.as_ref(), |w| write_bvh_to(w, clip))
@@ -21,8 +23,10 @@ fn push_f32(out: &mut Vec<u8>, buf: &mut ryu::Buffer, v: f32) {
     out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
 }
 
+/// Indentation, capped so that a pathologically deep tree does not make the text grow
+/// with the square of its depth.
 fn tabs(out: &mut Vec<u8>, n: usize) {
-    out.extend(std::iter::repeat_n(b'\t', n));
+    out.extend(std::iter::repeat_n(b'\t', n.min(MAX_INDENT)));
 }
 
 /// Joints in depth-first order, children in index order: the order of a BVH file.
