@@ -10,16 +10,24 @@ fn main() {
     let bytes = std::fs::read(&path).unwrap();
     // The fastest of n runs: the least disturbed by the rest of the machine.
     let mut s = f64::MAX;
+    let mut total = 0.0;
     let mut clip = None;
     for _ in 0..n {
         let t = Instant::now();
         clip = Some(std::hint::black_box(parse_bvh(&bytes, &Default::default()).unwrap()).clip);
         s = s.min(t.elapsed().as_secs_f64());
+        total += t.elapsed().as_secs_f64();
     }
+    let mean = total / n as f64;
     println!(
         "read: {:.2} ms, {:.0} MB/s",
         s * 1e3,
         bytes.len() as f64 / s / 1e6
+    );
+    println!(
+        "mean: {:.2} ms, {:.0} MB/s",
+        mean * 1e3,
+        bytes.len() as f64 / mean / 1e6
     );
     let clip = clip.unwrap();
     let values = clip.channel_values().into_owned();

@@ -7,11 +7,11 @@
 //! frame.
 
 use crate::channels::Channel;
-use crate::math::euler::mul_axis_deg;
+use crate::math::euler::{half_angle_sin_cos_deg4, mul_axis};
 use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
 use crate::pose::{forward_kinematics, Pose, PoseRef};
 use crate::skeleton::Skeleton;
-use glam::{Mat4, Quat, Vec3};
+use glam::{Mat4, Quat, Vec3, Vec4};
 use std::borrow::Cow;
 
 /// How BVH position channels combine with a joint's OFFSET.
@@ -206,9 +206,15 @@ impl Clip {
                 for &(slot, axis) in &p.positions[..p.n_positions] {
                     t[axis as usize] += ch[slot as usize];
                 }
+                // The joint's rotation channels, in one four-wide sine and cosine.
+                let mut deg = [0.0f32; 4];
+                for (k, &(slot, _)) in p.rotations[..p.n_rotations].iter().enumerate() {
+                    deg[k] = ch[slot as usize];
+                }
+                let (s, c) = half_angle_sin_cos_deg4(Vec4::from(deg));
                 let mut q = p.rest_rotation;
-                for &(slot, axis) in &p.rotations[..p.n_rotations] {
-                    q = mul_axis_deg(q, axis, ch[slot as usize]);
+                for (k, &(_, axis)) in p.rotations[..p.n_rotations].iter().enumerate() {
+                    q = mul_axis(q, axis, s[k], c[k]);
                 }
                 rotations.push(q);
                 translations.push(t);

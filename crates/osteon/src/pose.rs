@@ -102,12 +102,20 @@ pub fn forward_kinematics(
     check_len("model output", n, model.len())?;
     let parents = skeleton.parents();
     if pose.scales.is_empty() {
+        // Most joints follow their parent directly (chains): keeping the last result
+        // in registers spares the store-then-reload on the dependency chain.
+        let mut prev = Mat4::IDENTITY;
         for i in 0..n {
             let (q, t) = (pose.rotations[i], pose.translations[i]);
-            model[i] = match parents[i] {
-                p if p >= 0 => compose_rigid(&model[p as usize], q, t),
-                _ => Mat4::from_rotation_translation(q, t),
+            let p = parents[i];
+            prev = if p < 0 {
+                Mat4::from_rotation_translation(q, t)
+            } else if p as usize == i.wrapping_sub(1) {
+                compose_rigid(&prev, q, t)
+            } else {
+                compose_rigid(&model[p as usize], q, t)
             };
+            model[i] = prev;
         }
     } else {
         for i in 0..n {

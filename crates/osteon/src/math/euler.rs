@@ -7,7 +7,7 @@
 //! computed in f64. Intrinsic `(a0, a1, a2)` equals extrinsic `(a2, a1, a0)` with the
 //! angles reversed, which is the form the paper solves.
 
-use glam::{DQuat, DVec3, Quat, Vec3};
+use glam::{DQuat, DVec3, Quat, Vec3, Vec4};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// A rotation axis of a BVH channel.
@@ -55,43 +55,41 @@ pub fn axis_quat(axis: Axis, angle: f32) -> Quat {
     }
 }
 
-/// `(sin x, cos x)` for the half-angle of a rotation given in degrees: `x = deg · π/360`.
-/// Reduced to `[-π/4, π/4]` in f64, then Taylor polynomials to degree 9 and 10, whose
-/// remainder there is below 2e-9: as exact as f32 can hold, and several times faster
-/// than libm's `sincosf` in the BVH reader's inner loop. (The rounding to a quadrant
-/// uses a truncating conversion: `round` is a libm call on baseline x86-64.)
+/// `(sin x, cos x)` lane by lane for the half-angles of rotations given in degrees,
+/// `x = deg · π/360`, four at once (the three rotation channels of a joint fit one
+/// call). The reduction to `[-π/4, π/4]` happens in degrees, `deg - 180 n`, which is
+/// exact in f32 (both terms are multiples of the ulp of `deg`, and the difference is
+/// small), then Taylor polynomials to degree 9 and 10, whose remainder there is below
+/// 2e-9: within 2e-7 of the exact value for any |deg| below 2^24. Several times faster
+/// than libm's `sincosf` in the BVH reader's inner loop, and branch-free (the quadrant
+/// of mocap angles is unpredictable).
 #[inline(always)]
-pub fn half_angle_sin_cos_deg(deg: f32) -> (f32, f32) {
-    use std::f64::consts::{FRAC_2_PI, FRAC_PI_2};
-    let x = deg as f64 * (PI / 360.0);
-    let k = x * FRAC_2_PI;
-    let n = (k + 0.5f64.copysign(k)) as i64;
-    let r = x - n as f64 * FRAC_PI_2;
+pub fn half_angle_sin_cos_deg4(deg: Vec4) -> (Vec4, Vec4) {
+    let n = (deg * (1.0 / 180.0)).round();
+    let r = (deg - n * 180.0) * (std::f32::consts::PI / 360.0);
     let r2 = r * r;
-    let s = r
-        * (1.0
-            + r2 * (-1.0 / 6.0
-                + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0)))));
+    let s = r + r
+        * r2
+        * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0))));
     let c = 1.0
         + r2 * (-0.5
             + r2 * (1.0 / 24.0
                 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0 + r2 * (-1.0 / 3628800.0)))));
-    let (s, c) = match n & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    };
-    (s as f32, c as f32)
+    // Quadrant q = n mod 4: (s, c), (c, -s), (-s, -c), (-c, s).
+    let q = n - 4.0 * (n * 0.25).floor();
+    let odd = (q - 2.0 * (q * 0.5).floor()).cmpgt(Vec4::splat(0.5));
+    let (s, c) = (Vec4::select(odd, c, s), Vec4::select(odd, s, c));
+    let neg_s = q.cmpgt(Vec4::splat(1.5));
+    let neg_c = q.cmpgt(Vec4::splat(0.5)) & q.cmplt(Vec4::splat(2.5));
+    (Vec4::select(neg_s, -s, s), Vec4::select(neg_c, -c, c))
 }
 
-/// `q * R_axis(deg)`, without a general quaternion product: with `(s, c)` the sine and
-/// cosine of the half-angle and `q = (x, y, z, w)`,
+/// `q * R_axis(θ)` given `(s, c)`, the sine and cosine of `θ/2`, without a general
+/// quaternion product: with `q = (x, y, z, w)`,
 /// X: `c q + s (w, z, -y, -x)`, Y: `c q + s (-z, w, x, -y)`, Z: `c q + s (y, -x, w, -z)`.
 #[inline(always)]
-pub fn mul_axis_deg(q: Quat, axis: Axis, deg: f32) -> Quat {
-    use glam::{Vec4, Vec4Swizzles};
-    let (s, c) = half_angle_sin_cos_deg(deg);
+pub fn mul_axis(q: Quat, axis: Axis, s: f32, c: f32) -> Quat {
+    use glam::Vec4Swizzles;
     let v = Vec4::from(q);
     let (perm, sign) = match axis {
         Axis::X => (v.wzyx(), Vec4::new(1.0, 1.0, -1.0, -1.0)),
@@ -101,15 +99,11 @@ pub fn mul_axis_deg(q: Quat, axis: Axis, deg: f32) -> Quat {
     Quat::from_vec4(v * c + perm * (sign * s))
 }
 
-/// The quaternion of a rotation of `deg` degrees about a principal axis.
+/// `q * R_axis(deg)`, angle in degrees.
 #[inline(always)]
-pub fn axis_quat_deg(axis: Axis, deg: f32) -> Quat {
-    let (s, c) = half_angle_sin_cos_deg(deg);
-    match axis {
-        Axis::X => Quat::from_xyzw(s, 0.0, 0.0, c),
-        Axis::Y => Quat::from_xyzw(0.0, s, 0.0, c),
-        Axis::Z => Quat::from_xyzw(0.0, 0.0, s, c),
-    }
+pub fn mul_axis_deg(q: Quat, axis: Axis, deg: f32) -> Quat {
+    let (s, c) = half_angle_sin_cos_deg4(Vec4::splat(deg));
+    mul_axis(q, axis, s.x, c.x)
 }
 
 /// `R_a0(θ0) R_a1(θ1) ...` for the axes given, angles in radians (as many as axes).
@@ -306,25 +300,28 @@ mod tests {
     #[test]
     fn fast_half_angle_sin_cos_matches_f64() {
         let mut worst = 0.0f64;
-        let mut d = -7300.0f32;
-        while d < 7300.0 {
-            let (s, c) = half_angle_sin_cos_deg(d);
-            let x = (d as f64).to_radians() / 2.0;
-            worst = worst
-                .max((s as f64 - x.sin()).abs())
-                .max((c as f64 - x.cos()).abs());
-            d += 0.37;
+        let mut d = -100000.0f32;
+        while d < 100000.0 {
+            let v = Vec4::new(d, d + 0.1, -d * 0.5, d * 0.01);
+            let (s, c) = half_angle_sin_cos_deg4(v);
+            for k in 0..4 {
+                let x = (v[k] as f64).to_radians() / 2.0;
+                worst = worst
+                    .max((s[k] as f64 - x.sin()).abs())
+                    .max((c[k] as f64 - x.cos()).abs());
+            }
+            d += 3.7;
         }
-        assert!(worst < 1e-7, "{worst}");
-        let q = axis_quat_deg(Axis::Y, 90.0);
-        assert!(q.abs_diff_eq(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2), 1e-7));
+        assert!(worst < 2e-7, "{worst}");
         let base = Quat::from_xyzw(0.1, -0.5, 0.7, 0.3).normalize();
         for axis in [Axis::X, Axis::Y, Axis::Z] {
-            let want = base * axis_quat(axis, 37f32.to_radians());
-            assert!(
-                mul_axis_deg(base, axis, 37.0).abs_diff_eq(want, 1e-6),
-                "{axis:?}"
-            );
+            for deg in [37.0f32, -170.0, 400.0, 90.0, -90.0, 180.0] {
+                let want = base * axis_quat(axis, deg.to_radians());
+                assert!(
+                    mul_axis_deg(base, axis, deg).abs_diff_eq(want, 1e-6),
+                    "{axis:?} {deg}"
+                );
+            }
         }
     }
 
