@@ -7,6 +7,25 @@
 //! Conventions: right-handed, Y up, the file's own units; BVH Euler angles are
 //! intrinsic, multiplied in the channel order the file gives, degrees in files and
 //! radians inside.
+//!
+//! ```no_run
+//! use osteon::io::bvh::read_bvh;
+//! use osteon::{forward_kinematics, glam::Mat4, Pose, Wrap};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let bvh = read_bvh("walk.bvh")?; // clip + warnings (the core never prints)
+//! let clip = &bvh.clip;
+//! let sk = clip.skeleton(); // flat arrays, parents[i] < i
+//! let mut model = vec![Mat4::IDENTITY; sk.len()];
+//! forward_kinematics(sk, clip.frame(10), &mut model)?; // caller-owned buffer
+//! let mut pose = Pose::identity(sk.len());
+//! clip.sample(1.25, Wrap::Loop, &mut pose)?; // slerp on the shortest arc
+//! forward_kinematics(sk, pose.as_ref(), &mut model)?;
+//! let half = clip.resample(60.0)?.trim(1.0, 3.0)?;
+//! osteon::io::bvh::write_bvh("out.bvh", &half)?;
+//! # Ok(())
+//! # }
+//! ```
 
 // Index loops read best in kernels that walk several parallel arrays at once.
 #![allow(clippy::needless_range_loop)]
