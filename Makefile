@@ -7,7 +7,10 @@ export OSTEON_DATA
 BIN := target/release/osteon
 OUT := out
 
-.PHONY: all build demo test bench bench-peers fuzz fmt lint clean
+.PHONY: all build demo test test-rust test-python python bench bench-peers fuzz fmt lint clean
+
+VENV := .venv
+PY := $(VENV)/bin/python
 
 all: build
 
@@ -26,18 +29,33 @@ demo: build
 	@echo "demo files are in $(OUT)/"
 
 # Every test: unit, integration, property and real-data tests, the command line's
-# tests, then formatting.
-test:
-	$(CARGO) test --release --locked --workspace
+# tests, formatting, then the Python module built and tested in a virtual environment.
+test: test-rust test-python
+
+test-rust:
+	$(CARGO) test --release --locked
 	$(CARGO) fmt --all -- --check
+
+# The Python module: a virtual environment with pinned tools, `pip install .`, pytest.
+python: $(VENV)/.installed
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(PY) -m pip install -q --no-build-isolation .
+
+$(VENV)/.installed: python/requirements-test.txt
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q -r python/requirements-test.txt
+	touch $@
+
+test-python: python
+	cd python/tests && ../../$(PY) -m pytest -q
 
 # Criterion benchmarks (BVH read and write, FK, sampling), then the peers side by side.
 bench:
 	$(CARGO) bench --locked -p osteon
 	$(MAKE) bench-peers
 
-bench-peers: build
+bench-peers: build python
 	bash bench/peers/run.sh
+	$(PY) bench/peers/python_read.py
 
 # Coverage-guided fuzzing of the BVH reader (needs cargo-fuzz; see fuzz/README.md).
 fuzz:
@@ -51,4 +69,4 @@ lint:
 
 clean:
 	$(CARGO) clean
-	rm -rf $(OUT)
+	rm -rf $(OUT) $(VENV)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Side-by-side BVH read throughput: osteon, three.js's BVHLoader (Node) and bvhio
-# (Python), on cmu_01_03.bvh and a 50 MB file made from it, in one run on one machine.
+# and pymotion (Python), on cmu_01_03.bvh and a 50 MB file made from it, in one run on one machine.
 # Installs the peers itself into bench/peers/.work (pinned versions).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -13,13 +13,14 @@ src="$data/bvh/cmu_01_03.bvh"
 mkdir -p "$work"
 THREE_VERSION=0.170.0
 BVHIO_VERSION=1.5.4
+PYMOTION_VERSION=0.3.4
 
 if [ ! -d "$work/node_modules/three" ]; then
   (cd "$work" && npm install --silent --no-audit --no-fund "three@$THREE_VERSION" >/dev/null)
 fi
 if [ ! -x "$work/venv/bin/python" ]; then
   python3 -m venv "$work/venv"
-  "$work/venv/bin/pip" install -q "bvhio==$BVHIO_VERSION"
+  "$work/venv/bin/pip" install -q "bvhio==$BVHIO_VERSION" "upc-pymotion==$PYMOTION_VERSION"
 fi
 big="$work/cmu_x50MB.bvh"
 [ -f "$big" ] || python3 "$here/make_big.py" "$src" "$big" 50000000

@@ -6,7 +6,6 @@ use osteon::io::bvh::{read_bvh_with, validate_bvh, write_bvh, Bvh, ReadOptions};
 use osteon::{forward_kinematics, Clip, Pose, PositionMode, Wrap};
 use std::io::Write;
 use std::path::Path;
-use std::process::ExitCode;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
@@ -54,7 +53,7 @@ fn fmt_vec(v: Vec3) -> String {
     format!("({:.3}, {:.3}, {:.3})", v.x, v.y, v.z)
 }
 
-pub fn info(path: &Path, r: &ReadArgs) -> Result<ExitCode> {
+pub fn info(path: &Path, r: &ReadArgs) -> Result<u8> {
     let b = read(path, r)?;
     let clip = &b.clip;
     let sk = clip.skeleton();
@@ -119,7 +118,7 @@ pub fn info(path: &Path, r: &ReadArgs) -> Result<ExitCode> {
             writeln!(out, "  {w}")?;
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(0)
 }
 
 pub fn fk(
@@ -128,7 +127,7 @@ pub fn fk(
     time: Option<f64>,
     format: Format,
     r: &ReadArgs,
-) -> Result<ExitCode> {
+) -> Result<u8> {
     let b = read(path, r)?;
     let clip = &b.clip;
     let sk = clip.skeleton();
@@ -184,7 +183,7 @@ pub fn fk(
             }
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(0)
 }
 
 pub fn convert(
@@ -195,7 +194,7 @@ pub fn convert(
     end: Option<f64>,
     scale: Option<f32>,
     r: &ReadArgs,
-) -> Result<ExitCode> {
+) -> Result<u8> {
     let mut clip = read(input, r)?.clip;
     if start.is_some() || end.is_some() {
         clip = clip.trim(start.unwrap_or(0.0), end.unwrap_or(clip.duration()))?;
@@ -217,10 +216,10 @@ pub fn convert(
         clip.fps(),
         clip.num_joints()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(0)
 }
 
-pub fn validate(files: &[std::path::PathBuf], r: &ReadArgs) -> Result<ExitCode> {
+pub fn validate(files: &[std::path::PathBuf], r: &ReadArgs) -> Result<u8> {
     let opts = options(r);
     let mut invalid = 0;
     for path in files {
@@ -252,11 +251,7 @@ pub fn validate(files: &[std::path::PathBuf], r: &ReadArgs) -> Result<ExitCode> 
         }
     }
     println!("{} file(s), {invalid} invalid", files.len());
-    Ok(if invalid > 0 {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
-    })
+    Ok(if invalid > 0 { 1 } else { 0 })
 }
 
 /// A warning without its "line N:" prefix, for `file:line:` output.
@@ -272,7 +267,7 @@ impl std::fmt::Display for WarningText<'_> {
     }
 }
 
-pub fn example(name: Example, output: &Path) -> Result<ExitCode> {
+pub fn example(name: Example, output: &Path) -> Result<u8> {
     let clip = match name {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
@@ -285,5 +280,5 @@ pub fn example(name: Example, output: &Path) -> Result<ExitCode> {
         clip.num_frames(),
         clip.fps()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(0)
 }

@@ -58,6 +58,12 @@ pub enum ClipError {
     Fps(f64),
     #[error("the interval {start} s to {end} s holds no frame of the clip (0 to {duration} s)")]
     Interval { start: f64, end: f64, duration: f64 },
+    #[error("frames {start}..{end} are not within the clip's {frames} frames")]
+    Frames {
+        start: usize,
+        end: usize,
+        frames: usize,
+    },
     #[error("the channel values hold {0}, which is not a finite number")]
     NotFinite(f32),
 }
@@ -353,25 +359,94 @@ impl Clip {
         Ok(())
     }
 
-    /// Model-space positions of every joint at every frame into `out`
-    /// (`frames * joints`, frame-major).
-    pub fn world_positions(&self, out: &mut [Vec3]) -> Result<(), ClipError> {
+    fn check_output(
+        &self,
+        what: &'static str,
+        frames: usize,
+        found: usize,
+    ) -> Result<(), ClipError> {
         let j = self.skeleton.len();
-        if out.len() != self.frames * j {
-            return Err(ClipError::Length {
-                what: "position output",
-                expected: self.frames * j,
-                found: out.len(),
-                frames: self.frames,
+        if found == frames * j {
+            Ok(())
+        } else {
+            Err(ClipError::Length {
+                what,
+                expected: frames * j,
+                found,
+                frames,
                 per_frame: j,
-            });
+            })
         }
+    }
+
+    /// Model-space matrices of every joint at frames `frames` into `out`
+    /// (`frames.len() * joints`, frame-major).
+    pub fn world_matrices(
+        &self,
+        frames: std::ops::Range<usize>,
+        out: &mut [Mat4],
+    ) -> Result<(), ClipError> {
+        self.check_range(&frames)?;
+        self.check_output("matrix output", frames.len(), out.len())?;
+        let j = self.skeleton.len();
+        for (f, model) in frames.zip(out.chunks_exact_mut(j.max(1))) {
+            forward_kinematics(&self.skeleton, self.frame(f), model)
+                .expect("frame sizes match the skeleton");
+        }
+        Ok(())
+    }
+
+    /// Model-space positions of every joint at frames `frames` into `out`
+    /// (`frames.len() * joints`, frame-major).
+    pub fn world_positions(
+        &self,
+        frames: std::ops::Range<usize>,
+        out: &mut [Vec3],
+    ) -> Result<(), ClipError> {
+        self.check_range(&frames)?;
+        self.check_output("position output", frames.len(), out.len())?;
+        let j = self.skeleton.len();
         let mut model = vec![Mat4::IDENTITY; j];
-        for f in 0..self.frames {
+        for (f, o) in frames.zip(out.chunks_exact_mut(j.max(1))) {
             forward_kinematics(&self.skeleton, self.frame(f), &mut model)
                 .expect("frame sizes match the skeleton");
-            for (o, m) in out[f * j..(f + 1) * j].iter_mut().zip(&model) {
-                *o = m.w_axis.truncate();
+            for (p, m) in o.iter_mut().zip(&model) {
+                *p = m.w_axis.truncate();
+            }
+        }
+        Ok(())
+    }
+
+    fn check_range(&self, frames: &std::ops::Range<usize>) -> Result<(), ClipError> {
+        if frames.start <= frames.end && frames.end <= self.frames {
+            Ok(())
+        } else {
+            Err(ClipError::Frames {
+                start: frames.start,
+                end: frames.end,
+                frames: self.frames,
+            })
+        }
+    }
+
+    /// Model-space positions of every joint at each of `times` (sampled, then forward
+    /// kinematics) into `out` (`times.len() * joints`).
+    pub fn world_positions_at(
+        &self,
+        times: &[f64],
+        wrap: Wrap,
+        out: &mut [Vec3],
+    ) -> Result<(), ClipError> {
+        self.check_output("position output", times.len(), out.len())?;
+        let j = self.skeleton.len();
+        let mut pose = Pose::identity(j);
+        let mut model = vec![Mat4::IDENTITY; j];
+        for (&t, o) in times.iter().zip(out.chunks_exact_mut(j.max(1))) {
+            self.sample(t, wrap, &mut pose)?;
+            forward_kinematics(&self.skeleton, pose.as_ref(), &mut model)
+                .expect("pose sizes match the skeleton");
+            for (p, m) in o.iter_mut().zip(&model) {
+                *p = m.w_axis.truncate();
             }
         }
         Ok(())
@@ -384,7 +459,7 @@ impl Clip {
             return None;
         }
         let mut p = vec![Vec3::ZERO; self.frames * self.skeleton.len()];
-        self.world_positions(&mut p).ok()?;
+        self.world_positions(0..self.frames, &mut p).ok()?;
         let min = p.iter().fold(Vec3::splat(f32::INFINITY), |a, &b| a.min(b));
         let max = p
             .iter()

@@ -140,8 +140,32 @@ fn resampled_real_clip_keeps_its_frames() {
 fn world_positions_of_all_frames_match_frame_by_frame_fk() {
     let clip = turning(&[0.0, 90.0]);
     let mut all = vec![Vec3::ZERO; 4];
-    clip.world_positions(&mut all).unwrap();
+    clip.world_positions(0..2, &mut all).unwrap();
     assert!(all[3].abs_diff_eq(Vec3::new(1.0, 0.0, -1.0), 1e-6));
+    let mut m = vec![Mat4::IDENTITY; 4];
+    clip.world_matrices(0..2, &mut m).unwrap();
+    let mut one = vec![Vec3::ZERO; 2];
+    clip.world_positions(1..2, &mut one).unwrap();
+    assert_eq!(one[1], all[3]);
+    assert!(matches!(
+        clip.world_positions(1..3, &mut all),
+        Err(ClipError::Frames { .. })
+    ));
+    assert_eq!(m[3].w_axis.truncate(), all[3]);
+    let mut at = vec![Vec3::ZERO; 4];
+    clip.world_positions_at(&[0.5, 0.25], Wrap::Clamp, &mut at)
+        .unwrap();
+    assert!(at[1].abs_diff_eq(all[3], 1e-6));
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    assert!(
+        at[3].abs_diff_eq(Vec3::new(0.5 + h, 0.0, -h), 1e-5),
+        "{}",
+        at[3]
+    );
+    assert!(matches!(
+        clip.world_positions_at(&[0.0], Wrap::Clamp, &mut at),
+        Err(ClipError::Length { .. })
+    ));
     let (lo, hi) = clip.bounds().unwrap();
     assert!(
         lo.abs_diff_eq(Vec3::new(0.0, 0.0, -1.0), 1e-6)

@@ -1,0 +1,164 @@
+//! `osteon`: the command line. It parses arguments, calls the core, and prints; the
+//! animation math lives in the `osteon` crate. A library so that the Python module's
+//! `python -m osteon` runs the very same command line.
+//!
+//! Exit codes: 0 success; 1 a file could not be read, was invalid, or the output could
+//! not be written; 2 the command line itself was wrong.
+
+mod commands;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "osteon",
+    version,
+    about = "Skeleton-based character animation: BVH, forward kinematics, interpolation"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// How BVH files are read.
+#[derive(clap::Args, Clone, Debug)]
+pub struct ReadArgs {
+    /// How position channels combine with a joint's OFFSET.
+    #[arg(long, value_enum, default_value_t = Positions::Replace)]
+    pub positions: Positions,
+    /// Read what can be read: a truncated file's frames, duplicate names renamed.
+    #[arg(long, conflicts_with = "strict")]
+    pub lenient: bool,
+    /// Every doubtful input is an error (more frame lines than declared, too).
+    #[arg(long)]
+    pub strict: bool,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum Positions {
+    /// Position channels replace the OFFSET (Blender, MotionBuilder, bvhio).
+    Replace,
+    /// OFFSET plus position channels (three.js, fairmotion).
+    Add,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum Format {
+    Csv,
+    Json,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum Example {
+    /// The 4-joint robot arm of the lecture (arm, forearm, two gripper fingers).
+    Robot,
+    /// A 21-joint humanoid with a procedural walk cycle.
+    Walker,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The joint tree with channels, frames, frame rate, duration, motion bounds and warnings.
+    Info {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// World positions of every joint (end sites included) at a frame or a time.
+    Fk {
+        file: PathBuf,
+        /// Frame index, from 0 (the default is frame 0).
+        #[arg(long, conflicts_with = "time")]
+        frame: Option<usize>,
+        /// Time in seconds, interpolated between frames.
+        #[arg(long)]
+        time: Option<f64>,
+        #[arg(long, value_enum, default_value_t = Format::Csv)]
+        format: Format,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Resample, trim or scale a clip and write it.
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// New frame rate; frames are sampled by slerp.
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Start time in seconds.
+        #[arg(long)]
+        start: Option<f64>,
+        /// End time in seconds.
+        #[arg(long)]
+        end: Option<f64>,
+        /// Multiply every offset and translation (units: 0.01 turns cm into m).
+        #[arg(long)]
+        scale: Option<f32>,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Read each file and print every problem with its line and column.
+    Validate {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Write a built-in clip made by code.
+    Example {
+        #[arg(value_enum)]
+        name: Example,
+        output: PathBuf,
+    },
+}
+
+/// Runs the command line on `args` (the program name first) and returns the exit code.
+pub fn run<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return e.exit_code() as u8;
+        }
+    };
+    let result = match cli.command {
+        Command::Info { file, read } => commands::info(&file, &read),
+        Command::Fk {
+            file,
+            frame,
+            time,
+            format,
+            read,
+        } => commands::fk(&file, frame, time, format, &read),
+        Command::Convert {
+            input,
+            output,
+            fps,
+            start,
+            end,
+            scale,
+            read,
+        } => commands::convert(&input, &output, fps, start, end, scale, &read),
+        Command::Validate { files, read } => commands::validate(&files, &read),
+        Command::Example { name, output } => commands::example(name, &output),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e)
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            // The reader of our output (`| head`) has gone: not an error of ours.
+            0
+        }
+        Err(e) => {
+            eprintln!("osteon: error: {e}");
+            1
+        }
+    }
+}

@@ -1,0 +1,820 @@
+//! Python bindings: `import osteon`. Whole arrays in and out (numpy, float32 unless
+//! asked otherwise, C-contiguous), so that no loop over frames is ever needed in
+//! Python. Every array returned is a copy: changing it never changes the clip. The
+//! module holds no animation math: it converts arguments, calls the core, converts
+//! results; the interpreter lock is released while the core works.
+
+use numpy::ndarray::{Array1, Array2, Array3, Array4};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use osteon::glam::{Mat4, Quat, Vec3};
+use osteon::io::bvh::{self, ReadOptions};
+use osteon::{Channel, ChannelLayout, JointDef, PositionMode, Wrap};
+use pyo3::exceptions::{PyFileNotFoundError, PyIndexError, PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use std::sync::Arc;
+
+pyo3::create_exception!(
+    osteon,
+    ParseError,
+    PyValueError,
+    "A file could not be read. Attributes: file (str or None), line, column (from 1), message."
+);
+
+/// Frames per chunk of a long batch: between chunks the interpreter gets a chance to
+/// deliver Ctrl-C (KeyboardInterrupt).
+const CHUNK: usize = 4096;
+
+fn parse_error(py: Python<'_>, e: &osteon::io::ParseError) -> PyErr {
+    let err = ParseError::new_err(e.to_string());
+    let v = err.value(py);
+    let file = e.file.as_ref().map(|p| p.to_string_lossy().into_owned());
+    let _ = v.setattr("file", file);
+    let _ = v.setattr("line", e.line);
+    let _ = v.setattr("column", e.column);
+    let _ = v.setattr("message", e.message.clone());
+    err
+}
+
+fn io_error(py: Python<'_>, e: osteon::io::Error) -> PyErr {
+    match e {
+        osteon::io::Error::Parse(p) => parse_error(py, &p),
+        osteon::io::Error::Io { path, source } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(format!("{}: {source}", path.display()))
+        }
+        e @ osteon::io::Error::Io { .. } => PyOSError::new_err(e.to_string()),
+        e => PyValueError::new_err(e.to_string()),
+    }
+}
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn read_options(positions: &str, strict: bool, lenient: bool) -> PyResult<ReadOptions> {
+    let positions = match positions {
+        "replace" => PositionMode::Replace,
+        "add" => PositionMode::Add,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "positions must be 'replace' or 'add', got {other:?}"
+            )))
+        }
+    };
+    if strict && lenient {
+        return Err(PyValueError::new_err(
+            "strict and lenient exclude each other",
+        ));
+    }
+    let base = if strict {
+        ReadOptions::strict()
+    } else if lenient {
+        ReadOptions::lenient()
+    } else {
+        ReadOptions::default()
+    };
+    Ok(ReadOptions { positions, ..base })
+}
+
+fn wrap(looped: bool) -> Wrap {
+    if looped {
+        Wrap::Loop
+    } else {
+        Wrap::Clamp
+    }
+}
+
+/// Converts to the requested dtype when one is given (the core computes float32).
+fn with_dtype<'py>(
+    arr: Bound<'py, PyAny>,
+    dtype: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    match dtype {
+        None => Ok(arr),
+        Some(d) => arr.call_method1("astype", (d,)),
+    }
+}
+
+/// A float array argument as a flat f32 vector, after checking its shape against
+/// `tail` (the trailing dimensions; `None` for "any"). Float64 input is converted.
+fn float_array(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    expected: &str,
+    ndim: usize,
+    tail: &[usize],
+) -> PyResult<(Vec<f32>, Vec<usize>)> {
+    let (data, shape): (Vec<f32>, Vec<usize>) =
+        if let Ok(a) = obj.extract::<PyReadonlyArrayDyn<'_, f32>>() {
+            (a.as_array().iter().copied().collect(), a.shape().to_vec())
+        } else if let Ok(a) = obj.extract::<PyReadonlyArrayDyn<'_, f64>>() {
+            (
+                a.as_array().iter().map(|&v| v as f32).collect(),
+                a.shape().to_vec(),
+            )
+        } else {
+            let kind = match obj.getattr("dtype") {
+                Ok(d) => format!("an array of dtype {d}"),
+                Err(_) => format!("a {}", obj.get_type().name()?),
+            };
+            return Err(PyTypeError::new_err(format!(
+                "{name} must be a float32 numpy array of shape {expected}, got {kind}"
+            )));
+        };
+    let tail_ok = shape.len() >= tail.len() && shape[shape.len() - tail.len()..] == *tail;
+    if shape.len() != ndim || !tail_ok {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape {expected}, got {shape:?}"
+        )));
+    }
+    Ok((data, shape))
+}
+
+fn vec3_array<'py>(py: Python<'py>, v: &[Vec3], lead: &[usize]) -> Bound<'py, PyAny> {
+    let flat: Vec<f32> = v.iter().flat_map(|p| p.to_array()).collect();
+    match lead {
+        [n] => Array2::from_shape_vec((*n, 3), flat)
+            .expect("sizes")
+            .into_pyarray(py)
+            .into_any(),
+        [f, j] => Array3::from_shape_vec((*f, *j, 3), flat)
+            .expect("sizes")
+            .into_pyarray(py)
+            .into_any(),
+        _ => unreachable!("one or two leading dimensions"),
+    }
+}
+
+fn quat_array<'py>(py: Python<'py>, q: &[Quat], lead: &[usize]) -> Bound<'py, PyAny> {
+    let flat: Vec<f32> = q.iter().flat_map(|q| q.to_array()).collect();
+    match lead {
+        [n] => Array2::from_shape_vec((*n, 4), flat)
+            .expect("sizes")
+            .into_pyarray(py)
+            .into_any(),
+        [f, j] => Array3::from_shape_vec((*f, *j, 4), flat)
+            .expect("sizes")
+            .into_pyarray(py)
+            .into_any(),
+        _ => unreachable!("one or two leading dimensions"),
+    }
+}
+
+/// Matrices as numpy expects them, `m[row][col]`, so that `m @ [x, y, z, 1]` applies.
+fn mat_array<'py>(py: Python<'py>, m: &[Mat4], lead: &[usize]) -> Bound<'py, PyAny> {
+    let flat: Vec<f32> = m
+        .iter()
+        .flat_map(|m| m.transpose().to_cols_array())
+        .collect();
+    match lead {
+        [n] => Array3::from_shape_vec((*n, 4, 4), flat)
+            .expect("sizes")
+            .into_pyarray(py)
+            .into_any(),
+        [f, j] => Array4::from_shape_vec((*f, *j, 4, 4), flat)
+            .expect("sizes")
+            .into_pyarray(py)
+            .into_any(),
+        _ => unreachable!("one or two leading dimensions"),
+    }
+}
+
+/// A skeleton: joints in depth-first order, each parent before its children; end
+/// sites are leaf joints flagged in `end_sites`.
+#[pyclass(module = "osteon", frozen)]
+struct Skeleton {
+    inner: Arc<osteon::Skeleton>,
+}
+
+#[pymethods]
+impl Skeleton {
+    /// Skeleton(names, parents, offsets, channels=None, end_sites=None)
+    ///
+    /// names: list of unique str; parents: ints, -1 for a root, each parent before its
+    /// child; offsets: (J, 3) rest translations relative to the parent; channels: per
+    /// joint a BVH channel list such as "Zrotation Xrotation Yrotation" (default: roots
+    /// "Xposition Yposition Zposition Zrotation Xrotation Yrotation", other joints
+    /// "Zrotation Xrotation Yrotation", end sites none); end_sites: per joint bool.
+    #[new]
+    #[pyo3(signature = (names, parents, offsets, channels=None, end_sites=None))]
+    fn new(
+        names: Vec<String>,
+        parents: Vec<i64>,
+        offsets: &Bound<'_, PyAny>,
+        channels: Option<Vec<String>>,
+        end_sites: Option<Vec<bool>>,
+    ) -> PyResult<Self> {
+        let n = names.len();
+        let (off, _) = float_array(offsets, "offsets", &format!("({n}, 3)"), 2, &[3])?;
+        let count = |what: &str, len: usize| {
+            if len == n {
+                Ok(())
+            } else {
+                Err(PyValueError::new_err(format!(
+                    "{what} has {len} entries, names has {n}"
+                )))
+            }
+        };
+        count("parents", parents.len())?;
+        count("offsets", off.len() / 3)?;
+        let ends = end_sites.unwrap_or_else(|| vec![false; n]);
+        count("end_sites", ends.len())?;
+        if let Some(c) = &channels {
+            count("channels", c.len())?;
+        }
+        let mut joints = Vec::with_capacity(n);
+        for i in 0..n {
+            let parent = match parents[i] {
+                p if p < 0 => None,
+                p => Some(p as usize),
+            };
+            let offset = Vec3::new(off[3 * i], off[3 * i + 1], off[3 * i + 2]);
+            if ends[i] {
+                let p = parent
+                    .ok_or_else(|| PyValueError::new_err(format!("end site {i} has no parent")))?;
+                joints.push(JointDef::end_site(names[i].clone(), p, offset));
+                continue;
+            }
+            let layout = match &channels {
+                Some(c) => parse_layout(&c[i])
+                    .map_err(|m| PyValueError::new_err(format!("channels[{i}]: {m}")))?,
+                None if parent.is_none() => {
+                    ChannelLayout::root([osteon::Axis::Z, osteon::Axis::X, osteon::Axis::Y])
+                }
+                None => {
+                    ChannelLayout::rotation(&[osteon::Axis::Z, osteon::Axis::X, osteon::Axis::Y])
+                }
+            };
+            joints.push(JointDef::new(names[i].clone(), parent, offset).with_channels(layout));
+        }
+        let inner = osteon::Skeleton::new(joints).map_err(value_error)?;
+        Ok(Skeleton {
+            inner: Arc::new(inner),
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __repr__(&self) -> String {
+        let roots: Vec<&str> = self.inner.roots().map(|r| self.inner.name(r)).collect();
+        format!(
+            "<osteon.Skeleton {} joints, roots {:?}>",
+            self.inner.len(),
+            roots
+        )
+    }
+
+    /// Joint names, in skeleton order.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.inner.names().to_vec()
+    }
+
+    /// Parent index of each joint, -1 for roots: int32 array (J,).
+    #[getter]
+    fn parents<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
+        Array1::from_vec(self.inner.parents().to_vec()).into_pyarray(py)
+    }
+
+    /// Rest translations relative to the parent (the BVH OFFSETs): (J, 3).
+    #[getter]
+    fn offsets<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        let v: Vec<Vec3> = (0..self.inner.len())
+            .map(|j| self.inner.offset(j))
+            .collect();
+        vec3_array(py, &v, &[v.len()])
+    }
+
+    /// Whether each joint is an end site: list of bool.
+    #[getter]
+    fn end_sites(&self) -> Vec<bool> {
+        (0..self.inner.len())
+            .map(|j| self.inner.is_end_site(j))
+            .collect()
+    }
+
+    /// Each joint's channels as the BVH CHANNELS line lists them.
+    #[getter]
+    fn channels(&self) -> Vec<Vec<String>> {
+        (0..self.inner.len())
+            .map(|j| {
+                self.inner
+                    .channels(j)
+                    .channels()
+                    .map(|c| c.name().to_string())
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// Index of the joint with this name, or None.
+    fn find(&self, name: &str) -> Option<usize> {
+        self.inner.find(name)
+    }
+
+    fn children(&self, joint: usize) -> PyResult<Vec<usize>> {
+        self.check(joint)?;
+        Ok(self.inner.children(joint).collect())
+    }
+
+    /// Number of ancestors (0 for a root).
+    fn depth(&self, joint: usize) -> PyResult<usize> {
+        self.check(joint)?;
+        Ok(self.inner.depth(joint))
+    }
+
+    /// Joints from `a` to `b` through their lowest common ancestor, or None when they
+    /// lie in different trees.
+    fn chain(&self, a: usize, b: usize) -> PyResult<Option<Vec<usize>>> {
+        self.check(a)?;
+        self.check(b)?;
+        Ok(self.inner.chain(a, b))
+    }
+
+    /// Degrees of freedom of a joint: (rotation, translation), from its channels.
+    fn dof(&self, joint: usize) -> PyResult<(usize, usize)> {
+        self.check(joint)?;
+        Ok(self.inner.dof(joint))
+    }
+
+    /// Bones as (parent, child) index pairs.
+    #[getter]
+    fn bones(&self) -> Vec<(usize, usize)> {
+        self.inner.bones().collect()
+    }
+}
+
+fn parse_layout(s: &str) -> Result<ChannelLayout, String> {
+    let mut v = Vec::new();
+    for w in s.split_whitespace() {
+        v.push(Channel::parse(w.as_bytes()).ok_or_else(|| format!("unknown channel {w:?}"))?);
+    }
+    ChannelLayout::new(&v).map_err(|c| format!("channel {} listed twice", c.name()))
+}
+
+impl Skeleton {
+    fn check(&self, joint: usize) -> PyResult<()> {
+        if joint < self.inner.len() {
+            Ok(())
+        } else {
+            Err(PyIndexError::new_err(format!(
+                "joint {joint} does not exist: the skeleton has {} joints",
+                self.inner.len()
+            )))
+        }
+    }
+}
+
+/// One pose of a skeleton: local rotations (J, 4) as quaternions (x, y, z, w) and
+/// translations (J, 3) relative to each parent.
+#[pyclass(module = "osteon", frozen)]
+struct Pose {
+    skeleton: Arc<osteon::Skeleton>,
+    pose: osteon::Pose,
+}
+
+#[pymethods]
+impl Pose {
+    fn __repr__(&self) -> String {
+        format!("<osteon.Pose of {} joints>", self.pose.len())
+    }
+
+    #[getter]
+    fn skeleton(&self) -> Skeleton {
+        Skeleton {
+            inner: self.skeleton.clone(),
+        }
+    }
+
+    /// Local rotations, (J, 4) quaternions (x, y, z, w). A copy.
+    #[getter]
+    fn rotations<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        quat_array(py, &self.pose.rotations, &[self.pose.len()])
+    }
+
+    /// Local translations, (J, 3). A copy.
+    #[getter]
+    fn translations<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, &self.pose.translations, &[self.pose.len()])
+    }
+
+    /// Model-space matrices (J, 4, 4), `m[j] @ [x, y, z, 1]` maps joint j's frame to
+    /// the model's.
+    fn world_matrices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let m = self.model()?;
+        Ok(mat_array(py, &m, &[m.len()]))
+    }
+
+    /// Model-space joint positions (J, 3).
+    #[pyo3(signature = (dtype=None))]
+    fn world_positions<'py>(
+        &self,
+        py: Python<'py>,
+        dtype: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let m = self.model()?;
+        let p: Vec<Vec3> = m.iter().map(|m| m.w_axis.truncate()).collect();
+        with_dtype(vec3_array(py, &p, &[p.len()]), dtype)
+    }
+}
+
+impl Pose {
+    fn model(&self) -> PyResult<Vec<Mat4>> {
+        let mut m = vec![Mat4::IDENTITY; self.skeleton.len()];
+        osteon::forward_kinematics(&self.skeleton, self.pose.as_ref(), &mut m)
+            .map_err(value_error)?;
+        Ok(m)
+    }
+}
+
+/// A clip: a skeleton, a frame time and per-frame local rotations and translations.
+/// Clips are immutable: resample, trim and scaled return new clips.
+#[pyclass(module = "osteon", frozen)]
+struct Clip {
+    inner: Arc<osteon::Clip>,
+    skeleton: Arc<osteon::Skeleton>,
+    warnings: Vec<String>,
+}
+
+impl Clip {
+    fn wrap(clip: osteon::Clip, warnings: Vec<String>) -> Clip {
+        let skeleton = Arc::new(clip.skeleton().clone());
+        Clip {
+            inner: Arc::new(clip),
+            skeleton,
+            warnings,
+        }
+    }
+
+    fn from_bvh(b: bvh::Bvh) -> Clip {
+        let w = b.warnings.iter().map(|w| w.to_string()).collect();
+        Clip::wrap(b.clip, w)
+    }
+
+    fn check_frame(&self, i: usize) -> PyResult<()> {
+        if i < self.inner.num_frames() {
+            Ok(())
+        } else {
+            Err(PyIndexError::new_err(format!(
+                "frame {i} does not exist: the clip has {} frames",
+                self.inner.num_frames()
+            )))
+        }
+    }
+}
+
+#[pymethods]
+impl Clip {
+    /// Clip.from_arrays(skeleton, frame_time, rotations, translations)
+    ///
+    /// rotations: (F, J, 4) quaternions (x, y, z, w), normalised here; translations:
+    /// (F, J, 3); frame_time in seconds.
+    #[staticmethod]
+    fn from_arrays(
+        skeleton: &Skeleton,
+        frame_time: f64,
+        rotations: &Bound<'_, PyAny>,
+        translations: &Bound<'_, PyAny>,
+    ) -> PyResult<Clip> {
+        let j = skeleton.inner.len();
+        let (r, rs) = float_array(rotations, "rotations", &format!("(F, {j}, 4)"), 3, &[j, 4])?;
+        let (t, ts) = float_array(
+            translations,
+            "translations",
+            &format!("({}, {j}, 3)", rs[0]),
+            3,
+            &[j, 3],
+        )?;
+        if ts[0] != rs[0] {
+            return Err(PyValueError::new_err(format!(
+                "rotations has {} frames, translations has {}",
+                rs[0], ts[0]
+            )));
+        }
+        let rot: Vec<Quat> = r
+            .chunks_exact(4)
+            .map(|c| Quat::from_xyzw(c[0], c[1], c[2], c[3]).normalize())
+            .collect();
+        if rot.iter().any(|q| !q.is_finite()) {
+            return Err(PyValueError::new_err(
+                "rotations holds a zero or non-finite quaternion",
+            ));
+        }
+        let tr: Vec<Vec3> = t
+            .chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]))
+            .collect();
+        if tr.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(
+                "translations holds a non-finite value",
+            ));
+        }
+        let clip = osteon::Clip::new((*skeleton.inner).clone(), frame_time, rot, tr)
+            .map_err(value_error)?;
+        Ok(Clip::wrap(clip, Vec::new()))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<osteon.Clip {} frames at {:.4} fps, {} joints>",
+            self.inner.num_frames(),
+            self.inner.fps(),
+            self.inner.num_joints()
+        )
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.num_frames()
+    }
+
+    #[getter]
+    fn skeleton(&self) -> Skeleton {
+        Skeleton {
+            inner: self.skeleton.clone(),
+        }
+    }
+
+    /// Seconds between frames, as the file gives it.
+    #[getter]
+    fn frame_time(&self) -> f64 {
+        self.inner.frame_time()
+    }
+
+    #[getter]
+    fn fps(&self) -> f64 {
+        self.inner.fps()
+    }
+
+    #[getter]
+    fn num_frames(&self) -> usize {
+        self.inner.num_frames()
+    }
+
+    #[getter]
+    fn num_joints(&self) -> usize {
+        self.inner.num_joints()
+    }
+
+    /// Time of the last frame, (num_frames - 1) * frame_time.
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration()
+    }
+
+    /// What the reader found worth a warning, as text.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.warnings.clone()
+    }
+
+    /// Local rotations of every joint at every frame: (F, J, 4) quaternions
+    /// (x, y, z, w), float32. A copy: changing it does not change the clip.
+    #[getter]
+    fn rotations<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        quat_array(
+            py,
+            self.inner.rotations(),
+            &[self.inner.num_frames(), self.inner.num_joints()],
+        )
+    }
+
+    /// Local translations of every joint at every frame: (F, J, 3), float32. A copy.
+    #[getter]
+    fn translations<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(
+            py,
+            self.inner.translations(),
+            &[self.inner.num_frames(), self.inner.num_joints()],
+        )
+    }
+
+    /// The BVH channel values of every frame, (F, C), degrees and file units: those read
+    /// from the file for an unedited clip, otherwise computed from the rotations.
+    #[getter]
+    fn channel_values<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+        let c = self.inner.skeleton().channel_count();
+        let v = self.inner.channel_values().into_owned();
+        Array2::from_shape_vec((self.inner.num_frames(), c), v)
+            .expect("sizes")
+            .into_pyarray(py)
+    }
+
+    /// Model-space joint positions at every frame: (F, J, 3), one call. dtype: e.g.
+    /// numpy.float64 for a float64 copy.
+    #[pyo3(signature = (dtype=None))]
+    fn world_positions<'py>(
+        &self,
+        py: Python<'py>,
+        dtype: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (f, j) = (self.inner.num_frames(), self.inner.num_joints());
+        let mut out = vec![Vec3::ZERO; f * j];
+        for start in (0..f).step_by(CHUNK) {
+            let end = (start + CHUNK).min(f);
+            let clip = self.inner.clone();
+            let slice = &mut out[start * j..end * j];
+            py.detach(|| clip.world_positions(start..end, slice))
+                .map_err(value_error)?;
+            py.check_signals()?;
+        }
+        with_dtype(vec3_array(py, &out, &[f, j]), dtype)
+    }
+
+    /// Model-space matrices at every frame: (F, J, 4, 4).
+    fn world_matrices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (f, j) = (self.inner.num_frames(), self.inner.num_joints());
+        let mut out = vec![Mat4::IDENTITY; f * j];
+        for start in (0..f).step_by(CHUNK) {
+            let end = (start + CHUNK).min(f);
+            let clip = self.inner.clone();
+            let slice = &mut out[start * j..end * j];
+            py.detach(|| clip.world_matrices(start..end, slice))
+                .map_err(value_error)?;
+            py.check_signals()?;
+        }
+        Ok(mat_array(py, &out, &[f, j]))
+    }
+
+    /// Model-space joint positions at arbitrary times (seconds): (T, J, 3). Between
+    /// frames, slerp for rotations and linear for translations; outside the clip,
+    /// clamped, or wrapped around when loop=True.
+    #[pyo3(signature = (times, r#loop=false, dtype=None))]
+    fn world_positions_at<'py>(
+        &self,
+        py: Python<'py>,
+        times: Vec<f64>,
+        r#loop: bool,
+        dtype: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let j = self.inner.num_joints();
+        let mut out = vec![Vec3::ZERO; times.len() * j];
+        for (ts, o) in times.chunks(CHUNK).zip(out.chunks_mut(CHUNK * j.max(1))) {
+            let clip = self.inner.clone();
+            py.detach(|| clip.world_positions_at(ts, wrap(r#loop), o))
+                .map_err(value_error)?;
+            py.check_signals()?;
+        }
+        with_dtype(vec3_array(py, &out, &[times.len(), j]), dtype)
+    }
+
+    /// Frame i exactly, as a Pose.
+    fn frame(&self, i: usize) -> PyResult<Pose> {
+        self.check_frame(i)?;
+        let f = self.inner.frame(i);
+        Ok(Pose {
+            skeleton: self.skeleton.clone(),
+            pose: osteon::Pose {
+                rotations: f.rotations.to_vec(),
+                translations: f.translations.to_vec(),
+                scales: Vec::new(),
+            },
+        })
+    }
+
+    /// The pose at time t (seconds): slerp between the two frames around t.
+    #[pyo3(signature = (t, r#loop=false))]
+    fn sample(&self, t: f64, r#loop: bool) -> PyResult<Pose> {
+        let mut pose = osteon::Pose::identity(self.inner.num_joints());
+        self.inner
+            .sample(t, wrap(r#loop), &mut pose)
+            .map_err(value_error)?;
+        Ok(Pose {
+            skeleton: self.skeleton.clone(),
+            pose,
+        })
+    }
+
+    /// A new clip at `fps` frames per second, sampled by slerp.
+    fn resample(&self, py: Python<'_>, fps: f64) -> PyResult<Clip> {
+        let clip = self.inner.clone();
+        let c = py.detach(|| clip.resample(fps)).map_err(value_error)?;
+        Ok(Clip::wrap(c, Vec::new()))
+    }
+
+    /// The part from `start` to `end` seconds, at the same frame rate.
+    fn trim(&self, start: f64, end: f64) -> PyResult<Clip> {
+        Ok(Clip::wrap(
+            self.inner.trim(start, end).map_err(value_error)?,
+            Vec::new(),
+        ))
+    }
+
+    /// The clip with every offset and translation multiplied by `s` (units).
+    fn scaled(&self, s: f32) -> PyResult<Clip> {
+        if !(s.is_finite() && s != 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "scale must be finite and non-zero, got {s}"
+            )));
+        }
+        Ok(Clip::wrap(self.inner.scaled(s), Vec::new()))
+    }
+
+    /// Writes the clip as BVH (through a temporary file, renamed when complete).
+    fn write_bvh(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+        let clip = self.inner.clone();
+        py.detach(|| bvh::write_bvh(&path, &clip))
+            .map_err(|e| io_error(py, e))
+    }
+
+    /// The clip as BVH text.
+    fn to_bvh(&self) -> PyResult<String> {
+        let mut v = Vec::new();
+        bvh::write_bvh_to(&mut v, &self.inner).map_err(|e| PyOSError::new_err(e.to_string()))?;
+        String::from_utf8(v).map_err(value_error)
+    }
+}
+
+/// read_bvh(path, *, positions="replace", strict=False, lenient=False) -> Clip
+///
+/// positions: "replace" (position channels replace the OFFSET: Blender, bvhio) or "add"
+/// (OFFSET + channels: three.js). strict: more frame lines than declared is an error.
+/// lenient: a truncated file gives its frames, duplicate names are renamed. Problems
+/// raise osteon.ParseError (a ValueError) with file, line and column.
+#[pyfunction]
+#[pyo3(signature = (path, *, positions="replace", strict=false, lenient=false))]
+fn read_bvh(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    positions: &str,
+    strict: bool,
+    lenient: bool,
+) -> PyResult<Clip> {
+    let opts = read_options(positions, strict, lenient)?;
+    let b = py
+        .detach(|| bvh::read_bvh_with(&path, &opts))
+        .map_err(|e| io_error(py, e))?;
+    Ok(Clip::from_bvh(b))
+}
+
+/// parse_bvh(text, *, positions="replace", strict=False, lenient=False) -> Clip
+///
+/// Like read_bvh, from a str or bytes holding BVH text.
+#[pyfunction]
+#[pyo3(signature = (text, *, positions="replace", strict=false, lenient=false))]
+fn parse_bvh(
+    py: Python<'_>,
+    text: &Bound<'_, PyAny>,
+    positions: &str,
+    strict: bool,
+    lenient: bool,
+) -> PyResult<Clip> {
+    let opts = read_options(positions, strict, lenient)?;
+    let bytes: Vec<u8> = if let Ok(b) = text.cast::<PyBytes>() {
+        b.as_bytes().to_vec()
+    } else if let Ok(s) = text.extract::<String>() {
+        s.into_bytes()
+    } else {
+        return Err(PyTypeError::new_err("text must be str or bytes"));
+    };
+    let b = py
+        .detach(|| bvh::parse_bvh(&bytes, &opts))
+        .map_err(|e| parse_error(py, &e))?;
+    Ok(Clip::from_bvh(b))
+}
+
+/// example(name) -> Clip: a built-in clip made by code, "robot" (the lecture's 4-joint
+/// arm) or "walker" (a 21-joint humanoid walking).
+#[pyfunction]
+fn example(name: &str) -> PyResult<Clip> {
+    let clip = match name {
+        "robot" => osteon::builtin::robot(),
+        "walker" => osteon::builtin::walker(),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "example must be 'robot' or 'walker', got {other:?}"
+            )))
+        }
+    };
+    Ok(Clip::wrap(clip, Vec::new()))
+}
+
+/// pose_distance(a, b) -> float: the sum over joints of the squared distance between
+/// their model-space positions; the poses must belong to skeletons with the same joints.
+#[pyfunction]
+fn pose_distance(a: &Pose, b: &Pose) -> PyResult<f64> {
+    let (ma, mb) = (a.model()?, b.model()?);
+    osteon::pose_distance(&a.skeleton, &ma, &b.skeleton, &mb).map_err(value_error)
+}
+
+/// The `osteon` command line on `argv` (program name first); returns the exit code.
+#[pyfunction]
+fn cli_main(py: Python<'_>, argv: Vec<String>) -> u8 {
+    py.detach(|| osteon_cli::run(argv))
+}
+
+#[pymodule]
+fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("ParseError", m.py().get_type::<ParseError>())?;
+    m.add_class::<Skeleton>()?;
+    m.add_class::<Pose>()?;
+    m.add_class::<Clip>()?;
+    m.add_function(wrap_pyfunction!(read_bvh, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_bvh, m)?)?;
+    m.add_function(wrap_pyfunction!(example, m)?)?;
+    m.add_function(wrap_pyfunction!(pose_distance, m)?)?;
+    m.add_function(wrap_pyfunction!(cli_main, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,121 @@
+"""Type stubs for the compiled module (crates/osteon-py)."""
+
+from os import PathLike
+from typing import Any, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class ParseError(ValueError):
+    """A file could not be read; where and why."""
+
+    file: Optional[str]
+    line: int
+    column: int
+    message: str
+
+class Skeleton:
+    """Joints in depth-first order, each parent before its children."""
+
+    def __init__(
+        self,
+        names: Sequence[str],
+        parents: Sequence[int],
+        offsets: npt.ArrayLike,
+        channels: Optional[Sequence[str]] = None,
+        end_sites: Optional[Sequence[bool]] = None,
+    ) -> None: ...
+    def __len__(self) -> int: ...
+    @property
+    def names(self) -> List[str]: ...
+    @property
+    def parents(self) -> npt.NDArray[np.int32]:
+        """(J,) parent indices, -1 for roots."""
+    @property
+    def offsets(self) -> npt.NDArray[np.float32]:
+        """(J, 3) rest translations relative to the parent."""
+    @property
+    def end_sites(self) -> List[bool]: ...
+    @property
+    def channels(self) -> List[List[str]]: ...
+    @property
+    def bones(self) -> List[Tuple[int, int]]: ...
+    def find(self, name: str) -> Optional[int]: ...
+    def children(self, joint: int) -> List[int]: ...
+    def depth(self, joint: int) -> int: ...
+    def chain(self, a: int, b: int) -> Optional[List[int]]: ...
+    def dof(self, joint: int) -> Tuple[int, int]:
+        """(rotation, translation) degrees of freedom."""
+
+class Pose:
+    """One pose: local rotations and translations of every joint."""
+
+    @property
+    def skeleton(self) -> Skeleton: ...
+    @property
+    def rotations(self) -> npt.NDArray[np.float32]:
+        """(J, 4) quaternions (x, y, z, w); a copy."""
+    @property
+    def translations(self) -> npt.NDArray[np.float32]:
+        """(J, 3); a copy."""
+    def world_matrices(self) -> npt.NDArray[np.float32]:
+        """(J, 4, 4) model-space matrices, m[j] @ [x, y, z, 1]."""
+    def world_positions(self, dtype: Any = None) -> npt.NDArray[Any]:
+        """(J, 3) model-space joint positions."""
+
+class Clip:
+    """Frames of a skeleton's motion; immutable."""
+
+    @staticmethod
+    def from_arrays(
+        skeleton: Skeleton, frame_time: float, rotations: npt.ArrayLike, translations: npt.ArrayLike
+    ) -> "Clip": ...
+    def __len__(self) -> int: ...
+    @property
+    def skeleton(self) -> Skeleton: ...
+    @property
+    def frame_time(self) -> float: ...
+    @property
+    def fps(self) -> float: ...
+    @property
+    def num_frames(self) -> int: ...
+    @property
+    def num_joints(self) -> int: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def warnings(self) -> List[str]: ...
+    @property
+    def rotations(self) -> npt.NDArray[np.float32]:
+        """(F, J, 4) local quaternions (x, y, z, w); a copy."""
+    @property
+    def translations(self) -> npt.NDArray[np.float32]:
+        """(F, J, 3) local translations; a copy."""
+    @property
+    def channel_values(self) -> npt.NDArray[np.float32]:
+        """(F, C) BVH channel values, degrees and file units."""
+    def world_positions(self, dtype: Any = None) -> npt.NDArray[Any]:
+        """(F, J, 3) model-space joint positions for all frames, in one call."""
+    def world_matrices(self) -> npt.NDArray[np.float32]:
+        """(F, J, 4, 4) model-space matrices for all frames."""
+    def world_positions_at(self, times: Sequence[float], loop: bool = False, dtype: Any = None) -> npt.NDArray[Any]:
+        """(T, J, 3) positions at arbitrary times, by slerp between frames."""
+    def frame(self, i: int) -> Pose: ...
+    def sample(self, t: float, loop: bool = False) -> Pose: ...
+    def resample(self, fps: float) -> "Clip": ...
+    def trim(self, start: float, end: float) -> "Clip": ...
+    def scaled(self, s: float) -> "Clip": ...
+    def write_bvh(self, path: Union[str, PathLike]) -> None: ...
+    def to_bvh(self) -> str: ...
+
+def read_bvh(
+    path: Union[str, PathLike], *, positions: str = "replace", strict: bool = False, lenient: bool = False
+) -> Clip: ...
+def parse_bvh(
+    text: Union[str, bytes], *, positions: str = "replace", strict: bool = False, lenient: bool = False
+) -> Clip: ...
+def example(name: str) -> Clip: ...
+def pose_distance(a: Pose, b: Pose) -> float: ...
+def cli_main(argv: List[str]) -> int: ...
