@@ -35,6 +35,7 @@ pub mod channels;
 pub mod clip;
 pub mod io;
 pub mod math;
+pub mod mesh;
 pub mod pose;
 pub mod skeleton;
 
@@ -42,5 +43,6 @@ pub use channels::{Channel, ChannelLayout};
 pub use clip::{Clip, ClipError, PositionMode, Wrap};
 pub use glam;
 pub use math::{Axis, Transform};
+pub use mesh::{Mesh, MeshError};
 pub use pose::{forward_kinematics, pose_distance, Pose, PoseError, PoseRef};
 pub use skeleton::{JointDef, Skeleton, SkeletonError};

@@ -1,8 +1,9 @@
-//! Reading and writing files: BVH motion capture (more formats follow).
+//! Reading and writing files: BVH motion capture, OBJ meshes, glTF 2.0.
 
 pub mod atomic;
 pub mod bvh;
 mod error;
 pub mod number;
+pub mod obj;
 
 pub use error::{Error, ParseError};

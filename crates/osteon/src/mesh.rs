@@ -1,0 +1,186 @@
+//! A triangle mesh: positions, optional normals, texture coordinates and vertex
+//! colours, and triangle indices (three `u32` per triangle).
+
+use glam::{Vec2, Vec3, Vec4};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    #[error("the index list has {0} entries, not a multiple of 3")]
+    IndexCount(usize),
+    #[error("triangle {triangle} refers to vertex {index}, but the mesh has {vertices} vertices")]
+    IndexRange {
+        triangle: usize,
+        index: u32,
+        vertices: usize,
+    },
+    #[error("{what} has {found} entries, the mesh has {vertices} vertices")]
+    AttributeLength {
+        what: &'static str,
+        found: usize,
+        vertices: usize,
+    },
+    #[error("vertex {0} has a position that is not finite")]
+    NotFinite(usize),
+    #[error("a mesh has at most {max} vertices, this one has {count}")]
+    TooManyVertices { count: usize, max: usize },
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    /// Unit normals, one per vertex, or empty.
+    pub normals: Vec<Vec3>,
+    /// Texture coordinates, one per vertex, or empty.
+    pub uvs: Vec<Vec2>,
+    /// Vertex colours (RGBA, 0 to 1), one per vertex, or empty.
+    pub colors: Vec<Vec4>,
+    /// Three vertex indices per triangle, counter-clockwise seen from the front.
+    pub indices: Vec<u32>,
+}
+
+impl Mesh {
+    /// A mesh from positions and triangles, checked; normals left empty.
+    pub fn new(positions: Vec<Vec3>, indices: Vec<u32>) -> Result<Mesh, MeshError> {
+        let m = Mesh {
+            positions,
+            indices,
+            ..Mesh::default()
+        };
+        m.validate()?;
+        Ok(m)
+    }
+
+    pub fn num_vertices(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn num_triangles(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    pub fn triangles(&self) -> impl Iterator<Item = [u32; 3]> + '_ {
+        self.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]])
+    }
+
+    /// Checks the index list, the attribute lengths and the positions.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let v = self.positions.len();
+        if v > u32::MAX as usize {
+            return Err(MeshError::TooManyVertices {
+                count: v,
+                max: u32::MAX as usize,
+            });
+        }
+        if self.indices.len() % 3 != 0 {
+            return Err(MeshError::IndexCount(self.indices.len()));
+        }
+        if let Some(k) = self.indices.iter().position(|&i| i as usize >= v) {
+            return Err(MeshError::IndexRange {
+                triangle: k / 3,
+                index: self.indices[k],
+                vertices: v,
+            });
+        }
+        let check = |what, n: usize| {
+            if n == 0 || n == v {
+                Ok(())
+            } else {
+                Err(MeshError::AttributeLength {
+                    what,
+                    found: n,
+                    vertices: v,
+                })
+            }
+        };
+        check("normals", self.normals.len())?;
+        check("uvs", self.uvs.len())?;
+        check("colors", self.colors.len())?;
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return Err(MeshError::NotFinite(i));
+        }
+        Ok(())
+    }
+
+    /// Area-weighted vertex normals: each triangle adds its unnormalised normal
+    /// `(b - a) × (c - a)`, whose length is twice its area, to its three vertices; the
+    /// sums are normalised. A vertex of degenerate triangles only gets +Y.
+    pub fn compute_normals(&mut self) {
+        let mut n = vec![Vec3::ZERO; self.positions.len()];
+        for [a, b, c] in self.triangles() {
+            let (pa, pb, pc) = (
+                self.positions[a as usize],
+                self.positions[b as usize],
+                self.positions[c as usize],
+            );
+            let face = (pb - pa).cross(pc - pa);
+            n[a as usize] += face;
+            n[b as usize] += face;
+            n[c as usize] += face;
+        }
+        for v in &mut n {
+            *v = v.try_normalize().unwrap_or(Vec3::Y);
+        }
+        self.normals = n;
+    }
+
+    /// Smallest box holding every vertex, `(min, max)`; `None` for an empty mesh.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let first = *self.positions.first()?;
+        Some(
+            self.positions
+                .iter()
+                .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p))),
+        )
+    }
+
+    /// Length of the bounding box's diagonal (0 for an empty mesh): the scale that
+    /// tolerances are relative to.
+    pub fn diagonal(&self) -> f32 {
+        self.bounds().map_or(0.0, |(lo, hi)| (hi - lo).length())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normals_are_area_weighted() {
+        // A unit square in z = 0 split into a large and a small triangle, plus a
+        // large triangle tilted up: the shared vertex leans towards the larger one.
+        let mut m = Mesh::new(
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+            vec![0, 1, 2, 0, 2, 3],
+        )
+        .unwrap();
+        m.compute_normals();
+        for n in &m.normals {
+            assert!(n.abs_diff_eq(Vec3::Z, 1e-6));
+        }
+        let mut m = Mesh::new(
+            vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(0.0, 0.0, -3.0)],
+            vec![0, 1, 2, 0, 3, 1],
+        )
+        .unwrap();
+        m.compute_normals();
+        // Triangle 0: normal +Z, area 0.5; triangle 1 (0, 3, 1): normal -Y, area 1.5.
+        let want = (Vec3::Z * 1.0 - Vec3::Y * 3.0).normalize();
+        assert!(m.normals[0].abs_diff_eq(want, 1e-6), "{}", m.normals[0]);
+    }
+
+    #[test]
+    fn invalid_meshes_are_errors() {
+        assert_eq!(
+            Mesh::new(vec![Vec3::ZERO], vec![0, 0]),
+            Err(MeshError::IndexCount(2))
+        );
+        assert!(matches!(
+            Mesh::new(vec![Vec3::ZERO], vec![0, 0, 1]),
+            Err(MeshError::IndexRange { index: 1, .. })
+        ));
+        assert_eq!(
+            Mesh::new(vec![Vec3::NAN], vec![]),
+            Err(MeshError::NotFinite(0))
+        );
+    }
+}
