@@ -119,6 +119,8 @@ pub struct Clip {
     frames: usize,
     rotations: Vec<Quat>,
     translations: Vec<Vec3>,
+    /// Per-frame local scales (glTF), frame-major; empty when every scale is 1.
+    scales: Vec<Vec3>,
     positions: PositionMode,
     /// Channel values as read, in degrees and file units, frame-major; `None` once the
     /// clip has been edited.
@@ -165,9 +167,31 @@ impl Clip {
             frames,
             rotations,
             translations,
+            scales: Vec::new(),
             positions: PositionMode::Replace,
             source: None,
         })
+    }
+
+    /// The same clip with per-frame local scales (`frames * joints`, frame-major).
+    pub fn with_scales(mut self, scales: Vec<Vec3>) -> Result<Clip, ClipError> {
+        let n = self.frames * self.skeleton.len();
+        if scales.len() != n {
+            return Err(ClipError::Length {
+                what: "scales",
+                expected: n,
+                found: scales.len(),
+                frames: self.frames,
+                per_frame: self.skeleton.len(),
+            });
+        }
+        self.scales = scales;
+        Ok(self)
+    }
+
+    /// Per-frame local scales, frame-major; empty when the clip has none (all 1).
+    pub fn scales(&self) -> &[Vec3] {
+        &self.scales
     }
 
     /// A clip from BVH channel values: `values[f * C + c]` for frame `f` and channel `c`
@@ -232,6 +256,7 @@ impl Clip {
             frames,
             rotations,
             translations,
+            scales: Vec::new(),
             positions,
             source: Some(values),
         })
@@ -301,7 +326,11 @@ impl Clip {
         PoseRef {
             rotations: &self.rotations[i * j..(i + 1) * j],
             translations: &self.translations[i * j..(i + 1) * j],
-            scales: &[],
+            scales: if self.scales.is_empty() {
+                &[]
+            } else {
+                &self.scales[i * j..(i + 1) * j]
+            },
         }
     }
 
@@ -355,7 +384,16 @@ impl Clip {
             out.rotations[k] = w.apply(r0[k], r1[k]);
             out.translations[k] = t0[k].lerp(t1[k], alpha);
         }
-        out.scales.clear();
+        if self.scales.is_empty() {
+            out.scales.clear();
+        } else {
+            // Only clips with scales (glTF) reach this; resizing allocates once.
+            out.scales.resize(j, Vec3::ONE);
+            let (s0, s1) = (&self.scales[i0 * j..][..j], &self.scales[i1 * j..][..j]);
+            for k in 0..j {
+                out.scales[k] = s0[k].lerp(s1[k], alpha);
+            }
+        }
         Ok(())
     }
 
@@ -506,6 +544,11 @@ impl Clip {
             frames: b + 1 - a,
             rotations: self.rotations[a * j..(b + 1) * j].to_vec(),
             translations: self.translations[a * j..(b + 1) * j].to_vec(),
+            scales: if self.scales.is_empty() {
+                Vec::new()
+            } else {
+                self.scales[a * j..(b + 1) * j].to_vec()
+            },
             positions: self.positions,
             source: self
                 .source
@@ -525,13 +568,16 @@ impl Clip {
         let j = self.skeleton.len();
         let mut rotations = Vec::with_capacity(count * j);
         let mut translations = Vec::with_capacity(count * j);
+        let mut scales = Vec::new();
         let mut pose = Pose::identity(j);
         for k in 0..count {
             self.sample(start + k as f64 * step, Wrap::Clamp, &mut pose)?;
             rotations.extend_from_slice(&pose.rotations);
             translations.extend_from_slice(&pose.translations);
+            scales.extend_from_slice(&pose.scales);
         }
         let mut clip = Clip::new(self.skeleton.clone(), step, rotations, translations)?;
+        clip.scales = scales;
         clip.positions = self.positions;
         Ok(clip)
     }
@@ -564,12 +610,14 @@ impl Clip {
             frames: self.frames,
             rotations: self.rotations.clone(),
             translations: self.translations.iter().map(|&t| t * s).collect(),
+            scales: self.scales.clone(),
             positions: self.positions,
             source,
         }
     }
 
-    /// The channel values of every frame, as a BVH MOTION section lists them: those
+    /// The channel values of every frame, as a BVH MOTION section lists them (BVH has
+    /// no scale channels: scales are not part of them): those
     /// read from the file while the clip is unedited, otherwise computed from the
     /// rotations (Euler angles in each joint's order, in degrees, continuous from frame
     /// to frame) and translations.

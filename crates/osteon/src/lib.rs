@@ -38,6 +38,7 @@ pub mod math;
 pub mod mesh;
 pub mod pose;
 pub mod skeleton;
+pub mod skin;
 
 pub use channels::{Channel, ChannelLayout};
 pub use clip::{Clip, ClipError, PositionMode, Wrap};

@@ -55,6 +55,13 @@ pub enum Error {
     },
     #[error("{}: {message}", path.display())]
     Invalid { path: PathBuf, message: String },
+    /// A problem in a JSON document (glTF), at a path such as `accessors[3].count`.
+    #[error("{}: {at}: {message}", path.display())]
+    Json {
+        path: PathBuf,
+        at: String,
+        message: String,
+    },
 }
 
 impl Error {

@@ -3,6 +3,7 @@
 pub mod atomic;
 pub mod bvh;
 mod error;
+pub mod gltf;
 pub mod number;
 pub mod obj;
 

@@ -1,0 +1,242 @@
+//! Linear blend skinning: `v' = Σ_i w_i M_i v`.
+//!
+//! Normals go through the cofactor matrix of the blended 3x3 part `A` (the inverse
+//! transpose up to the positive factor det A, so no inverse is needed and the normal is
+//! right under any invertible blend): with `A = [a b c]` by columns,
+//! `cof(A) n = (b × c) n_x + (c × a) n_y + (a × b) n_z`, then renormalised. For a
+//! palette of rigid transforms [`NormalMode::Rigid`] applies `A` itself, which is
+//! cheaper and differs only where blended rotations disagree.
+
+use super::{check_inputs, SkinError, SkinWeights};
+use glam::{Mat4, Vec3, Vec4};
+
+/// How normals are transformed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum NormalMode {
+    /// By the cofactor (inverse transpose) of the blended matrix: correct for scaled
+    /// and sheared palettes.
+    #[default]
+    Cofactor,
+    /// By the blended matrix itself: for rigid palettes.
+    Rigid,
+}
+
+/// Skins `positions` (and `normals`, when both normal slices are non-empty) by the
+/// palette into the output slices.
+pub fn lbs(
+    palette: &[Mat4],
+    weights: &SkinWeights,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) -> Result<(), SkinError> {
+    check_inputs(
+        palette.len(),
+        weights,
+        positions.len(),
+        normals.len(),
+        out_positions.len(),
+        out_normals.len(),
+    )?;
+    run_any(
+        palette,
+        weights.k(),
+        weights.joints(),
+        weights.weights(),
+        positions,
+        normals,
+        out_positions,
+        out_normals,
+        mode,
+    );
+    Ok(())
+}
+
+/// The blended affine matrix of one vertex, by columns.
+#[inline(always)]
+pub(crate) fn blend<const K: usize>(palette: &[Mat4], joints: &[u16], w: &[f32]) -> [Vec4; 4] {
+    let mut c = [Vec4::ZERO; 4];
+    for i in 0..K.min(joints.len()) {
+        let m = &palette[joints[i] as usize];
+        let wi = w[i];
+        c[0] += m.x_axis * wi;
+        c[1] += m.y_axis * wi;
+        c[2] += m.z_axis * wi;
+        c[3] += m.w_axis * wi;
+    }
+    c
+}
+
+#[inline(always)]
+pub(crate) fn cofactor_normal(c: &[Vec4; 4], n: Vec3) -> Vec3 {
+    let (a, b, d) = (c[0].truncate(), c[1].truncate(), c[2].truncate());
+    (b.cross(d) * n.x + d.cross(a) * n.y + a.cross(b) * n.z).normalize_or_zero()
+}
+
+/// Dispatches on the influence count, so that the inner loop has a constant length.
+#[allow(clippy::too_many_arguments)]
+fn run_any(
+    palette: &[Mat4],
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) {
+    match k {
+        1 => run::<1>(
+            palette,
+            k,
+            joints,
+            w,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+            mode,
+        ),
+        2 => run::<2>(
+            palette,
+            k,
+            joints,
+            w,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+            mode,
+        ),
+        3 => run::<3>(
+            palette,
+            k,
+            joints,
+            w,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+            mode,
+        ),
+        4 => run::<4>(
+            palette,
+            k,
+            joints,
+            w,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+            mode,
+        ),
+        _ => run::<8>(
+            palette,
+            k,
+            joints,
+            w,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+            mode,
+        ),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<const K: usize>(
+    palette: &[Mat4],
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) {
+    // With K = 8 the stored count may be 5 to 8: the slices carry the real k.
+    let with_normals = !normals.is_empty();
+    for v in 0..positions.len() {
+        let c = blend::<K>(palette, &joints[v * k..(v + 1) * k], &w[v * k..(v + 1) * k]);
+        let p = positions[v];
+        out_positions[v] = (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3]).truncate();
+        if with_normals {
+            let n = normals[v];
+            out_normals[v] = match mode {
+                NormalMode::Cofactor => cofactor_normal(&c, n),
+                NormalMode::Rigid => (c[0] * n.x + c[1] * n.y + c[2] * n.z)
+                    .truncate()
+                    .normalize_or_zero(),
+            };
+        }
+    }
+}
+
+/// [`lbs`] with the vertices split over threads (rayon) in chunks of 16k vertices.
+#[cfg(feature = "parallel")]
+pub fn lbs_parallel(
+    palette: &[Mat4],
+    weights: &SkinWeights,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) -> Result<(), SkinError> {
+    use rayon::prelude::*;
+    check_inputs(
+        palette.len(),
+        weights,
+        positions.len(),
+        normals.len(),
+        out_positions.len(),
+        out_normals.len(),
+    )?;
+    const CHUNK: usize = 16 * 1024;
+    let (k, joints, w) = (weights.k(), weights.joints(), weights.weights());
+    let part = |c: usize, n: usize| (c * CHUNK, c * CHUNK + n);
+    if normals.is_empty() {
+        out_positions
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, op)| {
+                let (a, b) = part(c, op.len());
+                run_any(
+                    palette,
+                    k,
+                    &joints[a * k..b * k],
+                    &w[a * k..b * k],
+                    &positions[a..b],
+                    &[],
+                    op,
+                    &mut [],
+                    mode,
+                );
+            });
+    } else {
+        out_positions
+            .par_chunks_mut(CHUNK)
+            .zip(out_normals.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (op, on))| {
+                let (a, b) = part(c, op.len());
+                run_any(
+                    palette,
+                    k,
+                    &joints[a * k..b * k],
+                    &w[a * k..b * k],
+                    &positions[a..b],
+                    &normals[a..b],
+                    op,
+                    on,
+                    mode,
+                );
+            });
+    }
+    Ok(())
+}
