@@ -123,6 +123,27 @@ impl Mesh {
         self.normals = n;
     }
 
+    /// Enclosed volume of a closed mesh (triangles facing out), by the divergence
+    /// theorem: `Σ a · (b × c) / 6` over triangles, in f64.
+    pub fn volume(&self) -> f64 {
+        self.volume_of(&self.positions)
+    }
+
+    /// The volume enclosed by this mesh's triangles over other vertex positions (a
+    /// deformed copy).
+    pub fn volume_of(&self, positions: &[Vec3]) -> f64 {
+        self.triangles()
+            .map(|[a, b, c]| {
+                let (a, b, c) = (
+                    positions[a as usize].as_dvec3(),
+                    positions[b as usize].as_dvec3(),
+                    positions[c as usize].as_dvec3(),
+                );
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+
     /// Smallest box holding every vertex, `(min, max)`; `None` for an empty mesh.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         let first = *self.positions.first()?;

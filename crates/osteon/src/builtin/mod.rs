@@ -1,8 +1,10 @@
 //! Clips made by code: demos, examples and test subjects that need no file.
 
+mod cylinder;
 mod robot;
 mod walker;
 
+pub use cylinder::{cylinder, SkinnedCylinder};
 pub use robot::robot;
 pub use walker::walker;
 

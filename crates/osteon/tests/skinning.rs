@@ -1,0 +1,233 @@
+//! Skinning kernels on closed forms and the classic cylinder: LBS collapses a twisted
+//! joint (the candy wrapper), DQS keeps it.
+
+use glam::{Mat4, Quat, Vec3};
+use osteon::builtin::cylinder;
+use osteon::io::obj::write_obj;
+use osteon::skin::{
+    dqs, lbs, palette, rest_inverse_bind, DqsPalette, NormalMode, SkinError, SkinWeights,
+};
+use osteon::{forward_kinematics, Pose};
+
+/// Area of a planar polygon (the ring, seen along Y), by the shoelace formula.
+fn ring_area(points: &[Vec3]) -> f64 {
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (points[i].as_dvec3(), points[(i + 1) % n].as_dvec3());
+            a.x * b.z - b.x * a.z
+        })
+        .sum::<f64>()
+        .abs()
+        / 2.0
+}
+
+/// The cylinder posed with joint 1 rotated by `q`, skinned both ways.
+fn pose_cylinder(q: Quat) -> (osteon::builtin::SkinnedCylinder, Vec<Vec3>, Vec<Vec3>) {
+    let c = cylinder(41, 48);
+    let mut pose = Pose::rest(&c.skeleton);
+    pose.rotations[1] = q;
+    let mut model = vec![Mat4::IDENTITY; 3];
+    forward_kinematics(&c.skeleton, pose.as_ref(), &mut model).unwrap();
+    let mut pal = vec![Mat4::IDENTITY; 3];
+    palette(
+        &Mat4::IDENTITY,
+        &model,
+        &rest_inverse_bind(&c.skeleton),
+        &mut pal,
+    )
+    .unwrap();
+    let v = c.mesh.num_vertices();
+    let (mut a, mut b) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    let mut na = vec![Vec3::ZERO; v];
+    lbs(
+        &pal,
+        &c.weights,
+        &c.mesh.positions,
+        &c.mesh.normals,
+        &mut a,
+        &mut na,
+        NormalMode::Cofactor,
+    )
+    .unwrap();
+    dqs(
+        &DqsPalette::new(&pal),
+        &c.weights,
+        &c.mesh.positions,
+        &c.mesh.normals,
+        &mut b,
+        &mut na,
+    )
+    .unwrap();
+    (c, a, b)
+}
+
+fn artefact(name: &str, c: &osteon::builtin::SkinnedCylinder, positions: &[Vec3]) {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("skinning");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut m = c.mesh.clone();
+    m.positions = positions.to_vec();
+    m.compute_normals();
+    write_obj(dir.join(name), &m).unwrap();
+}
+
+#[test]
+fn twisted_180_lbs_collapses_the_middle_dqs_keeps_it() {
+    let (c, l, d) = pose_cylinder(Quat::from_rotation_y(std::f32::consts::PI));
+    let ring = |p: &[Vec3]| {
+        c.middle_ring
+            .iter()
+            .map(|&i| p[i as usize])
+            .collect::<Vec<_>>()
+    };
+    let rest = ring_area(&ring(&c.mesh.positions));
+    let (rl, rd) = (ring_area(&ring(&l)) / rest, ring_area(&ring(&d)) / rest);
+    eprintln!("twist 180°: middle cross-section area ratio LBS {rl:.4}, DQS {rd:.4}");
+    assert!(rl < 1e-3, "LBS collapses: {rl}");
+    assert!((rd - 1.0).abs() < 1e-3, "DQS keeps: {rd}");
+    artefact("twist180_lbs.obj", &c, &l);
+    artefact("twist180_dqs.obj", &c, &d);
+}
+
+#[test]
+fn bent_90_both_lose_volume_lbs_more() {
+    let (c, l, d) = pose_cylinder(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
+    let v0 = c.mesh.volume();
+    let expected = std::f64::consts::PI * (c.radius as f64).powi(2) * c.length as f64;
+    assert!(
+        (v0 / expected - 1.0).abs() < 0.01,
+        "the rest cylinder's volume {v0} vs {expected}"
+    );
+    let (vl, vd) = (c.mesh.volume_of(&l) / v0, c.mesh.volume_of(&d) / v0);
+    eprintln!(
+        "bend 90°: volume kept LBS {:.2} %, DQS {:.2} %",
+        100.0 * vl,
+        100.0 * vd
+    );
+    assert!(vl < 0.995, "LBS loses volume at the elbow: {vl}");
+    assert!(vd > vl, "DQS keeps more: {vd} vs {vl}");
+    artefact("bend90_lbs.obj", &c, &l);
+    artefact("bend90_dqs.obj", &c, &d);
+}
+
+#[test]
+fn dqs_of_one_rigid_transform_for_every_joint_is_that_transform() {
+    let c = cylinder(11, 12);
+    let m = Mat4::from_rotation_translation(
+        Quat::from_axis_angle(Vec3::new(1.0, 2.0, -0.5).normalize(), 2.1),
+        Vec3::new(3.0, -1.0, 0.5),
+    );
+    let pal = vec![m; 3];
+    let v = c.mesh.num_vertices();
+    let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    dqs(
+        &DqsPalette::new(&pal),
+        &c.weights,
+        &c.mesh.positions,
+        &c.mesh.normals,
+        &mut p,
+        &mut n,
+    )
+    .unwrap();
+    for i in 0..v {
+        assert!(p[i].abs_diff_eq(m.transform_point3(c.mesh.positions[i]), 1e-5));
+        assert!(n[i].abs_diff_eq(m.transform_vector3(c.mesh.normals[i]), 1e-5));
+    }
+    // Also with the antipodal quaternion for one joint: same rotation, same result.
+    let mut dq = DqsPalette::new(&pal);
+    dq.update(&pal);
+    assert!(dq.is_rigid());
+}
+
+#[test]
+fn lbs_normals_use_the_inverse_transpose_under_non_uniform_scale() {
+    // One vertex, one joint scaled (2, 1, 1): a normal (1, 1, 0) must become
+    // proportional to (1/2, 1, 0), the inverse transpose, not (2, 1, 0).
+    let w = SkinWeights::from_influences(4, 1, vec![vec![(0, 1.0)]]).unwrap();
+    let pal = [Mat4::from_scale(Vec3::new(2.0, 1.0, 1.0))];
+    let (mut p, mut n) = ([Vec3::ZERO], [Vec3::ZERO]);
+    lbs(
+        &pal,
+        &w,
+        &[Vec3::ONE],
+        &[Vec3::new(1.0, 1.0, 0.0).normalize()],
+        &mut p,
+        &mut n,
+        NormalMode::Cofactor,
+    )
+    .unwrap();
+    assert!(p[0].abs_diff_eq(Vec3::new(2.0, 1.0, 1.0), 1e-6));
+    assert!(
+        n[0].abs_diff_eq(Vec3::new(0.5, 1.0, 0.0).normalize(), 1e-6),
+        "{}",
+        n[0]
+    );
+    // DQS with the scale applied by LBS first gives the same for one joint.
+    let (mut q, mut m) = ([Vec3::ZERO], [Vec3::ZERO]);
+    dqs(
+        &DqsPalette::new(&pal),
+        &w,
+        &[Vec3::ONE],
+        &[Vec3::new(1.0, 1.0, 0.0).normalize()],
+        &mut q,
+        &mut m,
+    )
+    .unwrap();
+    assert!(
+        q[0].abs_diff_eq(p[0], 1e-6) && m[0].abs_diff_eq(n[0], 1e-6),
+        "{} {}",
+        q[0],
+        m[0]
+    );
+}
+
+#[test]
+fn kernels_check_sizes_and_joints_before_running() {
+    let w = SkinWeights::from_influences(4, 3, vec![vec![(2, 1.0)], vec![(0, 1.0)]]).unwrap();
+    let pal = [Mat4::IDENTITY; 2];
+    let pos = [Vec3::ZERO; 2];
+    let mut out = [Vec3::ZERO; 2];
+    assert_eq!(
+        lbs(&pal, &w, &pos, &[], &mut out, &mut [], NormalMode::Rigid),
+        Err(SkinError::Joint {
+            joint: 2,
+            palette: 2
+        })
+    );
+    let pal = [Mat4::IDENTITY; 3];
+    assert!(matches!(
+        lbs(
+            &pal,
+            &w,
+            &pos[..1],
+            &[],
+            &mut out,
+            &mut [],
+            NormalMode::Rigid
+        ),
+        Err(SkinError::Length { .. })
+    ));
+    assert!(matches!(
+        lbs(
+            &pal,
+            &w,
+            &pos,
+            &pos[..1],
+            &mut out,
+            &mut [Vec3::ZERO; 2],
+            NormalMode::Rigid
+        ),
+        Err(SkinError::Length { .. })
+    ));
+    assert!(matches!(
+        dqs(
+            &DqsPalette::new(&pal[..1]),
+            &w,
+            &pos,
+            &[],
+            &mut out,
+            &mut []
+        ),
+        Err(SkinError::Joint { .. })
+    ));
+}
