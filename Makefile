@@ -32,9 +32,14 @@ demo: build
 # tests, formatting, then the Python module built and tested in a virtual environment.
 test: test-rust test-python
 
-test-rust:
+test-rust: tools/node/node_modules
 	$(CARGO) test --release --locked
 	$(CARGO) fmt --all -- --check
+
+# The Khronos glTF validator and three.js, which the glTF tests run under Node.
+tools/node/node_modules: tools/node/package-lock.json
+	cd tools/node && npm ci --no-audit --no-fund
+	touch $@
 
 # The Python module: a virtual environment with pinned tools, `pip install .`, pytest.
 python: $(VENV)/.installed

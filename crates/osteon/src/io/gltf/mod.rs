@@ -12,8 +12,10 @@
 mod accessor;
 mod animation;
 mod read;
+mod write;
 
 pub use read::{parse_gltf, read_gltf, ReadError};
+pub use write::{write_gltf, GltfOutput};
 
 use crate::clip::Clip;
 use crate::mesh::Mesh;

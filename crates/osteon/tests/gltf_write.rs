@@ -1,0 +1,157 @@
+//! The glTF writer: real characters and BVH clips written, checked by the Khronos
+//! validator and three.js's GLTFLoader (Node, tools/node), and read back.
+
+mod common;
+
+use glam::{Mat4, Vec3};
+use osteon::io::gltf::{read_gltf, write_gltf, GltfOutput};
+use osteon::skin::{lbs, palette, NormalMode};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Runs tools/node/check_gltf.mjs; `None` (skip) when its packages are not installed,
+/// except under CI=true.
+fn check_with_other_tools(files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
+    let tools = common::repo_root().join("tools/node");
+    if !tools.join("node_modules/gltf-validator").is_dir() {
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("tools/node/node_modules is missing (npm ci in tools/node) and CI=true");
+        }
+        eprintln!("skipped: tools/node/node_modules not installed (cd tools/node && npm ci)");
+        return None;
+    }
+    let out = Command::new("node")
+        .arg(tools.join("check_gltf.mjs"))
+        .args(files)
+        .output()
+        .expect("node runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(
+        out.status.success(),
+        "other tools refused the files:\n{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(rows)
+}
+
+fn skinned(path: &Path, anim: usize, frame: usize) -> Vec<Vec3> {
+    let g = read_gltf(path).unwrap_or_else(|e| panic!("{e}"));
+    let (asset, skin) = g.character().unwrap();
+    let clip = &skin.animations[anim].clip;
+    let mut model = vec![Mat4::IDENTITY; skin.skeleton.len()];
+    osteon::forward_kinematics(&skin.skeleton, clip.frame(frame), &mut model).unwrap();
+    let mut pal = vec![Mat4::IDENTITY; model.len()];
+    palette(&skin.root_transform, &model, &skin.inverse_bind, &mut pal).unwrap();
+    let mut out = vec![Vec3::ZERO; asset.mesh.num_vertices()];
+    lbs(
+        &pal,
+        asset.weights.as_ref().unwrap(),
+        &asset.mesh.positions,
+        &[],
+        &mut out,
+        &mut [],
+        NormalMode::Rigid,
+    )
+    .unwrap();
+    out
+}
+
+#[test]
+fn real_characters_write_validate_and_read_back() {
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let out_dir = common::scratch("gltf-write");
+    let mut written = Vec::new();
+    for name in ["Fox.glb", "RiggedFigure.glb", "SimpleSkin.gltf"] {
+        let src = dir.join("mesh").join(name);
+        let g = read_gltf(&src).unwrap();
+        let (asset, skin) = g.character().unwrap();
+        let clips: Vec<(&str, &osteon::Clip)> = skin
+            .animations
+            .iter()
+            .map(|a| (a.name.as_str(), &a.clip))
+            .collect();
+        let out = GltfOutput {
+            skeleton: &skin.skeleton,
+            mesh: Some((&asset.mesh, asset.weights.as_ref().unwrap())),
+            inverse_bind: Some(&skin.inverse_bind),
+            clips: &clips,
+            root_transform: skin.root_transform,
+        };
+        for ext in ["glb", "gltf"] {
+            let dst = out_dir.join(format!("{}.{ext}", name.split('.').next().unwrap()));
+            write_gltf(&dst, &out).unwrap();
+            // Read back: the same character, moving the same way.
+            let back = read_gltf(&dst).unwrap();
+            let (a2, s2) = back.character().unwrap();
+            assert_eq!(a2.mesh.num_vertices(), asset.mesh.num_vertices());
+            assert_eq!(s2.skeleton.names(), skin.skeleton.names());
+            assert_eq!(s2.animations.len(), skin.animations.len());
+            let diag = asset.mesh.diagonal();
+            for (ai, a) in skin.animations.iter().enumerate() {
+                for f in [0, a.clip.num_frames() / 2, a.clip.num_frames() - 1] {
+                    let (p, q) = (skinned(&src, ai, f), skinned(&dst, ai, f));
+                    let worst = p
+                        .iter()
+                        .zip(&q)
+                        .map(|(a, b)| (*a - *b).length())
+                        .fold(0.0, f32::max);
+                    assert!(
+                        worst <= 1e-5 * diag,
+                        "{name} -> {ext}: animation {ai} frame {f} off by {worst}"
+                    );
+                }
+            }
+            written.push(dst);
+        }
+    }
+    if let Some(rows) = check_with_other_tools(&written) {
+        for r in &rows {
+            assert_eq!(r["errors"], 0, "{r}");
+            assert_eq!(r["three"]["skinnedMeshes"], 1, "{r}");
+        }
+    }
+}
+
+#[test]
+fn a_bvh_clip_becomes_a_skeleton_with_an_animation() {
+    let walker = osteon::builtin::walker();
+    let dir = common::scratch("gltf-bvh");
+    let dst = dir.join("walker.glb");
+    write_gltf(
+        &dst,
+        &GltfOutput::skeleton(walker.skeleton(), &[("walk", &walker)]),
+    )
+    .unwrap();
+    let g = read_gltf(&dst).unwrap();
+    let skin = &g.skins[0];
+    assert_eq!(skin.skeleton.names(), walker.skeleton().names());
+    let clip = &skin.animation("walk").unwrap().clip;
+    assert_eq!(clip.num_frames(), walker.num_frames());
+    assert!((clip.frame_time() - walker.frame_time()).abs() < 1e-6);
+    let (mut a, mut b) = (
+        vec![Mat4::IDENTITY; clip.num_joints()],
+        vec![Mat4::IDENTITY; clip.num_joints()],
+    );
+    for f in [0, 40, 132] {
+        osteon::forward_kinematics(walker.skeleton(), walker.frame(f), &mut a).unwrap();
+        osteon::forward_kinematics(&skin.skeleton, clip.frame(f), &mut b).unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                x.w_axis.abs_diff_eq(y.w_axis, 1e-3),
+                "frame {f}: {} vs {}",
+                x.w_axis,
+                y.w_axis
+            );
+        }
+    }
+    if let Some(rows) = check_with_other_tools(&[dst]) {
+        assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
+        assert_eq!(rows[0]["three"]["animations"], 1, "{}", rows[0]);
+    }
+}
