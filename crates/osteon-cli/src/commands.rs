@@ -1,9 +1,12 @@
 //! One function per subcommand: read, call the core, print.
 
-use crate::{Example, Format, Positions, ReadArgs};
+use crate::{Example, Format, Positions, ReadArgs, SkinMethod};
 use osteon::glam::{Mat4, Vec3};
-use osteon::io::bvh::{read_bvh_with, validate_bvh, write_bvh, Bvh, ReadOptions};
-use osteon::{forward_kinematics, Clip, Pose, PositionMode, Wrap};
+use osteon::io::bvh::{
+    read_bvh_with, validate_bvh, with_bvh_channels, write_bvh, Bvh, ReadOptions,
+};
+use osteon::io::gltf::{read_gltf, write_gltf, Gltf, GltfOutput};
+use osteon::{forward_kinematics, Axis, Clip, Mesh, Pose, PositionMode, Wrap};
 use std::io::Write;
 use std::path::Path;
 
@@ -26,9 +29,47 @@ fn options(r: &ReadArgs) -> ReadOptions {
     }
 }
 
-fn is_bvh(path: &Path) -> bool {
+fn has_ext(path: &Path, exts: &[&str]) -> bool {
     path.extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+        .is_some_and(|e| exts.iter().any(|x| e.eq_ignore_ascii_case(x)))
+}
+
+fn is_bvh(path: &Path) -> bool {
+    has_ext(path, &["bvh"])
+}
+
+fn is_gltf(path: &Path) -> bool {
+    has_ext(path, &["glb", "gltf"])
+}
+
+/// A glTF file with at least one skin.
+fn read_character_file(path: &Path) -> Result<Gltf> {
+    let g = read_gltf(path)?;
+    if g.skins.is_empty() {
+        return Err(format!("{}: no skin (skeleton) in this glTF file", path.display()).into());
+    }
+    Ok(g)
+}
+
+/// The clip `key` (name or index; default the first) of the first skin.
+fn gltf_clip(path: &Path, g: &Gltf, key: Option<&str>) -> Result<(String, Clip)> {
+    let skin = &g.skins[0];
+    let a = match key {
+        Some(k) => skin.animation(k),
+        None => skin.animations.first(),
+    };
+    match a {
+        Some(a) => Ok((a.name.clone(), a.clip.clone())),
+        None => {
+            let names: Vec<&str> = skin.animations.iter().map(|a| a.name.as_str()).collect();
+            Err(format!(
+                "{}: no animation {:?} (animations: {names:?})",
+                path.display(),
+                key.unwrap_or("")
+            )
+            .into())
+        }
+    }
 }
 
 fn read(path: &Path, r: &ReadArgs) -> Result<Bvh> {
@@ -38,22 +79,82 @@ fn read(path: &Path, r: &ReadArgs) -> Result<Bvh> {
     Ok(read_bvh_with(path, &options(r))?)
 }
 
-fn write_clip(path: &Path, clip: &Clip) -> Result<()> {
+/// Writes a clip as BVH, or as a glTF skeleton with one animation named `name`.
+fn write_clip(path: &Path, name: &str, clip: &Clip) -> Result<()> {
+    if is_gltf(path) {
+        return Ok(write_gltf(
+            path,
+            &GltfOutput::skeleton(clip.skeleton(), &[(name, clip)]),
+        )?);
+    }
     if !is_bvh(path) {
         return Err(format!(
-            "{}: unsupported output format (this version writes .bvh)",
+            "{}: unsupported output format (expected .bvh, .glb or .gltf)",
             path.display()
         )
         .into());
     }
-    Ok(write_bvh(path, clip)?)
+    Ok(write_bvh(
+        path,
+        &with_bvh_channels(clip, [Axis::Z, Axis::X, Axis::Y]),
+    )?)
 }
 
 fn fmt_vec(v: Vec3) -> String {
     format!("({:.3}, {:.3}, {:.3})", v.x, v.y, v.z)
 }
 
+fn gltf_info(path: &Path) -> Result<u8> {
+    let g = read_gltf(path)?;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{}", path.display())?;
+    for (i, s) in g.skins.iter().enumerate() {
+        writeln!(
+            out,
+            "skin {i} '{}': {} joints, roots {:?}",
+            s.name,
+            s.skeleton.len(),
+            s.skeleton
+                .roots()
+                .map(|r| s.skeleton.name(r))
+                .collect::<Vec<_>>()
+        )?;
+        for a in &s.animations {
+            writeln!(
+                out,
+                "  animation '{}': {} frames at {:.3} fps, {:.3} s",
+                a.name,
+                a.clip.num_frames(),
+                a.clip.fps(),
+                a.clip.duration()
+            )?;
+        }
+    }
+    for (i, m) in g.meshes.iter().enumerate() {
+        let (lo, hi) = m.mesh.bounds().unwrap_or_default();
+        writeln!(
+            out,
+            "mesh {i} '{}': {} vertices, {} triangles, skin {}, {} influences, {} morph targets, bounds {} to {}",
+            m.name,
+            m.mesh.num_vertices(),
+            m.mesh.num_triangles(),
+            m.skin.map_or("none".into(), |s| s.to_string()),
+            m.weights.as_ref().map_or(0, |w| w.k()),
+            m.morph_targets.len(),
+            fmt_vec(lo),
+            fmt_vec(hi)
+        )?;
+    }
+    for w in &g.warnings {
+        writeln!(out, "warning: {w}")?;
+    }
+    Ok(0)
+}
+
 pub fn info(path: &Path, r: &ReadArgs) -> Result<u8> {
+    if is_gltf(path) {
+        return gltf_info(path);
+    }
     let b = read(path, r)?;
     let clip = &b.clip;
     let sk = clip.skeleton();
@@ -186,36 +287,148 @@ pub fn fk(
     Ok(0)
 }
 
-pub fn convert(
-    input: &Path,
-    output: &Path,
-    fps: Option<f64>,
-    start: Option<f64>,
-    end: Option<f64>,
-    scale: Option<f32>,
-    r: &ReadArgs,
-) -> Result<u8> {
-    let mut clip = read(input, r)?.clip;
-    if start.is_some() || end.is_some() {
-        clip = clip.trim(start.unwrap_or(0.0), end.unwrap_or(clip.duration()))?;
+pub struct ConvertArgs<'a> {
+    pub input: &'a Path,
+    pub output: &'a Path,
+    pub mesh: Option<&'a Path>,
+    pub influences: usize,
+    pub clip: Option<&'a str>,
+    pub fps: Option<f64>,
+    pub start: Option<f64>,
+    pub end: Option<f64>,
+    pub scale: Option<f32>,
+}
+
+/// A mesh from OBJ, or the first mesh of a glTF file.
+fn read_mesh(path: &Path) -> Result<Mesh> {
+    if has_ext(path, &["obj"]) {
+        return Ok(osteon::io::obj::read_obj(path)?);
     }
-    if let Some(f) = fps {
+    if is_gltf(path) {
+        let g = read_gltf(path)?;
+        return match g.meshes.into_iter().next() {
+            Some(m) => Ok(m.mesh),
+            None => Err(format!("{}: no mesh in this glTF file", path.display()).into()),
+        };
+    }
+    Err(format!("{}: expected a mesh (.obj, .glb or .gltf)", path.display()).into())
+}
+
+pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
+    let (name, mut clip) = if is_gltf(a.input) {
+        let g = read_character_file(a.input)?;
+        gltf_clip(a.input, &g, a.clip)?
+    } else {
+        let name = a
+            .input
+            .file_stem()
+            .map_or("clip".into(), |s| s.to_string_lossy().into_owned());
+        (name, read(a.input, r)?.clip)
+    };
+    if a.start.is_some() || a.end.is_some() {
+        clip = clip.trim(a.start.unwrap_or(0.0), a.end.unwrap_or(clip.duration()))?;
+    }
+    if let Some(f) = a.fps {
         clip = clip.resample(f)?;
     }
-    if let Some(s) = scale {
+    if let Some(s) = a.scale {
         if !(s.is_finite() && s != 0.0) {
             return Err(format!("--scale must be a finite non-zero number, found {s}").into());
         }
         clip = clip.scaled(s);
     }
-    write_clip(output, &clip)?;
+    match a.mesh {
+        Some(m) if is_gltf(a.output) => {
+            let mesh = read_mesh(m)?;
+            let weights = osteon::rig::distance_weights(&mesh, clip.skeleton(), 4.0, a.influences)?;
+            let clips = [(name.as_str(), &clip)];
+            let out = GltfOutput {
+                mesh: Some((&mesh, &weights)),
+                ..GltfOutput::skeleton(clip.skeleton(), &clips)
+            };
+            write_gltf(a.output, &out)?;
+            eprintln!(
+                "skinned {} ({} vertices) by distance to the bones",
+                m.display(),
+                mesh.num_vertices()
+            );
+        }
+        Some(_) => return Err("--mesh needs a glTF output (.glb or .gltf)".into()),
+        None => write_clip(a.output, &name, &clip)?,
+    }
     eprintln!(
         "wrote {}: {} frames at {:.4} fps, {} joints",
-        output.display(),
+        a.output.display(),
         clip.num_frames(),
         clip.fps(),
         clip.num_joints()
     );
+    Ok(0)
+}
+
+pub fn skin(
+    path: &Path,
+    clip: Option<&str>,
+    time: f64,
+    frames: bool,
+    method: SkinMethod,
+    output: &Path,
+) -> Result<u8> {
+    let g = read_character_file(path)?;
+    let Some((asset, skin)) = g.character() else {
+        return Err(format!("{}: no skinned mesh in this glTF file", path.display()).into());
+    };
+    let rig = asset
+        .rig(skin)
+        .ok_or_else(|| format!("{}: the skinned mesh has no weights", path.display()))?;
+    let method = match method {
+        SkinMethod::Lbs => osteon::skin::Method::Lbs,
+        SkinMethod::Dqs => osteon::skin::Method::Dqs,
+    };
+    let anim = match clip {
+        Some(k) => Some(
+            skin.animation(k)
+                .ok_or_else(|| format!("{}: no animation {k:?}", path.display()))?,
+        ),
+        None => skin.animations.first(),
+    };
+    let Some(anim) = anim else {
+        // No animation: the bind pose.
+        let pose = Pose::rest(&skin.skeleton);
+        osteon::io::obj::write_obj(output, &rig.deform(pose.as_ref(), method)?)?;
+        eprintln!(
+            "wrote {} (bind pose: the file has no animation)",
+            output.display()
+        );
+        return Ok(0);
+    };
+    let c = &anim.clip;
+    if frames {
+        std::fs::create_dir_all(output).map_err(|e| format!("{}: {e}", output.display()))?;
+        for f in 0..c.num_frames() {
+            let mesh = rig.deform(c.frame(f), method)?;
+            osteon::io::obj::write_obj(output.join(format!("frame_{f:04}.obj")), &mesh)?;
+        }
+        eprintln!(
+            "wrote {} frames of '{}' to {}",
+            c.num_frames(),
+            anim.name,
+            output.display()
+        );
+        return Ok(0);
+    }
+    if !(0.0..=c.duration() + 1e-9).contains(&time) {
+        return Err(format!(
+            "time {time} s is outside '{}' (0 to {} s)",
+            anim.name,
+            c.duration()
+        )
+        .into());
+    }
+    let mut pose = Pose::identity(skin.skeleton.len());
+    c.sample(time, Wrap::Clamp, &mut pose)?;
+    osteon::io::obj::write_obj(output, &rig.deform(pose.as_ref(), method)?)?;
+    eprintln!("wrote {}: '{}' at {time} s", output.display(), anim.name);
     Ok(0)
 }
 
@@ -272,7 +485,7 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
     };
-    write_clip(output, &clip)?;
+    write_clip(output, &format!("{name:?}").to_lowercase(), &clip)?;
     eprintln!(
         "wrote {}: {} joints, {} frames at {} fps",
         output.display(),

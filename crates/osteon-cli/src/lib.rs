@@ -50,6 +50,14 @@ pub enum Format {
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum SkinMethod {
+    /// Linear blend skinning.
+    Lbs,
+    /// Dual quaternion skinning.
+    Dqs,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
 pub enum Example {
     /// The 4-joint robot arm of the lecture (arm, forearm, two gripper fingers).
     Robot,
@@ -59,7 +67,8 @@ pub enum Example {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The joint tree with channels, frames, frame rate, duration, motion bounds and warnings.
+    /// BVH: the joint tree with channels, frames, frame rate, duration, motion bounds and
+    /// warnings. glTF: its skins, meshes and animations.
     Info {
         file: PathBuf,
         #[command(flatten)]
@@ -79,10 +88,20 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
-    /// Resample, trim or scale a clip and write it.
+    /// Convert between BVH and glTF (.glb, .gltf); resample, trim or scale on the way.
     Convert {
         input: PathBuf,
         output: PathBuf,
+        /// With a glTF output: a mesh (OBJ or glTF) in the skeleton's rest pose, skinned
+        /// to it with weights by distance to the bones.
+        #[arg(long)]
+        mesh: Option<PathBuf>,
+        /// Influences per vertex for --mesh.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(1..=8))]
+        influences: u8,
+        /// With a glTF input: the animation, by name or index (default: the first).
+        #[arg(long)]
+        clip: Option<String>,
         /// New frame rate; frames are sampled by slerp.
         #[arg(long)]
         fps: Option<f64>,
@@ -97,6 +116,24 @@ enum Command {
         scale: Option<f32>,
         #[command(flatten)]
         read: ReadArgs,
+    },
+    /// Deform a rigged glTF character at a time of one of its clips and write OBJ.
+    Skin {
+        file: PathBuf,
+        /// The animation, by name or index (default: the first; none: the bind pose).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Time in seconds within the clip.
+        #[arg(long, default_value_t = 0.0, conflicts_with = "frames")]
+        time: f64,
+        /// Every frame of the clip, one OBJ each, into the folder given by -o.
+        #[arg(long)]
+        frames: bool,
+        #[arg(long, value_enum, default_value_t = SkinMethod::Lbs)]
+        method: SkinMethod,
+        /// Output OBJ file (or folder, with --frames).
+        #[arg(short, long)]
+        output: PathBuf,
     },
     /// Read each file and print every problem with its line and column.
     Validate {
@@ -138,12 +175,36 @@ where
         Command::Convert {
             input,
             output,
+            mesh,
+            influences,
+            clip,
             fps,
             start,
             end,
             scale,
             read,
-        } => commands::convert(&input, &output, fps, start, end, scale, &read),
+        } => commands::convert(
+            &commands::ConvertArgs {
+                input: &input,
+                output: &output,
+                mesh: mesh.as_deref(),
+                influences: influences as usize,
+                clip: clip.as_deref(),
+                fps,
+                start,
+                end,
+                scale,
+            },
+            &read,
+        ),
+        Command::Skin {
+            file,
+            clip,
+            time,
+            frames,
+            method,
+            output,
+        } => commands::skin(&file, clip.as_deref(), time, frames, method, &output),
         Command::Validate { files, read } => commands::validate(&files, &read),
         Command::Example { name, output } => commands::example(name, &output),
     };

@@ -263,8 +263,149 @@ fn a_failed_write_leaves_no_file() {
     let o = osteon(&[
         "convert",
         &data("lecture_arm.bvh"),
-        dir.join("x.glb").to_str().unwrap(),
+        dir.join("x.fbx").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("unsupported output format"));
+}
+
+fn shared(rel: &str) -> Option<String> {
+    let dir = std::env::var("OSTEON_DATA").unwrap_or_else(|_| "../shared/data".into());
+    let mut p = PathBuf::from(dir);
+    if p.is_relative() {
+        p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(p);
+    }
+    let f = p.join(rel);
+    if f.is_file() {
+        return Some(f.to_string_lossy().into_owned());
+    }
+    assert!(
+        std::env::var("CI").map_or(true, |v| v != "true"),
+        "{} missing under CI=true",
+        f.display()
+    );
+    eprintln!("skipped: {} not found", f.display());
+    None
+}
+
+#[test]
+fn gltf_info_skin_and_convert() {
+    let Some(fox) = shared("mesh/Fox.glb") else {
+        return;
+    };
+    let o = osteon(&["info", &fox]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(out.contains("skin 0 'skin0': 24 joints"), "{out}");
+    assert!(
+        out.contains("animation 'Walk': 18 frames at 24.000 fps"),
+        "{out}"
+    );
+    assert!(out.contains("1728 vertices, 576 triangles"), "{out}");
+
+    let dir = scratch("gltf");
+    let obj = dir.join("fox.obj");
+    let o = osteon(&[
+        "skin",
+        &fox,
+        "--clip",
+        "Walk",
+        "--time",
+        "0.3",
+        "--method",
+        "dqs",
+        "-o",
+        obj.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let m = osteon::io::obj::read_obj(&obj).unwrap();
+    assert_eq!(m.num_triangles(), 576);
+    let frames = dir.join("frames");
+    let o = osteon(&[
+        "skin",
+        &fox,
+        "--clip",
+        "1",
+        "--frames",
+        "-o",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert_eq!(std::fs::read_dir(&frames).unwrap().count(), 18);
+    let o = osteon(&["skin", &fox, "--clip", "Fly", "-o", obj.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("no animation \"Fly\""));
+
+    // glTF clip to BVH and back to glTF.
+    let bvh = dir.join("run.bvh");
+    assert!(
+        osteon(&["convert", &fox, bvh.to_str().unwrap(), "--clip", "Run"])
+            .status
+            .success()
+    );
+    let c = osteon::io::bvh::read_bvh(&bvh).unwrap().clip;
+    assert_eq!(c.num_joints(), 24);
+    let glb = dir.join("walker.glb");
+    let walker = dir.join("walker.bvh");
+    assert!(osteon(&["example", "walker", walker.to_str().unwrap()])
+        .status
+        .success());
+    let o = osteon(&[
+        "convert",
+        walker.to_str().unwrap(),
+        glb.to_str().unwrap(),
+        "--fps",
+        "30",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let g = osteon::io::gltf::read_gltf(&glb).unwrap();
+    assert_eq!(g.skins[0].animations[0].clip.num_frames(), 67);
+}
+
+#[test]
+fn convert_with_a_mesh_skins_it_by_distance() {
+    let dir = scratch("mesh");
+    let c = osteon::builtin::cylinder(21, 16);
+    let obj = dir.join("tube.obj");
+    osteon::io::obj::write_obj(&obj, &c.mesh).unwrap();
+    // A BVH of the cylinder's skeleton bending at its middle joint.
+    let clip = osteon::Clip::from_channels(
+        osteon::Skeleton::new(vec![
+            osteon::JointDef::new("bone0", None, osteon::glam::Vec3::ZERO)
+                .with_channels(osteon::ChannelLayout::rotation(&[osteon::Axis::Z])),
+            osteon::JointDef::new("bone1", Some(0), osteon::glam::Vec3::Y)
+                .with_channels(osteon::ChannelLayout::rotation(&[osteon::Axis::Z])),
+            osteon::JointDef::end_site("bone1_end", 1, osteon::glam::Vec3::Y),
+        ])
+        .unwrap(),
+        0.1,
+        vec![0.0, 0.0, 0.0, 45.0, 0.0, 90.0],
+        osteon::PositionMode::Replace,
+    )
+    .unwrap();
+    let bvh = dir.join("bend.bvh");
+    osteon::io::bvh::write_bvh(&bvh, &clip).unwrap();
+    let glb = dir.join("tube.glb");
+    let o = osteon(&[
+        "convert",
+        bvh.to_str().unwrap(),
+        glb.to_str().unwrap(),
+        "--mesh",
+        obj.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let g = osteon::io::gltf::read_gltf(&glb).unwrap();
+    let (asset, skin) = g.character().unwrap();
+    assert_eq!(asset.mesh.num_vertices(), c.mesh.num_vertices());
+    assert_eq!(skin.animations[0].clip.num_frames(), 3);
+    let o = osteon(&[
+        "convert",
+        bvh.to_str().unwrap(),
+        dir.join("x.bvh").to_str().unwrap(),
+        "--mesh",
+        obj.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
 }

@@ -37,6 +37,7 @@ pub mod io;
 pub mod math;
 pub mod mesh;
 pub mod pose;
+pub mod rig;
 pub mod skeleton;
 pub mod skin;
 

@@ -5,11 +5,13 @@
 //! and writes vertex buffers the caller owns. Kernels follow the job shape: the sizes
 //! are checked first, then the run neither allocates nor panics.
 
+pub mod deform;
 pub mod dqs;
 pub mod lbs;
 mod palette;
 mod weights;
 
+pub use deform::{Method, Rig};
 pub use dqs::{dqs, DqsPalette};
 pub use lbs::{lbs, NormalMode};
 pub use palette::{palette, rest_inverse_bind};

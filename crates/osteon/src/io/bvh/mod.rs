@@ -10,7 +10,7 @@ mod read;
 mod write;
 
 pub use read::{parse_bvh, read_bvh, read_bvh_with, validate_bvh, Bvh, Report};
-pub use write::{write_bvh, write_bvh_to};
+pub use write::{with_bvh_channels, write_bvh, write_bvh_to};
 
 use crate::clip::PositionMode;
 use std::fmt;

@@ -12,6 +12,46 @@ use std::path::Path;
 
 const MAX_INDENT: usize = 32;
 
+/// The clip made writable as BVH when its skeleton has no channels (it came from
+/// glTF): rest rotations folded into the motion (BVH joints rest unrotated), roots and
+/// joints whose translation moves given position channels, every joint three rotation
+/// channels in `order`; scales
+/// are dropped (BVH has none). A clip that has channels is returned as it is.
+pub fn with_bvh_channels(clip: &Clip, order: [crate::math::Axis; 3]) -> Clip {
+    let sk = clip.skeleton();
+    if sk.channel_count() > 0 {
+        return clip.clone();
+    }
+    let joints: Vec<crate::skeleton::JointDef> = (0..sk.len())
+        .map(|j| {
+            let f = clip.num_frames();
+            let moves = (0..f).any(|k| clip.frame(k).translations[j] != sk.offset(j));
+            let channels = if sk.is_end_site(j) {
+                crate::channels::ChannelLayout::NONE
+            } else if sk.parent(j).is_none() || moves {
+                crate::channels::ChannelLayout::root(order)
+            } else {
+                crate::channels::ChannelLayout::rotation(&order)
+            };
+            crate::skeleton::JointDef {
+                name: sk.name(j).to_string(),
+                parent: sk.parent(j),
+                rest: crate::math::Transform::from_translation(sk.offset(j)),
+                channels,
+                end_site: sk.is_end_site(j),
+            }
+        })
+        .collect();
+    let skeleton = Skeleton::new(joints).expect("the same tree as a valid skeleton");
+    Clip::new(
+        skeleton,
+        clip.frame_time(),
+        clip.rotations().to_vec(),
+        clip.translations().to_vec(),
+    )
+    .expect("the same sizes")
+}
+
 /// Writes `clip` to `path` through a temporary file (see [`write_atomic`]).
 pub fn write_bvh(path: impl AsRef<Path>, clip: &Clip) -> Result<(), Error> {
     write_atomic(path.as_ref(), |w| write_bvh_to(w, clip))

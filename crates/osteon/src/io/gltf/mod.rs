@@ -97,6 +97,19 @@ impl Gltf {
     }
 }
 
+impl MeshAsset {
+    /// This mesh bound to `skin` (its weights must be there).
+    pub fn rig<'a>(&'a self, skin: &'a Skin) -> Option<crate::skin::Rig<'a>> {
+        Some(crate::skin::Rig {
+            mesh: &self.mesh,
+            weights: self.weights.as_ref()?,
+            skeleton: &skin.skeleton,
+            inverse_bind: &skin.inverse_bind,
+            root: skin.root_transform,
+        })
+    }
+}
+
 impl Skin {
     /// An animation by name, or by index written as a number.
     pub fn animation(&self, key: &str) -> Option<&Animation> {

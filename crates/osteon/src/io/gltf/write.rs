@@ -249,18 +249,15 @@ fn encode(out: &GltfOutput<'_>, glb: bool) -> Result<Vec<u8>, String> {
         let input = b.floats(&times, 1, "SCALAR", None, true);
         let mut samplers = Vec::new();
         let mut channels = Vec::new();
-        let mut add = |b: &mut Builder,
-                       node: usize,
-                       path: &str,
-                       values: Vec<f32>,
-                       width: usize,
-                       ty: &str| {
-            let output = b.floats(&values, width, ty, None, false);
-            samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
-            channels.push(
+        let mut add =
+            |b: &mut Builder, node: usize, path: &str, values: Vec<f32>, width: usize, ty: &str| {
+                let output = b.floats(&values, width, ty, None, false);
+                samplers
+                    .push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+                channels.push(
                 json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }),
             );
-        };
+            };
         for i in 0..j {
             let rest = sk.rest()[i];
             let rot: Vec<Quat> = (0..f).map(|k| clip.frame(k).rotations[i]).collect();

@@ -1,0 +1,75 @@
+//! A whole skinned mesh deformed by a pose in one call: forward kinematics, palette,
+//! then LBS or DQS on positions and normals. For tools and front ends; engines with a
+//! frame loop call the kernels on their own buffers.
+
+use super::{dqs, lbs, palette, DqsPalette, NormalMode, SkinError, SkinWeights};
+use crate::mesh::Mesh;
+use crate::pose::{forward_kinematics, PoseRef};
+use crate::skeleton::Skeleton;
+use glam::{Mat4, Vec3};
+
+/// The skinning method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Linear blend skinning.
+    #[default]
+    Lbs,
+    /// Dual quaternion skinning.
+    Dqs,
+}
+
+/// A mesh bound to a skeleton.
+#[derive(Clone, Copy, Debug)]
+pub struct Rig<'a> {
+    pub mesh: &'a Mesh,
+    pub weights: &'a SkinWeights,
+    pub skeleton: &'a Skeleton,
+    /// One per joint.
+    pub inverse_bind: &'a [Mat4],
+    /// The transform above the skeleton.
+    pub root: Mat4,
+}
+
+impl Rig<'_> {
+    /// The mesh in `pose`: positions and normals skinned; everything else copied.
+    pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
+        let j = self.skeleton.len();
+        let mut model = vec![Mat4::IDENTITY; j];
+        forward_kinematics(self.skeleton, pose, &mut model).map_err(|_| SkinError::Length {
+            what: "pose",
+            expected: j,
+            found: pose.rotations.len(),
+        })?;
+        let mut pal = vec![Mat4::IDENTITY; j];
+        palette(&self.root, &model, self.inverse_bind, &mut pal)?;
+        let mut out = self.mesh.clone();
+        let v = self.mesh.num_vertices();
+        let mut normals = self.mesh.normals.clone();
+        if normals.len() != v {
+            let mut m = self.mesh.clone();
+            m.compute_normals();
+            normals = m.normals;
+        }
+        out.normals = vec![Vec3::ZERO; v];
+        match method {
+            Method::Lbs => lbs(
+                &pal,
+                self.weights,
+                &self.mesh.positions,
+                &normals,
+                &mut out.positions,
+                &mut out.normals,
+                NormalMode::Cofactor,
+            )?,
+            Method::Dqs => dqs(
+                &DqsPalette::new(&pal),
+                self.weights,
+                &self.mesh.positions,
+                &normals,
+                &mut out.positions,
+                &mut out.normals,
+            )?,
+        }
+        Ok(out)
+    }
+}
