@@ -53,9 +53,11 @@ $(VENV)/.installed: python/requirements-test.txt
 test-python: python
 	cd python/tests && ../../$(PY) -m pytest -q
 
-# Criterion benchmarks (BVH read and write, FK, sampling), then the peers side by side.
+# Criterion benchmarks (BVH read and write, FK, sampling, skinning), skinning against the
+# memory bandwidth, then the peers side by side.
 bench:
 	$(CARGO) bench --locked -p osteon
+	$(CARGO) run --release --locked -p osteon --example skin_bandwidth --features parallel
 	$(MAKE) bench-peers
 
 bench-peers: build python

@@ -13,7 +13,7 @@
 use super::lbs::cofactor_normal;
 use super::{check_inputs, SkinError, SkinWeights};
 use crate::math::dual_quat::DualQuat;
-use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
+use glam::{Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 
 /// The palette as dual quaternions plus scale parts, recomputed each frame into
 /// buffers that are reused.
@@ -86,40 +86,134 @@ pub fn dqs(
         out_positions.len(),
         out_normals.len(),
     )?;
-    let (k, joints, w) = (weights.k(), weights.joints(), weights.weights());
+    run(
+        palette,
+        weights.k(),
+        weights.joints(),
+        weights.weights(),
+        positions,
+        normals,
+        out_positions,
+        out_normals,
+    );
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run(
+    palette: &DqsPalette,
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
     let with_normals = !normals.is_empty();
-    for v in 0..positions.len() {
-        let (js, ws) = (&joints[v * k..(v + 1) * k], &w[v * k..(v + 1) * k]);
-        let pivot = Vec4::from(palette.rigid[js[0] as usize].real);
+    let rows = joints.chunks_exact(k).zip(w.chunks_exact(k));
+    for (v, (js, ws)) in rows.enumerate().take(positions.len()) {
+        // SAFETY: every joint index is below palette.len(), checked by check_inputs.
+        let dq = |j: u16| unsafe { palette.rigid.get_unchecked(j as usize) };
+        let pivot = Vec4::from(dq(js[0]).real);
         let mut real = Vec4::ZERO;
         let mut dual = Vec4::ZERO;
         for i in 0..k {
-            let q = &palette.rigid[js[i] as usize];
+            let q = dq(js[i]);
             let r = Vec4::from(q.real);
-            let s = if r.dot(pivot) < 0.0 { -ws[i] } else { ws[i] };
+            // Branch-free sign: neighbouring joints' hemispheres are not predictable.
+            let s = ws[i].copysign(r.dot(pivot));
             real += r * s;
             dual += q.dual * s;
         }
-        let inv = 1.0 / real.length();
-        let b = DualQuat {
-            real: Quat::from_vec4(real * inv),
-            dual: dual * inv,
-        };
+        let inv = real.length_recip();
+        let (real, dual) = (real * inv, dual * inv);
         let (mut p, mut n) = (
-            positions[v],
-            if with_normals { normals[v] } else { Vec3::ZERO },
+            Vec3A::from(positions[v]),
+            if with_normals {
+                Vec3A::from(normals[v])
+            } else {
+                Vec3A::ZERO
+            },
         );
         if palette.non_rigid {
             let c = super::lbs::blend::<8>(&palette.scale, js, ws);
-            p = (c[0] * p.x + c[1] * p.y + c[2] * p.z).truncate();
+            p = Vec3A::from_vec4(c[0] * p.x + c[1] * p.y + c[2] * p.z);
             if with_normals {
-                n = cofactor_normal(&c, n);
+                n = Vec3A::from(cofactor_normal(&c, Vec3::from(n)));
             }
         }
-        out_positions[v] = b.transform_point(p);
+        // With real part (r, w) and dual part (d, e): rotation of p by the unit real
+        // part, p + 2 r × (r × p + w p), plus the translation 2 (w d - e r + r × d).
+        let (r, wr) = (Vec3A::from_vec4(real), real.w);
+        let (d, e) = (Vec3A::from_vec4(dual), dual.w);
+        let rotate = |x: Vec3A| x + 2.0 * r.cross(r.cross(x) + wr * x);
+        let t = 2.0 * (wr * d - e * r + r.cross(d));
+        out_positions[v] = Vec3::from(rotate(p) + t);
         if with_normals {
-            out_normals[v] = (b.real * n).normalize_or_zero();
+            out_normals[v] = Vec3::from(rotate(n).normalize_or_zero());
         }
+    }
+}
+
+/// [`dqs`] with the vertices split over threads (rayon) in chunks of 16k vertices.
+#[cfg(feature = "parallel")]
+pub fn dqs_parallel(
+    palette: &DqsPalette,
+    weights: &SkinWeights,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) -> Result<(), SkinError> {
+    use rayon::prelude::*;
+    check_inputs(
+        palette.len(),
+        weights,
+        positions.len(),
+        normals.len(),
+        out_positions.len(),
+        out_normals.len(),
+    )?;
+    const CHUNK: usize = 16 * 1024;
+    let k = weights.k();
+    let (joints, w) = (weights.joints(), weights.weights());
+    let part = |c: usize, n: usize| (c * CHUNK, c * CHUNK + n);
+    if normals.is_empty() {
+        out_positions
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, op)| {
+                let (a, b) = part(c, op.len());
+                run(
+                    palette,
+                    k,
+                    &joints[a * k..b * k],
+                    &w[a * k..b * k],
+                    &positions[a..b],
+                    &[],
+                    op,
+                    &mut [],
+                );
+            });
+    } else {
+        out_positions
+            .par_chunks_mut(CHUNK)
+            .zip(out_normals.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (op, on))| {
+                let (a, b) = part(c, op.len());
+                run(
+                    palette,
+                    k,
+                    &joints[a * k..b * k],
+                    &w[a * k..b * k],
+                    &positions[a..b],
+                    &normals[a..b],
+                    op,
+                    on,
+                );
+            });
     }
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! cheaper and differs only where blended rotations disagree.
 
 use super::{check_inputs, SkinError, SkinWeights};
-use glam::{Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec3, Vec3A, Vec4};
 
 /// How normals are transformed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -55,11 +55,18 @@ pub fn lbs(
 }
 
 /// The blended affine matrix of one vertex, by columns.
+///
+/// The joint indices must be below `palette.len()`: [`check_inputs`] verifies it once
+/// (against the weights' largest joint) before any kernel runs, which is what lets the
+/// loop read the palette without a bounds check per influence.
 #[inline(always)]
 pub(crate) fn blend<const K: usize>(palette: &[Mat4], joints: &[u16], w: &[f32]) -> [Vec4; 4] {
     let mut c = [Vec4::ZERO; 4];
-    for i in 0..K.min(joints.len()) {
-        let m = &palette[joints[i] as usize];
+    for i in 0..K.min(joints.len()).min(w.len()) {
+        let j = joints[i] as usize;
+        debug_assert!(j < palette.len());
+        // SAFETY: every joint index is below palette.len(), checked by check_inputs.
+        let m = unsafe { palette.get_unchecked(j) };
         let wi = w[i];
         c[0] += m.x_axis * wi;
         c[1] += m.y_axis * wi;
@@ -69,10 +76,16 @@ pub(crate) fn blend<const K: usize>(palette: &[Mat4], joints: &[u16], w: &[f32])
     c
 }
 
+/// `cof(A) n` for the blended columns, renormalised, in SIMD lanes.
 #[inline(always)]
 pub(crate) fn cofactor_normal(c: &[Vec4; 4], n: Vec3) -> Vec3 {
-    let (a, b, d) = (c[0].truncate(), c[1].truncate(), c[2].truncate());
-    (b.cross(d) * n.x + d.cross(a) * n.y + a.cross(b) * n.z).normalize_or_zero()
+    let (a, b, d) = (
+        Vec3A::from_vec4(c[0]),
+        Vec3A::from_vec4(c[1]),
+        Vec3A::from_vec4(c[2]),
+    );
+    let r = b.cross(d) * n.x + d.cross(a) * n.y + a.cross(b) * n.z;
+    Vec3::from(r.normalize_or_zero())
 }
 
 /// Dispatches on the influence count, so that the inner loop has a constant length.
@@ -161,17 +174,18 @@ fn run<const K: usize>(
 ) {
     // With K = 8 the stored count may be 5 to 8: the slices carry the real k.
     let with_normals = !normals.is_empty();
-    for v in 0..positions.len() {
-        let c = blend::<K>(palette, &joints[v * k..(v + 1) * k], &w[v * k..(v + 1) * k]);
+    let rows = joints.chunks_exact(k).zip(w.chunks_exact(k));
+    for (v, (js, ws)) in rows.enumerate().take(positions.len()) {
+        let c = blend::<K>(palette, js, ws);
         let p = positions[v];
         out_positions[v] = (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3]).truncate();
         if with_normals {
             let n = normals[v];
             out_normals[v] = match mode {
                 NormalMode::Cofactor => cofactor_normal(&c, n),
-                NormalMode::Rigid => (c[0] * n.x + c[1] * n.y + c[2] * n.z)
-                    .truncate()
-                    .normalize_or_zero(),
+                NormalMode::Rigid => Vec3::from(
+                    Vec3A::from_vec4(c[0] * n.x + c[1] * n.y + c[2] * n.z).normalize_or_zero(),
+                ),
             };
         }
     }
