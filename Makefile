@@ -63,6 +63,7 @@ bench:
 bench-peers: build python
 	bash bench/peers/run.sh
 	$(PY) bench/peers/python_read.py
+	$(PY) bench/peers/skin_numpy.py
 
 # Coverage-guided fuzzing of the BVH reader (needs cargo-fuzz; see fuzz/README.md).
 fuzz:

@@ -1,7 +1,8 @@
 """osteon: skeleton-based character animation.
 
 A Rust core with numpy arrays in and out: read and write BVH motion capture, forward
-kinematics for every frame in one call, slerp sampling, resampling.
+kinematics for every frame in one call, slerp sampling, resampling; glTF and OBJ
+meshes, skin weights, linear blend and dual quaternion skinning (osteon.skin).
 
     >>> import osteon
     >>> clip = osteon.example("walker")
@@ -14,18 +15,32 @@ is a copy: changing it never changes the clip. Quaternions are (x, y, z, w).
 
 from ._osteon import (
     Clip,
+    Gltf,
+    GltfSkin,
+    Mesh,
     ParseError,
     Pose,
     Skeleton,
+    SkinWeights,
     __version__,
     example,
     parse_bvh,
     pose_distance,
     read_bvh,
+    read_gltf,
+    read_obj,
 )
+from . import skin
 
 __all__ = [
     "Clip",
+    "Gltf",
+    "GltfSkin",
+    "Mesh",
+    "SkinWeights",
+    "read_gltf",
+    "read_obj",
+    "skin",
     "ParseError",
     "Pose",
     "Skeleton",
