@@ -1,0 +1,188 @@
+//! Renders the twisted cylinder skinned by LBS (left) and DQS (right) to a PNG with a
+//! tiny software rasteriser (z-buffer, Lambert shading, stripes around the axis so
+//! that the twist shows). The README's picture; the viewer's screenshots will replace
+//! it.
+//!
+//!     cargo run --release --example render_twist -- docs/twist.png [degrees]
+
+use osteon::builtin::cylinder;
+use osteon::glam::{Mat4, Quat, Vec3};
+use osteon::skin::{dqs, lbs, palette, rest_inverse_bind, DqsPalette, NormalMode};
+use osteon::{forward_kinematics, Pose};
+
+const W: usize = 640;
+const H: usize = 220;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let out = args.next().unwrap_or_else(|| "twist.png".into());
+    let degrees: f32 = args
+        .next()
+        .map_or(180.0, |d| d.parse().expect("an angle in degrees"));
+    let c = cylinder(81, 64);
+    let mut pose = Pose::rest(&c.skeleton);
+    pose.rotations[1] = Quat::from_rotation_y(degrees.to_radians());
+    let mut model = vec![Mat4::IDENTITY; 3];
+    forward_kinematics(&c.skeleton, pose.as_ref(), &mut model).unwrap();
+    let mut pal = vec![Mat4::IDENTITY; 3];
+    palette(
+        &Mat4::IDENTITY,
+        &model,
+        &rest_inverse_bind(&c.skeleton),
+        &mut pal,
+    )
+    .unwrap();
+    let v = c.mesh.num_vertices();
+    let (mut pl, mut pd, mut n) = (
+        vec![Vec3::ZERO; v],
+        vec![Vec3::ZERO; v],
+        vec![Vec3::ZERO; v],
+    );
+    lbs(
+        &pal,
+        &c.weights,
+        &c.mesh.positions,
+        &c.mesh.normals,
+        &mut pl,
+        &mut n,
+        NormalMode::Cofactor,
+    )
+    .unwrap();
+    dqs(
+        &DqsPalette::new(&pal),
+        &c.weights,
+        &c.mesh.positions,
+        &c.mesh.normals,
+        &mut pd,
+        &mut n,
+    )
+    .unwrap();
+
+    let mut rgb = vec![[245u8, 245, 240]; W * H];
+    let mut depth = vec![f32::INFINITY; W * H];
+    // The cylinder lies along X on screen: world Y becomes screen X.
+    let view = Mat4::from_rotation_x(0.35) * Mat4::from_rotation_z(-std::f32::consts::FRAC_PI_2);
+    for (k, positions) in [pl, pd].iter().enumerate() {
+        let cx = if k == 0 {
+            W as f32 * 0.25
+        } else {
+            W as f32 * 0.75
+        };
+        let scale = 135.0;
+        // Depth is -z: the camera looks down -Z, so nearer points have larger z.
+        let project = |p: Vec3| {
+            let q = view.transform_point3(p - Vec3::new(0.0, 1.0, 0.0));
+            Vec3::new(cx + q.x * scale, H as f32 * 0.5 - q.y * scale, -q.z)
+        };
+        for (t, tri) in c.mesh.triangles().enumerate() {
+            let p: Vec<Vec3> = tri.iter().map(|&i| positions[i as usize]).collect();
+            let normal = view
+                .transform_vector3((p[1] - p[0]).cross(p[2] - p[0]))
+                .normalize_or_zero();
+            let light = normal.dot(Vec3::new(-0.3, 0.6, 0.75).normalize()).max(0.0) * 0.75 + 0.25;
+            // Stripes: the segment around the axis the triangle started at.
+            let seg = (t / 2) % 64;
+            let base = if (seg / 4) % 2 == 0 {
+                [70.0, 130.0, 200.0]
+            } else {
+                [235.0, 160.0, 60.0]
+            };
+            let color = base.map(|c| (c * light).min(255.0) as u8);
+            let s: Vec<Vec3> = p.iter().map(|&x| project(x)).collect();
+            fill(&mut rgb, &mut depth, &s, color);
+        }
+    }
+    write_png(&out, &rgb);
+    println!("wrote {out}: LBS (left) and DQS (right), twist {degrees}°");
+}
+
+/// Fills a triangle given in screen space (x, y, depth), nearest wins.
+fn fill(rgb: &mut [[u8; 3]], depth: &mut [f32], s: &[Vec3], color: [u8; 3]) {
+    let (x0, x1) = (
+        s.iter().map(|p| p.x).fold(f32::MAX, f32::min).max(0.0) as usize,
+        s.iter()
+            .map(|p| p.x)
+            .fold(f32::MIN, f32::max)
+            .min(W as f32 - 1.0) as usize,
+    );
+    let (y0, y1) = (
+        s.iter().map(|p| p.y).fold(f32::MAX, f32::min).max(0.0) as usize,
+        s.iter()
+            .map(|p| p.y)
+            .fold(f32::MIN, f32::max)
+            .min(H as f32 - 1.0) as usize,
+    );
+    let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[2].x - s[0].x) * (s[1].y - s[0].y);
+    if area.abs() < 1e-9 {
+        return;
+    }
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+            let e = |a: Vec3, b: Vec3| ((b.x - a.x) * (py - a.y) - (px - a.x) * (b.y - a.y)) / area;
+            let (w0, w1, w2) = (e(s[1], s[2]), e(s[2], s[0]), e(s[0], s[1]));
+            if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                continue;
+            }
+            let z = w0 * s[0].z + w1 * s[1].z + w2 * s[2].z;
+            let i = y * W + x;
+            if z < depth[i] {
+                depth[i] = z;
+                rgb[i] = color;
+            }
+        }
+    }
+}
+
+/// A PNG with stored (uncompressed) deflate blocks: no dependency needed.
+fn write_png(path: &str, rgb: &[[u8; 3]]) {
+    fn crc(data: &[u8]) -> u32 {
+        let mut c = 0xffff_ffffu32;
+        for &b in data {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xedb8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let mut raw = Vec::with_capacity(H * (W * 3 + 1));
+    for row in rgb.chunks(W) {
+        raw.push(0);
+        raw.extend(row.iter().flatten());
+    }
+    let mut z = vec![0x78, 0x01];
+    for (i, block) in raw.chunks(65535).enumerate() {
+        let last = (i + 1) * 65535 >= raw.len();
+        z.push(last as u8);
+        z.extend_from_slice(&(block.len() as u16).to_le_bytes());
+        z.extend_from_slice(&(!(block.len() as u16)).to_le_bytes());
+        z.extend_from_slice(block);
+    }
+    let (mut a, mut b) = (1u32, 0u32);
+    for &x in &raw {
+        a = (a + x as u32) % 65521;
+        b = (b + a) % 65521;
+    }
+    z.extend_from_slice(&((b << 16) | a).to_be_bytes());
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        png.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        png.extend_from_slice(&body);
+        png.extend_from_slice(&crc(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&(W as u32).to_be_bytes());
+    ihdr.extend_from_slice(&(H as u32).to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+    chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &z);
+    chunk(b"IEND", &[]);
+    std::fs::write(path, png).unwrap();
+}
