@@ -4,7 +4,9 @@
 
 use glam::{Quat, Vec3, Vec4};
 
+/// `repr(C)`: the skinning kernels read `real` then `dual` as eight floats.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct DualQuat {
     pub real: Quat,
     pub dual: Vec4,

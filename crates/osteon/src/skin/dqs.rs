@@ -110,6 +110,48 @@ fn run(
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if !palette.non_rigid && super::simd::available() {
+        // SAFETY: the processor has FMA and AVX2, and the callers checked the sizes and
+        // joint indices (check_inputs) as dqs_fma requires.
+        unsafe {
+            super::simd::dqs_fma(
+                &palette.rigid,
+                k,
+                joints,
+                w,
+                positions,
+                normals,
+                out_positions,
+                out_normals,
+            )
+        };
+        return;
+    }
+    portable(
+        palette,
+        k,
+        joints,
+        w,
+        positions,
+        normals,
+        out_positions,
+        out_normals,
+    )
+}
+
+/// The kernel in portable SIMD (glam, SSE2 on x86-64), for any palette.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn portable(
+    palette: &DqsPalette,
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
     let with_normals = !normals.is_empty();
     let rows = joints.chunks_exact(k).zip(w.chunks_exact(k));
     for (v, (js, ws)) in rows.enumerate().take(positions.len()) {
@@ -216,4 +258,78 @@ pub fn dqs_parallel(
             });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kernel that runs here (FMA where available) against the portable one.
+    #[test]
+    fn dispatched_kernel_equals_portable_kernel() {
+        let mut x: u64 = 0x0fed_cba9_8765_4321;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let palette: Vec<Mat4> = (0..9)
+            .map(|_| {
+                Mat4::from_rotation_translation(
+                    Quat::from_rotation_y(rnd() * 6.0) * Quat::from_rotation_z(rnd() * 6.0),
+                    Vec3::new(rnd(), rnd(), rnd()) * 4.0,
+                )
+            })
+            .collect();
+        let dq = DqsPalette::new(&palette);
+        assert!(dq.is_rigid());
+        for k in 1..=8 {
+            for v in [1usize, 2, 7, 64] {
+                let pos: Vec<Vec3> = (0..v)
+                    .map(|_| Vec3::new(rnd(), rnd(), rnd()) * 2.0 - 1.0)
+                    .collect();
+                let nrm: Vec<Vec3> = (0..v)
+                    .map(|_| (Vec3::new(rnd(), rnd(), rnd()) - 0.5).normalize())
+                    .collect();
+                let w = SkinWeights::from_influences(
+                    k,
+                    9,
+                    (0..v).map(|_| {
+                        (0..k)
+                            .map(|_| ((rnd() * 9.0) as u32 % 9, rnd() + 0.05))
+                            .collect()
+                    }),
+                )
+                .unwrap();
+                let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+                let (mut p2, mut n2) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+                dqs(&dq, &w, &pos, &nrm, &mut p1, &mut n1).unwrap();
+                portable(
+                    &dq,
+                    w.k(),
+                    w.joints(),
+                    w.weights(),
+                    &pos,
+                    &nrm,
+                    &mut p2,
+                    &mut n2,
+                );
+                for i in 0..v {
+                    assert!(
+                        p1[i].abs_diff_eq(p2[i], 2e-5),
+                        "k {k} v {v} {i}: {} vs {}",
+                        p1[i],
+                        p2[i]
+                    );
+                    assert!(
+                        n1[i].abs_diff_eq(n2[i], 2e-5),
+                        "k {k} v {v} {i}: {} vs {}",
+                        n1[i],
+                        n2[i]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -88,9 +88,55 @@ pub(crate) fn cofactor_normal(c: &[Vec4; 4], n: Vec3) -> Vec3 {
     Vec3::from(r.normalize_or_zero())
 }
 
-/// Dispatches on the influence count, so that the inner loop has a constant length.
+/// Runs the FMA kernel where the processor has it, else the portable one, which
+/// dispatches on the influence count so that the inner loop has a constant length.
 #[allow(clippy::too_many_arguments)]
 fn run_any(
+    palette: &[Mat4],
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::available() {
+        // SAFETY: the processor has FMA and AVX2, and the callers checked the sizes and
+        // joint indices (check_inputs) as lbs_fma requires.
+        unsafe {
+            super::simd::lbs_fma(
+                palette,
+                k,
+                joints,
+                w,
+                positions,
+                normals,
+                out_positions,
+                out_normals,
+                mode,
+            )
+        };
+        return;
+    }
+    portable(
+        palette,
+        k,
+        joints,
+        w,
+        positions,
+        normals,
+        out_positions,
+        out_normals,
+        mode,
+    )
+}
+
+/// The kernel in portable SIMD (glam, SSE2 on x86-64).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn portable(
     palette: &[Mat4],
     k: usize,
     joints: &[u16],
@@ -253,4 +299,86 @@ pub fn lbs_parallel(
             });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Quat;
+
+    /// The kernel that runs here (FMA where available) against the portable one, on
+    /// random rigid and scaled palettes, 1 to 8 influences, vertex counts around the
+    /// last-vertex special case.
+    #[test]
+    fn dispatched_kernel_equals_portable_kernel() {
+        let mut x: u64 = 0x1234_5678_9abc_def1;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let palette: Vec<Mat4> = (0..9)
+            .map(|_| {
+                Mat4::from_scale_rotation_translation(
+                    Vec3::new(0.5 + rnd(), 0.5 + rnd(), 0.5 + rnd()),
+                    Quat::from_rotation_y(rnd() * 6.0) * Quat::from_rotation_x(rnd() * 6.0),
+                    Vec3::new(rnd(), rnd(), rnd()) * 4.0,
+                )
+            })
+            .collect();
+        for k in 1..=8 {
+            for v in [1usize, 2, 7, 64] {
+                let pos: Vec<Vec3> = (0..v)
+                    .map(|_| Vec3::new(rnd(), rnd(), rnd()) * 2.0 - 1.0)
+                    .collect();
+                let nrm: Vec<Vec3> = (0..v)
+                    .map(|_| (Vec3::new(rnd(), rnd(), rnd()) - 0.5).normalize())
+                    .collect();
+                let w = SkinWeights::from_influences(
+                    k,
+                    9,
+                    (0..v).map(|_| {
+                        (0..k)
+                            .map(|_| ((rnd() * 9.0) as u32 % 9, rnd() + 0.05))
+                            .collect()
+                    }),
+                )
+                .unwrap();
+                for mode in [NormalMode::Cofactor, NormalMode::Rigid] {
+                    let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+                    let (mut p2, mut n2) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+                    lbs(&palette, &w, &pos, &nrm, &mut p1, &mut n1, mode).unwrap();
+                    portable(
+                        &palette,
+                        w.k(),
+                        w.joints(),
+                        w.weights(),
+                        &pos,
+                        &nrm,
+                        &mut p2,
+                        &mut n2,
+                        mode,
+                    );
+                    for i in 0..v {
+                        assert!(
+                            p1[i].abs_diff_eq(p2[i], 1e-5),
+                            "k {k} v {v} {i}: {} vs {}",
+                            p1[i],
+                            p2[i]
+                        );
+                        assert!(
+                            n1[i].abs_diff_eq(n2[i], 1e-5),
+                            "k {k} v {v} {i}: {} vs {}",
+                            n1[i],
+                            n2[i]
+                        );
+                    }
+                    // Positions only.
+                    lbs(&palette, &w, &pos, &[], &mut p1, &mut [], mode).unwrap();
+                    assert!(p1.iter().zip(&p2).all(|(a, b)| a.abs_diff_eq(*b, 1e-5)));
+                }
+            }
+        }
+    }
 }

@@ -9,6 +9,7 @@ pub mod deform;
 pub mod dqs;
 pub mod lbs;
 mod palette;
+mod simd;
 mod weights;
 
 pub use deform::{Method, Rig};

@@ -1,0 +1,227 @@
+//! The LBS and DQS kernels of [`super::lbs`] and [`super::dqs`] written with FMA (fused multiply-add) intrinsics,
+//! for x86-64 processors that have them (detected at run time; others run the portable
+//! kernel). Same equations: the blended affine matrix `Σ_i w_i M_i` by columns, the
+//! position through it, the normal through its cofactor (or the matrix itself for
+//! rigid palettes), renormalised. Fusing each multiply with its add halves the work of
+//! the blend, which dominates.
+//!
+//! Positions and normals are 12-byte `Vec3`s: all but the last vertex are read and
+//! written with 16-byte loads and stores, the extra lane being the next vertex's first
+//! coordinate (read: harmless; written: rewritten by the next vertex, in order).
+
+#![cfg(target_arch = "x86_64")]
+
+use super::lbs::NormalMode;
+use crate::math::DualQuat;
+use glam::{Mat4, Vec3};
+use std::arch::x86_64::*;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+static HAVE_FMA: AtomicU8 = AtomicU8::new(2);
+
+/// Whether this processor has AVX2 and FMA (checked once).
+pub fn available() -> bool {
+    match HAVE_FMA.load(Ordering::Relaxed) {
+        2 => {
+            let yes = is_x86_feature_detected!("fma") && is_x86_feature_detected!("avx2");
+            HAVE_FMA.store(yes as u8, Ordering::Relaxed);
+            yes
+        }
+        v => v == 1,
+    }
+}
+
+#[inline(always)]
+unsafe fn splat<const L: i32>(v: __m128) -> __m128 {
+    _mm_shuffle_ps::<L>(v, v)
+}
+
+/// `a × b` in the first three lanes: `(a · b.yzx - a.yzx · b).yzx`.
+#[inline(always)]
+unsafe fn cross(a: __m128, b: __m128) -> __m128 {
+    const YZX: i32 = 0b11_00_10_01;
+    let c = _mm_fmsub_ps(a, splat::<YZX>(b), _mm_mul_ps(splat::<YZX>(a), b));
+    splat::<YZX>(c)
+}
+
+/// `v / |v|` over the first three lanes, zero for a zero vector: the hardware's
+/// reciprocal square root (12 bits) and one Newton step, `y (3 - x y²) / 2`, good to
+/// about 2e-7 relative, without the latency of a square root and a division.
+#[inline(always)]
+unsafe fn normalize3(v: __m128) -> __m128 {
+    let sq = _mm_mul_ps(v, v);
+    let len2 = _mm_add_ss(
+        _mm_add_ss(sq, splat::<0b01_01_01_01>(sq)),
+        splat::<0b10_10_10_10>(sq),
+    );
+    let x = splat::<0>(len2);
+    let y = _mm_rsqrt_ps(x);
+    let y = _mm_mul_ps(
+        _mm_mul_ps(_mm_set1_ps(0.5), y),
+        _mm_fnmadd_ps(_mm_mul_ps(x, y), y, _mm_set1_ps(3.0)),
+    );
+    _mm_and_ps(
+        _mm_mul_ps(v, y),
+        _mm_cmpgt_ps(x, _mm_set1_ps(f32::MIN_POSITIVE)),
+    )
+}
+
+#[inline(always)]
+unsafe fn load3(p: &[Vec3], v: usize, last: bool) -> __m128 {
+    if last {
+        let x = p[v];
+        _mm_set_ps(0.0, x.z, x.y, x.x)
+    } else {
+        _mm_loadu_ps(p.as_ptr().add(v) as *const f32)
+    }
+}
+
+#[inline(always)]
+unsafe fn store3(p: &mut [Vec3], v: usize, x: __m128, last: bool) {
+    if last {
+        let mut a = [0.0f32; 4];
+        _mm_storeu_ps(a.as_mut_ptr(), x);
+        p[v] = Vec3::new(a[0], a[1], a[2]);
+    } else {
+        _mm_storeu_ps(p.as_mut_ptr().add(v) as *mut f32, x);
+    }
+}
+
+/// The FMA kernel. Safety: the processor has FMA and AVX2 ([`available`]), and the
+/// sizes and joint indices were checked (`check_inputs`): `joints` and `w` hold `k`
+/// entries per vertex, every joint is below `palette.len()`, outputs are as long as
+/// `positions`, and `normals` and `out_normals` are both empty or as long too.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn lbs_fma(
+    palette: &[Mat4],
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) {
+    let m = palette.as_ptr() as *const f32;
+    let n = positions.len();
+    let with_normals = !normals.is_empty();
+    for v in 0..n {
+        let last = v + 1 == n;
+        let js = joints.as_ptr().add(v * k);
+        let ws = w.as_ptr().add(v * k);
+        let col = |i: usize, c: usize| _mm_loadu_ps(m.add(*js.add(i) as usize * 16 + c * 4));
+        let w0 = _mm_broadcast_ss(&*ws);
+        let (mut c0, mut c1, mut c2, mut c3) = (
+            _mm_mul_ps(col(0, 0), w0),
+            _mm_mul_ps(col(0, 1), w0),
+            _mm_mul_ps(col(0, 2), w0),
+            _mm_mul_ps(col(0, 3), w0),
+        );
+        for i in 1..k {
+            let wi = _mm_broadcast_ss(&*ws.add(i));
+            c0 = _mm_fmadd_ps(col(i, 0), wi, c0);
+            c1 = _mm_fmadd_ps(col(i, 1), wi, c1);
+            c2 = _mm_fmadd_ps(col(i, 2), wi, c2);
+            c3 = _mm_fmadd_ps(col(i, 3), wi, c3);
+        }
+        let p = load3(positions, v, last);
+        let r = _mm_fmadd_ps(
+            c0,
+            splat::<0>(p),
+            _mm_fmadd_ps(
+                c1,
+                splat::<0b01_01_01_01>(p),
+                _mm_fmadd_ps(c2, splat::<0b10_10_10_10>(p), c3),
+            ),
+        );
+        store3(out_positions, v, r, last);
+        if with_normals {
+            let nv = load3(normals, v, last);
+            let (nx, ny, nz) = (
+                splat::<0>(nv),
+                splat::<0b01_01_01_01>(nv),
+                splat::<0b10_10_10_10>(nv),
+            );
+            let out = match mode {
+                NormalMode::Cofactor => _mm_fmadd_ps(
+                    cross(c1, c2),
+                    nx,
+                    _mm_fmadd_ps(cross(c2, c0), ny, _mm_mul_ps(cross(c0, c1), nz)),
+                ),
+                NormalMode::Rigid => _mm_fmadd_ps(c0, nx, _mm_fmadd_ps(c1, ny, _mm_mul_ps(c2, nz))),
+            };
+            store3(out_normals, v, normalize3(out), last);
+        }
+    }
+}
+
+#[inline(always)]
+unsafe fn dot4(a: __m128, b: __m128) -> __m128 {
+    let m = _mm_mul_ps(a, b);
+    let s = _mm_add_ps(m, splat::<0b10_11_00_01>(m));
+    _mm_add_ps(s, splat::<0b01_00_11_10>(s))
+}
+
+/// The DQS kernel for rigid palettes (see [`super::dqs`] for the equations). Safety:
+/// as [`lbs_fma`], with `rigid` the palette's dual quaternions.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn dqs_fma(
+    rigid: &[DualQuat],
+    k: usize,
+    joints: &[u16],
+    w: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
+    let q = rigid.as_ptr() as *const f32;
+    let n = positions.len();
+    let with_normals = !normals.is_empty();
+    let sign = _mm_set1_ps(-0.0);
+    for v in 0..n {
+        let last = v + 1 == n;
+        let js = joints.as_ptr().add(v * k);
+        let ws = w.as_ptr().add(v * k);
+        let pivot = _mm_loadu_ps(q.add(*js as usize * 8));
+        let (mut real, mut dual) = (_mm_setzero_ps(), _mm_setzero_ps());
+        for i in 0..k {
+            let base = q.add(*js.add(i) as usize * 8);
+            let (r, d) = (_mm_loadu_ps(base), _mm_loadu_ps(base.add(4)));
+            // The weight with the sign of r · pivot: the hemisphere of the pivot.
+            let s = _mm_xor_ps(
+                _mm_broadcast_ss(&*ws.add(i)),
+                _mm_and_ps(dot4(r, pivot), sign),
+            );
+            real = _mm_fmadd_ps(r, s, real);
+            dual = _mm_fmadd_ps(d, s, dual);
+        }
+        let x = dot4(real, real);
+        let y = _mm_rsqrt_ps(x);
+        let inv = _mm_mul_ps(
+            _mm_mul_ps(_mm_set1_ps(0.5), y),
+            _mm_fnmadd_ps(_mm_mul_ps(x, y), y, _mm_set1_ps(3.0)),
+        );
+        let (r, d) = (_mm_mul_ps(real, inv), _mm_mul_ps(dual, inv));
+        let (wr, e) = (splat::<0b11_11_11_11>(r), splat::<0b11_11_11_11>(d));
+        // p + 2 r × (r × p + w p), and the translation 2 (w d - e r + r × d).
+        let rotate = |p: __m128| {
+            let t = _mm_fmadd_ps(wr, p, cross(r, p));
+            _mm_fmadd_ps(_mm_set1_ps(2.0), cross(r, t), p)
+        };
+        let two = _mm_set1_ps(2.0);
+        let tr = _mm_mul_ps(
+            two,
+            _mm_add_ps(_mm_fmsub_ps(wr, d, _mm_mul_ps(e, r)), cross(r, d)),
+        );
+        let p = load3(positions, v, last);
+        store3(out_positions, v, _mm_add_ps(rotate(p), tr), last);
+        if with_normals {
+            let nv = load3(normals, v, last);
+            store3(out_normals, v, normalize3(rotate(nv)), last);
+        }
+    }
+}
