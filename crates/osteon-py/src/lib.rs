@@ -990,11 +990,14 @@ impl GltfSkin {
     }
 }
 
+/// A glTF mesh as Python sees it: (name, mesh, skin index or None, weights or None).
+type MeshEntry = (String, Py<Mesh>, Option<usize>, Option<Py<SkinWeights>>);
+
 /// What a glTF file holds: skins and meshes.
 #[pyclass(module = "osteon", frozen)]
 struct Gltf {
     skins: Vec<Py<GltfSkin>>,
-    meshes: Vec<(String, Py<Mesh>, Option<usize>, Option<Py<SkinWeights>>)>,
+    meshes: Vec<MeshEntry>,
     warnings: Vec<String>,
 }
 

@@ -71,7 +71,7 @@ impl Mesh {
                 max: u32::MAX as usize,
             });
         }
-        if self.indices.len() % 3 != 0 {
+        if !self.indices.len().is_multiple_of(3) {
             return Err(MeshError::IndexCount(self.indices.len()));
         }
         if let Some(k) = self.indices.iter().position(|&i| i as usize >= v) {

@@ -194,7 +194,7 @@ fn pose_distance_sums_squared_joint_distances() {
         Err(PoseError::DifferentSkeletons)
     );
     assert!(matches!(
-        forward_kinematics(sk, clip.frame(0), &mut vec![Mat4::IDENTITY; 1]),
+        forward_kinematics(sk, clip.frame(0), &mut [Mat4::IDENTITY; 1]),
         Err(PoseError::Length { .. })
     ));
 }

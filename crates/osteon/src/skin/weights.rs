@@ -106,7 +106,7 @@ impl SkinWeights {
     /// From a dense `vertices x joints` matrix (row-major): top K per vertex,
     /// renormalised.
     pub fn from_dense(k: usize, joints: usize, dense: &[f32]) -> Result<SkinWeights, WeightsError> {
-        if joints == 0 || dense.len() % joints != 0 {
+        if joints == 0 || !dense.len().is_multiple_of(joints) {
             return Err(WeightsError::Length {
                 expected: dense.len().div_ceil(joints.max(1)) * joints,
                 found: dense.len(),

@@ -59,13 +59,11 @@ pub fn item<'a>(doc: &'a Value, name: &str, i: usize, from: &str) -> Result<&'a 
 pub fn opt_floats(v: &Value, at: &str, key: &str, n: usize) -> Result<Option<Vec<f32>>> {
     let Some(x) = v.get(key) else { return Ok(None) };
     let arr = x.as_array().filter(|a| a.len() == n);
-    let vals: Option<Vec<f32>> = arr
-        .map(|a| {
-            a.iter()
-                .map(|e| e.as_f64().map(|f| f as f32))
-                .collect::<Option<Vec<f32>>>()
-        })
-        .flatten();
+    let vals: Option<Vec<f32>> = arr.and_then(|a| {
+        a.iter()
+            .map(|e| e.as_f64().map(|f| f as f32))
+            .collect::<Option<Vec<f32>>>()
+    });
     match vals {
         Some(v) if v.iter().all(|f| f.is_finite()) => Ok(Some(v)),
         _ => err(

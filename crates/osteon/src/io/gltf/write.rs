@@ -78,7 +78,7 @@ impl Builder {
         target: Option<u32>,
         minmax: Option<(Vec<f32>, Vec<f32>)>,
     ) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut view =
@@ -295,7 +295,7 @@ fn encode(out: &GltfOutput<'_>, glb: bool) -> Result<Vec<u8>, String> {
     doc["scene"] = json!(0);
     doc["bufferViews"] = json!(b.views);
     doc["accessors"] = json!(b.accessors);
-    while b.bin.len() % 4 != 0 {
+    while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);
     }
     let mut buffer = json!({ "byteLength": b.bin.len() });
