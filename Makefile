@@ -33,7 +33,7 @@ demo: build
 test: test-rust test-python
 
 test-rust: tools/node/node_modules
-	$(CARGO) test --release --locked
+	$(CARGO) test --release --locked --features osteon/parallel
 	$(CARGO) fmt --all -- --check
 
 # The Khronos glTF validator and three.js, which the glTF tests run under Node.

@@ -4,7 +4,7 @@
 //! module holds no animation math: it converts arguments, calls the core, converts
 //! results; the interpreter lock is released while the core works.
 
-use numpy::ndarray::{Array1, Array2, Array3, Array4};
+use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use osteon::glam::{Mat4, Quat, Vec3};
 use osteon::io::bvh::{self, ReadOptions};
@@ -130,53 +130,48 @@ fn float_array(
     Ok((data, shape))
 }
 
+/// A float32 array of `lead` dimensions followed by `tail`, from flat values.
+fn shaped<'py>(
+    py: Python<'py>,
+    flat: Vec<f32>,
+    lead: &[usize],
+    tail: &[usize],
+) -> Bound<'py, PyAny> {
+    let shape: Vec<usize> = lead.iter().chain(tail).copied().collect();
+    ArrayD::from_shape_vec(IxDyn(&shape), flat)
+        .expect("sizes match the shape")
+        .into_pyarray(py)
+        .into_any()
+}
+
 fn vec3_array<'py>(py: Python<'py>, v: &[Vec3], lead: &[usize]) -> Bound<'py, PyAny> {
-    let flat: Vec<f32> = v.iter().flat_map(|p| p.to_array()).collect();
-    match lead {
-        [n] => Array2::from_shape_vec((*n, 3), flat)
-            .expect("sizes")
-            .into_pyarray(py)
-            .into_any(),
-        [f, j] => Array3::from_shape_vec((*f, *j, 3), flat)
-            .expect("sizes")
-            .into_pyarray(py)
-            .into_any(),
-        _ => unreachable!("one or two leading dimensions"),
-    }
+    shaped(
+        py,
+        v.iter().flat_map(|p| p.to_array()).collect(),
+        lead,
+        &[3],
+    )
 }
 
 fn quat_array<'py>(py: Python<'py>, q: &[Quat], lead: &[usize]) -> Bound<'py, PyAny> {
-    let flat: Vec<f32> = q.iter().flat_map(|q| q.to_array()).collect();
-    match lead {
-        [n] => Array2::from_shape_vec((*n, 4), flat)
-            .expect("sizes")
-            .into_pyarray(py)
-            .into_any(),
-        [f, j] => Array3::from_shape_vec((*f, *j, 4), flat)
-            .expect("sizes")
-            .into_pyarray(py)
-            .into_any(),
-        _ => unreachable!("one or two leading dimensions"),
-    }
+    shaped(
+        py,
+        q.iter().flat_map(|q| q.to_array()).collect(),
+        lead,
+        &[4],
+    )
 }
 
 /// Matrices as numpy expects them, `m[row][col]`, so that `m @ [x, y, z, 1]` applies.
 fn mat_array<'py>(py: Python<'py>, m: &[Mat4], lead: &[usize]) -> Bound<'py, PyAny> {
-    let flat: Vec<f32> = m
-        .iter()
-        .flat_map(|m| m.transpose().to_cols_array())
-        .collect();
-    match lead {
-        [n] => Array3::from_shape_vec((*n, 4, 4), flat)
-            .expect("sizes")
-            .into_pyarray(py)
-            .into_any(),
-        [f, j] => Array4::from_shape_vec((*f, *j, 4, 4), flat)
-            .expect("sizes")
-            .into_pyarray(py)
-            .into_any(),
-        _ => unreachable!("one or two leading dimensions"),
-    }
+    shaped(
+        py,
+        m.iter()
+            .flat_map(|m| m.transpose().to_cols_array())
+            .collect(),
+        lead,
+        &[4, 4],
+    )
 }
 
 /// A skeleton: joints in depth-first order, each parent before its children; end

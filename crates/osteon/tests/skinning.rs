@@ -231,3 +231,73 @@ fn kernels_check_sizes_and_joints_before_running() {
         Err(SkinError::Joint { .. })
     ));
 }
+
+#[cfg(feature = "parallel")]
+#[test]
+fn parallel_kernels_equal_the_serial_ones() {
+    use osteon::skin::dqs::dqs_parallel;
+    use osteon::skin::lbs::lbs_parallel;
+    // Enough vertices for several chunks, and a last chunk shorter than the others.
+    let c = cylinder(801, 64);
+    let mut pose = Pose::rest(&c.skeleton);
+    pose.rotations[1] = Quat::from_rotation_z(1.0);
+    let mut model = vec![Mat4::IDENTITY; 3];
+    forward_kinematics(&c.skeleton, pose.as_ref(), &mut model).unwrap();
+    let mut pal = vec![Mat4::IDENTITY; 3];
+    palette(
+        &Mat4::IDENTITY,
+        &model,
+        &rest_inverse_bind(&c.skeleton),
+        &mut pal,
+    )
+    .unwrap();
+    let v = c.mesh.num_vertices();
+    assert!(v > 3 * 16 * 1024);
+    let run = |parallel: bool, dual: bool| {
+        let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+        let (m, w) = (&c.mesh, &c.weights);
+        match (parallel, dual) {
+            (false, false) => lbs(
+                &pal,
+                w,
+                &m.positions,
+                &m.normals,
+                &mut p,
+                &mut n,
+                NormalMode::Cofactor,
+            )
+            .unwrap(),
+            (true, false) => lbs_parallel(
+                &pal,
+                w,
+                &m.positions,
+                &m.normals,
+                &mut p,
+                &mut n,
+                NormalMode::Cofactor,
+            )
+            .unwrap(),
+            (false, true) => dqs(
+                &DqsPalette::new(&pal),
+                w,
+                &m.positions,
+                &m.normals,
+                &mut p,
+                &mut n,
+            )
+            .unwrap(),
+            (true, true) => dqs_parallel(
+                &DqsPalette::new(&pal),
+                w,
+                &m.positions,
+                &m.normals,
+                &mut p,
+                &mut n,
+            )
+            .unwrap(),
+        }
+        (p, n)
+    };
+    assert_eq!(run(false, false), run(true, false));
+    assert_eq!(run(false, true), run(true, true));
+}

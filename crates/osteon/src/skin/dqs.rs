@@ -11,7 +11,7 @@
 //! the cofactor of the blended scale part, when there is one).
 
 use super::lbs::cofactor_normal;
-use super::{check_inputs, SkinError, SkinWeights};
+use super::{prepare, Batch, Out, SkinError, SkinWeights};
 use crate::math::dual_quat::DualQuat;
 use glam::{Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 
@@ -78,102 +78,76 @@ pub fn dqs(
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
 ) -> Result<(), SkinError> {
-    check_inputs(
+    let (batch, mut out) = prepare(
         palette.len(),
         weights,
-        positions.len(),
-        normals.len(),
-        out_positions.len(),
-        out_normals.len(),
-    )?;
-    run(
-        palette,
-        weights.k(),
-        weights.joints(),
-        weights.weights(),
         positions,
         normals,
         out_positions,
         out_normals,
-    );
+    )?;
+    run(palette, &batch, &mut out);
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run(
+/// [`dqs`] with the vertices split over threads (rayon) in chunks of 16k vertices.
+#[cfg(feature = "parallel")]
+pub fn dqs_parallel(
     palette: &DqsPalette,
-    k: usize,
-    joints: &[u16],
-    w: &[f32],
+    weights: &SkinWeights,
     positions: &[Vec3],
     normals: &[Vec3],
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if !palette.non_rigid && super::simd::available() {
-        // SAFETY: the processor has FMA and AVX2, and the callers checked the sizes and
-        // joint indices (check_inputs) as dqs_fma requires.
-        unsafe {
-            super::simd::dqs_fma(
-                &palette.rigid,
-                k,
-                joints,
-                w,
-                positions,
-                normals,
-                out_positions,
-                out_normals,
-            )
-        };
-        return;
-    }
-    portable(
-        palette,
-        k,
-        joints,
-        w,
+) -> Result<(), SkinError> {
+    let (batch, out) = prepare(
+        palette.len(),
+        weights,
         positions,
         normals,
         out_positions,
         out_normals,
-    )
+    )?;
+    super::par_for_each(batch, out, |b, o| run(palette, b, o));
+    Ok(())
+}
+
+/// Runs the FMA kernel for rigid palettes where the processor has it, else the
+/// portable one.
+fn run(palette: &DqsPalette, batch: &Batch<'_>, out: &mut Out<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    if !palette.non_rigid && super::simd::available() {
+        // SAFETY: the processor has FMA and AVX2, and the batch was checked (prepare).
+        unsafe { super::simd::dqs_fma(&palette.rigid, batch, out) };
+        return;
+    }
+    portable(palette, batch, out)
 }
 
 /// The kernel in portable SIMD (glam, SSE2 on x86-64), for any palette.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn portable(
-    palette: &DqsPalette,
-    k: usize,
-    joints: &[u16],
-    w: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-) {
-    let with_normals = !normals.is_empty();
-    let rows = joints.chunks_exact(k).zip(w.chunks_exact(k));
-    for (v, (js, ws)) in rows.enumerate().take(positions.len()) {
-        // SAFETY: every joint index is below palette.len(), checked by check_inputs.
+pub(crate) fn portable(palette: &DqsPalette, b: &Batch<'_>, out: &mut Out<'_>) {
+    let with_normals = !b.normals.is_empty();
+    let rows = b.joints.chunks_exact(b.k).zip(b.weights.chunks_exact(b.k));
+    for (v, (js, ws)) in rows.enumerate().take(b.positions.len()) {
+        // SAFETY: every joint index is below palette.len(), checked by prepare.
         let dq = |j: u16| unsafe { palette.rigid.get_unchecked(j as usize) };
         let pivot = Vec4::from(dq(js[0]).real);
         let mut real = Vec4::ZERO;
         let mut dual = Vec4::ZERO;
-        for i in 0..k {
-            let q = dq(js[i]);
+        for (&j, &w) in js.iter().zip(ws) {
+            let q = dq(j);
             let r = Vec4::from(q.real);
             // Branch-free sign: neighbouring joints' hemispheres are not predictable.
-            let s = ws[i].copysign(r.dot(pivot));
+            let s = w.copysign(r.dot(pivot));
             real += r * s;
             dual += q.dual * s;
         }
         let inv = real.length_recip();
         let (real, dual) = (real * inv, dual * inv);
         let (mut p, mut n) = (
-            Vec3A::from(positions[v]),
+            Vec3A::from(b.positions[v]),
             if with_normals {
-                Vec3A::from(normals[v])
+                Vec3A::from(b.normals[v])
             } else {
                 Vec3A::ZERO
             },
@@ -191,144 +165,35 @@ pub(crate) fn portable(
         let (d, e) = (Vec3A::from_vec4(dual), dual.w);
         let rotate = |x: Vec3A| x + 2.0 * r.cross(r.cross(x) + wr * x);
         let t = 2.0 * (wr * d - e * r + r.cross(d));
-        out_positions[v] = Vec3::from(rotate(p) + t);
+        out.positions[v] = Vec3::from(rotate(p) + t);
         if with_normals {
-            out_normals[v] = Vec3::from(rotate(n).normalize_or_zero());
+            out.normals[v] = Vec3::from(rotate(n).normalize_or_zero());
         }
     }
 }
 
-/// [`dqs`] with the vertices split over threads (rayon) in chunks of 16k vertices.
-#[cfg(feature = "parallel")]
-pub fn dqs_parallel(
-    palette: &DqsPalette,
-    weights: &SkinWeights,
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-) -> Result<(), SkinError> {
-    use rayon::prelude::*;
-    check_inputs(
-        palette.len(),
-        weights,
-        positions.len(),
-        normals.len(),
-        out_positions.len(),
-        out_normals.len(),
-    )?;
-    const CHUNK: usize = 16 * 1024;
-    let k = weights.k();
-    let (joints, w) = (weights.joints(), weights.weights());
-    let part = |c: usize, n: usize| (c * CHUNK, c * CHUNK + n);
-    if normals.is_empty() {
-        out_positions
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, op)| {
-                let (a, b) = part(c, op.len());
-                run(
-                    palette,
-                    k,
-                    &joints[a * k..b * k],
-                    &w[a * k..b * k],
-                    &positions[a..b],
-                    &[],
-                    op,
-                    &mut [],
-                );
-            });
-    } else {
-        out_positions
-            .par_chunks_mut(CHUNK)
-            .zip(out_normals.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (op, on))| {
-                let (a, b) = part(c, op.len());
-                run(
-                    palette,
-                    k,
-                    &joints[a * k..b * k],
-                    &w[a * k..b * k],
-                    &positions[a..b],
-                    &normals[a..b],
-                    op,
-                    on,
-                );
-            });
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
+    use super::super::testing::{close, Rng};
     use super::*;
 
     /// The kernel that runs here (FMA where available) against the portable one.
     #[test]
     fn dispatched_kernel_equals_portable_kernel() {
-        let mut x: u64 = 0x0fed_cba9_8765_4321;
-        let mut rnd = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 40) as f32 / (1u64 << 24) as f32
-        };
-        let palette: Vec<Mat4> = (0..9)
-            .map(|_| {
-                Mat4::from_rotation_translation(
-                    Quat::from_rotation_y(rnd() * 6.0) * Quat::from_rotation_z(rnd() * 6.0),
-                    Vec3::new(rnd(), rnd(), rnd()) * 4.0,
-                )
-            })
-            .collect();
+        let mut rng = Rng::new(0x0fed_cba9_8765_4321);
+        let palette = rng.palette(9, false);
         let dq = DqsPalette::new(&palette);
         assert!(dq.is_rigid());
         for k in 1..=8 {
             for v in [1usize, 2, 7, 64] {
-                let pos: Vec<Vec3> = (0..v)
-                    .map(|_| Vec3::new(rnd(), rnd(), rnd()) * 2.0 - 1.0)
-                    .collect();
-                let nrm: Vec<Vec3> = (0..v)
-                    .map(|_| (Vec3::new(rnd(), rnd(), rnd()) - 0.5).normalize())
-                    .collect();
-                let w = SkinWeights::from_influences(
-                    k,
-                    9,
-                    (0..v).map(|_| {
-                        (0..k)
-                            .map(|_| ((rnd() * 9.0) as u32 % 9, rnd() + 0.05))
-                            .collect()
-                    }),
-                )
-                .unwrap();
+                let (pos, nrm, w) = rng.vertices(v, k, 9);
                 let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
                 let (mut p2, mut n2) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
                 dqs(&dq, &w, &pos, &nrm, &mut p1, &mut n1).unwrap();
-                portable(
-                    &dq,
-                    w.k(),
-                    w.joints(),
-                    w.weights(),
-                    &pos,
-                    &nrm,
-                    &mut p2,
-                    &mut n2,
-                );
-                for i in 0..v {
-                    assert!(
-                        p1[i].abs_diff_eq(p2[i], 2e-5),
-                        "k {k} v {v} {i}: {} vs {}",
-                        p1[i],
-                        p2[i]
-                    );
-                    assert!(
-                        n1[i].abs_diff_eq(n2[i], 2e-5),
-                        "k {k} v {v} {i}: {} vs {}",
-                        n1[i],
-                        n2[i]
-                    );
-                }
+                let (b, mut o) = prepare(dq.len(), &w, &pos, &nrm, &mut p2, &mut n2).unwrap();
+                portable(&dq, &b, &mut o);
+                close(&p1, &p2, 2e-5);
+                close(&n1, &n2, 2e-5);
             }
         }
     }

@@ -10,6 +10,8 @@ pub mod dqs;
 pub mod lbs;
 mod palette;
 mod simd;
+#[cfg(test)]
+mod testing;
 mod weights;
 
 pub use deform::{Method, Rig};
@@ -17,6 +19,8 @@ pub use dqs::{dqs, DqsPalette};
 pub use lbs::{lbs, NormalMode};
 pub use palette::{palette, rest_inverse_bind};
 pub use weights::{SkinWeights, WeightsError, MAX_INFLUENCES};
+
+use glam::Vec3;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SkinError {
@@ -46,21 +50,40 @@ pub(crate) fn check_len(
     }
 }
 
-/// The checks every kernel makes before running.
-pub(crate) fn check_inputs(
+/// The inputs of one skinning call, checked against each other and the palette: `k`
+/// influences per vertex in `joints` and `weights`, every joint below the palette's
+/// length, `normals` empty or one per vertex. Kernels take it, so that they can read
+/// without bounds checks.
+pub(crate) struct Batch<'a> {
+    pub k: usize,
+    pub joints: &'a [u16],
+    pub weights: &'a [f32],
+    pub positions: &'a [Vec3],
+    pub normals: &'a [Vec3],
+}
+
+/// The outputs matching a [`Batch`]: one position per vertex, and one normal per
+/// vertex when the batch has normals (else empty).
+pub(crate) struct Out<'a> {
+    pub positions: &'a mut [Vec3],
+    pub normals: &'a mut [Vec3],
+}
+
+/// Checks the sizes and the joint indices once, before any kernel runs.
+pub(crate) fn prepare<'a, 'b>(
     palette_len: usize,
-    weights: &SkinWeights,
-    positions: usize,
-    normals: usize,
-    out_positions: usize,
-    out_normals: usize,
-) -> Result<(), SkinError> {
+    weights: &'a SkinWeights,
+    positions: &'a [Vec3],
+    normals: &'a [Vec3],
+    out_positions: &'b mut [Vec3],
+    out_normals: &'b mut [Vec3],
+) -> Result<(Batch<'a>, Out<'b>), SkinError> {
     let v = weights.num_vertices();
-    check_len("positions", v, positions)?;
-    check_len("position output", v, out_positions)?;
-    if normals > 0 || out_normals > 0 {
-        check_len("normals", v, normals)?;
-        check_len("normal output", v, out_normals)?;
+    check_len("positions", v, positions.len())?;
+    check_len("position output", v, out_positions.len())?;
+    if !normals.is_empty() || !out_normals.is_empty() {
+        check_len("normals", v, normals.len())?;
+        check_len("normal output", v, out_normals.len())?;
     }
     if let Some(j) = weights.max_joint() {
         if j >= palette_len {
@@ -70,5 +93,73 @@ pub(crate) fn check_inputs(
             });
         }
     }
-    Ok(())
+    let batch = Batch {
+        k: weights.k(),
+        joints: weights.joints(),
+        weights: weights.weights(),
+        positions,
+        normals,
+    };
+    Ok((
+        batch,
+        Out {
+            positions: out_positions,
+            normals: out_normals,
+        },
+    ))
+}
+
+/// Runs `kernel` on chunks of 16k vertices over threads (rayon).
+#[cfg(feature = "parallel")]
+pub(crate) fn par_for_each(
+    batch: Batch<'_>,
+    out: Out<'_>,
+    kernel: impl Fn(&Batch<'_>, &mut Out<'_>) + Sync,
+) {
+    use rayon::prelude::*;
+    const CHUNK: usize = 16 * 1024;
+    let k = batch.k;
+    let with_normals = !batch.normals.is_empty();
+    let chunk = |c: usize, n: usize| {
+        let (a, b) = (c * CHUNK, c * CHUNK + n);
+        Batch {
+            k,
+            joints: &batch.joints[a * k..b * k],
+            weights: &batch.weights[a * k..b * k],
+            positions: &batch.positions[a..b],
+            normals: if with_normals {
+                &batch.normals[a..b]
+            } else {
+                &[]
+            },
+        }
+    };
+    if with_normals {
+        out.positions
+            .par_chunks_mut(CHUNK)
+            .zip(out.normals.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (p, n))| {
+                kernel(
+                    &chunk(c, p.len()),
+                    &mut Out {
+                        positions: p,
+                        normals: n,
+                    },
+                );
+            });
+    } else {
+        out.positions
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, p)| {
+                kernel(
+                    &chunk(c, p.len()),
+                    &mut Out {
+                        positions: p,
+                        normals: &mut [],
+                    },
+                );
+            });
+    }
 }

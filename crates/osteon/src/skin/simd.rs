@@ -12,6 +12,7 @@
 #![cfg(target_arch = "x86_64")]
 
 use super::lbs::NormalMode;
+use super::{Batch, Out};
 use crate::math::DualQuat;
 use glam::{Mat4, Vec3};
 use std::arch::x86_64::*;
@@ -87,23 +88,13 @@ unsafe fn store3(p: &mut [Vec3], v: usize, x: __m128, last: bool) {
     }
 }
 
-/// The FMA kernel. Safety: the processor has FMA and AVX2 ([`available`]), and the
-/// sizes and joint indices were checked (`check_inputs`): `joints` and `w` hold `k`
-/// entries per vertex, every joint is below `palette.len()`, outputs are as long as
-/// `positions`, and `normals` and `out_normals` are both empty or as long too.
+/// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`available`]),
+/// and the batch was checked by `prepare` (k entries per vertex, joints below
+/// `palette.len()`, outputs matching).
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn lbs_fma(
-    palette: &[Mat4],
-    k: usize,
-    joints: &[u16],
-    w: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-    mode: NormalMode,
-) {
+pub unsafe fn lbs_fma(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mode: NormalMode) {
+    let (k, joints, w, positions, normals) = (b.k, b.joints, b.weights, b.positions, b.normals);
+    let (out_positions, out_normals) = (&mut *out.positions, &mut *out.normals);
     let m = palette.as_ptr() as *const f32;
     let n = positions.len();
     let with_normals = !normals.is_empty();
@@ -167,17 +158,9 @@ unsafe fn dot4(a: __m128, b: __m128) -> __m128 {
 /// The DQS kernel for rigid palettes (see [`super::dqs`] for the equations). Safety:
 /// as [`lbs_fma`], with `rigid` the palette's dual quaternions.
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn dqs_fma(
-    rigid: &[DualQuat],
-    k: usize,
-    joints: &[u16],
-    w: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-) {
+pub unsafe fn dqs_fma(rigid: &[DualQuat], b: &Batch<'_>, out: &mut Out<'_>) {
+    let (k, joints, w, positions, normals) = (b.k, b.joints, b.weights, b.positions, b.normals);
+    let (out_positions, out_normals) = (&mut *out.positions, &mut *out.normals);
     let q = rigid.as_ptr() as *const f32;
     let n = positions.len();
     let with_normals = !normals.is_empty();
