@@ -252,7 +252,7 @@ fn parallel_kernels_equal_the_serial_ones() {
     )
     .unwrap();
     let v = c.mesh.num_vertices();
-    assert!(v > 3 * 16 * 1024);
+    assert!(v > 3 * 4 * 1024);
     let run = |parallel: bool, dual: bool| {
         let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
         let (m, w) = (&c.mesh, &c.weights);

@@ -90,7 +90,7 @@ pub fn dqs(
     Ok(())
 }
 
-/// [`dqs`] with the vertices split over threads (rayon) in chunks of 16k vertices.
+/// [`dqs`] with the vertices split over threads (rayon) in chunks of 4k vertices.
 #[cfg(feature = "parallel")]
 pub fn dqs_parallel(
     palette: &DqsPalette,

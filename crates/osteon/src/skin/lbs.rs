@@ -44,7 +44,7 @@ pub fn lbs(
     Ok(())
 }
 
-/// [`lbs`] with the vertices split over threads (rayon) in chunks of 16k vertices.
+/// [`lbs`] with the vertices split over threads (rayon) in chunks of 4k vertices.
 #[cfg(feature = "parallel")]
 pub fn lbs_parallel(
     palette: &[Mat4],

@@ -109,7 +109,7 @@ pub(crate) fn prepare<'a, 'b>(
     ))
 }
 
-/// Runs `kernel` on chunks of 16k vertices over threads (rayon).
+/// Runs `kernel` on chunks of 4k vertices over threads (rayon).
 #[cfg(feature = "parallel")]
 pub(crate) fn par_for_each(
     batch: Batch<'_>,
@@ -117,7 +117,7 @@ pub(crate) fn par_for_each(
     kernel: impl Fn(&Batch<'_>, &mut Out<'_>) + Sync,
 ) {
     use rayon::prelude::*;
-    const CHUNK: usize = 16 * 1024;
+    const CHUNK: usize = 4 * 1024;
     let k = batch.k;
     let with_normals = !batch.normals.is_empty();
     let chunk = |c: usize, n: usize| {
