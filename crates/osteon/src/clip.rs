@@ -14,6 +14,10 @@ use crate::skeleton::Skeleton;
 use glam::{Mat4, Quat, Vec3, Vec4};
 use std::borrow::Cow;
 
+/// Frames times joints that resampling may produce: a frame rate typed wrong (1e9 fps)
+/// is an error rather than an allocation that cannot succeed.
+pub const MAX_SAMPLES: usize = 500_000_000;
+
 /// How BVH position channels combine with a joint's OFFSET.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum PositionMode {
@@ -58,6 +62,8 @@ pub enum ClipError {
     Fps(f64),
     #[error("the interval {start} s to {end} s holds no frame of the clip (0 to {duration} s)")]
     Interval { start: f64, end: f64, duration: f64 },
+    #[error("{frames} frames of {joints} joints is more than a clip may hold ({MAX_SAMPLES} joint poses)")]
+    TooLarge { frames: usize, joints: usize },
     #[error("frames {start}..{end} are not within the clip's {frames} frames")]
     Frames {
         start: usize,
@@ -566,6 +572,12 @@ impl Clip {
         // short of `end` by a thousandth of a step still counts.
         let count = ((end - start) / step + 1e-3).floor() as usize + 1;
         let j = self.skeleton.len();
+        if count.saturating_mul(j.max(1)) > MAX_SAMPLES {
+            return Err(ClipError::TooLarge {
+                frames: count,
+                joints: j,
+            });
+        }
         let mut rotations = Vec::with_capacity(count * j);
         let mut translations = Vec::with_capacity(count * j);
         let mut scales = Vec::new();

@@ -112,6 +112,10 @@ fn resample_and_trim() {
         Err(ClipError::Interval { .. })
     ));
     assert!(matches!(clip.resample(0.0), Err(ClipError::Fps(_))));
+    assert!(matches!(
+        clip.resample(1e12),
+        Err(ClipError::TooLarge { .. })
+    ));
 }
 
 #[test]

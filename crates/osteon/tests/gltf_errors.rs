@@ -178,3 +178,50 @@ proptest! {
         let _ = parse_gltf(&bytes, None);
     }
 }
+
+#[test]
+fn animation_times_that_would_need_too_many_frames_are_refused_quickly() {
+    // Keys at 0, 1 ms and 10^6 s: no grid holds them all, and 1/240 s steps over
+    // 10^6 s would be 2.4e8 frames.
+    let c = cylinder(5, 6);
+    let clip = osteon::Clip::new(
+        c.skeleton.clone(),
+        0.5,
+        vec![glam::Quat::IDENTITY; 9],
+        vec![glam::Vec3::ZERO; 9],
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("osteon-gltf-anim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("a.gltf");
+    let mut moved = clip.clone();
+    moved.translations_mut()[3] = glam::Vec3::X;
+    write_gltf(&path, &GltfOutput::skeleton(&c.skeleton, &[("a", &moved)])).unwrap();
+    let mut doc: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    // Rewrite the time accessor's bytes: 0, 0.001, 1e6.
+    let input = doc["animations"][0]["samplers"][0]["input"]
+        .as_u64()
+        .unwrap() as usize;
+    let view = doc["accessors"][input]["bufferView"].as_u64().unwrap() as usize;
+    let off = doc["bufferViews"][view]["byteOffset"].as_u64().unwrap() as usize;
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let comma = uri.find(',').unwrap();
+    use base64::Engine;
+    let mut bin = base64::engine::general_purpose::STANDARD
+        .decode(&uri[comma + 1..])
+        .unwrap();
+    for (k, t) in [0.0f32, 0.001, 1e6].iter().enumerate() {
+        bin[off + 4 * k..off + 4 * k + 4].copy_from_slice(&t.to_le_bytes());
+    }
+    doc["accessors"][input]["max"] = json!([1e6]);
+    doc["buffers"][0]["uri"] = json!(format!(
+        "{}{}",
+        &uri[..comma + 1],
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    ));
+    let t = std::time::Instant::now();
+    let (at, message) = error_of(&doc);
+    assert!(t.elapsed().as_secs() < 5);
+    assert_eq!(at, "animations[0]", "{message}");
+    assert!(message.contains("more than osteon samples"), "{message}");
+}

@@ -304,7 +304,12 @@ pub fn read(
         )?;
         let io = opt_usize(idx, &format!("{sat}.indices"), "byteOffset")?.unwrap_or(0);
         let vo = opt_usize(val, &format!("{sat}.values"), "byteOffset")?.unwrap_or(0);
-        if io + n * icomp.size() > ib.len() || vo + n * elem > vb.len() {
+        let fits = |o: usize, size: usize, len: usize| {
+            n.checked_mul(size)
+                .and_then(|x| x.checked_add(o))
+                .is_some_and(|end| end <= len)
+        };
+        if !fits(io, icomp.size(), ib.len()) || !fits(vo, elem, vb.len()) {
             return err(
                 format!("{sat}.count"),
                 format!("{n} sparse elements run past their buffer views"),

@@ -241,6 +241,12 @@ fn channels(
     Ok(out)
 }
 
+/// How finely the smallest key spacing may be divided to put every key on a frame.
+const MAX_SUBDIVISION: usize = 64;
+/// Frames times joints a clip sampled from glTF may hold (a file's key times could
+/// otherwise ask for any number).
+const MAX_SAMPLES: usize = 50_000_000;
+
 /// The frame spacing: the largest step that puts every key on a frame — the keys' own
 /// spacing when they are evenly spaced, else a whole fraction of the smallest spacing
 /// (a key 0.2 s after a run of 1/24 s steps gives 1/120 s) — but at least 1/240 s;
@@ -261,7 +267,7 @@ fn frame_step(channels: &[Channel]) -> f64 {
         .windows(2)
         .map(|w| w[1] - w[0])
         .fold(f64::INFINITY, f64::min);
-    for m in 1.. {
+    for m in 1..=MAX_SUBDIVISION {
         // A step that divides the whole span into equal frames, near min_gap / m.
         let frames = (span / (min_gap / m as f64)).round().max(1.0);
         let h = span / frames;
@@ -312,6 +318,12 @@ pub(super) fn skin_clips(
             .fold(f64::NEG_INFINITY, f64::max);
         let h = frame_step(&chans);
         let frames = ((t1 - t0) / h).round() as usize + 1;
+        if frames.saturating_mul(j.max(1)) > MAX_SAMPLES {
+            return err(
+                format!("animations[{ai}]"),
+                format!("{:.3} s sampled every {h:.6} s is {frames} frames of {j} joints: more than osteon samples ({MAX_SAMPLES} joint poses)", t1 - t0),
+            );
+        }
         let with_scale = chans.iter().any(|c| c.path == Path::Scale)
             || sk.rest().iter().any(|r| r.scale != Vec3::ONE);
         let mut rotations = Vec::with_capacity(frames * j);
