@@ -18,7 +18,8 @@ build:
 	$(CARGO) build --release --locked
 
 # The main job on built-in data: make the lecture's robot arm and a walking humanoid,
-# describe them, and print the joint positions halfway through the walk.
+# describe them, print the joint positions halfway through the walk, write the walk as
+# glTF, and render LBS against DQS on the twisted cylinder.
 demo: build
 	@mkdir -p $(OUT)
 	$(BIN) example robot $(OUT)/robot.bvh
@@ -26,6 +27,8 @@ demo: build
 	$(BIN) info $(OUT)/walker.bvh
 	$(BIN) fk $(OUT)/walker.bvh --time 0.55 --format csv
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker_30fps.bvh --fps 30
+	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker.glb
+	$(CARGO) run --release --locked -q -p osteon --example render_twist -- $(OUT)/twist.png
 	@echo "demo files are in $(OUT)/"
 
 # Every test: unit, integration, property and real-data tests, the command line's

@@ -78,6 +78,16 @@ fn line_endings_crlf_and_lone_cr_read_the_same() {
 }
 
 #[test]
+fn a_byte_order_mark_is_skipped() {
+    let dir = common::scratch("bom");
+    let path = dir.join("bom.bvh");
+    let mut bytes = vec![0xef, 0xbb, 0xbf];
+    bytes.extend(std::fs::read(test_file("lecture_arm.bvh")).unwrap());
+    std::fs::write(&path, bytes).unwrap();
+    assert_eq!(read_bvh(&path).unwrap().clip, read("lecture_arm.bvh").clip);
+}
+
+#[test]
 fn several_roots() {
     let b = read("multi_root.bvh");
     let sk = b.clip.skeleton();

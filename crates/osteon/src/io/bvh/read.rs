@@ -62,7 +62,15 @@ fn read_file(path: &Path) -> Result<Vec<u8>, Error> {
         }
     }
     head.truncate(n);
-    let start = head.iter().position(|b| !b.is_ascii_whitespace());
+    let bom = if head.starts_with(&[0xef, 0xbb, 0xbf]) {
+        3
+    } else {
+        0
+    };
+    let start = head[bom..]
+        .iter()
+        .position(|b| !b.is_ascii_whitespace())
+        .map(|s| s + bom);
     if let Some(s) = start {
         let word = &head[s..head.len().min(s + 9)];
         if head.len() - s >= 9 && !word.eq_ignore_ascii_case(b"HIERARCHY") {
