@@ -7,8 +7,7 @@
 
 use osteon::builtin::cylinder;
 use osteon::glam::{Mat4, Quat, Vec3};
-use osteon::skin::{dqs, lbs, palette, rest_inverse_bind, DqsPalette, NormalMode};
-use osteon::{forward_kinematics, Pose};
+use osteon::skin::{dqs, lbs, DqsPalette, NormalMode};
 
 const W: usize = 640;
 const H: usize = 220;
@@ -20,18 +19,7 @@ fn main() {
         .next()
         .map_or(180.0, |d| d.parse().expect("an angle in degrees"));
     let c = cylinder(81, 64);
-    let mut pose = Pose::rest(&c.skeleton);
-    pose.rotations[1] = Quat::from_rotation_y(degrees.to_radians());
-    let mut model = vec![Mat4::IDENTITY; 3];
-    forward_kinematics(&c.skeleton, pose.as_ref(), &mut model).unwrap();
-    let mut pal = vec![Mat4::IDENTITY; 3];
-    palette(
-        &Mat4::IDENTITY,
-        &model,
-        &rest_inverse_bind(&c.skeleton),
-        &mut pal,
-    )
-    .unwrap();
+    let pal = c.palette(Quat::from_rotation_y(degrees.to_radians()));
     let v = c.mesh.num_vertices();
     let (mut pl, mut pd, mut n) = (
         vec![Vec3::ZERO; v],

@@ -4,10 +4,7 @@
 use glam::{Mat4, Quat, Vec3};
 use osteon::builtin::cylinder;
 use osteon::io::obj::write_obj;
-use osteon::skin::{
-    dqs, lbs, palette, rest_inverse_bind, DqsPalette, NormalMode, SkinError, SkinWeights,
-};
-use osteon::{forward_kinematics, Pose};
+use osteon::skin::{dqs, lbs, DqsPalette, NormalMode, SkinError, SkinWeights};
 
 /// Area of a planar polygon (the ring, seen along Y), by the shoelace formula.
 fn ring_area(points: &[Vec3]) -> f64 {
@@ -25,18 +22,7 @@ fn ring_area(points: &[Vec3]) -> f64 {
 /// The cylinder posed with joint 1 rotated by `q`, skinned both ways.
 fn pose_cylinder(q: Quat) -> (osteon::builtin::SkinnedCylinder, Vec<Vec3>, Vec<Vec3>) {
     let c = cylinder(41, 48);
-    let mut pose = Pose::rest(&c.skeleton);
-    pose.rotations[1] = q;
-    let mut model = vec![Mat4::IDENTITY; 3];
-    forward_kinematics(&c.skeleton, pose.as_ref(), &mut model).unwrap();
-    let mut pal = vec![Mat4::IDENTITY; 3];
-    palette(
-        &Mat4::IDENTITY,
-        &model,
-        &rest_inverse_bind(&c.skeleton),
-        &mut pal,
-    )
-    .unwrap();
+    let pal = c.palette(q);
     let v = c.mesh.num_vertices();
     let (mut a, mut b) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
     let mut na = vec![Vec3::ZERO; v];
@@ -239,18 +225,7 @@ fn parallel_kernels_equal_the_serial_ones() {
     use osteon::skin::lbs::lbs_parallel;
     // Enough vertices for several chunks, and a last chunk shorter than the others.
     let c = cylinder(801, 64);
-    let mut pose = Pose::rest(&c.skeleton);
-    pose.rotations[1] = Quat::from_rotation_z(1.0);
-    let mut model = vec![Mat4::IDENTITY; 3];
-    forward_kinematics(&c.skeleton, pose.as_ref(), &mut model).unwrap();
-    let mut pal = vec![Mat4::IDENTITY; 3];
-    palette(
-        &Mat4::IDENTITY,
-        &model,
-        &rest_inverse_bind(&c.skeleton),
-        &mut pal,
-    )
-    .unwrap();
+    let pal = c.palette(Quat::from_rotation_z(1.0));
     let v = c.mesh.num_vertices();
     assert!(v > 3 * 4 * 1024);
     let run = |parallel: bool, dual: bool| {

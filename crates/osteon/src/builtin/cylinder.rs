@@ -3,9 +3,11 @@
 //! around the middle (exactly 1/2 and 1/2 at the middle ring).
 
 use crate::mesh::Mesh;
+use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::{JointDef, Skeleton};
 use crate::skin::SkinWeights;
-use glam::Vec3;
+use crate::skin::{palette, rest_inverse_bind};
+use glam::{Mat4, Quat, Vec3};
 use std::f32::consts::TAU;
 
 /// A skinned cylinder: its skeleton (`bone0` at the origin, `bone1` at the middle,
@@ -19,6 +21,27 @@ pub struct SkinnedCylinder {
     pub middle_ring: Vec<u32>,
     pub length: f32,
     pub radius: f32,
+}
+
+impl SkinnedCylinder {
+    /// The skinning palette with the middle joint rotated by `q` (the first joint at
+    /// rest): what the twist and bend experiments deform the cylinder with.
+    pub fn palette(&self, q: Quat) -> Vec<Mat4> {
+        let mut pose = Pose::rest(&self.skeleton);
+        pose.rotations[1] = q;
+        let mut model = vec![Mat4::IDENTITY; self.skeleton.len()];
+        forward_kinematics(&self.skeleton, pose.as_ref(), &mut model)
+            .expect("rest pose matches its skeleton");
+        let mut pal = vec![Mat4::IDENTITY; model.len()];
+        palette(
+            &Mat4::IDENTITY,
+            &model,
+            &rest_inverse_bind(&self.skeleton),
+            &mut pal,
+        )
+        .expect("sizes match");
+        pal
+    }
 }
 
 /// `rings` rings (odd, so that one lies at the middle; at least 3) of `segments`
