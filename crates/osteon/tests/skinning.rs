@@ -168,6 +168,37 @@ fn lbs_normals_use_the_inverse_transpose_under_non_uniform_scale() {
 }
 
 #[test]
+fn tangents_follow_the_stretched_surface() {
+    // Scale (2, 1, 1): a tangent (1, 1, 0) stretches to (2, 1, 0), while the normal
+    // (1, -1, 0) at right angles to it goes to (1/2, -1, 0): still at right angles.
+    let w = SkinWeights::from_influences(4, 1, vec![vec![(0, 1.0)]]).unwrap();
+    let pal = [Mat4::from_scale(Vec3::new(2.0, 1.0, 1.0))];
+    let (t, n) = (
+        Vec3::new(1.0, 1.0, 0.0).normalize(),
+        Vec3::new(1.0, -1.0, 0.0).normalize(),
+    );
+    let mut tt = [Vec3::ZERO];
+    osteon::skin::lbs_directions(&pal, &w, &[t], &mut tt).unwrap();
+    assert!(
+        tt[0].abs_diff_eq(Vec3::new(2.0, 1.0, 0.0).normalize(), 1e-6),
+        "{}",
+        tt[0]
+    );
+    let (mut p, mut nn) = ([Vec3::ZERO], [Vec3::ZERO]);
+    lbs(
+        &pal,
+        &w,
+        &[Vec3::ZERO],
+        &[n],
+        &mut p,
+        &mut nn,
+        NormalMode::Cofactor,
+    )
+    .unwrap();
+    assert!(tt[0].dot(nn[0]).abs() < 1e-6);
+}
+
+#[test]
 fn kernels_check_sizes_and_joints_before_running() {
     let w = SkinWeights::from_influences(4, 3, vec![vec![(2, 1.0)], vec![(0, 1.0)]]).unwrap();
     let pal = [Mat4::IDENTITY; 2];

@@ -67,6 +67,28 @@ pub fn lbs_parallel(
     Ok(())
 }
 
+/// Skins direction vectors that live in the surface, such as tangents: each goes
+/// through the blended 3x3 matrix itself (tangents follow the surface as it stretches,
+/// unlike normals) and is renormalised. For glTF tangents `(x, y, z, w)` pass the
+/// `xyz` parts; the handedness `w` does not change.
+pub fn lbs_directions(
+    palette: &[Mat4],
+    weights: &SkinWeights,
+    directions: &[Vec3],
+    out: &mut [Vec3],
+) -> Result<(), SkinError> {
+    let (batch, _) = prepare(palette.len(), weights, directions, &[], out, &mut [])?;
+    let rows = batch
+        .joints
+        .chunks_exact(batch.k)
+        .zip(batch.weights.chunks_exact(batch.k));
+    for ((js, ws), (d, o)) in rows.zip(directions.iter().zip(out.iter_mut())) {
+        let c = blend::<8>(palette, js, ws);
+        *o = Vec3::from(Vec3A::from_vec4(c[0] * d.x + c[1] * d.y + c[2] * d.z).normalize_or_zero());
+    }
+    Ok(())
+}
+
 /// The blended affine matrix of one vertex, by columns.
 ///
 /// The joint indices must be below `palette.len()`: [`prepare`] verifies it once

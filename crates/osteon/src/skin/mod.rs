@@ -16,7 +16,7 @@ mod weights;
 
 pub use deform::{Method, Rig};
 pub use dqs::{dqs, DqsPalette};
-pub use lbs::{lbs, NormalMode};
+pub use lbs::{lbs, lbs_directions, NormalMode};
 pub use palette::{palette, rest_inverse_bind};
 pub use weights::{SkinWeights, WeightsError, MAX_INFLUENCES};
 
