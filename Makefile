@@ -19,7 +19,8 @@ build:
 
 # The main job on built-in data: make the lecture's robot arm and a walking humanoid,
 # describe them, print the joint positions halfway through the walk, write the walk as
-# glTF, and render LBS against DQS on the twisted cylinder.
+# glTF, wrap the walker in a generated body skinned to it, and render LBS against DQS
+# on the twisted cylinder.
 demo: build
 	@mkdir -p $(OUT)
 	$(BIN) example robot $(OUT)/robot.bvh
@@ -28,6 +29,8 @@ demo: build
 	$(BIN) fk $(OUT)/walker.bvh --time 0.55 --format csv
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker_30fps.bvh --fps 30
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker.glb
+	$(BIN) body $(OUT)/walker.bvh -o $(OUT)/walker_body.obj
+	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker_skinned.glb --mesh $(OUT)/walker_body.obj
 	$(CARGO) run --release --locked -q -p osteon --example render_twist -- $(OUT)/twist.png
 	@echo "demo files are in $(OUT)/"
 

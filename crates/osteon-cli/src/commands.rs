@@ -495,3 +495,37 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
     );
     Ok(0)
 }
+
+pub fn body(
+    path: &Path,
+    resolution: usize,
+    thickness: f32,
+    output: &Path,
+    r: &ReadArgs,
+) -> Result<u8> {
+    if !(thickness.is_finite() && thickness > 0.0) {
+        return Err(format!("--thickness must be a positive number, found {thickness}").into());
+    }
+    let skeleton = if is_gltf(path) {
+        read_character_file(path)?.skins.swap_remove(0).skeleton
+    } else {
+        read(path, r)?.clip.skeleton().clone()
+    };
+    let t = std::time::Instant::now();
+    let mesh = osteon::rig::body(
+        &skeleton,
+        &osteon::rig::BodyOptions {
+            resolution,
+            thickness,
+        },
+    )?;
+    osteon::io::obj::write_obj(output, &mesh)?;
+    eprintln!(
+        "wrote {}: {} vertices, {} triangles, in {:.2} s",
+        output.display(),
+        mesh.num_vertices(),
+        mesh.num_triangles(),
+        t.elapsed().as_secs_f64()
+    );
+    Ok(0)
+}

@@ -135,6 +135,21 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// A closed body mesh around a skeleton's rest pose (capsules blended, OBJ out).
+    Body {
+        /// A BVH, or a glTF file (its first skin).
+        skeleton: PathBuf,
+        /// Grid cells along the body's longest side.
+        #[arg(long, default_value_t = 96)]
+        resolution: usize,
+        /// Multiplies every bone's radius.
+        #[arg(long, default_value_t = 1.0)]
+        thickness: f32,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Read each file and print every problem with its line and column.
     Validate {
         #[arg(required = true)]
@@ -206,6 +221,13 @@ where
             output,
         } => commands::skin(&file, clip.as_deref(), time, frames, method, &output),
         Command::Validate { files, read } => commands::validate(&files, &read),
+        Command::Body {
+            skeleton,
+            resolution,
+            thickness,
+            output,
+            read,
+        } => commands::body(&skeleton, resolution, thickness, &output, &read),
         Command::Example { name, output } => commands::example(name, &output),
     };
     match result {

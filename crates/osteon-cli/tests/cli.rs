@@ -409,3 +409,30 @@ fn convert_with_a_mesh_skins_it_by_distance() {
     ]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn body_wraps_a_skeleton_in_a_closed_mesh() {
+    let dir = scratch("body");
+    let obj = dir.join("robot_body.obj");
+    let o = osteon(&[
+        "body",
+        &data("lecture_arm.bvh"),
+        "--resolution",
+        "48",
+        "-o",
+        obj.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(text(&o).1.contains("vertices"));
+    let m = osteon::io::obj::read_obj(&obj).unwrap();
+    assert!(m.edges().is_closed_manifold(), "{:?}", m.edges());
+    let o = osteon(&[
+        "body",
+        &data("lecture_arm.bvh"),
+        "--thickness",
+        "0",
+        "-o",
+        obj.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+}

@@ -45,6 +45,6 @@ pub use channels::{Channel, ChannelLayout};
 pub use clip::{Clip, ClipError, PositionMode, Wrap};
 pub use glam;
 pub use math::{Axis, Transform};
-pub use mesh::{Mesh, MeshError};
+pub use mesh::{EdgeReport, Mesh, MeshError};
 pub use pose::{forward_kinematics, pose_distance, Pose, PoseError, PoseRef};
 pub use skeleton::{JointDef, Skeleton, SkeletonError};

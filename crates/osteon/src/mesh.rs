@@ -25,6 +25,26 @@ pub enum MeshError {
     TooManyVertices { count: usize, max: usize },
 }
 
+/// Edges of a mesh by how many triangles meet there (see [`Mesh::edges`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EdgeReport {
+    /// Distinct undirected edges.
+    pub edges: usize,
+    /// In one triangle only: a hole's rim.
+    pub boundary: usize,
+    /// In more than two triangles.
+    pub non_manifold: usize,
+    /// In two triangles that run it the same way: the orientation flips there.
+    pub inconsistent: usize,
+}
+
+impl EdgeReport {
+    /// Closed and consistently oriented: no boundary, non-manifold or inconsistent edge.
+    pub fn is_closed_manifold(&self) -> bool {
+        self.boundary == 0 && self.non_manifold == 0 && self.inconsistent == 0
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Mesh {
     pub positions: Vec<Vec3>,
@@ -144,6 +164,37 @@ impl Mesh {
             .sum()
     }
 
+    /// How the triangles meet along their edges: a closed, consistently oriented
+    /// manifold has every edge in exactly two triangles, once in each direction.
+    pub fn edges(&self) -> EdgeReport {
+        let mut directed: std::collections::HashMap<(u32, u32), u32> =
+            std::collections::HashMap::new();
+        for [a, b, c] in self.triangles() {
+            for e in [(a, b), (b, c), (c, a)] {
+                *directed.entry(e).or_default() += 1;
+            }
+        }
+        let mut r = EdgeReport::default();
+        for (&(a, b), &n) in &directed {
+            let back = directed.get(&(b, a)).copied().unwrap_or(0);
+            if a < b || back == 0 {
+                r.edges += 1;
+                match (n, back) {
+                    (1, 1) => {}
+                    (_, 0) | (0, _) if n + back == 1 => r.boundary += 1,
+                    _ if n + back == 2 => r.inconsistent += 1,
+                    _ => r.non_manifold += 1,
+                }
+            }
+        }
+        r
+    }
+
+    /// `V - E + F`: 2 for one closed piece without handles (a sphere's topology).
+    pub fn euler_characteristic(&self) -> i64 {
+        self.num_vertices() as i64 - self.edges().edges as i64 + self.num_triangles() as i64
+    }
+
     /// Smallest box holding every vertex, `(min, max)`; `None` for an empty mesh.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         let first = *self.positions.first()?;
@@ -187,6 +238,20 @@ mod tests {
         // Triangle 0: normal +Z, area 0.5; triangle 1 (0, 3, 1): normal -Y, area 1.5.
         let want = (Vec3::Z * 1.0 - Vec3::Y * 3.0).normalize();
         assert!(m.normals[0].abs_diff_eq(want, 1e-6), "{}", m.normals[0]);
+    }
+
+    #[test]
+    fn edge_report_of_a_tetrahedron_and_of_an_open_one() {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        let closed = Mesh::new(p.clone(), vec![0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2]).unwrap();
+        assert!(closed.edges().is_closed_manifold());
+        assert_eq!(closed.edges().edges, 6);
+        assert_eq!(closed.euler_characteristic(), 2);
+        assert!(closed.volume() > 0.0);
+        let open = Mesh::new(p.clone(), vec![0, 2, 1, 0, 1, 3, 1, 2, 3]).unwrap();
+        assert_eq!(open.edges().boundary, 3);
+        let flipped = Mesh::new(p, vec![0, 1, 2, 0, 1, 3, 1, 2, 3, 0, 3, 2]).unwrap();
+        assert!(flipped.edges().inconsistent > 0);
     }
 
     #[test]

@@ -1,4 +1,5 @@
 //! glTF animation curves (STEP, LINEAR, CUBICSPLINE) sampled into clips, against the
+#![allow(clippy::needless_range_loop)]
 //! formulas of the specification evaluated here, on a document built by the test.
 
 use base64::Engine;

@@ -49,14 +49,21 @@ fn skeleton() -> Skeleton {
             [11.0 * sx, 0.0, 0.0],
             zxy(),
         );
+        // The rest pose holds the arms a little away from the body (an A-pose), so
+        // that a body made around the skeleton keeps the hands off the thighs.
         let fore = b.joint(
             &format!("{side}ForeArm"),
             Some(arm),
-            [0.0, -29.0, 0.0],
+            [7.0 * sx, -28.0, 0.0],
             hinge(),
         );
-        let hand = b.joint(&format!("{side}Hand"), Some(fore), [0.0, -26.0, 0.0], zxy());
-        b.end(hand, [0.0, -9.0, 0.0]);
+        let hand = b.joint(
+            &format!("{side}Hand"),
+            Some(fore),
+            [6.0 * sx, -25.0, 0.0],
+            zxy(),
+        );
+        b.end(hand, [2.0 * sx, -9.0, 0.0]);
     }
     for (side, sx) in [("Left", 1.0f32), ("Right", -1.0)] {
         let up = b.joint(
@@ -112,8 +119,8 @@ pub fn walker() -> Clip {
             &[0.0, 2.0, -0.5 * turn], // Chest
             &[0.0, -4.0, 0.0],        // Neck
             &[0.0, -2.0, 0.0],        // Head
-            &[0.0, 0.0, 0.0], &[6.0, arm(p), 0.0], &[-15.0 - 10.0 * (0.5 + 0.5 * p.cos())], &[0.0, 0.0, 0.0],
-            &[0.0, 0.0, 0.0], &[-6.0, arm(p + PI), 0.0], &[-15.0 - 10.0 * (0.5 - 0.5 * p.cos())], &[0.0, 0.0, 0.0],
+            &[0.0, 0.0, 0.0], &[0.0, arm(p), 0.0], &[-15.0 - 10.0 * (0.5 + 0.5 * p.cos())], &[0.0, 0.0, 0.0],
+            &[0.0, 0.0, 0.0], &[0.0, arm(p + PI), 0.0], &[-15.0 - 10.0 * (0.5 - 0.5 * p.cos())], &[0.0, 0.0, 0.0],
             &l.0, &[l.1], &l.2, &[l.3],
             &r.0, &[r.1], &r.2, &[r.3],
         ]
