@@ -1,6 +1,6 @@
 //! glTF animation curves (STEP, LINEAR, CUBICSPLINE) sampled into clips, against the
-#![allow(clippy::needless_range_loop)]
 //! formulas of the specification evaluated here, on a document built by the test.
+#![allow(clippy::needless_range_loop)]
 
 use base64::Engine;
 use osteon::io::gltf::parse_gltf;
