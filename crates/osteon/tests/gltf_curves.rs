@@ -100,3 +100,38 @@ fn cubic_spline_follows_the_hermite_curve() {
         }
     }
 }
+
+#[test]
+fn morph_targets_are_read_and_kept() {
+    // A triangle with one morph target moving its first vertex up.
+    let pos: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    let delta: [[f32; 3]; 3] = [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]];
+    let bin: Vec<u8> = pos
+        .iter()
+        .chain(&delta)
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let doc = json!({
+        "asset": { "version": "2.0" },
+        "nodes": [{ "mesh": 0 }],
+        "meshes": [{ "name": "tri", "primitives": [{ "attributes": { "POSITION": 0 }, "targets": [{ "POSITION": 1 }] }] }],
+        "buffers": [{ "byteLength": bin.len(), "uri": format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&bin)) }],
+        "bufferViews": [{ "buffer": 0, "byteOffset": 0, "byteLength": 36 }, { "buffer": 0, "byteOffset": 36, "byteLength": 36 }],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0] },
+            { "bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3" }
+        ]
+    });
+    let g = parse_gltf(&serde_json::to_vec(&doc).unwrap(), None).unwrap();
+    let m = g.mesh("tri").unwrap();
+    assert_eq!(
+        m.mesh.num_triangles(),
+        1,
+        "no indices: the vertices in order"
+    );
+    assert_eq!(m.morph_targets.len(), 1);
+    assert_eq!(m.morph_targets[0].positions[0].to_array(), [0.0, 0.0, 1.0]);
+    assert_eq!(m.morph_targets[0].normals.len(), 3);
+    assert!(m.skin.is_none() && m.weights.is_none());
+}

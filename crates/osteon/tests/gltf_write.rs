@@ -155,3 +155,52 @@ fn a_bvh_clip_becomes_a_skeleton_with_an_animation() {
         assert_eq!(rows[0]["three"]["animations"], 1, "{}", rows[0]);
     }
 }
+
+#[test]
+fn eight_influences_write_as_two_sets_and_read_back() {
+    // The cylinder's weights widened to 8 influences with small extra weights.
+    let c = osteon::builtin::cylinder(9, 8);
+    let skeleton = osteon::Skeleton::new(
+        (0..10)
+            .map(|i| {
+                osteon::JointDef::new(
+                    format!("j{i}"),
+                    if i == 0 { None } else { Some(i - 1) },
+                    Vec3::new(0.0, 0.2, 0.0),
+                )
+            })
+            .collect(),
+    )
+    .unwrap();
+    let v = c.mesh.num_vertices();
+    let weights = osteon::skin::SkinWeights::from_influences(
+        8,
+        10,
+        (0..v).map(|i| {
+            (0..8)
+                .map(|k| (((i + k) % 10) as u32, 1.0 + k as f32))
+                .collect()
+        }),
+    )
+    .unwrap();
+    let dir = common::scratch("gltf-8");
+    let path = dir.join("eight.glb");
+    let out = GltfOutput {
+        mesh: Some((&c.mesh, &weights)),
+        ..GltfOutput::skeleton(&skeleton, &[])
+    };
+    write_gltf(&path, &out).unwrap();
+    let g = read_gltf(&path).unwrap();
+    let back = g.meshes[0].weights.as_ref().unwrap();
+    assert_eq!(back.k(), 8);
+    for i in 0..v {
+        let (a, b): (Vec<_>, Vec<_>) = (weights.vertex(i).collect(), back.vertex(i).collect());
+        for ((ja, wa), (jb, wb)) in a.iter().zip(&b) {
+            assert_eq!(ja, jb);
+            assert!((wa - wb).abs() < 1e-6);
+        }
+    }
+    if let Some(rows) = check_with_other_tools(&[path]) {
+        assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
+    }
+}
