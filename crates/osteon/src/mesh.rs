@@ -54,6 +54,8 @@ pub struct Mesh {
     pub uvs: Vec<Vec2>,
     /// Vertex colours (RGBA, 0 to 1), one per vertex, or empty.
     pub colors: Vec<Vec4>,
+    /// Tangents (glTF's TANGENT: unit xyz, handedness w = ±1), one per vertex, or empty.
+    pub tangents: Vec<Vec4>,
     /// Three vertex indices per triangle, counter-clockwise seen from the front.
     pub indices: Vec<u32>,
 }
@@ -115,6 +117,7 @@ impl Mesh {
         check("normals", self.normals.len())?;
         check("uvs", self.uvs.len())?;
         check("colors", self.colors.len())?;
+        check("tangents", self.tangents.len())?;
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
             return Err(MeshError::NotFinite(i));
         }

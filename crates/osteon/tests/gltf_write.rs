@@ -204,3 +204,44 @@ fn eight_influences_write_as_two_sets_and_read_back() {
         assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
     }
 }
+
+#[test]
+fn tangents_are_written_read_and_skinned() {
+    let mut c = osteon::builtin::cylinder(9, 12);
+    // Around the axis: the derivative of (r cos a, y, -r sin a) in a.
+    c.mesh.tangents = c
+        .mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let t = Vec3::new(p.z, 0.0, -p.x).normalize_or(Vec3::X);
+            t.extend(1.0)
+        })
+        .collect();
+    let dir = common::scratch("gltf-tangents");
+    let path = dir.join("tangents.glb");
+    let out = GltfOutput {
+        mesh: Some((&c.mesh, &c.weights)),
+        ..GltfOutput::skeleton(&c.skeleton, &[])
+    };
+    write_gltf(&path, &out).unwrap();
+    let g = read_gltf(&path).unwrap();
+    let (asset, skin) = g.character().unwrap();
+    assert_eq!(asset.mesh.tangents, c.mesh.tangents);
+    let mut pose = osteon::Pose::rest(&skin.skeleton);
+    pose.rotations[1] = glam::Quat::from_rotation_z(1.0);
+    let bent = asset
+        .rig(skin)
+        .unwrap()
+        .deform(pose.as_ref(), osteon::skin::Method::Lbs)
+        .unwrap();
+    for t in &bent.tangents {
+        assert!(
+            (t.truncate().length() - 1.0).abs() < 1e-4 && t.w == 1.0,
+            "{t}"
+        );
+    }
+    if let Some(rows) = check_with_other_tools(&[path]) {
+        assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
+    }
+}

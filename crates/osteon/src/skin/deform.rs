@@ -2,7 +2,7 @@
 //! then LBS or DQS on positions and normals. For tools and front ends; engines with a
 //! frame loop call the kernels on their own buffers.
 
-use super::{dqs, lbs, palette, DqsPalette, NormalMode, SkinError, SkinWeights};
+use super::{dqs, lbs, lbs_directions, palette, DqsPalette, NormalMode, SkinError, SkinWeights};
 use crate::mesh::Mesh;
 use crate::pose::{forward_kinematics, PoseRef};
 use crate::skeleton::Skeleton;
@@ -31,7 +31,8 @@ pub struct Rig<'a> {
 }
 
 impl Rig<'_> {
-    /// The mesh in `pose`: positions and normals skinned; everything else copied.
+    /// The mesh in `pose`: positions, normals and tangents skinned; everything else
+    /// copied.
     pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
         let j = self.skeleton.len();
         let mut model = vec![Mat4::IDENTITY; j];
@@ -69,6 +70,16 @@ impl Rig<'_> {
                 &mut out.positions,
                 &mut out.normals,
             )?,
+        }
+        if self.mesh.tangents.len() == v {
+            // Tangents follow the surface through the blended matrix (for DQS too: an
+            // approximation of its blended rotation), handedness kept.
+            let dirs: Vec<Vec3> = self.mesh.tangents.iter().map(|t| t.truncate()).collect();
+            let mut moved = vec![Vec3::ZERO; v];
+            lbs_directions(&pal, self.weights, &dirs, &mut moved)?;
+            for (t, m) in out.tangents.iter_mut().zip(moved) {
+                *t = m.extend(t.w);
+            }
         }
         Ok(out)
     }

@@ -548,6 +548,7 @@ fn mesh_asset(
     let mut targets: Vec<MorphTarget> = Vec::new();
     let mut have_normals = true;
     let mut have_uvs = true;
+    let mut have_tangents = true;
     for (pi, p) in prims.iter().enumerate() {
         let pat = format!("{at}.primitives[{pi}]");
         let attrs = p.get("attributes").cloned().unwrap_or(Value::Null);
@@ -617,6 +618,24 @@ fn mesh_asset(
                 );
             }
             None => have_uvs = false,
+        }
+        match attr("TANGENT")? {
+            Some(a) => {
+                let d = accessor::read(
+                    doc,
+                    buffers,
+                    a,
+                    &format!("{pat}.attributes.TANGENT"),
+                    &["VEC4"],
+                    &[Component::F32],
+                )?;
+                check_count(a, &d, "TANGENT")?;
+                mesh.tangents.extend((0..nv).map(|i| {
+                    let e = d.element(i);
+                    Vec4::new(e[0] as f32, e[1] as f32, e[2] as f32, e[3] as f32)
+                }));
+            }
+            None => have_tangents = false,
         }
         if let Some(a) = attr("COLOR_0")? {
             let d = accessor::read(
@@ -739,6 +758,9 @@ fn mesh_asset(
     }
     if mesh.colors.len() != mesh.positions.len() {
         mesh.colors.clear();
+    }
+    if !have_tangents || mesh.tangents.len() != mesh.positions.len() {
+        mesh.tangents.clear();
     }
     targets.retain(|t| t.positions.len() == mesh.positions.len());
     let weights = match skin {

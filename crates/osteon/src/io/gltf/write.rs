@@ -190,6 +190,10 @@ fn encode(out: &GltfOutput<'_>, glb: bool) -> Result<Vec<u8>, String> {
             m.compute_normals();
         }
         attrs["NORMAL"] = json!(b.floats(&vec3s(&m.normals), 3, "VEC3", Some(ARRAY_BUFFER), false));
+        if mesh.tangents.len() == v {
+            let t: Vec<f32> = mesh.tangents.iter().flat_map(|t| t.to_array()).collect();
+            attrs["TANGENT"] = json!(b.floats(&t, 4, "VEC4", Some(ARRAY_BUFFER), false));
+        }
         if mesh.uvs.len() == v {
             let uv: Vec<f32> = mesh.uvs.iter().flat_map(|t| t.to_array()).collect();
             attrs["TEXCOORD_0"] = json!(b.floats(&uv, 2, "VEC2", Some(ARRAY_BUFFER), false));
