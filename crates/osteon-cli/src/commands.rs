@@ -269,6 +269,9 @@ pub fn fk(
     let mut out = std::io::stdout().lock();
     match format {
         Format::Json => {
+            // Each f32 as its shortest decimal (not the longer text of its f64 value).
+            let short = |v: f32| format!("{v}").parse::<f64>().unwrap_or(v as f64);
+            let positions: Vec<[f64; 3]> = positions.iter().map(|p| p.map(short)).collect();
             let doc = serde_json::json!({ "joints": sk.names(), "positions": positions });
             writeln!(out, "{doc}")?;
         }
