@@ -113,7 +113,8 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
         hi = hi.max(c.a.max(c.b) + Vec3::splat(c.r));
     }
     let extent = hi - lo;
-    let cell = (extent.max_element() / options.resolution.max(8) as f32).min(r_min / 3.0);
+    // At least three cells across the thinnest capsule.
+    let cell = (extent.max_element() / options.resolution.max(8) as f32).min(r_min / 1.5);
     // Two cells of padding on each side: the surface never touches the grid's border.
     let origin = lo - Vec3::splat(2.0 * cell);
     let dims = ((extent / cell).ceil() + 5.0).as_uvec3();

@@ -36,10 +36,30 @@ impl Bone {
 /// The bones of `skeleton` in the rest pose, in model space. End sites move with their
 /// parent and get no bone of their own.
 pub fn bones_in_pose(skeleton: &Skeleton) -> Vec<Bone> {
+    bones_at(skeleton, &rest_positions(skeleton))
+}
+
+/// Model-space joint positions of the skeleton's rest pose: the bind pose of a mesh
+/// modelled around a BVH skeleton. (For glTF, the bind pose is the inverse of each
+/// inverse bind matrix: see [`bind_positions`].)
+pub fn rest_positions(skeleton: &Skeleton) -> Vec<Vec3> {
     let mut m = vec![Mat4::IDENTITY; skeleton.len()];
     forward_kinematics(skeleton, Pose::rest(skeleton).as_ref(), &mut m)
         .expect("rest pose matches its skeleton");
-    let pos: Vec<Vec3> = m.iter().map(|m| m.w_axis.truncate()).collect();
+    m.iter().map(|m| m.w_axis.truncate()).collect()
+}
+
+/// Joint positions in the mesh's space from inverse bind matrices: `B_j^-1` maps the
+/// joint's frame to the mesh, so its translation is where the joint was at binding.
+pub fn bind_positions(inverse_bind: &[Mat4]) -> Vec<Vec3> {
+    inverse_bind
+        .iter()
+        .map(|b| b.inverse().w_axis.truncate())
+        .collect()
+}
+
+/// The bones of `skeleton` with its joints at `pos` (model space, one per joint).
+pub fn bones_at(skeleton: &Skeleton, pos: &[Vec3]) -> Vec<Bone> {
     let mut bones = Vec::new();
     for j in 0..skeleton.len() {
         if skeleton.is_end_site(j) {
@@ -73,7 +93,18 @@ pub fn distance_weights(
     power: f32,
     k: usize,
 ) -> Result<SkinWeights, WeightsError> {
-    let bones = bones_in_pose(skeleton);
+    distance_weights_at(mesh, skeleton, &rest_positions(skeleton), power, k)
+}
+
+/// [`distance_weights`] with the joints at `joint_positions` (the bind pose).
+pub fn distance_weights_at(
+    mesh: &Mesh,
+    skeleton: &Skeleton,
+    joint_positions: &[Vec3],
+    power: f32,
+    k: usize,
+) -> Result<SkinWeights, WeightsError> {
+    let bones = bones_at(skeleton, joint_positions);
     let size = bones
         .iter()
         .flat_map(|b| [b.a, b.b])

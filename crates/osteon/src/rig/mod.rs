@@ -1,8 +1,14 @@
 //! Automatic rigging: skin weights computed from a mesh and a skeleton in the same
 //! bind pose, and a body generated around a skeleton that has no mesh.
 
+pub mod aabb_tree;
 pub mod body;
 pub mod distance;
+pub mod heat;
 
 pub use body::{body, BodyError, BodyOptions};
-pub use distance::{bones_in_pose, distance_weights, Bone};
+pub use distance::{
+    bind_positions, bones_at, bones_in_pose, distance_weights, distance_weights_at, rest_positions,
+    Bone,
+};
+pub use heat::{heat_weights, heat_weights_at, HeatError, HeatOptions, HeatReport};
