@@ -1,6 +1,6 @@
 //! One function per subcommand: read, call the core, print.
 
-use crate::{Example, Format, Positions, ReadArgs, SkinMethod};
+use crate::{Example, Format, Positions, ReadArgs, RigMethod, SkinMethod};
 use osteon::glam::{Mat4, Vec3};
 use osteon::io::bvh::{
     read_bvh_with, validate_bvh, with_bvh_channels, write_bvh, Bvh, ReadOptions,
@@ -529,6 +529,170 @@ pub fn body(
         mesh.num_vertices(),
         mesh.num_triangles(),
         t.elapsed().as_secs_f64()
+    );
+    Ok(0)
+}
+
+pub struct RigArgs<'a> {
+    pub inputs: &'a [std::path::PathBuf],
+    pub body: bool,
+    pub method: RigMethod,
+    pub influences: usize,
+    pub clips: &'a [std::path::PathBuf],
+    pub scale: Option<f32>,
+    pub fit: bool,
+    pub output: &'a Path,
+}
+
+/// The skeleton with its bind pose and clips, from BVH (the rest pose; the file's
+/// motion as a clip) or glTF (the inverse bind matrices; every clip).
+/// A rig's skeleton side: the joints, their inverse bind matrices (glTF) or none (the
+/// rest pose is the bind pose), the transform above the skeleton, and the clips.
+type SkeletonSide = (
+    osteon::Skeleton,
+    Option<Vec<Mat4>>,
+    Mat4,
+    Vec<(String, Clip)>,
+);
+
+fn skeleton_and_clips(path: &Path, r: &ReadArgs) -> Result<SkeletonSide> {
+    if is_gltf(path) {
+        let mut g = read_character_file(path)?;
+        let s = g.skins.swap_remove(0);
+        let clips = s.animations.into_iter().map(|a| (a.name, a.clip)).collect();
+        return Ok((s.skeleton, Some(s.inverse_bind), s.root_transform, clips));
+    }
+    let clip = read(path, r)?.clip;
+    let name = path
+        .file_stem()
+        .map_or("clip".into(), |s| s.to_string_lossy().into_owned());
+    Ok((
+        clip.skeleton().clone(),
+        None,
+        Mat4::IDENTITY,
+        vec![(name, clip)],
+    ))
+}
+
+pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
+    if !is_gltf(a.output) {
+        return Err(format!("{}: rig writes glTF (.glb or .gltf)", a.output.display()).into());
+    }
+    let (mesh_path, skel_path) = match (a.body, a.inputs) {
+        (true, [s]) => (None, s.as_path()),
+        (false, [m, s]) => (Some(m.as_path()), s.as_path()),
+        (true, _) => return Err("with --body, give only the skeleton".into()),
+        (false, _) => {
+            return Err("give the mesh and the skeleton (or --body and the skeleton)".into())
+        }
+    };
+    let (mut skeleton, mut inverse_bind, root_transform, mut clips) =
+        skeleton_and_clips(skel_path, r)?;
+    for c in a.clips {
+        let clip = read(c, r)?.clip;
+        if !clip.skeleton().same_hierarchy(&skeleton) {
+            return Err(format!(
+                "{}: its joints are not those of {}",
+                c.display(),
+                skel_path.display()
+            )
+            .into());
+        }
+        clips.push((
+            c.file_stem()
+                .map_or("clip".into(), |s| s.to_string_lossy().into_owned()),
+            clip,
+        ));
+    }
+    if let Some(s) = a.scale {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(format!("--scale must be a positive number, found {s}").into());
+        }
+        skeleton = skeleton.scaled(s);
+        clips = clips.into_iter().map(|(n, c)| (n, c.scaled(s))).collect();
+        inverse_bind = None;
+    }
+    let bind = |sk: &osteon::Skeleton, ib: &Option<Vec<Mat4>>| match ib {
+        Some(m) => osteon::rig::bind_positions(m),
+        None => osteon::rig::rest_positions(sk),
+    };
+    let t = std::time::Instant::now();
+    let mesh = match mesh_path {
+        Some(m) => read_mesh(m)?,
+        None => {
+            let m = osteon::rig::body(&skeleton, &Default::default())?;
+            eprintln!(
+                "body: {} vertices in {:.2} s",
+                m.num_vertices(),
+                t.elapsed().as_secs_f64()
+            );
+            m
+        }
+    };
+    if a.fit {
+        let (s, d) = osteon::rig::fit(&mesh, &bind(&skeleton, &inverse_bind));
+        skeleton = osteon::rig::fitted_skeleton(&skeleton, s, d);
+        clips = clips
+            .into_iter()
+            .map(|(n, c)| (n, osteon::rig::fitted_clip(&c, s, d)))
+            .collect();
+        inverse_bind = None;
+        eprintln!(
+            "fit: skeleton scaled by {s:.4} and moved by {:.3?}",
+            d.to_array()
+        );
+    }
+    let joints = bind(&skeleton, &inverse_bind);
+    osteon::rig::check_overlap(&mesh, &joints).map_err(|m| {
+        format!(
+            "{} and {}: {m}",
+            mesh_path.map_or(skel_path, |p| p).display(),
+            skel_path.display()
+        )
+    })?;
+    let t = std::time::Instant::now();
+    let weights = match a.method {
+        RigMethod::Distance => {
+            osteon::rig::distance_weights_at(&mesh, &skeleton, &joints, 4.0, a.influences)?
+        }
+        RigMethod::Heat => {
+            let opts = osteon::rig::HeatOptions {
+                influences: a.influences,
+                ..Default::default()
+            };
+            let (w, rep) = osteon::rig::heat_weights_at(&mesh, &skeleton, &joints, &opts)?;
+            let tm = rep.timings;
+            eprintln!(
+                "heat: {} vertices welded, {} degenerate triangles, {} pieces ({} seeing no bone, weighted by distance), {} vertices seeing no bone; Laplacian {:.2} s, visibility {:.2} s, factorisation {:.2} s, solves {:.2} s",
+                rep.welded_vertices,
+                rep.degenerate_triangles,
+                rep.pieces,
+                rep.blind_pieces.len(),
+                rep.blind_vertices,
+                tm.laplacian,
+                tm.visibility,
+                tm.factorisation,
+                tm.solves
+            );
+            w
+        }
+    };
+    eprintln!("weights: {:.2} s", t.elapsed().as_secs_f64());
+    let named: Vec<(&str, &Clip)> = clips.iter().map(|(n, c)| (n.as_str(), c)).collect();
+    let out = GltfOutput {
+        skeleton: &skeleton,
+        mesh: Some((&mesh, &weights)),
+        inverse_bind: inverse_bind.as_deref(),
+        clips: &named,
+        root_transform,
+    };
+    write_gltf(a.output, &out)?;
+    eprintln!(
+        "wrote {}: {} vertices, {} joints, {} clips",
+        a.output.display(),
+        mesh.num_vertices(),
+        skeleton.len(),
+        named.len()
     );
     Ok(0)
 }

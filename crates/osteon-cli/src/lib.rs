@@ -50,6 +50,14 @@ pub enum Format {
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum RigMethod {
+    /// Bone heat diffusion (Baran and Popovic 2007).
+    Heat,
+    /// Inverse distance to the bones.
+    Distance,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
 pub enum SkinMethod {
     /// Linear blend skinning.
     Lbs,
@@ -134,6 +142,34 @@ enum Command {
         /// Output OBJ file (or folder, with --frames).
         #[arg(short, long)]
         output: PathBuf,
+    },
+    /// Rig a mesh to a skeleton (weights by bone heat or distance) and write glTF.
+    Rig {
+        /// The mesh (OBJ or glTF) and the skeleton (BVH or glTF), in the same pose; with
+        /// --body, only the skeleton.
+        #[arg(required = true, num_args = 1..=2)]
+        inputs: Vec<PathBuf>,
+        /// Generate the mesh: a body around the skeleton.
+        #[arg(long)]
+        body: bool,
+        #[arg(long, value_enum, default_value_t = RigMethod::Heat)]
+        method: RigMethod,
+        /// Influences per vertex.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(1..=8))]
+        influences: u8,
+        /// Another clip of the same skeleton to carry into the output (BVH).
+        #[arg(long)]
+        clip: Vec<PathBuf>,
+        /// Multiply the skeleton (and its clips) by this, before anything else.
+        #[arg(long)]
+        scale: Option<f32>,
+        /// Scale and move the skeleton into the mesh's box.
+        #[arg(long)]
+        fit: bool,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
     },
     /// A closed body mesh around a skeleton's rest pose (capsules blended, OBJ out).
     Body {
@@ -221,6 +257,29 @@ where
             output,
         } => commands::skin(&file, clip.as_deref(), time, frames, method, &output),
         Command::Validate { files, read } => commands::validate(&files, &read),
+        Command::Rig {
+            inputs,
+            body,
+            method,
+            influences,
+            clip,
+            scale,
+            fit,
+            output,
+            read,
+        } => commands::rig(
+            &commands::RigArgs {
+                inputs: &inputs,
+                body,
+                method,
+                influences: influences as usize,
+                clips: &clip,
+                scale,
+                fit,
+                output: &output,
+            },
+            &read,
+        ),
         Command::Body {
             skeleton,
             resolution,

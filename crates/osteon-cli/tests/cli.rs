@@ -436,3 +436,102 @@ fn body_wraps_a_skeleton_in_a_closed_mesh() {
     ]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn rig_a_body_and_re_rig_a_character() {
+    let dir = scratch("rig");
+    let walker = dir.join("walker.bvh");
+    assert!(osteon(&["example", "walker", walker.to_str().unwrap()])
+        .status
+        .success());
+    let glb = dir.join("walker.glb");
+    let o = osteon(&[
+        "rig",
+        "--body",
+        walker.to_str().unwrap(),
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(text(&o).1.contains("heat:") && text(&o).1.contains("factorisation"));
+    let g = osteon::io::gltf::read_gltf(&glb).unwrap();
+    let (asset, skin) = g.character().unwrap();
+    asset
+        .weights
+        .as_ref()
+        .unwrap()
+        .validate(skin.skeleton.len())
+        .unwrap();
+    assert_eq!(skin.animations[0].clip.num_frames(), 133);
+    // A mesh and a skeleton of different sizes: a clear error, then --fit.
+    let obj = dir.join("body.obj");
+    assert!(osteon(&[
+        "body",
+        walker.to_str().unwrap(),
+        "-o",
+        obj.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let small = dir.join("small.bvh");
+    assert!(osteon(&[
+        "convert",
+        walker.to_str().unwrap(),
+        small.to_str().unwrap(),
+        "--scale",
+        "0.01"
+    ])
+    .status
+    .success());
+    let out = dir.join("x.glb");
+    let o = osteon(&[
+        "rig",
+        obj.to_str().unwrap(),
+        small.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).1.contains("use --scale (units) or --fit"),
+        "{}",
+        text(&o).1
+    );
+    let o = osteon(&[
+        "rig",
+        obj.to_str().unwrap(),
+        small.to_str().unwrap(),
+        "--fit",
+        "--method",
+        "distance",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let o = osteon(&[
+        "rig",
+        obj.to_str().unwrap(),
+        small.to_str().unwrap(),
+        "--scale",
+        "100",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    // Re-rigging a glTF character keeps its clips.
+    let Some(fox) = shared("mesh/Fox.glb") else {
+        return;
+    };
+    let o = osteon(&[
+        "rig",
+        &fox,
+        &fox,
+        "--method",
+        "heat",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let g = osteon::io::gltf::read_gltf(&out).unwrap();
+    assert_eq!(g.skins[0].animations.len(), 3);
+}

@@ -22,11 +22,16 @@ fn main() {
         let t = Instant::now();
         let (w, report) = heat_weights(&mesh, walker.skeleton(), &HeatOptions::default()).unwrap();
         let th = t.elapsed().as_secs_f64();
+        let t = report.timings;
         println!(
-            "{:>7} vertices: body {:.2} s, heat weights {:.2} s ({} joints, {} pieces, {} blind vertices, k = {})",
+            "{:>7} vertices: body {:.2} s, heat weights {:.2} s (Laplacian {:.2}, visibility {:.2}, factorisation {:.2}, solves {:.2}; {} joints, {} pieces, {} blind vertices, k = {})",
             mesh.num_vertices(),
             tb,
             th,
+            t.laplacian,
+            t.visibility,
+            t.factorisation,
+            t.solves,
             walker.num_joints(),
             report.pieces,
             report.blind_vertices,

@@ -594,6 +594,54 @@ impl Clip {
         Ok(clip)
     }
 
+    /// Moves the roots by `delta` at every frame. Channel values read from BVH follow:
+    /// for each root and axis, the position channel moves when it carries the position
+    /// (the replace reading), the OFFSET moves otherwise, so the clip still writes back
+    /// as the motion it is.
+    pub fn move_roots(&mut self, delta: Vec3) {
+        let j = self.skeleton.len();
+        let roots: Vec<usize> = self.skeleton.roots().collect();
+        for &r in &roots {
+            for f in 0..self.frames {
+                self.translations[f * j + r] += delta;
+            }
+        }
+        let per = self.skeleton.channel_count();
+        let mut offset_shift = vec![Vec3::ZERO; j];
+        let mut start = 0;
+        for i in 0..j {
+            let layout = *self.skeleton.channels(i);
+            if self.skeleton.parent(i).is_none() {
+                let mut by_offset = delta;
+                for (slot, c) in layout.channels().enumerate() {
+                    if let (Channel::Position(a), PositionMode::Replace) = (c, self.positions) {
+                        by_offset[a.index()] = 0.0;
+                        if let Some(values) = &mut self.source {
+                            for row in values.chunks_exact_mut(per.max(1)) {
+                                row[start + slot] += delta[a.index()];
+                            }
+                        }
+                    }
+                }
+                offset_shift[i] = by_offset;
+            }
+            start += layout.len();
+        }
+        let mut defs = Vec::with_capacity(j);
+        for i in 0..j {
+            let mut rest = self.skeleton.rest()[i];
+            rest.translation += offset_shift[i];
+            defs.push(crate::skeleton::JointDef {
+                name: self.skeleton.name(i).to_string(),
+                parent: self.skeleton.parent(i),
+                rest,
+                channels: *self.skeleton.channels(i),
+                end_site: self.skeleton.is_end_site(i),
+            });
+        }
+        self.skeleton = Skeleton::new(defs).expect("the same tree");
+    }
+
     /// The clip in other units: every offset and translation times `s`.
     pub fn scaled(&self, s: f32) -> Clip {
         let mut source = self.source.clone();

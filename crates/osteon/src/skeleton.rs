@@ -292,6 +292,17 @@ impl Skeleton {
         (0..self.len()).filter_map(|i| self.parent(i).map(|p| (p, i)))
     }
 
+    /// The same skeleton with its roots' rest translations moved by `delta`.
+    pub fn moved(&self, delta: Vec3) -> Skeleton {
+        let mut k = self.clone();
+        for i in 0..k.len() {
+            if k.parents[i] < 0 {
+                k.rest[i].translation += delta;
+            }
+        }
+        k
+    }
+
     /// The same skeleton with every rest translation multiplied by `s`.
     pub fn scaled(&self, s: f32) -> Skeleton {
         let mut k = self.clone();

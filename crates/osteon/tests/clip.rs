@@ -218,3 +218,45 @@ fn model_inverses_take_world_points_into_joint_frames() {
         .transform_point3(tip_world)
         .abs_diff_eq(Vec3::ZERO, 1e-6));
 }
+
+#[test]
+fn moving_the_roots_moves_every_frame_and_writes_back_the_same() {
+    for name in [
+        "lecture_arm.bvh",
+        "root_offset_positions.bvh",
+        "channel_layouts.bvh",
+    ] {
+        let clip = read_bvh(common::test_file(name)).unwrap().clip;
+        let mut moved = clip.clone();
+        let d = Vec3::new(1.0, -2.0, 3.0);
+        moved.move_roots(d);
+        assert!(moved.has_source_channels());
+        let (mut a, mut b) = (
+            vec![Mat4::IDENTITY; clip.num_joints()],
+            vec![Mat4::IDENTITY; clip.num_joints()],
+        );
+        for f in 0..clip.num_frames() {
+            forward_kinematics(clip.skeleton(), clip.frame(f), &mut a).unwrap();
+            forward_kinematics(moved.skeleton(), moved.frame(f), &mut b).unwrap();
+            for (x, y) in a.iter().zip(&b) {
+                assert!(
+                    (y.w_axis.truncate() - x.w_axis.truncate() - d).length() < 1e-4,
+                    "{name}"
+                );
+            }
+        }
+        // Written and read back, the moved clip is the moved motion.
+        let mut text = Vec::new();
+        osteon::io::bvh::write_bvh_to(&mut text, &moved).unwrap();
+        let back = osteon::io::bvh::parse_bvh(&text, &Default::default())
+            .unwrap()
+            .clip;
+        for f in 0..clip.num_frames() {
+            forward_kinematics(back.skeleton(), back.frame(f), &mut a).unwrap();
+            forward_kinematics(moved.skeleton(), moved.frame(f), &mut b).unwrap();
+            for (x, y) in a.iter().zip(&b) {
+                assert!(x.w_axis.abs_diff_eq(y.w_axis, 1e-4), "{name}");
+            }
+        }
+    }
+}

@@ -56,6 +56,21 @@ pub struct HeatReport {
     pub blind_pieces: Vec<usize>,
     /// Vertices that see no bone (they take their heat from their neighbours).
     pub blind_vertices: usize,
+    /// Seconds spent on each phase.
+    pub timings: HeatTimings,
+}
+
+/// Where the time of a heat solve goes, in seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HeatTimings {
+    /// Welding, cotangent weights, areas, pieces.
+    pub laplacian: f64,
+    /// The AABB tree and the segment casts to the bones.
+    pub visibility: f64,
+    /// Assembling and factorising the sparse system.
+    pub factorisation: f64,
+    /// One solve per joint, then pruning and top-K.
+    pub solves: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -99,6 +114,11 @@ pub fn heat_weights_at(
         return Err(HeatError::NoJoints);
     }
     let mut report = HeatReport::default();
+    let mut clock = std::time::Instant::now();
+    let mut lap = |slot: &mut f64| {
+        *slot = clock.elapsed().as_secs_f64();
+        clock = std::time::Instant::now();
+    };
     let size = mesh.diagonal().max(f32::MIN_POSITIVE) as f64;
     // Weld vertices closer than a millionth of the size (quantised positions).
     let q = 1e-6 * size;
@@ -156,6 +176,7 @@ pub fn heat_weights_at(
     }
     let piece: Vec<u32> = (0..n as u32).map(|i| find(&mut parent, i)).collect();
 
+    lap(&mut report.timings.laplacian);
     // Nearest visible bone of each vertex.
     let bones = bones_at(skeleton, joint_positions);
     let welded = Mesh {
@@ -227,6 +248,7 @@ pub fn heat_weights_at(
         }
     }
 
+    lap(&mut report.timings.visibility);
     // The system -L_cot + M H, with the vertices of blind pieces decoupled (identity).
     let mut diag = vec![0.0f64; n];
     let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(2 * w.len() + n);
@@ -266,6 +288,7 @@ pub fn heat_weights_at(
     let llt = a
         .sp_cholesky(Side::Lower)
         .map_err(|e| HeatError::Solver(format!("{e:?}")))?;
+    lap(&mut report.timings.factorisation);
     let joints = skeleton.len();
     let mut rhs = Mat::<f64>::zeros(n, joints);
     for j in 0..n {
@@ -327,6 +350,7 @@ pub fn heat_weights_at(
         joints,
         rep.iter().map(|&r| per_welded[r as usize].clone()),
     )?;
+    lap(&mut report.timings.solves);
     Ok((weights, report))
 }
 

@@ -4,6 +4,7 @@
 pub mod aabb_tree;
 pub mod body;
 pub mod distance;
+pub mod fit;
 pub mod heat;
 
 pub use body::{body, BodyError, BodyOptions};
@@ -11,4 +12,5 @@ pub use distance::{
     bind_positions, bones_at, bones_in_pose, distance_weights, distance_weights_at, rest_positions,
     Bone,
 };
-pub use heat::{heat_weights, heat_weights_at, HeatError, HeatOptions, HeatReport};
+pub use fit::{check_overlap, fit, fitted_clip, fitted_skeleton};
+pub use heat::{heat_weights, heat_weights_at, HeatError, HeatOptions, HeatReport, HeatTimings};
