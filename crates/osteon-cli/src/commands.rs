@@ -660,7 +660,42 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
                 influences: a.influences,
                 ..Default::default()
             };
-            let (w, rep) = osteon::rig::heat_weights_at(&mesh, &skeleton, &joints, &opts)?;
+            // A bar on stderr once the solve has run for a second (and stderr is a terminal).
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(1000),
+                indicatif::ProgressDrawTarget::stderr(),
+            );
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{msg:14} [{bar:40}] {percent:>3}%")
+                    .expect("a valid template")
+                    .progress_chars("=> "),
+            );
+            let started = std::time::Instant::now();
+            let mut on_progress = |phase: osteon::rig::HeatPhase, f: f32| {
+                if started.elapsed().as_secs_f32() > 1.0 {
+                    bar.set_message(format!("{phase:?}").to_lowercase());
+                    let base = match phase {
+                        osteon::rig::HeatPhase::Laplacian => 0.0,
+                        osteon::rig::HeatPhase::Visibility => 0.1,
+                        osteon::rig::HeatPhase::Factorisation => 0.6,
+                        osteon::rig::HeatPhase::Solves => 0.85,
+                    };
+                    let width = if phase == osteon::rig::HeatPhase::Visibility {
+                        0.5
+                    } else {
+                        0.0
+                    };
+                    bar.set_position((1000.0 * (base + width * f)) as u64);
+                }
+            };
+            let (w, rep) = osteon::rig::heat_weights_with_progress(
+                &mesh,
+                &skeleton,
+                &joints,
+                &opts,
+                &mut on_progress,
+            )?;
+            bar.finish_and_clear();
             let tm = rep.timings;
             eprintln!(
                 "heat: {} vertices welded, {} degenerate triangles, {} pieces ({} seeing no bone, weighted by distance), {} vertices seeing no bone; Laplacian {:.2} s, visibility {:.2} s, factorisation {:.2} s, solves {:.2} s",

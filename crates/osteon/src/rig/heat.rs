@@ -110,6 +110,29 @@ pub fn heat_weights_at(
     joint_positions: &[Vec3],
     options: &HeatOptions,
 ) -> Result<(SkinWeights, HeatReport), HeatError> {
+    heat_weights_with_progress(mesh, skeleton, joint_positions, options, &mut |_, _| {})
+}
+
+/// The phases of a heat solve, for progress reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeatPhase {
+    Laplacian,
+    Visibility,
+    Factorisation,
+    Solves,
+}
+
+/// [`heat_weights_at`] calling `progress(phase, fraction done)` along the way (often in
+/// the visibility phase, which is the longest; at the start of the others), so that a
+/// front end can draw a progress bar. The core itself prints nothing.
+pub fn heat_weights_with_progress(
+    mesh: &Mesh,
+    skeleton: &Skeleton,
+    joint_positions: &[Vec3],
+    options: &HeatOptions,
+    progress: &mut dyn FnMut(HeatPhase, f32),
+) -> Result<(SkinWeights, HeatReport), HeatError> {
+    progress(HeatPhase::Laplacian, 0.0);
     if skeleton.is_empty() || joint_positions.len() != skeleton.len() {
         return Err(HeatError::NoJoints);
     }
@@ -188,7 +211,11 @@ pub fn heat_weights_at(
     let mut heat = vec![0.0f64; n];
     let mut target: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     let mut sees: HashMap<u32, bool> = HashMap::new();
+    let step = (n / 100).max(1);
     for j in 0..n {
+        if j % step == 0 {
+            progress(HeatPhase::Visibility, j as f32 / n as f32);
+        }
         let p = pos[j].as_vec3();
         let mut cand: Vec<(f32, usize, Vec3)> = bones
             .iter()
@@ -249,6 +276,7 @@ pub fn heat_weights_at(
     }
 
     lap(&mut report.timings.visibility);
+    progress(HeatPhase::Factorisation, 0.0);
     // The system -L_cot + M H, with the vertices of blind pieces decoupled (identity).
     let mut diag = vec![0.0f64; n];
     let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(2 * w.len() + n);
@@ -289,6 +317,7 @@ pub fn heat_weights_at(
         .sp_cholesky(Side::Lower)
         .map_err(|e| HeatError::Solver(format!("{e:?}")))?;
     lap(&mut report.timings.factorisation);
+    progress(HeatPhase::Solves, 0.0);
     let joints = skeleton.len();
     let mut rhs = Mat::<f64>::zeros(n, joints);
     for j in 0..n {

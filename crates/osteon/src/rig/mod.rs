@@ -13,4 +13,7 @@ pub use distance::{
     Bone,
 };
 pub use fit::{check_overlap, fit, fitted_clip, fitted_skeleton};
-pub use heat::{heat_weights, heat_weights_at, HeatError, HeatOptions, HeatReport, HeatTimings};
+pub use heat::{
+    heat_weights, heat_weights_at, heat_weights_with_progress, HeatError, HeatOptions, HeatPhase,
+    HeatReport, HeatTimings,
+};
