@@ -30,7 +30,7 @@ from ._osteon import (
     read_gltf,
     read_obj,
 )
-from . import skin
+from . import rig, skin
 
 __all__ = [
     "Clip",
@@ -40,6 +40,7 @@ __all__ = [
     "SkinWeights",
     "read_gltf",
     "read_obj",
+    "rig",
     "skin",
     "ParseError",
     "Pose",

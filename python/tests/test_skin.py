@@ -50,3 +50,23 @@ def test_mesh_and_weights_from_numpy_and_checked(tmp_path):
     out = tmp_path / "t.obj"
     m.write_obj(out)
     assert osteon.read_obj(out).faces.shape == (1, 3)
+
+
+def test_rig_a_body_for_the_walker():
+    clip = osteon.example("walker")
+    body = osteon.rig.body(clip.skeleton, resolution=64)
+    assert body.faces.shape[1] == 3 and len(body.positions) > 1000
+    w, report = osteon.rig.heat_weights(body, clip.skeleton)
+    assert report["pieces"] == 1 and report["blind_pieces"] == []
+    np.testing.assert_allclose(w.weights.sum(axis=1), 1, atol=1e-4)
+    d = osteon.rig.distance_weights(body, clip.skeleton, influences=2)
+    assert d.weights.shape == (len(body.positions), 2)
+    # Skin the body at frame 30 (half a second of walking forward, +Z): it goes along.
+    sk = clip.skeleton
+    identity = np.tile(np.array([0, 0, 0, 1], np.float32), (1, len(sk), 1))
+    rest = osteon.Clip.from_arrays(sk, clip.frame_time, identity, sk.offsets[None]).frame(0).world_matrices()
+    pal = (clip.frame(30).world_matrices() @ np.linalg.inv(rest)).astype(np.float32)
+    moved = osteon.skin.lbs(body, w, pal)
+    shift = moved.mean(axis=0) - body.positions.mean(axis=0)
+    root = clip.world_positions()[30, 0] - rest[0, :3, 3]
+    assert np.abs(shift[2] - root[2]) < 5, (shift, root)
