@@ -1257,7 +1257,7 @@ fn heat_weights<'py>(
     influences: usize,
     joint_positions: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(SkinWeights, Bound<'py, pyo3::types::PyDict>)> {
-    let pos = joint_positions_arg(skeleton, joint_positions)?;
+    let pos = joint_positions(&skeleton.inner, joint_positions)?;
     let (m, sk) = (mesh.inner.clone(), skeleton.inner.clone());
     let opts = osteon::rig::HeatOptions {
         influences,
@@ -1287,7 +1287,7 @@ fn distance_weights(
     power: f32,
     joint_positions: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<SkinWeights> {
-    let pos = joint_positions_arg(skeleton, joint_positions)?;
+    let pos = joint_positions(&skeleton.inner, joint_positions)?;
     let (m, sk) = (mesh.inner.clone(), skeleton.inner.clone());
     let w = py
         .detach(|| osteon::rig::distance_weights_at(&m, &sk, &pos, power, influences))
