@@ -1224,10 +1224,7 @@ fn body(py: Python<'_>, skeleton: &Skeleton, resolution: usize, thickness: f32) 
     Ok(Mesh { inner: Arc::new(m) })
 }
 
-fn joint_positions(
-    skeleton: &osteon::Skeleton,
-    bind: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Vec<Vec3>> {
+fn bind_pose(skeleton: &osteon::Skeleton, bind: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Vec3>> {
     match bind {
         None => Ok(osteon::rig::rest_positions(skeleton)),
         Some(b) => {
@@ -1257,7 +1254,7 @@ fn heat_weights<'py>(
     influences: usize,
     joint_positions: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(SkinWeights, Bound<'py, pyo3::types::PyDict>)> {
-    let pos = joint_positions(&skeleton.inner, joint_positions)?;
+    let pos = bind_pose(&skeleton.inner, joint_positions)?;
     let (m, sk) = (mesh.inner.clone(), skeleton.inner.clone());
     let opts = osteon::rig::HeatOptions {
         influences,
@@ -1287,7 +1284,7 @@ fn distance_weights(
     power: f32,
     joint_positions: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<SkinWeights> {
-    let pos = joint_positions(&skeleton.inner, joint_positions)?;
+    let pos = bind_pose(&skeleton.inner, joint_positions)?;
     let (m, sk) = (mesh.inner.clone(), skeleton.inner.clone());
     let w = py
         .detach(|| osteon::rig::distance_weights_at(&m, &sk, &pos, power, influences))
