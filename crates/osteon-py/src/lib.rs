@@ -1292,13 +1292,6 @@ fn distance_weights(
     Ok(SkinWeights { inner: Arc::new(w) })
 }
 
-fn joint_positions_arg(
-    skeleton: &Skeleton,
-    bind: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Vec<Vec3>> {
-    joint_positions(&skeleton.inner, bind)
-}
-
 /// read_bvh(path, *, positions="replace", strict=False, lenient=False) -> Clip
 ///
 /// positions: "replace" (position channels replace the OFFSET: Blender, bvhio) or "add"
