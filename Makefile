@@ -30,7 +30,7 @@ demo: build
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker_30fps.bvh --fps 30
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker.glb
 	$(BIN) body $(OUT)/walker.bvh -o $(OUT)/walker_body.obj
-	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker_skinned.glb --mesh $(OUT)/walker_body.obj
+	$(BIN) rig $(OUT)/walker_body.obj $(OUT)/walker.bvh --method heat -o $(OUT)/walker_skinned.glb
 	$(CARGO) run --release --locked -q -p osteon --example render_twist -- $(OUT)/twist.png
 	@echo "demo files are in $(OUT)/"
 
