@@ -141,6 +141,26 @@ fn check_frame_time(dt: f64) -> Result<(), ClipError> {
     }
 }
 
+/// `found` values must be `frames * per_frame`.
+fn check_length(
+    what: &'static str,
+    frames: usize,
+    per_frame: usize,
+    found: usize,
+) -> Result<(), ClipError> {
+    if found == frames * per_frame {
+        Ok(())
+    } else {
+        Err(ClipError::Length {
+            what,
+            expected: frames * per_frame,
+            found,
+            frames,
+            per_frame,
+        })
+    }
+}
+
 impl Clip {
     /// A clip from per-frame local rotations and translations of every joint.
     pub fn new(
@@ -152,21 +172,8 @@ impl Clip {
         check_frame_time(frame_time)?;
         let j = skeleton.len();
         let frames = rotations.len().checked_div(j).unwrap_or(0);
-        let check = |what, found: usize| {
-            if found == frames * j {
-                Ok(())
-            } else {
-                Err(ClipError::Length {
-                    what,
-                    expected: frames * j,
-                    found,
-                    frames,
-                    per_frame: j,
-                })
-            }
-        };
-        check("rotations", rotations.len())?;
-        check("translations", translations.len())?;
+        check_length("rotations", frames, j, rotations.len())?;
+        check_length("translations", frames, j, translations.len())?;
         Ok(Clip {
             skeleton,
             frame_time,
@@ -181,16 +188,7 @@ impl Clip {
 
     /// The same clip with per-frame local scales (`frames * joints`, frame-major).
     pub fn with_scales(mut self, scales: Vec<Vec3>) -> Result<Clip, ClipError> {
-        let n = self.frames * self.skeleton.len();
-        if scales.len() != n {
-            return Err(ClipError::Length {
-                what: "scales",
-                expected: n,
-                found: scales.len(),
-                frames: self.frames,
-                per_frame: self.skeleton.len(),
-            });
-        }
+        check_length("scales", self.frames, self.skeleton.len(), scales.len())?;
         self.scales = scales;
         Ok(self)
     }
@@ -213,15 +211,7 @@ impl Clip {
         let per_frame = skeleton.channel_count();
         let j = skeleton.len();
         let frames = values.len().checked_div(per_frame).unwrap_or(0);
-        if frames * per_frame != values.len() {
-            return Err(ClipError::Length {
-                what: "channel values",
-                expected: frames * per_frame,
-                found: values.len(),
-                frames,
-                per_frame,
-            });
-        }
+        check_length("channel values", frames, per_frame, values.len())?;
         if let Some(&bad) = values.iter().find(|v| !v.is_finite()) {
             return Err(ClipError::NotFinite(bad));
         }
@@ -409,18 +399,7 @@ impl Clip {
         frames: usize,
         found: usize,
     ) -> Result<(), ClipError> {
-        let j = self.skeleton.len();
-        if found == frames * j {
-            Ok(())
-        } else {
-            Err(ClipError::Length {
-                what,
-                expected: frames * j,
-                found,
-                frames,
-                per_frame: j,
-            })
-        }
+        check_length(what, frames, self.skeleton.len(), found)
     }
 
     /// Model-space matrices of every joint at frames `frames` into `out`

@@ -36,6 +36,14 @@ pub enum ReadError {
     Io(Error),
 }
 
+/// A document error at `at` as a [`ReadError`].
+fn json_error(at: impl Into<String>, message: impl Into<String>) -> ReadError {
+    ReadError::Json(JsonError {
+        at: at.into(),
+        message: message.into(),
+    })
+}
+
 impl From<JsonError> for ReadError {
     fn from(e: JsonError) -> Self {
         ReadError::Json(e)
@@ -117,27 +125,24 @@ fn load_buffers(
             None => match (i, bin) {
                 (0, Some(bin)) => bin.to_vec(),
                 _ => {
-                    return Err(err::<()>(
+                    return Err(json_error(
                         format!("{at}.uri"),
                         "no uri, and not the GLB binary chunk",
-                    )
-                    .unwrap_err()
-                    .into())
+                    ))
                 }
             },
             Some(uri) if uri.starts_with("data:") => {
                 let Some(comma) = uri.find(',') else {
-                    return Err(err::<()>(format!("{at}.uri"), "a data URI without a comma")
-                        .unwrap_err()
-                        .into());
+                    return Err(json_error(
+                        format!("{at}.uri"),
+                        "a data URI without a comma",
+                    ));
                 };
                 if !uri[..comma].ends_with(";base64") {
-                    return Err(err::<()>(
+                    return Err(json_error(
                         format!("{at}.uri"),
                         "only base64 data URIs are supported",
-                    )
-                    .unwrap_err()
-                    .into());
+                    ));
                 }
                 base64::engine::general_purpose::STANDARD
                     .decode(&uri[comma + 1..])
@@ -149,24 +154,20 @@ fn load_buffers(
             Some(uri) => {
                 let rel = percent_decode(uri);
                 if rel.contains("..") || Path::new(&rel).is_absolute() {
-                    return Err(err::<()>(
+                    return Err(json_error(
                         format!("{at}.uri"),
                         format!("{uri:?} leaves the file's folder"),
-                    )
-                    .unwrap_err()
-                    .into());
+                    ));
                 }
                 let p = dir.unwrap_or(Path::new(".")).join(&rel);
                 std::fs::read(&p).map_err(|e| ReadError::Io(Error::io(&p, e)))?
             }
         };
         if data.len() < len {
-            return Err(err::<()>(
+            return Err(json_error(
                 format!("{at}.byteLength"),
                 format!("declares {len} bytes, the data has {}", data.len()),
-            )
-            .unwrap_err()
-            .into());
+            ));
         }
         out.push(data);
     }
@@ -813,12 +814,10 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
         .and_then(Value::as_str)
         .unwrap_or("");
     if !version.starts_with("2.") {
-        return Err(err::<()>(
+        return Err(json_error(
             "asset.version",
             format!("expected glTF 2.x, found {version:?}"),
-        )
-        .unwrap_err()
-        .into());
+        ));
     }
     let buffers = load_buffers(&doc, bin, dir)?;
     let nodes = nodes(&doc)?;
@@ -849,22 +848,18 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
             continue;
         };
         if mi >= mesh_count {
-            return Err(err::<()>(
+            return Err(json_error(
                 format!("{at}.mesh"),
                 format!("refers to meshes[{mi}], the file has {mesh_count}"),
-            )
-            .unwrap_err()
-            .into());
+            ));
         }
         let skin = match opt_usize(n, &at, "skin")? {
             Some(s) if s < layouts.len() => Some((s, &layouts[s])),
             Some(s) => {
-                return Err(err::<()>(
+                return Err(json_error(
                     format!("{at}.skin"),
                     format!("refers to skins[{s}], the file has {}", layouts.len()),
-                )
-                .unwrap_err()
-                .into())
+                ))
             }
             None => None,
         };
