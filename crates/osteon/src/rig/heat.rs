@@ -232,24 +232,23 @@ pub fn heat_weights_with_progress(
             })
             .collect();
         cand.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let visible = cand.iter().find(|c| !tree.segment_hits(p, c.2, j as u32));
+        let visible = cand
+            .iter()
+            .position(|c| !tree.segment_hits(p, c.2, j as u32));
         match visible {
-            Some(&(d, _, _)) => {
-                let d = (d as f64).max(1e-6 * size);
+            Some(k) => {
+                let nearest = cand[k].0;
+                let d = (nearest as f64).max(1e-6 * size);
                 heat[j] = options.c / (d * d);
-                let ties: Vec<usize> = cand
-                    .iter()
-                    .filter(|c| {
-                        (c.0 as f64 - d).abs() <= 1e-6 * size
-                            && !tree.segment_hits(p, c.2, j as u32)
-                    })
-                    .map(|c| c.1)
-                    .collect();
-                let ties = if ties.is_empty() {
-                    vec![cand[0].1]
-                } else {
-                    ties
-                };
+                // The nearest visible bone, and any other visible one as near (1/k each).
+                let mut ties = vec![cand[k].1];
+                ties.extend(
+                    cand[k + 1..]
+                        .iter()
+                        .take_while(|c| ((c.0 - nearest) as f64) <= 1e-6 * size)
+                        .filter(|c| !tree.segment_hits(p, c.2, j as u32))
+                        .map(|c| c.1),
+                );
                 let share = 1.0 / ties.len() as f64;
                 for joint in ties {
                     target[j].push((joint, share));
