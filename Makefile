@@ -7,20 +7,26 @@ export OSTEON_DATA
 BIN := target/release/osteon
 OUT := out
 
-.PHONY: all build demo test test-rust test-python python bench bench-peers fuzz fmt lint clean
+.PHONY: all build demo test test-rust test-python test-viewer python bench bench-peers bench-viewer fuzz fmt lint clean
 
 VENV := .venv
 PY := $(VENV)/bin/python
 
 all: build
 
-build:
+build: viewer/node_modules
 	$(CARGO) build --release --locked
+
+# The viewer's three.js (embedded in the binary) and playwright-core (its browser tests).
+viewer/node_modules: viewer/package-lock.json
+	cd viewer && npm ci --no-audit --no-fund
+	touch $@
 
 # The main job on built-in data: make the lecture's robot arm and a walking humanoid,
 # describe them, print the joint positions halfway through the walk, write the walk as
-# glTF, wrap the walker in a generated body skinned to it, and render LBS against DQS
-# on the twisted cylinder.
+# glTF, wrap the walker in a generated body skinned to it, render LBS against DQS on
+# the twisted cylinder, then `osteon demo`: the rigged walker (out/demo.glb, and
+# out/demo.png with Chromium) shown in the viewer until Ctrl-C.
 demo: build
 	@mkdir -p $(OUT)
 	$(BIN) example robot $(OUT)/robot.bvh
@@ -31,14 +37,17 @@ demo: build
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker.glb
 	$(BIN) body $(OUT)/walker.bvh -o $(OUT)/walker_body.obj
 	$(BIN) rig $(OUT)/walker_body.obj $(OUT)/walker.bvh --method heat -o $(OUT)/walker_skinned.glb
+	$(BIN) example twist $(OUT)/twist.glb
 	$(CARGO) run --release --locked -q -p osteon --example render_twist -- $(OUT)/twist.png
 	@echo "demo files are in $(OUT)/"
+	$(BIN) demo --dir $(OUT)
 
 # Every test: unit, integration, property and real-data tests, the command line's
-# tests, formatting, then the Python module built and tested in a virtual environment.
-test: test-rust test-python
+# tests, formatting, the Python module built and tested in a virtual environment, and
+# the viewer in a real browser.
+test: test-rust test-python test-viewer
 
-test-rust: tools/node/node_modules
+test-rust: tools/node/node_modules viewer/node_modules
 	$(CARGO) test --release --locked --features osteon/parallel
 	$(CARGO) fmt --all -- --check
 
@@ -48,7 +57,7 @@ tools/node/node_modules: tools/node/package-lock.json
 	touch $@
 
 # The Python module: a virtual environment with pinned tools, `pip install .`, pytest.
-python: $(VENV)/.installed
+python: $(VENV)/.installed viewer/node_modules
 	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(PY) -m pip install -q --no-build-isolation .
 
 $(VENV)/.installed: python/requirements-test.txt
@@ -58,6 +67,10 @@ $(VENV)/.installed: python/requirements-test.txt
 
 test-python: python
 	cd python/tests && ../../$(PY) -m pytest -q
+
+# The viewer in headless Chromium (Debian's chromium; .ci/run installs it).
+test-viewer: build
+	cd viewer && OSTEON_BIN=$(CURDIR)/$(BIN) node --test --test-concurrency=1 test/
 
 # Criterion benchmarks (BVH read and write, FK, sampling, skinning), skinning against the
 # memory bandwidth, then the peers side by side.

@@ -10,9 +10,9 @@ use osteon::{forward_kinematics, Axis, Clip, Mesh, Pose, PositionMode, Wrap};
 use std::io::Write;
 use std::path::Path;
 
-type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+pub(crate) type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
-fn options(r: &ReadArgs) -> ReadOptions {
+pub(crate) fn options(r: &ReadArgs) -> ReadOptions {
     let base = if r.lenient {
         ReadOptions::lenient()
     } else if r.strict {
@@ -487,6 +487,7 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
     let clip = match name {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
+        Example::Twist => return twist(output),
     };
     write_clip(output, &format!("{name:?}").to_lowercase(), &clip)?;
     eprintln!(
@@ -495,6 +496,36 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
         clip.num_joints(),
         clip.num_frames(),
         clip.fps()
+    );
+    Ok(0)
+}
+
+/// The skinned cylinder with its twist and bend clips, as glTF.
+fn twist(output: &Path) -> Result<u8> {
+    if !is_gltf(output) {
+        return Err(format!(
+            "{}: the twist example is glTF (.glb or .gltf)",
+            output.display()
+        )
+        .into());
+    }
+    let c = osteon::builtin::cylinder(33, 32);
+    let clips = c.clips();
+    let named: Vec<(&str, &Clip)> = clips.iter().map(|(n, c)| (n.as_str(), c)).collect();
+    write_gltf(
+        output,
+        &GltfOutput {
+            skeleton: &c.skeleton,
+            mesh: Some((&c.mesh, &c.weights)),
+            inverse_bind: None,
+            clips: &named,
+            root_transform: Mat4::IDENTITY,
+        },
+    )?;
+    eprintln!(
+        "wrote {}: a cylinder of {} vertices, clips twist and bend",
+        output.display(),
+        c.mesh.num_vertices()
     );
     Ok(0)
 }

@@ -6,6 +6,7 @@
 //! not be written; 2 the command line itself was wrong.
 
 mod commands;
+mod view;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -71,6 +72,32 @@ pub enum Example {
     Robot,
     /// A 21-joint humanoid with a procedural walk cycle.
     Walker,
+    /// A skinned cylinder twisted 180 degrees and bent 90 at its middle joint (glTF):
+    /// where LBS and DQS differ.
+    Twist,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ViewMethod {
+    /// Linear blend skinning.
+    Lbs,
+    /// Dual quaternion skinning.
+    Dqs,
+    /// Both, side by side.
+    Side,
+}
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct ServeArgs {
+    /// Port on 127.0.0.1 (default: a free one).
+    #[arg(long, default_value_t = 0)]
+    pub port: u16,
+    /// Do not open a browser.
+    #[arg(long)]
+    pub no_open: bool,
+    /// The largest file the page may upload, in MiB.
+    #[arg(long, default_value_t = 256)]
+    pub max_upload_mib: usize,
 }
 
 #[derive(Subcommand)]
@@ -193,6 +220,47 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// Show files in the browser: skeleton, skinned mesh, clips, joints. Serves on
+    /// 127.0.0.1 until Ctrl-C.
+    View {
+        /// BVH, glTF/GLB, or OBJ (rigged to --skeleton) files, side by side.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// The skeleton (BVH or glTF) an OBJ mesh is rigged to.
+        #[arg(long)]
+        skeleton: Option<PathBuf>,
+        /// How an OBJ mesh is weighted to --skeleton.
+        #[arg(long, value_enum, default_value_t = RigMethod::Heat)]
+        weights: RigMethod,
+        /// Render one frame with headless Chromium into this PNG, then exit.
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Time of the screenshot, in seconds.
+        #[arg(long, default_value_t = 0.0, requires = "screenshot")]
+        time: f64,
+        /// Size of the screenshot, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1280x720", requires = "screenshot")]
+        size: String,
+        /// Skinning shown first.
+        #[arg(long, value_enum, default_value_t = ViewMethod::Lbs)]
+        method: ViewMethod,
+        #[command(flatten)]
+        serve: ServeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// The built-in walker in a generated body rigged by bone heat: writes demo.glb
+    /// (and demo.png when Chromium is installed), then shows it until Ctrl-C.
+    Demo {
+        /// Folder for demo.glb and demo.png.
+        #[arg(long, default_value = ".")]
+        dir: PathBuf,
+        /// Write the files and exit without serving.
+        #[arg(long)]
+        no_serve: bool,
+        #[command(flatten)]
+        serve: ServeArgs,
+    },
     /// Write a built-in clip made by code.
     Example {
         #[arg(value_enum)]
@@ -288,6 +356,34 @@ where
             read,
         } => commands::body(&skeleton, resolution, thickness, &output, &read),
         Command::Example { name, output } => commands::example(name, &output),
+        Command::View {
+            files,
+            skeleton,
+            weights,
+            screenshot,
+            time,
+            size,
+            method,
+            serve,
+            read,
+        } => view::view(
+            &view::ViewArgs {
+                files: &files,
+                skeleton,
+                weights,
+                screenshot: screenshot.as_deref(),
+                time,
+                size: &size,
+                method,
+                serve: &serve,
+            },
+            &read,
+        ),
+        Command::Demo {
+            dir,
+            no_serve,
+            serve,
+        } => view::demo(&dir, no_serve, &serve),
     };
     match result {
         Ok(code) => code,

@@ -2,6 +2,7 @@
 //! +Y, weights blending linearly from the first joint to the second across a band
 //! around the middle (exactly 1/2 and 1/2 at the middle ring).
 
+use crate::clip::Clip;
 use crate::mesh::Mesh;
 use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::{JointDef, Skeleton};
@@ -41,6 +42,28 @@ impl SkinnedCylinder {
         )
         .expect("sizes match");
         pal
+    }
+
+    /// The twist and bend experiments as clips of 31 frames over one second, the
+    /// middle joint going from rest to 180 degrees about the bone (`twist`) and to 90
+    /// degrees across it (`bend`): the viewer's LBS-against-DQS subject.
+    pub fn clips(&self) -> Vec<(String, Clip)> {
+        let frames = 31;
+        let make = |axis: Vec3, angle: f32| {
+            let rest = Pose::rest(&self.skeleton);
+            let (mut rot, mut tr) = (Vec::new(), Vec::new());
+            for f in 0..frames {
+                let mut r = rest.rotations.clone();
+                r[1] = Quat::from_axis_angle(axis, angle * f as f32 / (frames - 1) as f32);
+                rot.extend(r);
+                tr.extend_from_slice(&rest.translations);
+            }
+            Clip::new(self.skeleton.clone(), 1.0 / 30.0, rot, tr).expect("sizes match")
+        };
+        vec![
+            ("twist".into(), make(Vec3::Y, std::f32::consts::PI)),
+            ("bend".into(), make(Vec3::Z, std::f32::consts::FRAC_PI_2)),
+        ]
     }
 }
 

@@ -99,6 +99,28 @@ fn capsules(skeleton: &Skeleton, thickness: f32) -> Result<Vec<Capsule>, BodyErr
     Ok(caps)
 }
 
+/// Why [`rigged_body`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RiggedBodyError {
+    #[error(transparent)]
+    Body(#[from] BodyError),
+    #[error(transparent)]
+    Heat(#[from] super::HeatError),
+}
+
+/// A character from a skeleton alone: [`body`] around its rest pose, skinned to it by
+/// bone heat (what the demo and the viewer show for a bare BVH).
+pub fn rigged_body(
+    skeleton: &Skeleton,
+    options: &BodyOptions,
+    heat: &super::HeatOptions,
+) -> Result<(Mesh, crate::skin::SkinWeights, super::HeatReport), RiggedBodyError> {
+    let mesh = body(skeleton, options)?;
+    let joints = super::rest_positions(skeleton);
+    let (weights, report) = super::heat_weights_at(&mesh, skeleton, &joints, heat)?;
+    Ok((mesh, weights, report))
+}
+
 /// A closed mesh around the skeleton's rest pose, in the skeleton's units.
 pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyError> {
     let caps = capsules(skeleton, options.thickness)?;

@@ -7,7 +7,7 @@ pub mod distance;
 pub mod fit;
 pub mod heat;
 
-pub use body::{body, BodyError, BodyOptions};
+pub use body::{body, rigged_body, BodyError, BodyOptions, RiggedBodyError};
 pub use distance::{
     bind_positions, bones_at, bones_in_pose, distance_weights, distance_weights_at, rest_positions,
     Bone,

@@ -66,6 +66,16 @@ impl DqsPalette {
     pub fn is_rigid(&self) -> bool {
         !self.non_rigid
     }
+
+    /// Each joint's rigid part as a unit dual quaternion.
+    pub fn rigid(&self) -> &[DualQuat] {
+        &self.rigid
+    }
+
+    /// Each joint's scale/shear part (identity for a rigid joint).
+    pub fn scale(&self) -> &[Mat4] {
+        &self.scale
+    }
 }
 
 /// Skins `positions` (and `normals`, when both normal slices are non-empty) by dual

@@ -1,0 +1,585 @@
+//! A scene: one character as the viewer shows it (skeleton, mesh, weights, clips),
+//! loaded from a file or an upload, with every frame's joint positions and skinning
+//! palette computed by the core. The page only picks a frame and draws.
+//!
+//! A bare skeleton (BVH, or a glTF skin without a mesh) gets a generated body rigged by
+//! bone heat; an OBJ gets the skeleton given with `--skeleton`, or none (a still mesh);
+//! a glTF character keeps its own weights.
+
+use osteon::glam::{Mat4, Vec3};
+use osteon::io::bvh::{parse_bvh, ReadOptions};
+use osteon::io::gltf::{parse_gltf, Gltf};
+use osteon::io::obj::parse_obj;
+use osteon::math::euler::quat_to_euler_near;
+use osteon::rig::{BodyOptions, HeatOptions};
+use osteon::skin::{palette, rest_inverse_bind, DqsPalette, Method, Rig, SkinWeights};
+use osteon::{forward_kinematics, Axis, Clip, JointDef, Mesh, Pose, Skeleton};
+use std::path::{Path, PathBuf};
+
+/// How weights are made for a mesh that comes without them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WeightMethod {
+    #[default]
+    Heat,
+    Distance,
+}
+
+/// How files are turned into scenes.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// The skeleton (BVH or glTF) an OBJ mesh is rigged to.
+    pub skeleton: Option<PathBuf>,
+    pub weights: WeightMethod,
+    pub bvh: ReadOptions,
+}
+
+/// Texels a joint takes in the palette texture: 3 for the LBS matrix rows, 2 for the
+/// dual quaternion, and 3 more for the scale part of DQS when a clip is not rigid.
+pub const RIGID_TEXELS: usize = 5;
+pub const SCALED_TEXELS: usize = 8;
+
+/// A clip as served: resampled to at least 60 fps so that playback never steps, and
+/// every frame's data computed once.
+pub struct ServedClip {
+    pub name: String,
+    pub clip: Clip,
+    /// Frame-major: `3 * joints` floats a frame, world joint positions.
+    pub positions: Vec<f32>,
+    /// Frame-major: `4 * texels * joints` floats a frame (see [`RIGID_TEXELS`]).
+    pub palette: Vec<f32>,
+    pub texels: usize,
+}
+
+/// A character ready to serve.
+pub struct Scene {
+    pub name: String,
+    pub skeleton: Skeleton,
+    pub mesh: Option<Mesh>,
+    pub weights: Option<SkinWeights>,
+    pub inverse_bind: Vec<Mat4>,
+    /// The transform above the skeleton (glTF parent nodes).
+    pub root: Mat4,
+    pub clips: Vec<ServedClip>,
+    /// Warnings from reading and what rigging did.
+    pub notes: Vec<String>,
+}
+
+/// The most palette data a scene serves; longer clips are resampled to fit.
+const FRAME_BYTES_BUDGET: usize = 256 << 20;
+
+/// Reads `path` (BVH, glTF/GLB or OBJ) into a scene.
+pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Scene, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    load(path, &bytes, path.parent(), options)
+}
+
+/// Reads an upload (BVH, GLB, self-contained glTF, or OBJ) named `name` into a scene.
+pub fn load_bytes(name: &str, bytes: &[u8], options: &LoadOptions) -> Result<Scene, String> {
+    // An upload has no folder: a glTF's external buffers cannot be found.
+    let options = LoadOptions {
+        skeleton: None,
+        ..options.clone()
+    };
+    load(Path::new(name), bytes, None, &options)
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default()
+}
+
+fn load(
+    path: &Path,
+    bytes: &[u8],
+    dir: Option<&Path>,
+    options: &LoadOptions,
+) -> Result<Scene, String> {
+    let name = path
+        .file_name()
+        .map_or("scene".into(), |n| n.to_string_lossy().into_owned());
+    let ext = extension(path);
+    let in_file = |e: osteon::io::ParseError| e.in_file(path).to_string();
+    let character = match ext.as_str() {
+        "bvh" => {
+            let bvh = parse_bvh(bytes, &options.bvh).map_err(in_file)?;
+            let notes = bvh.warnings.iter().map(|w| w.to_string()).collect();
+            let skeleton = bvh.clip.skeleton().clone();
+            body_character(name, skeleton, vec![("motion".into(), bvh.clip)], notes)?
+        }
+        "glb" | "gltf" => {
+            let g = parse_gltf(bytes, dir).map_err(|e| format!("{}: {e}", path.display()))?;
+            gltf_character(name, g)?
+        }
+        "obj" => {
+            let mesh = parse_obj(bytes).map_err(in_file)?;
+            obj_character(name, mesh, options)?
+        }
+        _ => {
+            return Err(format!(
+                "{}: not a file the viewer reads (.bvh, .glb, .gltf, .obj)",
+                path.display()
+            ))
+        }
+    };
+    Ok(character)
+}
+
+fn first_skin(g: Gltf) -> Option<osteon::io::gltf::Skin> {
+    g.skins.into_iter().next()
+}
+
+fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
+    let notes = g.warnings.clone();
+    let character = g
+        .character()
+        .and_then(|(m, s)| Some((m.clone(), m.weights.clone()?, s.clone())));
+    if let Some((mesh, weights, skin)) = character {
+        let clips = skin
+            .animations
+            .iter()
+            .map(|a| (a.name.clone(), a.clip.clone()))
+            .collect();
+        return Scene::new(
+            name,
+            skin.skeleton,
+            Some((mesh.mesh, weights)),
+            skin.inverse_bind,
+            skin.root_transform,
+            clips,
+            notes,
+        );
+    }
+    if g.skins.is_empty() {
+        let mesh = g
+            .meshes
+            .first()
+            .ok_or_else(|| format!("{name}: no skin and no mesh to show"))?;
+        let mut m = mesh.mesh.clone();
+        for p in &mut m.positions {
+            *p = mesh.transform.transform_point3(*p);
+        }
+        return still_mesh(name, m, notes);
+    }
+    let skin = first_skin(g).expect("checked above");
+    let clips = skin
+        .animations
+        .iter()
+        .map(|a| (a.name.clone(), a.clip.clone()))
+        .collect();
+    body_character(name, skin.skeleton, clips, notes)
+}
+
+/// A skeleton with no mesh: a body around its rest pose, weights by bone heat.
+fn body_character(
+    name: String,
+    skeleton: Skeleton,
+    clips: Vec<(String, Clip)>,
+    mut notes: Vec<String>,
+) -> Result<Scene, String> {
+    let t = std::time::Instant::now();
+    let (mesh, weights, report) =
+        osteon::rig::rigged_body(&skeleton, &BodyOptions::default(), &HeatOptions::default())
+            .map_err(|e| format!("{name}: {e}"))?;
+    notes.push(format!(
+        "generated body: {} vertices, weights by bone heat, in {:.2} s",
+        mesh.num_vertices(),
+        t.elapsed().as_secs_f64()
+    ));
+    if report.blind_vertices > 0 {
+        notes.push(format!(
+            "{} vertices see no bone (weighted by distance)",
+            report.blind_vertices
+        ));
+    }
+    let ib = rest_inverse_bind(&skeleton);
+    Scene::new(
+        name,
+        skeleton,
+        Some((mesh, weights)),
+        ib,
+        Mat4::IDENTITY,
+        clips,
+        notes,
+    )
+}
+
+fn obj_character(name: String, mesh: Mesh, options: &LoadOptions) -> Result<Scene, String> {
+    let Some(path) = &options.skeleton else {
+        return still_mesh(name, mesh, vec![]);
+    };
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (skeleton, clips) = match extension(path).as_str() {
+        "bvh" => {
+            let bvh = parse_bvh(&bytes, &options.bvh).map_err(|e| e.in_file(path).to_string())?;
+            (
+                bvh.clip.skeleton().clone(),
+                vec![("motion".into(), bvh.clip)],
+            )
+        }
+        "glb" | "gltf" => {
+            let g = parse_gltf(&bytes, path.parent())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            let skin = first_skin(g).ok_or_else(|| format!("{}: no skin", path.display()))?;
+            let clips = skin
+                .animations
+                .into_iter()
+                .map(|a| (a.name, a.clip))
+                .collect();
+            (skin.skeleton, clips)
+        }
+        _ => {
+            return Err(format!(
+                "{}: a skeleton is a BVH or glTF file",
+                path.display()
+            ))
+        }
+    };
+    let joints = osteon::rig::rest_positions(&skeleton);
+    osteon::rig::check_overlap(&mesh, &joints)
+        .map_err(|m| format!("{name} and {}: {m}", path.display()))?;
+    let t = std::time::Instant::now();
+    let weights = match options.weights {
+        WeightMethod::Heat => {
+            osteon::rig::heat_weights_at(&mesh, &skeleton, &joints, &HeatOptions::default())
+                .map_err(|e| format!("{name}: {e}"))?
+                .0
+        }
+        WeightMethod::Distance => {
+            osteon::rig::distance_weights_at(&mesh, &skeleton, &joints, 4.0, 4)
+                .map_err(|e| format!("{name}: {e}"))?
+        }
+    };
+    let note = format!(
+        "weights by {} in {:.2} s",
+        match options.weights {
+            WeightMethod::Heat => "bone heat",
+            WeightMethod::Distance => "distance",
+        },
+        t.elapsed().as_secs_f64()
+    );
+    let ib = rest_inverse_bind(&skeleton);
+    Scene::new(
+        name,
+        skeleton,
+        Some((mesh, weights)),
+        ib,
+        Mat4::IDENTITY,
+        clips,
+        vec![note],
+    )
+}
+
+/// A mesh with nothing to move it: one joint at the origin holding every vertex.
+fn still_mesh(name: String, mesh: Mesh, notes: Vec<String>) -> Result<Scene, String> {
+    let skeleton =
+        Skeleton::new(vec![JointDef::new("root", None, Vec3::ZERO)]).map_err(|e| e.to_string())?;
+    let influences = vec![vec![(0u32, 1.0f32)]; mesh.num_vertices()];
+    let weights = SkinWeights::from_influences(1, 1, influences).map_err(|e| e.to_string())?;
+    let ib = rest_inverse_bind(&skeleton);
+    Scene::new(
+        name,
+        skeleton,
+        Some((mesh, weights)),
+        ib,
+        Mat4::IDENTITY,
+        vec![],
+        notes,
+    )
+}
+
+impl Scene {
+    fn new(
+        name: String,
+        skeleton: Skeleton,
+        mesh: Option<(Mesh, SkinWeights)>,
+        inverse_bind: Vec<Mat4>,
+        root: Mat4,
+        mut clips: Vec<(String, Clip)>,
+        notes: Vec<String>,
+    ) -> Result<Scene, String> {
+        let (mesh, weights) = match mesh {
+            Some((mut m, w)) => {
+                w.validate(skeleton.len())
+                    .map_err(|e| format!("{name}: skin weights: {e}"))?;
+                if m.normals.len() != m.num_vertices() {
+                    m.compute_normals();
+                }
+                (Some(m), Some(w))
+            }
+            None => (None, None),
+        };
+        if clips.is_empty() {
+            clips.push(("rest pose".into(), rest_clip(&skeleton)?));
+        }
+        let mut scene = Scene {
+            name,
+            skeleton,
+            mesh,
+            weights,
+            inverse_bind,
+            root,
+            clips: vec![],
+            notes,
+        };
+        for (n, c) in clips {
+            let served = scene.serve(n, c)?;
+            scene.clips.push(served);
+        }
+        Ok(scene)
+    }
+
+    /// Model matrices of every joint in frame `frame` of `clip`, with the root transform.
+    fn world(&self, clip: &Clip, frame: usize, out: &mut [Mat4]) {
+        forward_kinematics(&self.skeleton, clip.frame(frame), out)
+            .expect("a clip matches its skeleton");
+        for m in out.iter_mut() {
+            *m = self.root * *m;
+        }
+    }
+
+    fn serve(&self, name: String, clip: Clip) -> Result<ServedClip, String> {
+        let j = self.skeleton.len();
+        let mut clip = clip;
+        if clip.num_frames() > 1 && clip.fps() < 59.0 {
+            clip = clip.resample(60.0).map_err(|e| format!("{name}: {e}"))?;
+        }
+        let bytes = clip.num_frames() * j * (3 + 4 * SCALED_TEXELS) * 4;
+        if bytes > FRAME_BYTES_BUDGET {
+            let fps = clip.fps() * FRAME_BYTES_BUDGET as f64 / bytes as f64;
+            clip = clip.resample(fps).map_err(|e| format!("{name}: {e}"))?;
+        }
+        let frames = clip.num_frames();
+        let mut world = vec![Mat4::IDENTITY; j];
+        let mut model = vec![Mat4::IDENTITY; j];
+        let mut pal = vec![Mat4::IDENTITY; j];
+        let mut all = Vec::with_capacity(frames * j);
+        let mut positions = Vec::with_capacity(frames * j * 3);
+        let mut dq = DqsPalette::default();
+        let mut rigid = true;
+        for f in 0..frames {
+            forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
+                .expect("a clip matches its skeleton");
+            self.world(&clip, f, &mut world);
+            for m in &world {
+                positions.extend_from_slice(&m.w_axis.truncate().to_array());
+            }
+            palette(&self.root, &model, &self.inverse_bind, &mut pal)
+                .map_err(|e| format!("{name}: {e}"))?;
+            dq.update(&pal);
+            rigid &= dq.is_rigid();
+            all.extend_from_slice(&pal);
+        }
+        let texels = if rigid { RIGID_TEXELS } else { SCALED_TEXELS };
+        let mut palette_data = Vec::with_capacity(frames * j * texels * 4);
+        for pal in all.chunks_exact(j) {
+            dq.update(pal);
+            for (k, m) in pal.iter().enumerate() {
+                let t = m.transpose();
+                for row in [t.x_axis, t.y_axis, t.z_axis] {
+                    palette_data.extend_from_slice(&row.to_array());
+                }
+                let q = dq.rigid()[k];
+                palette_data.extend_from_slice(&q.real.to_array());
+                palette_data.extend_from_slice(&q.dual.to_array());
+                if !rigid {
+                    let s = dq.scale()[k].transpose();
+                    for row in [s.x_axis, s.y_axis, s.z_axis] {
+                        palette_data.extend_from_slice(&row.to_array());
+                    }
+                }
+            }
+        }
+        Ok(ServedClip {
+            name,
+            clip,
+            positions,
+            palette: palette_data,
+            texels,
+        })
+    }
+
+    /// One joint over a clip, for the joint panel: per frame its local translation
+    /// (3), local rotation quaternion (4), rotation as Euler angles in degrees in the
+    /// order of [`Scene::euler_axes`] (3), and world matrix, column-major (16).
+    pub fn joint_track(&self, clip: usize, joint: usize) -> Option<Vec<f32>> {
+        let c = &self.clips.get(clip)?.clip;
+        if joint >= self.skeleton.len() {
+            return None;
+        }
+        let axes = self.euler_axes(joint);
+        let mut world = vec![Mat4::IDENTITY; self.skeleton.len()];
+        let mut out = Vec::with_capacity(c.num_frames() * 26);
+        let mut prev = [0.0f32; 3];
+        for f in 0..c.num_frames() {
+            let pose = c.frame(f);
+            let (t, q) = (pose.translations[joint], pose.rotations[joint]);
+            self.world(c, f, &mut world);
+            let e = quat_to_euler_near(&axes, q, prev);
+            prev = e;
+            out.extend_from_slice(&t.to_array());
+            out.extend_from_slice(&q.to_array());
+            out.extend_from_slice(&e);
+            out.extend_from_slice(&world[joint].to_cols_array());
+        }
+        Some(out)
+    }
+
+    /// The rotation order a joint's curves are plotted in: its BVH channels' order, or
+    /// X, Y, Z for a joint that has none (glTF).
+    pub fn euler_axes(&self, joint: usize) -> [Axis; 3] {
+        let (axes, n) = self.skeleton.channels(joint).rotation_axes_array();
+        if n == 3 {
+            axes
+        } else {
+            [Axis::X, Axis::Y, Axis::Z]
+        }
+    }
+
+    /// The mesh skinned on the CPU by the core's kernels at a frame of a clip: what the
+    /// GPU shaders are checked against.
+    pub fn skinned(&self, clip: usize, frame: usize, method: Method) -> Option<Vec<Vec3>> {
+        let c = &self.clips.get(clip)?.clip;
+        if frame >= c.num_frames() {
+            return None;
+        }
+        let rig = Rig {
+            mesh: self.mesh.as_ref()?,
+            weights: self.weights.as_ref()?,
+            skeleton: &self.skeleton,
+            inverse_bind: &self.inverse_bind,
+            root: self.root,
+        };
+        Some(rig.deform(c.frame(frame), method).ok()?.positions)
+    }
+
+    /// The bounding box of the bind mesh and of every joint over every clip.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        if let Some(m) = &self.mesh {
+            for p in &m.positions {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+        for c in &self.clips {
+            for p in c.positions.chunks_exact(3) {
+                let p = Vec3::new(p[0], p[1], p[2]);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        if !lo.is_finite() {
+            return (Vec3::ZERO, Vec3::ZERO);
+        }
+        (lo, hi)
+    }
+}
+
+/// One frame: the skeleton at rest.
+fn rest_clip(skeleton: &Skeleton) -> Result<Clip, String> {
+    let rest = Pose::rest(skeleton);
+    Clip::new(
+        skeleton.clone(),
+        1.0 / 30.0,
+        rest.rotations.clone(),
+        rest.translations.clone(),
+    )
+    .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use osteon::glam::Quat;
+
+    fn walker_scene() -> Scene {
+        let clip = osteon::builtin::walker();
+        body_character(
+            "walker".into(),
+            clip.skeleton().clone(),
+            vec![("walk".into(), clip)],
+            vec![],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn palette_texels_hold_the_core_palette() {
+        let s = walker_scene();
+        let c = &s.clips[0];
+        assert_eq!(c.texels, RIGID_TEXELS);
+        let j = s.skeleton.len();
+        let f = c.clip.num_frames() / 2;
+        // Recompute one joint's palette matrix from scratch: P_j B_j^-1.
+        let mut model = vec![Mat4::IDENTITY; j];
+        forward_kinematics(&s.skeleton, c.clip.frame(f), &mut model).unwrap();
+        for joint in [0, 5, j - 1] {
+            let m = model[joint] * s.inverse_bind[joint];
+            let at = (f * j + joint) * c.texels * 4;
+            let rows = &c.palette[at..at + 12];
+            for r in 0..3 {
+                for col in 0..4 {
+                    let want = m.col(col)[r];
+                    assert!((rows[r * 4 + col] - want).abs() < 1e-5, "{joint} {r} {col}");
+                }
+            }
+            // The dual quaternion's real part is the rotation of that matrix.
+            let q = Quat::from_slice(&c.palette[at + 12..at + 16]);
+            let r = Quat::from_mat4(&m);
+            assert!(q.dot(r).abs() > 1.0 - 1e-5);
+            // World joint positions are the model matrices' translations.
+            let p = &c.positions[(f * j + joint) * 3..][..3];
+            assert!((Vec3::from_slice(p) - model[joint].w_axis.truncate()).length() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn slow_clips_are_served_at_60_fps_or_more() {
+        let clip = osteon::builtin::walker().resample(24.0).unwrap();
+        let s = body_character(
+            "w".into(),
+            clip.skeleton().clone(),
+            vec![("w".into(), clip.clone())],
+            vec![],
+        )
+        .unwrap();
+        assert!((s.clips[0].clip.fps() - 60.0).abs() < 1e-6);
+        assert!((s.clips[0].clip.duration() - clip.duration()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn bad_uploads_are_errors_with_file_line_column() {
+        let e = load_bytes(
+            "bad.bvh",
+            b"HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 x\n",
+            &LoadOptions::default(),
+        )
+        .err()
+        .unwrap();
+        assert!(e.starts_with("bad.bvh:4:"), "{e}");
+        let e = load_bytes("x.png", b"\x89PNG", &LoadOptions::default())
+            .err()
+            .unwrap();
+        assert!(e.contains("not a file the viewer reads"), "{e}");
+        let e = load_bytes("x.glb", b"glTF\x02\0\0\0", &LoadOptions::default())
+            .err()
+            .unwrap();
+        assert!(e.starts_with("x.glb: "), "{e}");
+    }
+
+    #[test]
+    fn an_obj_without_skeleton_is_a_still_mesh() {
+        let s = load_bytes(
+            "tri.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(s.skeleton.len(), 1);
+        assert_eq!(s.clips.len(), 1);
+        let p = s.skinned(0, 0, Method::Dqs).unwrap();
+        assert!((p[1] - Vec3::X).length() < 1e-6);
+    }
+}

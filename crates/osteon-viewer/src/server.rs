@@ -1,0 +1,394 @@
+//! The HTTP side: routes, the guard every request passes, and the binary encodings the
+//! page reads. Loopback only; only the embedded assets and the scenes it was given are
+//! served; a foreign Host header (DNS rebinding) and any path that tries to climb
+//! (`..`, `//`, `\`, their percent encodings) are refused before routing.
+
+use crate::assets;
+use crate::scene::{load_bytes, LoadOptions, Scene};
+use axum::body::Bytes;
+use axum::extract::{DefaultBodyLimit, Path, Query, Request, State};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use osteon::skin::Method;
+use serde::Deserialize;
+use serde_json::{json, Value};
+use std::sync::{mpsc, Arc, Mutex, RwLock};
+
+/// A scene slot: scenes load in the background, so the page can show the others.
+pub enum Slot {
+    Loading { name: String },
+    Ready(Arc<Scene>),
+    Failed { name: String, error: String },
+}
+
+pub struct AppState {
+    pub slots: RwLock<Vec<Slot>>,
+    pub load: LoadOptions,
+    /// `Host` values accepted: 127.0.0.1, localhost and [::1] with the server's port.
+    pub hosts: Vec<String>,
+    /// Where a screenshot posted by the page goes, when one was asked for.
+    pub screenshot: Mutex<Option<mpsc::Sender<Vec<u8>>>>,
+}
+
+pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
+    Router::new()
+        .route("/api/scenes", get(scenes))
+        .route("/api/scene/{id}", get(scene_meta))
+        .route("/api/scene/{id}/mesh", get(mesh))
+        .route("/api/scene/{id}/clip/{clip}", get(clip))
+        .route("/api/scene/{id}/clip/{clip}/joint/{joint}", get(joint))
+        .route("/api/scene/{id}/clip/{clip}/skinned/{frame}", get(skinned))
+        .route(
+            "/api/upload",
+            post(upload).layer(DefaultBodyLimit::max(max_upload)),
+        )
+        .route(
+            "/api/screenshot",
+            post(screenshot).layer(DefaultBodyLimit::max(64 << 20)),
+        )
+        .fallback(asset)
+        .layer(middleware::from_fn_with_state(state.clone(), guard))
+        .with_state(state)
+}
+
+fn refuse(status: StatusCode, why: &str) -> Response {
+    (status, format!("{why}\n")).into_response()
+}
+
+/// A path that names something above the served root, or that a file server might
+/// read so: refused whatever the route.
+pub fn climbs(path: &str) -> bool {
+    let lower = path.to_ascii_lowercase();
+    path.split('/').any(|s| s == "..")
+        || path.contains("//")
+        || path.contains('\\')
+        || lower.contains("%2e")
+        || lower.contains("%2f")
+        || lower.contains("%5c")
+        || lower.contains("%00")
+}
+
+async fn guard(State(s): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    let host = req
+        .headers()
+        .get(header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .map(str::to_ascii_lowercase);
+    match host {
+        None => return refuse(StatusCode::BAD_REQUEST, "a Host header is required"),
+        Some(h) if !s.hosts.contains(&h) => {
+            return refuse(
+                StatusCode::FORBIDDEN,
+                "foreign Host header: this server answers only to its loopback address",
+            )
+        }
+        _ => {}
+    }
+    if climbs(req.uri().path()) {
+        return refuse(StatusCode::BAD_REQUEST, "path outside the viewer");
+    }
+    let mut res = next.run(req).await;
+    let h = res.headers_mut();
+    h.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
+    h.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
+    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+    res
+}
+
+async fn asset(req: Request) -> Response {
+    if req.method() != axum::http::Method::GET && req.method() != axum::http::Method::HEAD {
+        return refuse(StatusCode::METHOD_NOT_ALLOWED, "only GET");
+    }
+    match assets::find(req.uri().path()) {
+        Some(a) => ([(header::CONTENT_TYPE, a.mime)], a.bytes).into_response(),
+        None => refuse(StatusCode::NOT_FOUND, "not found"),
+    }
+}
+
+fn ready(s: &AppState, id: usize) -> Result<Arc<Scene>, Response> {
+    let slots = s.slots.read().expect("no panic holds the lock");
+    match slots.get(id) {
+        Some(Slot::Ready(sc)) => Ok(sc.clone()),
+        Some(Slot::Loading { .. }) => Err(refuse(StatusCode::SERVICE_UNAVAILABLE, "loading")),
+        Some(Slot::Failed { error, .. }) => Err(refuse(StatusCode::UNPROCESSABLE_ENTITY, error)),
+        None => Err(refuse(StatusCode::NOT_FOUND, "no such scene")),
+    }
+}
+
+async fn scenes(State(s): State<Arc<AppState>>) -> Json<Value> {
+    let slots = s.slots.read().expect("no panic holds the lock");
+    let list: Vec<Value> = slots
+        .iter()
+        .enumerate()
+        .map(|(id, slot)| match slot {
+            Slot::Loading { name } => json!({"id": id, "name": name, "status": "loading"}),
+            Slot::Ready(sc) => json!({"id": id, "name": sc.name, "status": "ready"}),
+            Slot::Failed { name, error } => {
+                json!({"id": id, "name": name, "status": "error", "error": error})
+            }
+        })
+        .collect();
+    Json(Value::Array(list))
+}
+
+fn meta(id: usize, sc: &Scene) -> Value {
+    let sk = &sc.skeleton;
+    let joints: Vec<Value> = (0..sk.len())
+        .map(|j| {
+            let axes: String = sc.euler_axes(j).iter().map(|a| a.letter()).collect();
+            json!({
+                "name": sk.name(j),
+                "parent": sk.parents()[j],
+                "endSite": sk.is_end_site(j),
+                "axes": axes,
+            })
+        })
+        .collect();
+    let clips: Vec<Value> = sc
+        .clips
+        .iter()
+        .map(|c| {
+            json!({
+                "name": c.name,
+                "frames": c.clip.num_frames(),
+                "frameTime": c.clip.frame_time(),
+                "duration": c.clip.duration(),
+                "texels": c.texels,
+            })
+        })
+        .collect();
+    let mesh = match (&sc.mesh, &sc.weights) {
+        (Some(m), Some(w)) => json!({
+            "vertices": m.num_vertices(),
+            "triangles": m.num_triangles(),
+            "influences": influences(w.k()),
+        }),
+        _ => Value::Null,
+    };
+    let (lo, hi) = sc.bounds();
+    json!({
+        "id": id,
+        "name": sc.name,
+        "joints": joints,
+        "clips": clips,
+        "mesh": mesh,
+        "bounds": {"min": lo.to_array(), "max": hi.to_array()},
+        "notes": sc.notes,
+    })
+}
+
+/// Influences as the page's attributes hold them: 4 or 8.
+fn influences(k: usize) -> usize {
+    if k <= 4 {
+        4
+    } else {
+        8
+    }
+}
+
+async fn scene_meta(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
+    match ready(&s, id) {
+        Ok(sc) => Json(meta(id, &sc)).into_response(),
+        Err(r) => r,
+    }
+}
+
+fn binary(bytes: Vec<u8>) -> Response {
+    ([(header::CONTENT_TYPE, "application/octet-stream")], bytes).into_response()
+}
+
+fn push_f32(out: &mut Vec<u8>, v: impl IntoIterator<Item = f32>) {
+    for x in v {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+/// positions (3V f32), normals (3V f32), joints (KV f32), weights (KV f32), indices
+/// (3T u32), all little-endian, K = the meta's `influences`.
+async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let (Some(m), Some(w)) = (&sc.mesh, &sc.weights) else {
+        return refuse(StatusCode::NOT_FOUND, "no mesh");
+    };
+    let v = m.num_vertices();
+    let k = influences(w.k());
+    let mut out = Vec::with_capacity(v * (24 + 8 * k) + m.indices.len() * 4);
+    push_f32(&mut out, m.positions.iter().flat_map(|p| p.to_array()));
+    push_f32(&mut out, m.normals.iter().flat_map(|p| p.to_array()));
+    let pad = |vals: &[f32]| {
+        let mut row = vec![0.0f32; k];
+        row[..vals.len()].copy_from_slice(vals);
+        row
+    };
+    let joints: Vec<f32> = w.joints().iter().map(|&j| j as f32).collect();
+    push_f32(&mut out, joints.chunks_exact(w.k()).flat_map(pad));
+    push_f32(&mut out, w.weights().chunks_exact(w.k()).flat_map(pad));
+    for i in &m.indices {
+        out.extend_from_slice(&i.to_le_bytes());
+    }
+    binary(out)
+}
+
+/// World joint positions of every frame (3JF f32), then the palette of every frame
+/// (4 texels J F f32).
+async fn clip(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, usize)>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let Some(c) = sc.clips.get(c) else {
+        return refuse(StatusCode::NOT_FOUND, "no such clip");
+    };
+    let mut out = Vec::with_capacity((c.positions.len() + c.palette.len()) * 4);
+    push_f32(&mut out, c.positions.iter().copied());
+    push_f32(&mut out, c.palette.iter().copied());
+    binary(out)
+}
+
+/// 26 f32 a frame: see [`Scene::joint_track`].
+async fn joint(
+    State(s): State<Arc<AppState>>,
+    Path((id, c, j)): Path<(usize, usize, usize)>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    match sc.joint_track(c, j) {
+        Some(t) => {
+            let mut out = Vec::with_capacity(t.len() * 4);
+            push_f32(&mut out, t);
+            binary(out)
+        }
+        None => refuse(StatusCode::NOT_FOUND, "no such clip or joint"),
+    }
+}
+
+#[derive(Deserialize)]
+struct MethodQuery {
+    method: Option<String>,
+}
+
+/// The mesh skinned by the core on the CPU (3V f32): the reference for the GPU.
+async fn skinned(
+    State(s): State<Arc<AppState>>,
+    Path((id, c, f)): Path<(usize, usize, usize)>,
+    Query(q): Query<MethodQuery>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let method = match q.method.as_deref() {
+        None | Some("lbs") => Method::Lbs,
+        Some("dqs") => Method::Dqs,
+        Some(m) => {
+            return refuse(
+                StatusCode::BAD_REQUEST,
+                &format!("method {m:?}: lbs or dqs"),
+            )
+        }
+    };
+    match sc.skinned(c, f, method) {
+        Some(p) => {
+            let mut out = Vec::with_capacity(p.len() * 12);
+            push_f32(&mut out, p.iter().flat_map(|p| p.to_array()));
+            binary(out)
+        }
+        None => refuse(StatusCode::NOT_FOUND, "no such clip, frame or mesh"),
+    }
+}
+
+#[derive(Deserialize)]
+struct UploadQuery {
+    name: Option<String>,
+}
+
+/// A file dropped on the page: read like a file given on the command line, added as a
+/// new scene; an error comes back as `{"error": "file:line:column: ..."}`.
+async fn upload(
+    State(s): State<Arc<AppState>>,
+    Query(q): Query<UploadQuery>,
+    body: Bytes,
+) -> Response {
+    // Only the last component of the name is kept, and only to choose the reader and
+    // to name the scene: nothing is ever written or read under it.
+    let name: String = q
+        .name
+        .as_deref()
+        .unwrap_or("upload")
+        .rsplit(['/', '\\'])
+        .next()
+        .unwrap_or("upload")
+        .chars()
+        .filter(|c| !c.is_control())
+        .take(200)
+        .collect();
+    let options = s.load.clone();
+    let n = name.clone();
+    let loaded = tokio::task::spawn_blocking(move || load_bytes(&n, &body, &options)).await;
+    match loaded {
+        Ok(Ok(scene)) => {
+            let mut slots = s.slots.write().expect("no panic holds the lock");
+            slots.push(Slot::Ready(Arc::new(scene)));
+            Json(json!({"id": slots.len() - 1})).into_response()
+        }
+        Ok(Err(e)) => (StatusCode::UNPROCESSABLE_ENTITY, Json(json!({"error": e}))).into_response(),
+        Err(_) => (
+            StatusCode::INTERNAL_SERVER_ERROR,
+            Json(json!({"error": format!("{name}: the reader failed unexpectedly")})),
+        )
+            .into_response(),
+    }
+}
+
+async fn screenshot(State(s): State<Arc<AppState>>, body: Bytes) -> Response {
+    if !body.starts_with(b"\x89PNG\r\n\x1a\n") {
+        return refuse(StatusCode::BAD_REQUEST, "a PNG image is expected");
+    }
+    let tx = s.screenshot.lock().expect("no panic holds the lock").take();
+    match tx {
+        Some(tx) => {
+            let _ = tx.send(body.to_vec());
+            StatusCode::NO_CONTENT.into_response()
+        }
+        None => refuse(StatusCode::NOT_FOUND, "no screenshot was asked for"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::climbs;
+
+    #[test]
+    fn climbing_paths_are_recognised() {
+        for p in [
+            "/../Cargo.toml",
+            "/a/../../etc/passwd",
+            "//etc/passwd",
+            "/%2e%2e/x",
+            "/%2E%2E%2Fx",
+            "/a\\..\\b",
+            "/x%00.js",
+        ] {
+            assert!(climbs(p), "{p}");
+        }
+        for p in [
+            "/",
+            "/app.js",
+            "/api/scene/0/clip/1",
+            "/vendor/three.module.min.js",
+        ] {
+            assert!(!climbs(p), "{p}");
+        }
+    }
+}

@@ -1,0 +1,65 @@
+// The server's API (crates/osteon-viewer/src/server.rs): scene lists and metadata as
+// JSON, meshes, clips and joint tracks as little-endian binary arrays.
+
+async function ok(res, what) {
+  if (!res.ok) throw new Error(`${what}: ${(await res.text()).trim() || res.status}`);
+  return res;
+}
+
+export async function scenes() {
+  return (await ok(await fetch('/api/scenes'), 'scene list')).json();
+}
+
+export async function meta(id) {
+  return (await ok(await fetch(`/api/scene/${id}`), `scene ${id}`)).json();
+}
+
+async function bytes(url, what) {
+  return (await ok(await fetch(url), what)).arrayBuffer();
+}
+
+/** positions, normals (3V), joints, weights (KV), indices (3T). */
+export async function mesh(m) {
+  const buf = await bytes(`/api/scene/${m.id}/mesh`, `${m.name}: mesh`);
+  const v = m.mesh.vertices, t = m.mesh.triangles, k = m.mesh.influences;
+  let at = 0;
+  const f32 = (n) => { const a = new Float32Array(buf, at, n); at += 4 * n; return a; };
+  const positions = f32(3 * v), normals = f32(3 * v), joints = f32(k * v), weights = f32(k * v);
+  const indices = new Uint32Array(buf, at, 3 * t);
+  return { vertices: v, triangles: t, influences: k, positions, normals, joints, weights, indices };
+}
+
+/** World joint positions (3JF) and palettes (4 texels J F) of clip `c`. */
+export async function clip(m, c) {
+  const info = m.clips[c];
+  const buf = await bytes(`/api/scene/${m.id}/clip/${c}`, `${m.name}: clip ${info.name}`);
+  const j = m.joints.length, f = info.frames;
+  const positions = new Float32Array(buf, 0, 3 * j * f);
+  const palette = new Float32Array(buf, 12 * j * f, 4 * info.texels * j * f);
+  return { ...info, positions, palette };
+}
+
+/** 26 floats a frame: local t (3), local q (4), Euler degrees (3), world matrix (16). */
+export async function joint(m, c, j) {
+  return new Float32Array(await bytes(`/api/scene/${m.id}/clip/${c}/joint/${j}`, `${m.name}: joint ${j}`));
+}
+
+/** The core's CPU skinning of frame `f`: 3V floats. */
+export async function skinned(m, c, f, method) {
+  return new Float32Array(await bytes(`/api/scene/${m.id}/clip/${c}/skinned/${f}?method=${method}`, 'skinned'));
+}
+
+/** Sends a dropped file; resolves to the new scene id or throws the reader's error. */
+export async function upload(file) {
+  const res = await fetch(`/api/upload?name=${encodeURIComponent(file.name)}`, {
+    method: 'POST',
+    body: file,
+  });
+  let body;
+  try { body = await res.json(); } catch { body = null; }
+  if (!res.ok) {
+    if (res.status === 413) throw new Error(`${file.name}: larger than the server accepts`);
+    throw new Error(body?.error || `${file.name}: upload failed (${res.status})`);
+  }
+  return body.id;
+}

@@ -1,0 +1,505 @@
+// The osteon viewer page. It asks the server (the Rust core) for scenes, draws each
+// character with GPU skinning from the core's palettes, and drives the timeline, the
+// joint panel and file drops. No animation math here: a time becomes a frame index,
+// and the frame's data come from the core.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import * as api from './api.js';
+import { paletteTexture, setPaletteFrame, skinMaterial, skinUniforms, skinnedGeometry } from './skinning.js';
+import { SkeletonView } from './skeleton.js';
+import { jointTree, jointInfo, plotChannels } from './panel.js';
+import { gpuSkin } from './readback.js';
+
+const params = new URLSearchParams(location.search);
+const SCREENSHOT = params.get('screenshot') === '1';
+if (SCREENSHOT) {
+  document.body.classList.add('screenshot');
+  const [w, h] = [Number(params.get('width')) || 0, Number(params.get('height')) || 0];
+  if (w && h) document.documentElement.style.cssText = `--shot-w: ${w}px; --shot-h: ${h}px`;
+}
+const $ = (id) => document.getElementById(id);
+
+// ---- three.js scene --------------------------------------------------------------
+const view = $('view');
+const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: SCREENSHOT });
+renderer.setPixelRatio(window.devicePixelRatio || 1);
+renderer.shadowMap.enabled = true;
+renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+view.append(renderer.domElement);
+const world = new THREE.Scene();
+world.background = new THREE.Color(0x24282e);
+const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
+const controls = new OrbitControls(camera, renderer.domElement);
+controls.enableDamping = false;
+controls.addEventListener('change', () => redraw());
+world.add(new THREE.HemisphereLight(0xdde6ff, 0x4a4238, 1.6));
+const sun = new THREE.DirectionalLight(0xffffff, 2.2);
+sun.castShadow = true;
+sun.shadow.mapSize.set(2048, 2048);
+world.add(sun, sun.target);
+// The floor takes shadows but writes no depth, so the grid on it never fights it.
+const ground = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.ShadowMaterial({ opacity: 0.35, depthWrite: false }));
+ground.renderOrder = -2;
+ground.rotation.x = -Math.PI / 2;
+ground.receiveShadow = true;
+world.add(ground);
+let grid = null;
+
+// ---- state -----------------------------------------------------------------------
+const state = {
+  scenes: [], // see addScene
+  selected: 0, // index into scenes
+  joint: -1,
+  time: 0,
+  playing: !SCREENSHOT,
+  speed: 1,
+  loop: true,
+  display: params.get('display') || 'shaded', // shaded | wireframe | both | none
+  skeleton: params.get('skeleton') !== '0',
+  method: params.get('method') || 'lbs', // lbs | dqs | side
+  heat: false,
+  follow: false,
+  errors: [],
+};
+
+function showError(message) {
+  state.errors.push(message);
+  const item = document.createElement('div');
+  item.className = 'error';
+  item.textContent = message;
+  const close = document.createElement('button');
+  close.textContent = '×';
+  close.title = 'dismiss';
+  close.onclick = () => item.remove();
+  item.prepend(close);
+  $('errors').append(item);
+}
+
+// ---- scenes ----------------------------------------------------------------------
+/** The character's own size: its bind mesh's diagonal (or its skeleton's, in frame 0). */
+function characterSize(mesh, clip, joints) {
+  const box = new THREE.Box3();
+  if (mesh) box.setFromArray(mesh.positions);
+  else box.setFromArray(clip.positions.subarray(0, 3 * joints));
+  return Math.max(1e-6, box.getSize(new THREE.Vector3()).length());
+}
+
+async function addScene(id) {
+  const meta = await api.meta(id);
+  const mesh = meta.mesh ? await api.mesh(meta) : null;
+  const first = meta.clips.length ? await api.clip(meta, 0) : null;
+  const size = characterSize(mesh, first, meta.joints.length);
+  const sc = {
+    id, meta, mesh, size, group: new THREE.Group(), clips: [first], clipIndex: 0,
+    clip: null, tex: null, views: [], geometry: mesh ? skinnedGeometry(mesh) : null,
+    skel: new SkeletonView(meta, size), frame: -1, track: null,
+  };
+  sc.group.add(sc.skel.group);
+  world.add(sc.group);
+  state.scenes.push(sc);
+  await setClip(sc, 0);
+  return sc;
+}
+
+async function clipData(sc, c) {
+  if (!sc.clips[c]) sc.clips[c] = await api.clip(sc.meta, c);
+  return sc.clips[c];
+}
+
+async function setClip(sc, c) {
+  sc.clipIndex = c;
+  sc.clip = await clipData(sc, c);
+  const j = sc.meta.joints.length;
+  if (!sc.tex || sc.tex.image.width !== sc.clip.texels) {
+    sc.tex?.dispose();
+    sc.tex = paletteTexture(j, sc.clip.texels);
+    buildViews(sc);
+  }
+  sc.frame = -1;
+  if (state.joint >= 0 && sc === current()) await selectJoint(state.joint);
+  layout();
+  refreshUi();
+}
+
+/** The skinned meshes of a scene: one for LBS or DQS, two side by side. */
+function buildViews(sc) {
+  for (const v of sc.views) {
+    sc.group.remove(v.shaded, v.wire);
+  }
+  sc.views = [];
+  if (!sc.geometry) return;
+  const k = sc.mesh.influences, texels = sc.clip.texels;
+  for (const method of [0, 1]) {
+    const uniforms = skinUniforms(sc.tex, method);
+    const shaded = new THREE.Mesh(sc.geometry, skinMaterial(
+      new THREE.MeshStandardMaterial({ color: 0xc9b49f, roughness: 0.75, metalness: 0, side: THREE.DoubleSide }),
+      uniforms, k, texels));
+    shaded.customDepthMaterial = skinMaterial(new THREE.MeshDepthMaterial({ depthPacking: THREE.RGBADepthPacking }), uniforms, k, texels);
+    shaded.castShadow = true;
+    const wire = new THREE.Mesh(sc.geometry, skinMaterial(
+      new THREE.MeshBasicMaterial({ color: 0x1b1e22, wireframe: true, transparent: true, opacity: 0.45 }),
+      uniforms, k, texels));
+    for (const m of [shaded, wire]) {
+      m.frustumCulled = false; // the bind-pose bounds say nothing of the pose
+      sc.group.add(m);
+    }
+    sc.views.push({ method, uniforms, shaded, wire });
+  }
+}
+
+function current() {
+  return state.scenes[state.selected];
+}
+
+// ---- layout and camera -----------------------------------------------------------
+/** The box of the character in frame 0 of its clip (joints, with room for the flesh). */
+function startBox(sc) {
+  const j = sc.meta.joints.length;
+  const box = new THREE.Box3().setFromArray(sc.clip.positions.subarray(0, 3 * j));
+  return box.expandByScalar(0.12 * sc.size);
+}
+
+/**
+ * Scenes in a row along x, a character's width apart; in side-by-side mode each has
+ * its DQS copy on its right. The camera frames every character in frame 0.
+ */
+function layout() {
+  let x = 0;
+  const view = new THREE.Box3(), floor = new THREE.Box3();
+  for (const sc of state.scenes) {
+    const start = startBox(sc);
+    const w = Math.max(start.max.x - start.min.x, 0.3 * sc.size), gap = 0.3 * sc.size;
+    const side = state.method === 'side' && sc.views.length;
+    sc.group.position.set(x - start.min.x, 0, 0);
+    for (const v of sc.views) {
+      const shown = side || (v.method === 1) === (state.method === 'dqs');
+      v.shaded.visible = shown && (state.display === 'shaded' || state.display === 'both');
+      v.wire.visible = shown && (state.display === 'wireframe' || state.display === 'both');
+      v.wire.material.opacity = state.display === 'wireframe' ? 0.9 : 0.45;
+      v.shaded.position.x = v.wire.position.x = side && v.method === 1 ? w + gap : 0;
+    }
+    sc.skel.group.visible = state.skeleton;
+    const width = side ? 2 * w + gap : w;
+    const moved = start.clone().translate(sc.group.position);
+    view.union(moved).expandByPoint(new THREE.Vector3(moved.min.x + width, moved.max.y, moved.max.z));
+    const a = sc.meta.bounds.min, b = sc.meta.bounds.max;
+    floor.union(new THREE.Box3(new THREE.Vector3(...a), new THREE.Vector3(...b)).translate(sc.group.position));
+    x += width + gap;
+  }
+  if (!view.isEmpty()) frameCamera(view, floor);
+}
+
+let framed = null;
+let lightRadius = 1;
+function frameCamera(box, everything) {
+  const size = box.getSize(new THREE.Vector3());
+  const center = box.getCenter(new THREE.Vector3());
+  const radius = Math.max(1e-6, 0.5 * size.length());
+  const key = `${center.toArray().map((v) => v.toFixed(4))}|${radius.toFixed(4)}`;
+  if (key === framed) return;
+  framed = key;
+  const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 1.05;
+  camera.near = dist / 200;
+  camera.far = dist * 50;
+  camera.position.copy(center).add(new THREE.Vector3(0.35, 0.3, 1).normalize().multiplyScalar(dist));
+  camera.updateProjectionMatrix();
+  controls.target.copy(center);
+  controls.update();
+  // The floor under the lowest joint or vertex of any clip (0 when that is above it).
+  const floorY = Math.min(0, everything.min.y);
+  const reach = Math.max(radius * 4, 0.6 * everything.getSize(new THREE.Vector3()).length());
+  const c = everything.getCenter(new THREE.Vector3());
+  ground.position.set(c.x, floorY, c.z);
+  ground.scale.setScalar(reach * 3);
+  if (grid) world.remove(grid);
+  const step = Math.pow(10, Math.round(Math.log10(radius / 3)));
+  const cells = Math.min(400, Math.ceil((reach * 2.4) / step));
+  grid = new THREE.GridHelper(cells * step, cells, 0x6a7480, 0x4a525c);
+  grid.position.set(c.x, floorY, c.z);
+  grid.renderOrder = -1;
+  world.add(grid);
+  lightRadius = radius;
+  const s = sun.shadow.camera;
+  s.left = s.bottom = -radius * 1.6;
+  s.right = s.top = radius * 1.6;
+  s.near = radius * 0.1;
+  s.far = radius * 8;
+  s.updateProjectionMatrix();
+  placeSun();
+}
+
+/** The sun and its shadow camera stay over what the camera looks at. */
+function placeSun() {
+  sun.target.position.copy(controls.target);
+  sun.position.copy(controls.target).add(new THREE.Vector3(0.5, 1.2, 0.7).multiplyScalar(lightRadius * 2.5));
+}
+
+// ---- time ------------------------------------------------------------------------
+function period(c) {
+  return c.frames * c.frameTime;
+}
+
+function frameAt(c, t) {
+  const p = period(c);
+  const tt = state.loop ? ((t % p) + p) % p : Math.min(Math.max(t, 0), p);
+  return Math.min(c.frames - 1, Math.max(0, Math.floor(tt / c.frameTime + 1e-6)));
+}
+
+function timelineLength() {
+  return Math.max(0, ...state.scenes.filter((s) => s.clip).map((s) => period(s.clip)));
+}
+
+function setTime(t) {
+  state.time = Math.max(0, t);
+  redraw();
+}
+
+// Software WebGL pays for every frame: draw only when something changed.
+let dirty = true;
+function redraw() {
+  dirty = true;
+}
+
+function updateScene(sc, follow) {
+  if (!sc.clip) return;
+  const f = frameAt(sc.clip, state.time);
+  if (f === sc.frame) return;
+  const prevRoot = sc.frame >= 0 ? rootPosition(sc, sc.frame) : null;
+  sc.frame = f;
+  setPaletteFrame(sc.tex, sc.clip.palette, sc.meta.joints.length, sc.clip.texels, f);
+  sc.skel.update(sc.clip.positions, f);
+  if (follow && prevRoot) {
+    const d = rootPosition(sc, f).sub(prevRoot);
+    camera.position.add(d);
+    controls.target.add(d);
+  }
+}
+
+function rootPosition(sc, f) {
+  const j = sc.meta.joints.length, p = sc.clip.positions;
+  return new THREE.Vector3(p[3 * j * f], p[3 * j * f + 1], p[3 * j * f + 2]);
+}
+
+// ---- joint selection -------------------------------------------------------------
+async function selectJoint(j) {
+  const sc = current();
+  if (!sc) return;
+  state.joint = j;
+  for (const s of state.scenes) s.skel.select(s === sc ? j : -1, s.clip?.positions);
+  sc.track = j >= 0 ? await api.joint(sc.meta, sc.clipIndex, j) : null;
+  for (const v of sc.views) v.uniforms.osteonSelected.value = j;
+  jointTree($('tree'), sc.meta, j, (i) => selectJoint(i));
+  refreshPanel();
+  redraw();
+}
+
+function refreshPanel() {
+  const sc = current();
+  if (!sc) return;
+  const f = Math.max(0, sc.frame);
+  jointInfo($('joint-info'), sc.meta, state.joint, sc.track, f);
+  plotChannels($('plot'), sc.meta, state.joint, sc.track, f);
+}
+
+// ---- UI --------------------------------------------------------------------------
+function refreshUi() {
+  const list = $('scenes');
+  list.replaceChildren();
+  state.scenes.forEach((sc, i) => {
+    const row = document.createElement('div');
+    row.className = 'scene' + (i === state.selected ? ' selected' : '');
+    const name = document.createElement('button');
+    name.className = 'scene-name';
+    name.textContent = sc.meta.name;
+    name.title = sc.meta.notes.join('\n');
+    name.onclick = () => { state.selected = i; state.joint = -1; selectJoint(-1); refreshUi(); };
+    const menu = document.createElement('select');
+    menu.className = 'clip-menu';
+    menu.title = 'clip';
+    sc.meta.clips.forEach((c, k) => menu.add(new Option(`${c.name} (${c.frames} frames)`, String(k), false, k === sc.clipIndex)));
+    menu.onchange = () => setClip(sc, Number(menu.value));
+    row.append(name, menu);
+    list.append(row);
+  });
+  const sc = current();
+  if (sc) jointTree($('tree'), sc.meta, state.joint, (i) => selectJoint(i));
+  const len = timelineLength();
+  const slider = $('time');
+  slider.max = String(len);
+  slider.step = String(sc?.clip ? sc.clip.frameTime : 0.01);
+  $('side-note').hidden = state.method !== 'side';
+}
+
+function refreshTimeline() {
+  const sc = current();
+  $('time').value = String(state.time);
+  $('play').textContent = state.playing ? '❚❚' : '▶';
+  const f = sc?.clip ? sc.frame : 0;
+  $('clock').textContent = sc?.clip
+    ? `${(f * sc.clip.frameTime).toFixed(3)} s  frame ${f} / ${sc.clip.frames - 1}`
+    : '';
+}
+
+function bindUi() {
+  $('play').onclick = () => { state.playing = !state.playing; redraw(); };
+  $('time').oninput = (e) => { state.playing = false; setTime(Number(e.target.value)); };
+  $('speed').onchange = (e) => { state.speed = Number(e.target.value); };
+  $('loop').onchange = (e) => { state.loop = e.target.checked; };
+  $('display').value = state.display;
+  $('display').onchange = (e) => { state.display = e.target.value; layout(); };
+  $('show-skeleton').checked = state.skeleton;
+  $('show-skeleton').onchange = (e) => { state.skeleton = e.target.checked; layout(); };
+  $('method').value = state.method;
+  $('method').onchange = (e) => { state.method = e.target.value; layout(); refreshUi(); };
+  $('heat').onchange = (e) => {
+    state.heat = e.target.checked;
+    for (const s of state.scenes) for (const v of s.views) v.uniforms.osteonHeatMap.value = state.heat;
+    redraw();
+  };
+  $('follow').onchange = (e) => { state.follow = e.target.checked; };
+  $('open').onchange = (e) => { for (const f of e.target.files) uploadFile(f); e.target.value = ''; };
+  window.addEventListener('resize', () => redraw());
+  window.addEventListener('keydown', (e) => {
+    if (e.target instanceof HTMLInputElement && e.target.type !== 'range' && e.target.type !== 'checkbox') return;
+    if (e.target instanceof HTMLSelectElement) return;
+    const sc = current();
+    const ft = sc?.clip ? sc.clip.frameTime : 1 / 60;
+    const step = (n) => { state.playing = false; setTime(((sc?.frame ?? 0) + n) * ft + 1e-9); };
+    if (e.code === 'Space') { state.playing = !state.playing; redraw(); e.preventDefault(); }
+    else if (e.code === 'ArrowRight') { step(e.shiftKey ? 10 : 1); e.preventDefault(); }
+    else if (e.code === 'ArrowLeft') { step(e.shiftKey ? -10 : -1); e.preventDefault(); }
+    else if (e.code === 'Home') { setTime(0); e.preventDefault(); }
+  });
+  document.addEventListener('dragover', (e) => { e.preventDefault(); document.body.classList.add('dropping'); });
+  document.addEventListener('dragleave', () => document.body.classList.remove('dropping'));
+  document.addEventListener('drop', (e) => {
+    e.preventDefault();
+    document.body.classList.remove('dropping');
+    for (const f of e.dataTransfer?.files ?? []) uploadFile(f);
+  });
+}
+
+async function uploadFile(file) {
+  $('status').textContent = `reading ${file.name}…`;
+  try {
+    const id = await api.upload(file);
+    const sc = await addScene(id);
+    state.selected = state.scenes.indexOf(sc);
+    refreshUi();
+    $('status').textContent = `${file.name}: loaded`;
+  } catch (err) {
+    showError(err.message);
+    $('status').textContent = '';
+  }
+}
+
+// ---- loop ------------------------------------------------------------------------
+function resize() {
+  const w = view.clientWidth, h = view.clientHeight;
+  const c = renderer.domElement;
+  if (c.width !== Math.round(w * renderer.getPixelRatio()) || c.height !== Math.round(h * renderer.getPixelRatio())) {
+    renderer.setSize(w, h, true);
+    camera.aspect = w / Math.max(1, h);
+    camera.updateProjectionMatrix();
+  }
+}
+
+function renderNow() {
+  dirty = false;
+  resize();
+  const sel = current();
+  for (const sc of state.scenes) {
+    const before = sc.frame;
+    updateScene(sc, state.follow && sc === sel);
+    if (sc === sel && before !== sc.frame) refreshPanel();
+  }
+  placeSun();
+  renderer.render(world, camera);
+  refreshTimeline();
+}
+
+let frames = 0;
+let last = performance.now();
+function tick(now) {
+  const dt = Math.min(0.1, (now - last) / 1000);
+  last = now;
+  if (state.playing) {
+    setTime(state.time + dt * state.speed);
+    const len = timelineLength();
+    if (!state.loop && state.time >= len) { setTime(len); state.playing = false; }
+  }
+  if (dirty || state.playing) {
+    renderNow();
+    frames++;
+  }
+  requestAnimationFrame(tick);
+}
+
+async function loadInitial() {
+  for (;;) {
+    const list = await api.scenes();
+    if (list.every((s) => s.status !== 'loading')) return list;
+    $('status').textContent = `loading ${list.filter((s) => s.status === 'loading').map((s) => s.name).join(', ')}…`;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
+
+async function start() {
+  bindUi();
+  const list = await loadInitial();
+  $('status').textContent = '';
+  for (const s of list) {
+    if (s.status === 'error') showError(s.error);
+    else {
+      try { await addScene(s.id); } catch (err) { showError(err.message); }
+    }
+  }
+  if (params.has('time')) setTime(Number(params.get('time')));
+  refreshUi();
+  renderNow();
+  window.osteon.firstFrame = performance.timeOrigin + performance.now();
+  if (SCREENSHOT) {
+    renderNow();
+    const png = await new Promise((r) => renderer.domElement.toBlob(r, 'image/png'));
+    await fetch('/api/screenshot', { method: 'POST', body: png });
+    return;
+  }
+  requestAnimationFrame(tick);
+}
+
+// ---- hooks for tests and benchmarks (viewer/test) ------------------------------------
+window.osteon = {
+  state,
+  frames: () => frames,
+  setTime: (t) => { setTime(t); renderNow(); },
+  render: renderNow,
+  /** camera.projectionMatrix * camera.matrixWorldInverse, and the canvas in CSS pixels. */
+  camera: () => ({
+    viewProjection: new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse).toArray(),
+    width: view.clientWidth,
+    height: view.clientHeight,
+  }),
+  offset: (i) => state.scenes[i].group.position.toArray(),
+  frameOf: (i) => state.scenes[i].frame,
+  /** The skinned positions of scene i's current frame, computed by the GPU. */
+  readback: (i, method) => {
+    const sc = state.scenes[i];
+    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method));
+  },
+  /** RGBA of the pixels at CSS coordinates [[x, y], ...], from one frame rendered now. */
+  pixels: (points) => {
+    renderNow();
+    const gl = renderer.getContext(), r = renderer.getPixelRatio();
+    const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+    const all = new Uint8Array(4 * w * h);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, all);
+    return points.map(([x, y]) => {
+      const px = Math.min(w - 1, Math.max(0, Math.floor(x * r))), py = Math.min(h - 1, Math.max(0, h - 1 - Math.floor(y * r)));
+      return Array.from(all.subarray(4 * (py * w + px), 4 * (py * w + px) + 4));
+    });
+  },
+  errors: () => Array.from(document.querySelectorAll('#errors .error')).map((e) => e.textContent.replace(/^×/, '')),
+  ready: null,
+  firstFrame: null,
+};
+window.osteon.ready = start().catch((err) => { showError(err.message); throw err; });

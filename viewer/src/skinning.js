@@ -1,0 +1,211 @@
+// GPU skinning: the core's LBS and DQS kernels (crates/osteon/src/skin/{lbs,dqs}.rs)
+// written again in GLSL, and the three.js materials patched to use them. The palette
+// comes from the core, one texture row a joint:
+//   texels 0-2  rows of the LBS matrix M_j = P_j B_j^-1 (3x4)
+//   texels 3-4  M_j's rigid part as a unit dual quaternion (real, dual; x y z w)
+//   texels 5-7  M_j's scale/shear part S_j (3x3 rows), only when the clip is not rigid
+// The same GLSL runs in the read-back check (readback.js), so what is checked against
+// the core's CPU kernels is what is drawn.
+import * as THREE from 'three';
+
+export const SKINNING_GLSL = /* glsl */ `
+uniform highp sampler2D osteonPalette;
+uniform int osteonMethod; // 0 LBS, 1 DQS
+
+vec4 osteonTexel(int j, int i) { return texelFetch(osteonPalette, ivec2(i, j), 0); }
+
+float osteonWeight(int i, vec4 w0, vec4 w1) { return i < 4 ? w0[i] : w1[i - 4]; }
+int osteonJoint(int i, vec4 j0, vec4 j1) { return int(i < 4 ? j0[i] : j1[i - 4]); }
+
+// The normal through a blended 3x3 with columns c0 c1 c2: its cofactor matrix (the
+// inverse transpose times the determinant), so shears and scales tilt it correctly.
+vec3 osteonCofactor(vec3 c0, vec3 c1, vec3 c2, vec3 n) {
+  return cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
+}
+
+// v' = sum_i w_i M_i v, normals by the cofactor of the blended matrix.
+void osteonLbs(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
+  vec4 r0 = vec4(0.0), r1 = vec4(0.0), r2 = vec4(0.0);
+  for (int i = 0; i < OSTEON_K; i++) {
+    float w = osteonWeight(i, w0, w1);
+    if (w == 0.0) continue;
+    int j = osteonJoint(i, j0, j1);
+    r0 += w * osteonTexel(j, 0);
+    r1 += w * osteonTexel(j, 1);
+    r2 += w * osteonTexel(j, 2);
+  }
+  vec4 ph = vec4(p, 1.0);
+  op = vec3(dot(r0, ph), dot(r1, ph), dot(r2, ph));
+  vec3 c0 = vec3(r0.x, r1.x, r2.x), c1 = vec3(r0.y, r1.y, r2.y), c2 = vec3(r0.z, r1.z, r2.z);
+  on = normalize(osteonCofactor(c0, c1, c2, n));
+}
+
+// Kavan et al. 2008: dual quaternions blended with signs taken from the most
+// influential joint's hemisphere, normalised; a non-rigid palette applies the
+// linearly blended scale parts first.
+void osteonDqs(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
+  vec4 pivot = osteonTexel(int(j0.x), 3);
+  vec4 real = vec4(0.0), dual = vec4(0.0);
+#if OSTEON_SCALED
+  vec4 s0 = vec4(0.0), s1 = vec4(0.0), s2 = vec4(0.0);
+#endif
+  for (int i = 0; i < OSTEON_K; i++) {
+    float w = osteonWeight(i, w0, w1);
+    if (w == 0.0) continue;
+    int j = osteonJoint(i, j0, j1);
+    vec4 r = osteonTexel(j, 3);
+    float s = dot(r, pivot) < 0.0 ? -w : w;
+    real += s * r;
+    dual += s * osteonTexel(j, 4);
+#if OSTEON_SCALED
+    s0 += w * osteonTexel(j, 5);
+    s1 += w * osteonTexel(j, 6);
+    s2 += w * osteonTexel(j, 7);
+#endif
+  }
+  float inv = 1.0 / length(real);
+  real *= inv;
+  dual *= inv;
+  vec3 q = p, m = n;
+#if OSTEON_SCALED
+  q = vec3(dot(s0.xyz, p), dot(s1.xyz, p), dot(s2.xyz, p));
+  m = osteonCofactor(vec3(s0.x, s1.x, s2.x), vec3(s0.y, s1.y, s2.y), vec3(s0.z, s1.z, s2.z), n);
+#endif
+  vec3 r = real.xyz, d = dual.xyz;
+  float wr = real.w, e = dual.w;
+  op = q + 2.0 * cross(r, cross(r, q) + wr * q) + 2.0 * (wr * d - e * r + cross(r, d));
+  on = normalize(m + 2.0 * cross(r, cross(r, m) + wr * m));
+}
+
+void osteonSkin(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
+  if (osteonMethod == 1) osteonDqs(p, n, j0, w0, j1, w1, op, on);
+  else osteonLbs(p, n, j0, w0, j1, w1, op, on);
+}
+
+float osteonWeightOf(int joint, vec4 j0, vec4 w0, vec4 j1, vec4 w1) {
+  float sum = 0.0;
+  for (int i = 0; i < OSTEON_K; i++) {
+    if (osteonJoint(i, j0, j1) == joint) sum += osteonWeight(i, w0, w1);
+  }
+  return sum;
+}
+`;
+
+// What a three.js vertex shader gets: the attributes, the skinned position and normal,
+// and the weight of the selected joint for the heat map.
+const VERTEX_PARS = /* glsl */ `
+attribute vec4 osteonJoints0;
+attribute vec4 osteonWeights0;
+#if OSTEON_K > 4
+attribute vec4 osteonJoints1;
+attribute vec4 osteonWeights1;
+#else
+#define osteonJoints1 vec4(0.0)
+#define osteonWeights1 vec4(0.0)
+#endif
+uniform int osteonSelected;
+varying float osteonHeat;
+${SKINNING_GLSL}
+vec3 osteonSkinnedPosition(vec3 p) {
+  vec3 op, on;
+  osteonSkin(p, normal, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, op, on);
+  return op;
+}
+vec3 osteonSkinnedNormal(vec3 n) {
+  vec3 op, on;
+  osteonSkin(position, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, op, on);
+  return on;
+}
+`;
+
+const HEAT_FRAGMENT = /* glsl */ `
+varying float osteonHeat;
+uniform bool osteonHeatMap;
+vec3 osteonHeatColor(float w) {
+  // Blue (0) through green to red (1), in linear light.
+  vec3 c = clamp(vec3(1.5 - abs(4.0 * w - vec3(3.0, 2.0, 1.0))), 0.0, 1.0);
+  return w < 1e-3 ? vec3(0.02, 0.02, 0.12) : c * c;
+}
+`;
+
+/** The palette texture of a scene: `texels` wide, one row a joint. */
+export function paletteTexture(joints, texels) {
+  const data = new Float32Array(joints * texels * 4);
+  const tex = new THREE.DataTexture(data, texels, joints, THREE.RGBAFormat, THREE.FloatType);
+  tex.magFilter = THREE.NearestFilter;
+  tex.minFilter = THREE.NearestFilter;
+  tex.generateMipmaps = false;
+  tex.needsUpdate = true;
+  return tex;
+}
+
+/** Points the texture at frame `f` of a clip's palette array. */
+export function setPaletteFrame(tex, palette, joints, texels, f) {
+  const n = joints * texels * 4;
+  tex.image.data = palette.subarray(f * n, (f + 1) * n);
+  tex.needsUpdate = true;
+}
+
+/**
+ * Patches a three.js material (standard, basic, depth or distance) to skin with the
+ * core's palette. `uniforms` may be shared between materials: `osteonPalette`,
+ * `osteonMethod`, `osteonSelected`, `osteonHeatMap`.
+ */
+export function skinMaterial(material, uniforms, influences, texels) {
+  const scaled = texels > 5 ? 1 : 0;
+  material.defines = { ...(material.defines || {}), OSTEON_K: influences, OSTEON_SCALED: scaled };
+  material.onBeforeCompile = (shader) => {
+    Object.assign(shader.uniforms, uniforms);
+    shader.vertexShader = shader.vertexShader
+      .replace('#include <skinning_pars_vertex>', VERTEX_PARS)
+      .replace('#include <skinnormal_vertex>', 'objectNormal = osteonSkinnedNormal(objectNormal);')
+      .replace(
+        '#include <skinning_vertex>',
+        `transformed = osteonSkinnedPosition(transformed);
+         osteonHeat = osteonWeightOf(osteonSelected, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1);`,
+      );
+    if (shader.fragmentShader.includes('#include <color_fragment>')) {
+      shader.fragmentShader = HEAT_FRAGMENT + shader.fragmentShader.replace(
+        '#include <color_fragment>',
+        '#include <color_fragment>\nif (osteonHeatMap) diffuseColor.rgb = osteonHeatColor(osteonHeat);',
+      );
+    }
+  };
+  material.customProgramCacheKey = () => `osteon-${material.type}-${influences}-${scaled}`;
+  return material;
+}
+
+/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS). */
+export function skinUniforms(texture, method) {
+  return {
+    osteonPalette: { value: texture },
+    osteonMethod: { value: method },
+    osteonSelected: { value: -1 },
+    osteonHeatMap: { value: false },
+  };
+}
+
+/** three.js geometry for a scene's mesh arrays (see api.js). */
+export function skinnedGeometry(mesh) {
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(mesh.positions, 3));
+  g.setAttribute('normal', new THREE.BufferAttribute(mesh.normals, 3));
+  const k = mesh.influences;
+  const split = (a, first) => {
+    const v = mesh.vertices;
+    const out = new Float32Array(v * 4);
+    for (let i = 0; i < v; i++) for (let c = 0; c < 4; c++) out[4 * i + c] = a[k * i + (first ? c : 4 + c)];
+    return new THREE.BufferAttribute(out, 4);
+  };
+  if (k === 4) {
+    g.setAttribute('osteonJoints0', new THREE.BufferAttribute(mesh.joints, 4));
+    g.setAttribute('osteonWeights0', new THREE.BufferAttribute(mesh.weights, 4));
+  } else {
+    g.setAttribute('osteonJoints0', split(mesh.joints, true));
+    g.setAttribute('osteonWeights0', split(mesh.weights, true));
+    g.setAttribute('osteonJoints1', split(mesh.joints, false));
+    g.setAttribute('osteonWeights1', split(mesh.weights, false));
+  }
+  g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
+  return g;
+}

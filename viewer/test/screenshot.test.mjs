@@ -1,0 +1,73 @@
+// `osteon view --screenshot` and `osteon demo`: pictures made with headless Chromium.
+import { it } from 'node:test';
+import assert from 'node:assert/strict';
+import { existsSync, readFileSync } from 'node:fs';
+import path from 'node:path';
+import { execFileSync } from 'node:child_process';
+import { inflateSync } from 'node:zlib';
+import { missing, tempDir, osteon, BIN, CHROMIUM } from './harness.mjs';
+
+const skip = missing();
+
+/** Width, height, and the number of distinct RGB colours of an 8-bit RGBA/RGB PNG. */
+function png(file) {
+  const b = readFileSync(file);
+  assert.equal(b.subarray(0, 8).toString('hex'), '89504e470d0a1a0a');
+  let at = 8, w = 0, h = 0, type = 0;
+  const idat = [];
+  while (at < b.length) {
+    const len = b.readUInt32BE(at), kind = b.toString('ascii', at + 4, at + 8), d = b.subarray(at + 8, at + 8 + len);
+    if (kind === 'IHDR') { w = d.readUInt32BE(0); h = d.readUInt32BE(4); assert.equal(d[8], 8); type = d[9]; }
+    if (kind === 'IDAT') idat.push(d);
+    at += 12 + len;
+  }
+  const bpp = type === 6 ? 4 : 3, stride = w * bpp;
+  const raw = inflateSync(Buffer.concat(idat));
+  const img = Buffer.alloc(h * stride);
+  for (let y = 0; y < h; y++) {
+    const f = raw[y * (stride + 1)], row = raw.subarray(y * (stride + 1) + 1, (y + 1) * (stride + 1));
+    for (let x = 0; x < stride; x++) {
+      const a = x >= bpp ? img[y * stride + x - bpp] : 0, up = y ? img[(y - 1) * stride + x] : 0;
+      const c = x >= bpp && y ? img[(y - 1) * stride + x - bpp] : 0;
+      const p = a + up - c, pa = Math.abs(p - a), pb = Math.abs(p - up), pc = Math.abs(p - c);
+      const pred = [0, a, up, (a + up) >> 1, pa <= pb && pa <= pc ? a : pb <= pc ? up : c][f];
+      img[y * stride + x] = (row[x] + pred) & 255;
+    }
+  }
+  const colours = new Set();
+  for (let i = 0; i < img.length; i += bpp) colours.add(img.readUIntBE(i, 3));
+  return { w, h, colours: colours.size };
+}
+
+it('osteon view --screenshot renders a frame into a PNG', { skip: skip || false }, () => {
+  const dir = tempDir();
+  const twist = path.join(dir, 'twist.glb'), out = path.join(dir, 'shot.png');
+  osteon('example', 'twist', twist);
+  execFileSync(BIN, ['view', twist, '--screenshot', out, '--time', '0.5', '--size', '640x360', '--method', 'side'], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+  const p = png(out);
+  assert.deepEqual([p.w, p.h], [640, 360]);
+  assert.ok(p.colours > 100, `${p.colours} colours`);
+  assert.ok(!existsSync(`${out}.tmp`));
+});
+
+it('osteon view --screenshot without Chromium says so and writes nothing', { skip: skip || false }, () => {
+  const dir = tempDir();
+  const twist = path.join(dir, 'twist.glb'), out = path.join(dir, 'shot.png');
+  osteon('example', 'twist', twist);
+  let err = '';
+  try {
+    execFileSync(BIN, ['view', twist, '--screenshot', out], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: path.join(dir, 'no-such-chromium') } });
+  } catch (e) { err = String(e.stderr); }
+  assert.match(err, /no-such-chromium/);
+  assert.ok(!existsSync(out));
+});
+
+it('osteon demo writes a rigged walker and its picture', { skip: skip || false }, () => {
+  const dir = tempDir();
+  execFileSync(BIN, ['demo', '--dir', dir, '--no-serve', '--no-open'], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+  const info = osteon('info', path.join(dir, 'demo.glb'));
+  assert.match(info, /walk/);
+  const p = png(path.join(dir, 'demo.png'));
+  assert.deepEqual([p.w, p.h], [1280, 720]);
+  assert.ok(p.colours > 100);
+});

@@ -1,0 +1,244 @@
+// The viewer in a real browser: Debian's headless Chromium with SwiftShader WebGL,
+// driven by playwright-core, against `osteon view` on real files and on the built-in
+// twisted cylinder. Joint positions are checked against `osteon fk` (the CLI), GPU
+// skinning against the core's CPU kernels.
+import { describe, it, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import path from 'node:path';
+import { missing, data, tempDir, osteon, startViewer, launch, openPage, shot, scrub } from './harness.mjs';
+
+const skip = missing();
+if (skip) console.log(`# viewer tests skipped: ${skip}`);
+const cmu = data('bvh', 'cmu_01_03.bvh');
+const meshes = data('mesh');
+if (!skip && !cmu) console.log('# real data missing (OSTEON_DATA): the real-file viewer tests are skipped');
+
+const JOINT_RGB = [0xff, 0x88, 0x00];
+const near = (px, rgb, tol) => rgb.every((c, i) => Math.abs(px[i] - c) <= tol);
+
+describe('viewer', { skip: skip || false }, () => {
+  let browser, dir, twist;
+  before(async () => {
+    browser = await launch();
+    dir = tempDir();
+    twist = path.join(dir, 'twist.glb');
+    osteon('example', 'twist', twist);
+  });
+  after(async () => { await browser?.close(); });
+
+  it('loads with no console error, draws something, and the skeleton where the core says the joints are', { skip: !cmu }, async () => {
+    const v = await startViewer([cmu]);
+    try {
+      const { page, errors } = await openPage(browser, v.url);
+      // Not blank: many colours over a grid of samples.
+      const { width, height } = await page.evaluate(() => window.osteon.camera());
+      const grid = [];
+      for (let y = 5; y < height; y += 10) for (let x = 5; x < width; x += 10) grid.push([x, y]);
+      const colours = new Set((await page.evaluate((g) => window.osteon.pixels(g), grid)).map((p) => p.join(',')));
+      assert.ok(colours.size > 20, `only ${colours.size} colours: a blank canvas?`);
+
+      // Joints only, at t = 2 s: the frame the page shows, its joints from `osteon fk`.
+      await page.selectOption('#display', 'none');
+      await scrub(page, 2.0);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      const f = await page.evaluate(() => window.osteon.frameOf(0));
+      assert.equal(f, Math.floor(2.0 / meta.clips[0].frameTime + 1e-6));
+      const rows = osteon('fk', cmu, '--frame', String(f), '--format', 'csv').trim().split('\n').slice(1);
+      const fk = new Map(rows.map((r) => { const [n, x, y, z] = r.split(','); return [n, [Number(x), Number(y), Number(z)]]; }));
+      const cam = await page.evaluate(() => window.osteon.camera());
+      const off = await page.evaluate(() => window.osteon.offset(0));
+      const m = cam.viewProjection;
+      const project = ([x, y, z]) => {
+        const p = [x + off[0], y + off[1], z + off[2]];
+        const c = [0, 1, 2, 3].map((r) => m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r]);
+        return [(c[0] / c[3] * 0.5 + 0.5) * cam.width, (1 - (c[1] / c[3] * 0.5 + 0.5)) * cam.height];
+      };
+      const joints = meta.joints.filter((j) => !j.endSite);
+      assert.equal(joints.length, 31);
+      const screen = joints.map((j) => project(fk.get(j.name)));
+      for (const [i, [sx, sy]] of screen.entries()) {
+        assert.ok(sx > 0 && sy > 0 && sx < cam.width && sy < cam.height, `${joints[i].name} off screen`);
+      }
+      // The same check must fail away from the joints: beside the root, above the head.
+      const [rx, ry] = project(fk.get('Hips'));
+      const px = await page.evaluate((p) => window.osteon.pixels(p), [...screen, [rx + 40, ry - 200]]);
+      for (const [i, p] of screen.entries()) {
+        assert.ok(near(px[i], JOINT_RGB, 40), `${joints[i].name} at (${p[0].toFixed(1)}, ${p[1].toFixed(1)}): ${px[i]}, not the joint colour`);
+      }
+      const away = px[screen.length];
+      assert.ok(!near(away, JOINT_RGB, 40), `joint colour away from every joint: ${away}`);
+      assert.deepEqual(errors, []);
+      await page.close();
+    } finally { v.stop(); }
+  });
+
+  it('plays, and shows the same picture for the same time', { skip: !cmu }, async () => {
+    const v = await startViewer([cmu]);
+    try {
+      const { page, errors } = await openPage(browser, v.url);
+      await scrub(page, 1.0);
+      const a = await shot(page);
+      await page.click('#play');
+      await page.waitForTimeout(600);
+      await page.click('#play');
+      const t = await page.evaluate(() => window.osteon.state.time);
+      assert.ok(t > 1.1, `time ${t} after playing 0.6 s`);
+      const b = await shot(page);
+      assert.notDeepEqual(a, b, 'playing did not change the picture');
+      await scrub(page, 2.5);
+      const c1 = await shot(page);
+      await scrub(page, 0.3);
+      await scrub(page, 2.5);
+      const c2 = await shot(page);
+      assert.ok(c1.equals(c2), 'two pictures at t = 2.5 s differ');
+      assert.ok(!c1.equals(a));
+      assert.match(await page.locator('#clock').textContent(), /frame 300 \/ 4510/);
+      // Keyboard: an arrow steps one frame.
+      await page.locator('#view canvas').click({ position: { x: 5, y: 5 } });
+      await page.keyboard.press('ArrowRight');
+      await page.evaluate(() => window.osteon.render());
+      assert.equal(await page.evaluate(() => window.osteon.frameOf(0)), 301);
+      assert.deepEqual(errors, []);
+      await page.close();
+    } finally { v.stop(); }
+  });
+
+  it('LBS and DQS agree in the bind pose and differ on the twisted cylinder', async () => {
+    const v = await startViewer([twist]);
+    try {
+      const { page, errors } = await openPage(browser, v.url);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      assert.equal(meta.clips[0].name, 'twist');
+      const end = meta.clips[0].duration, last = meta.clips[0].frames - 1;
+      const pictures = {};
+      for (const method of ['lbs', 'dqs']) {
+        await page.selectOption('#method', method);
+        for (const t of [0, end]) {
+          await scrub(page, t);
+          pictures[`${method}${t}`] = await shot(page);
+        }
+      }
+      assert.ok(pictures.lbs0.equals(pictures.dqs0), 'LBS and DQS differ in the bind pose');
+      assert.ok(!pictures[`lbs${end}`].equals(pictures[`dqs${end}`]), 'LBS and DQS look the same twisted 180 degrees');
+      // The middle ring on the GPU: LBS collapses it to the axis, DQS keeps its radius.
+      const rest = new Float32Array(await (await fetch(`${v.url}api/scene/0/mesh`)).arrayBuffer(), 0, 3 * meta.mesh.vertices);
+      const radius = (p) => {
+        let r = 0, n = 0;
+        for (let i = 0; i < p.length / 3; i++) if (Math.abs(rest[3 * i + 1] - 1) < 1e-4 && Math.hypot(rest[3 * i], rest[3 * i + 2]) > 0.1) {
+          r += Math.hypot(p[3 * i], p[3 * i + 2]); n++;
+        }
+        assert.ok(n >= 16);
+        return r / n;
+      };
+      await scrub(page, end);
+      assert.equal(await page.evaluate(() => window.osteon.frameOf(0)), last);
+      const lbs = await page.evaluate(() => window.osteon.readback(0, 0));
+      const dqs = await page.evaluate(() => window.osteon.readback(0, 1));
+      assert.ok(radius(lbs) < 1e-3, `LBS middle radius ${radius(lbs)}`);
+      assert.ok(Math.abs(radius(dqs) - 0.25) < 1e-3, `DQS middle radius ${radius(dqs)}`);
+      await scrub(page, 0);
+      const lbs0 = await page.evaluate(() => window.osteon.readback(0, 0));
+      const dqs0 = await page.evaluate(() => window.osteon.readback(0, 1));
+      for (let i = 0; i < rest.length; i++) {
+        assert.ok(Math.abs(lbs0[i] - rest[i]) < 1e-5 && Math.abs(dqs0[i] - rest[i]) < 1e-5, `bind pose moved at ${i}`);
+      }
+      assert.deepEqual(errors, []);
+      await page.close();
+    } finally { v.stop(); }
+  });
+
+  it('skins on the GPU as the core does on the CPU, within 1e-4 of the diagonal', async () => {
+    const files = [twist];
+    if (meshes) files.push(path.join(meshes, 'Fox.glb'), path.join(meshes, 'RiggedFigure.glb'), path.join(meshes, 'SimpleSkin.gltf'), cmu);
+    const v = await startViewer(files);
+    try {
+      const { page, errors } = await openPage(browser, v.url);
+      const list = await (await fetch(`${v.url}api/scenes`)).json();
+      assert.equal(list.length, files.length);
+      let compared = 0;
+      for (let s = 0; s < files.length; s++) {
+        const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
+        const [lo, hi] = [meta.bounds.min, meta.bounds.max];
+        for (let c = 0; c < meta.clips.length; c++) {
+          if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
+          await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c && window.osteon.state.scenes[s].clip.name !== undefined, [s, c]);
+          const clip = meta.clips[c];
+          for (const frac of [0, 0.37, 0.81]) {
+            const t = frac * clip.duration;
+            await scrub(page, t);
+            const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
+            for (const [method, name] of [[0, 'lbs'], [1, 'dqs']]) {
+              const gpu = await page.evaluate(([s, m]) => window.osteon.readback(s, m), [s, method]);
+              const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=${name}`)).arrayBuffer());
+              assert.equal(gpu.length, cpu.length);
+              // The diagonal of this frame's skinned mesh.
+              const b = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
+              for (let i = 0; i < cpu.length; i++) { b[i % 3] = Math.min(b[i % 3], cpu[i]); b[3 + (i % 3)] = Math.max(b[3 + (i % 3)], cpu[i]); }
+              const diag = Math.hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]);
+              let worst = 0;
+              for (let i = 0; i < cpu.length; i += 3) {
+                worst = Math.max(worst, Math.hypot(gpu[i] - cpu[i], gpu[i + 1] - cpu[i + 1], gpu[i + 2] - cpu[i + 2]));
+              }
+              assert.ok(worst <= 1e-4 * diag, `${meta.name} ${clip.name} frame ${f} ${name}: ${worst} > 1e-4 of ${diag}`);
+              compared++;
+            }
+          }
+        }
+        assert.ok(Number.isFinite(hi[0] - lo[0]));
+      }
+      assert.ok(compared >= 12, `${compared} comparisons`);
+      assert.deepEqual(errors, []);
+      await page.close();
+    } finally { v.stop(); }
+  });
+
+  it('shows the error of a bad file dropped on the page, and goes on working', async () => {
+    const v = await startViewer([twist]);
+    try {
+      const { page, errors } = await openPage(browser, v.url);
+      const drop = (name, text) => page.evaluate(([name, text]) => {
+        const dt = new DataTransfer();
+        dt.items.add(new File([text], name));
+        document.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+      }, [name, text]);
+      await drop('bad.bvh', 'HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n');
+      await page.waitForFunction(() => window.osteon.errors().length > 0);
+      const shown = await page.evaluate(() => window.osteon.errors());
+      assert.match(shown[0], /^bad\.bvh:4:\d+: /);
+      assert.match(shown[0], /expected/);
+      // Still working: a good file drops in as a second scene, and the timeline moves.
+      const robot = path.join(tempDir(), 'robot.bvh');
+      osteon('example', 'robot', robot);
+      await drop('robot.bvh', readFileSync(robot, 'utf8'));
+      await page.waitForFunction(() => window.osteon.state.scenes.length === 2, null, { timeout: 30000 });
+      await scrub(page, 0.5);
+      assert.ok(await page.evaluate(() => window.osteon.frameOf(1)) > 0);
+      assert.ok(await page.locator('.scene-name', { hasText: 'robot.bvh' }).isVisible());
+      // The server is alive and lists both.
+      assert.equal((await (await fetch(`${v.url}api/scenes`)).json()).length, 2);
+      assert.deepEqual(errors.filter((e) => !/422/.test(e)), []);
+      await page.close();
+    } finally { v.stop(); }
+  });
+
+  it('shows the joint tree, a joint\'s transforms and curves, and its weights', async () => {
+    const v = await startViewer([twist]);
+    try {
+      const { page, errors } = await openPage(browser, v.url);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      await scrub(page, meta.clips[0].duration);
+      await page.click('.joint[data-joint="1"]');
+      await page.waitForFunction(() => document.querySelector('#joint-info h3')?.textContent === 'bone1');
+      const info = await page.locator('#joint-info').textContent();
+      // Twisted 180 degrees about Y in the last frame: the local quaternion is (0, 1, 0, 0) up to sign.
+      assert.match(info, /local rotation \(x y z w\)\s*0\.0000\s+-?1\.0000\s+0\.0000\s+-?0\.0000/);
+      const before = await shot(page);
+      await page.check('#heat');
+      const after = await shot(page);
+      assert.ok(!before.equals(after), 'the heat map changed nothing');
+      assert.deepEqual(errors, []);
+      await page.close();
+    } finally { v.stop(); }
+  });
+});
