@@ -10,6 +10,7 @@ import { SkeletonView } from './skeleton.js';
 import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
 
+performance.mark('osteon:module');
 const params = new URLSearchParams(location.search);
 const SCREENSHOT = params.get('screenshot') === '1';
 if (SCREENSHOT) {
@@ -21,11 +22,28 @@ const $ = (id) => document.getElementById(id);
 
 // ---- three.js scene --------------------------------------------------------------
 const view = $('view');
-const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: SCREENSHOT });
+/**
+ * The renderer. On WebGL that runs on the CPU (SwiftShader, llvmpipe) every pixel
+ * counts: no multisampling and a smaller, harder shadow map. The context is made first
+ * without multisampling to ask what it runs on, and kept when that is software.
+ */
+function makeRenderer() {
+  const canvas = document.createElement('canvas');
+  const gl = canvas.getContext('webgl2', { antialias: false, preserveDrawingBuffer: SCREENSHOT });
+  const info = gl?.getExtension('WEBGL_debug_renderer_info');
+  const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : '';
+  const software = params.has('quality') ? params.get('quality') === 'low' : /swiftshader|llvmpipe|software/i.test(name);
+  if (software) return [new THREE.WebGLRenderer({ canvas, context: gl }), true];
+  gl?.getExtension('WEBGL_lose_context')?.loseContext();
+  return [new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: SCREENSHOT }), false];
+}
+performance.mark('osteon:probe');
+const [renderer, SOFTWARE] = makeRenderer();
 renderer.setPixelRatio(window.devicePixelRatio || 1);
 renderer.shadowMap.enabled = true;
-renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+renderer.shadowMap.type = SOFTWARE ? THREE.PCFShadowMap : THREE.PCFSoftShadowMap;
 view.append(renderer.domElement);
+performance.mark('osteon:renderer');
 const world = new THREE.Scene();
 world.background = new THREE.Color(0x24282e);
 const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
@@ -35,7 +53,7 @@ controls.addEventListener('change', () => redraw());
 world.add(new THREE.HemisphereLight(0xdde6ff, 0x4a4238, 1.6));
 const sun = new THREE.DirectionalLight(0xffffff, 2.2);
 sun.castShadow = true;
-sun.shadow.mapSize.set(2048, 2048);
+sun.shadow.mapSize.setScalar(SOFTWARE ? 1024 : 2048);
 world.add(sun, sun.target);
 // The floor takes shadows but writes no depth, so the grid on it never fights it.
 const ground = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.ShadowMaterial({ opacity: 0.35, depthWrite: false }));
@@ -86,16 +104,22 @@ function characterSize(mesh, clip, joints) {
 
 async function addScene(id) {
   const meta = await api.meta(id);
+  // The first clip downloads while the mesh is set up and its shaders compile.
+  const firstClip = api.clip(meta, 0);
   const mesh = meta.mesh ? await api.mesh(meta) : null;
-  const first = meta.clips.length ? await api.clip(meta, 0) : null;
-  const size = characterSize(mesh, first, meta.joints.length);
   const sc = {
-    id, meta, mesh, size, group: new THREE.Group(), clips: [first], clipIndex: 0,
+    id, meta, mesh, size: 1, group: new THREE.Group(), clips: [], clipIndex: 0,
     clip: null, tex: null, views: [], geometry: mesh ? skinnedGeometry(mesh) : null,
-    skel: new SkeletonView(meta, size), frame: -1, track: null,
+    skel: null, frame: -1, track: null,
   };
-  sc.group.add(sc.skel.group);
   world.add(sc.group);
+  preparePalette(sc, 0);
+  showViews(sc);
+  renderer.compile(world, camera);
+  sc.clips[0] = await firstClip;
+  sc.size = characterSize(mesh, sc.clips[0], meta.joints.length);
+  sc.skel = new SkeletonView(meta, sc.size);
+  sc.group.add(sc.skel.group);
   state.scenes.push(sc);
   await setClip(sc, 0);
   return sc;
@@ -106,29 +130,45 @@ async function clipData(sc, c) {
   return sc.clips[c];
 }
 
+/** The palette texture (and the materials, whose shaders depend on it) for clip c. */
+function preparePalette(sc, c) {
+  const texels = sc.meta.clips[c].texels;
+  if (sc.tex && sc.tex.image.width === texels) return;
+  sc.tex?.dispose();
+  sc.tex = paletteTexture(sc.meta.joints.length, texels);
+  buildViews(sc, texels);
+}
+
 async function setClip(sc, c) {
   sc.clipIndex = c;
   sc.clip = await clipData(sc, c);
-  const j = sc.meta.joints.length;
-  if (!sc.tex || sc.tex.image.width !== sc.clip.texels) {
-    sc.tex?.dispose();
-    sc.tex = paletteTexture(j, sc.clip.texels);
-    buildViews(sc);
-  }
+  preparePalette(sc, c);
   sc.frame = -1;
   if (state.joint >= 0 && sc === current()) await selectJoint(state.joint);
   layout();
   refreshUi();
 }
 
+/** Which of a scene's meshes and skeleton the display options show. */
+function showViews(sc) {
+  const side = state.method === 'side';
+  for (const v of sc.views) {
+    const shown = side || (v.method === 1) === (state.method === 'dqs');
+    v.shaded.visible = shown && (state.display === 'shaded' || state.display === 'both');
+    v.wire.visible = shown && (state.display === 'wireframe' || state.display === 'both');
+    v.wire.material.opacity = state.display === 'wireframe' ? 0.9 : 0.45;
+  }
+  if (sc.skel) sc.skel.group.visible = state.skeleton;
+}
+
 /** The skinned meshes of a scene: one for LBS or DQS, two side by side. */
-function buildViews(sc) {
+function buildViews(sc, texels) {
   for (const v of sc.views) {
     sc.group.remove(v.shaded, v.wire);
   }
   sc.views = [];
   if (!sc.geometry) return;
-  const k = sc.mesh.influences, texels = sc.clip.texels;
+  const k = sc.mesh.influences;
   for (const method of [0, 1]) {
     const uniforms = skinUniforms(sc.tex, method);
     const shaded = new THREE.Mesh(sc.geometry, skinMaterial(
@@ -171,14 +211,8 @@ function layout() {
     const w = Math.max(start.max.x - start.min.x, 0.3 * sc.size), gap = 0.3 * sc.size;
     const side = state.method === 'side' && sc.views.length;
     sc.group.position.set(x - start.min.x, 0, 0);
-    for (const v of sc.views) {
-      const shown = side || (v.method === 1) === (state.method === 'dqs');
-      v.shaded.visible = shown && (state.display === 'shaded' || state.display === 'both');
-      v.wire.visible = shown && (state.display === 'wireframe' || state.display === 'both');
-      v.wire.material.opacity = state.display === 'wireframe' ? 0.9 : 0.45;
-      v.shaded.position.x = v.wire.position.x = side && v.method === 1 ? w + gap : 0;
-    }
-    sc.skel.group.visible = state.skeleton;
+    showViews(sc);
+    for (const v of sc.views) v.shaded.position.x = v.wire.position.x = side && v.method === 1 ? w + gap : 0;
     const width = side ? 2 * w + gap : w;
     const moved = start.clone().translate(sc.group.position);
     view.union(moved).expandByPoint(new THREE.Vector3(moved.min.x + width, moved.max.y, moved.max.z));
@@ -445,8 +479,10 @@ async function loadInitial() {
 }
 
 async function start() {
+  performance.mark('osteon:start');
   bindUi();
   const list = await loadInitial();
+  performance.mark('osteon:listed');
   $('status').textContent = '';
   for (const s of list) {
     if (s.status === 'error') showError(s.error);
@@ -456,7 +492,9 @@ async function start() {
   }
   if (params.has('time')) setTime(Number(params.get('time')));
   refreshUi();
+  performance.mark('osteon:built');
   renderNow();
+  performance.mark('osteon:rendered');
   window.osteon.firstFrame = performance.timeOrigin + performance.now();
   if (SCREENSHOT) {
     renderNow();

@@ -14,8 +14,8 @@ uniform int osteonMethod; // 0 LBS, 1 DQS
 
 vec4 osteonTexel(int j, int i) { return texelFetch(osteonPalette, ivec2(i, j), 0); }
 
-float osteonWeight(int i, vec4 w0, vec4 w1) { return i < 4 ? w0[i] : w1[i - 4]; }
-int osteonJoint(int i, vec4 j0, vec4 j1) { return int(i < 4 ? j0[i] : j1[i - 4]); }
+// The blends are written out influence by influence (no loop, no dynamic indexing):
+// software WebGL (SwiftShader) runs them faster so.
 
 // The normal through a blended 3x3 with columns c0 c1 c2: its cofactor matrix (the
 // inverse transpose times the determinant), so shears and scales tilt it correctly.
@@ -23,22 +23,32 @@ vec3 osteonCofactor(vec3 c0, vec3 c1, vec3 c2, vec3 n) {
   return cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
 }
 
+#define OSTEON_LBS(w, j) \
+  r0 += (w) * osteonTexel(int(j), 0); r1 += (w) * osteonTexel(int(j), 1); r2 += (w) * osteonTexel(int(j), 2);
+
 // v' = sum_i w_i M_i v, normals by the cofactor of the blended matrix.
 void osteonLbs(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
   vec4 r0 = vec4(0.0), r1 = vec4(0.0), r2 = vec4(0.0);
-  for (int i = 0; i < OSTEON_K; i++) {
-    float w = osteonWeight(i, w0, w1);
-    if (w == 0.0) continue;
-    int j = osteonJoint(i, j0, j1);
-    r0 += w * osteonTexel(j, 0);
-    r1 += w * osteonTexel(j, 1);
-    r2 += w * osteonTexel(j, 2);
-  }
+  OSTEON_LBS(w0.x, j0.x) OSTEON_LBS(w0.y, j0.y) OSTEON_LBS(w0.z, j0.z) OSTEON_LBS(w0.w, j0.w)
+#if OSTEON_K > 4
+  OSTEON_LBS(w1.x, j1.x) OSTEON_LBS(w1.y, j1.y) OSTEON_LBS(w1.z, j1.z) OSTEON_LBS(w1.w, j1.w)
+#endif
   vec4 ph = vec4(p, 1.0);
   op = vec3(dot(r0, ph), dot(r1, ph), dot(r2, ph));
   vec3 c0 = vec3(r0.x, r1.x, r2.x), c1 = vec3(r0.y, r1.y, r2.y), c2 = vec3(r0.z, r1.z, r2.z);
   on = normalize(osteonCofactor(c0, c1, c2, n));
 }
+
+#if OSTEON_SCALED
+#define OSTEON_SCALE(w, j) \
+  s0 += (w) * osteonTexel(int(j), 5); s1 += (w) * osteonTexel(int(j), 6); s2 += (w) * osteonTexel(int(j), 7);
+#else
+#define OSTEON_SCALE(w, j)
+#endif
+#define OSTEON_DQ(w, j) { \
+  vec4 r = osteonTexel(int(j), 3); \
+  float s = dot(r, pivot) < 0.0 ? -(w) : (w); \
+  real += s * r; dual += s * osteonTexel(int(j), 4); OSTEON_SCALE(w, j) }
 
 // Kavan et al. 2008: dual quaternions blended with signs taken from the most
 // influential joint's hemisphere, normalised; a non-rigid palette applies the
@@ -46,23 +56,11 @@ void osteonLbs(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, 
 void osteonDqs(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
   vec4 pivot = osteonTexel(int(j0.x), 3);
   vec4 real = vec4(0.0), dual = vec4(0.0);
-#if OSTEON_SCALED
   vec4 s0 = vec4(0.0), s1 = vec4(0.0), s2 = vec4(0.0);
+  OSTEON_DQ(w0.x, j0.x) OSTEON_DQ(w0.y, j0.y) OSTEON_DQ(w0.z, j0.z) OSTEON_DQ(w0.w, j0.w)
+#if OSTEON_K > 4
+  OSTEON_DQ(w1.x, j1.x) OSTEON_DQ(w1.y, j1.y) OSTEON_DQ(w1.z, j1.z) OSTEON_DQ(w1.w, j1.w)
 #endif
-  for (int i = 0; i < OSTEON_K; i++) {
-    float w = osteonWeight(i, w0, w1);
-    if (w == 0.0) continue;
-    int j = osteonJoint(i, j0, j1);
-    vec4 r = osteonTexel(j, 3);
-    float s = dot(r, pivot) < 0.0 ? -w : w;
-    real += s * r;
-    dual += s * osteonTexel(j, 4);
-#if OSTEON_SCALED
-    s0 += w * osteonTexel(j, 5);
-    s1 += w * osteonTexel(j, 6);
-    s2 += w * osteonTexel(j, 7);
-#endif
-  }
   float inv = 1.0 / length(real);
   real *= inv;
   dual *= inv;
@@ -83,11 +81,8 @@ void osteonSkin(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op,
 }
 
 float osteonWeightOf(int joint, vec4 j0, vec4 w0, vec4 j1, vec4 w1) {
-  float sum = 0.0;
-  for (int i = 0; i < OSTEON_K; i++) {
-    if (osteonJoint(i, j0, j1) == joint) sum += osteonWeight(i, w0, w1);
-  }
-  return sum;
+  float j = float(joint);
+  return dot(w0, vec4(equal(j0, vec4(j)))) + dot(w1, vec4(equal(j1, vec4(j))));
 }
 `;
 
@@ -106,15 +101,13 @@ attribute vec4 osteonWeights1;
 uniform int osteonSelected;
 varying float osteonHeat;
 ${SKINNING_GLSL}
-vec3 osteonSkinnedPosition(vec3 p) {
-  vec3 op, on;
-  osteonSkin(p, normal, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, op, on);
-  return op;
-}
-vec3 osteonSkinnedNormal(vec3 n) {
-  vec3 op, on;
-  osteonSkin(position, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, op, on);
-  return on;
+// Position and normal are skinned together, once, whichever three.js asks for first.
+vec3 osteonPosition, osteonNormal;
+bool osteonSkinned = false;
+void osteonRun() {
+  if (osteonSkinned) return;
+  osteonSkin(position, normal, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
+  osteonSkinned = true;
 }
 `;
 
@@ -158,10 +151,11 @@ export function skinMaterial(material, uniforms, influences, texels) {
     Object.assign(shader.uniforms, uniforms);
     shader.vertexShader = shader.vertexShader
       .replace('#include <skinning_pars_vertex>', VERTEX_PARS)
-      .replace('#include <skinnormal_vertex>', 'objectNormal = osteonSkinnedNormal(objectNormal);')
+      .replace('#include <skinnormal_vertex>', 'osteonRun();\nobjectNormal = osteonNormal;')
       .replace(
         '#include <skinning_vertex>',
-        `transformed = osteonSkinnedPosition(transformed);
+        `osteonRun();
+         transformed = osteonPosition;
          osteonHeat = osteonWeightOf(osteonSelected, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1);`,
       );
     if (shader.fragmentShader.includes('#include <color_fragment>')) {

@@ -88,6 +88,7 @@ impl Viewer {
                 .map(|h| format!("{h}:{port}"))
                 .collect(),
             screenshot: Mutex::new(None),
+            wire: Mutex::new(Default::default()),
         });
         for (i, f) in files.iter().enumerate() {
             let (state, f, load) = (state.clone(), f.clone(), options.load.clone());

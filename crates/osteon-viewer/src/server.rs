@@ -15,6 +15,7 @@ use axum::{Json, Router};
 use osteon::skin::Method;
 use serde::Deserialize;
 use serde_json::{json, Value};
+use std::collections::HashMap;
 use std::sync::{mpsc, Arc, Mutex, RwLock};
 
 /// A scene slot: scenes load in the background, so the page can show the others.
@@ -31,6 +32,24 @@ pub struct AppState {
     pub hosts: Vec<String>,
     /// Where a screenshot posted by the page goes, when one was asked for.
     pub screenshot: Mutex<Option<mpsc::Sender<Vec<u8>>>>,
+    /// Meshes and clips encoded once, by (scene, clip or usize::MAX for the mesh): a
+    /// page reload or a second page costs no copy.
+    pub wire: Mutex<HashMap<(usize, usize), Bytes>>,
+}
+
+const MESH: usize = usize::MAX;
+
+/// The encoded bytes of `key`, made by `encode` the first time.
+fn cached(s: &AppState, key: (usize, usize), encode: impl FnOnce() -> Vec<u8>) -> Response {
+    if let Some(b) = s.wire.lock().expect("no panic holds the lock").get(&key) {
+        return binary(b.clone());
+    }
+    let b = Bytes::from(encode());
+    s.wire
+        .lock()
+        .expect("no panic holds the lock")
+        .insert(key, b.clone());
+    binary(b)
 }
 
 pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
@@ -199,7 +218,8 @@ async fn scene_meta(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Re
     }
 }
 
-fn binary(bytes: Vec<u8>) -> Response {
+fn binary(bytes: impl Into<Bytes>) -> Response {
+    let bytes: Bytes = bytes.into();
     ([(header::CONTENT_TYPE, "application/octet-stream")], bytes).into_response()
 }
 
@@ -219,6 +239,10 @@ async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response
     let (Some(m), Some(w)) = (&sc.mesh, &sc.weights) else {
         return refuse(StatusCode::NOT_FOUND, "no mesh");
     };
+    cached(&s, (id, MESH), || encode_mesh(m, w))
+}
+
+fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
     let v = m.num_vertices();
     let k = influences(w.k());
     let mut out = Vec::with_capacity(v * (24 + 8 * k) + m.indices.len() * 4);
@@ -235,7 +259,7 @@ async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response
     for i in &m.indices {
         out.extend_from_slice(&i.to_le_bytes());
     }
-    binary(out)
+    out
 }
 
 /// World joint positions of every frame (3JF f32), then the palette of every frame
@@ -245,13 +269,15 @@ async fn clip(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, usize)
         Ok(sc) => sc,
         Err(r) => return r,
     };
-    let Some(c) = sc.clips.get(c) else {
+    let Some(clip) = sc.clips.get(c) else {
         return refuse(StatusCode::NOT_FOUND, "no such clip");
     };
-    let mut out = Vec::with_capacity((c.positions.len() + c.palette.len()) * 4);
-    push_f32(&mut out, c.positions.iter().copied());
-    push_f32(&mut out, c.palette.iter().copied());
-    binary(out)
+    cached(&s, (id, c), || {
+        let mut out = Vec::with_capacity((clip.positions.len() + clip.palette.len()) * 4);
+        push_f32(&mut out, clip.positions.iter().copied());
+        push_f32(&mut out, clip.palette.iter().copied());
+        out
+    })
 }
 
 /// 26 f32 a frame: see [`Scene::joint_track`].

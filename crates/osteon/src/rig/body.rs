@@ -154,16 +154,35 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
                 (i / (nx * ny)) as f32,
             ) * cell
     };
-    let mut sdf = vec![0.0f32; total];
-    for (i, v) in sdf.iter_mut().enumerate() {
-        let p = point(i);
-        let mut d = f32::INFINITY;
-        for c in &caps {
-            let e = c.distance(p);
-            d = if d.is_finite() { smin(d, e, k) } else { e };
+    // Each capsule is sampled only in its box grown by the smoothing width and two
+    // cells: farther out it changes nothing within a cell of the surface (smin is
+    // then the plain minimum), and a point no box reaches is plainly outside.
+    let mut sdf = vec![f32::INFINITY; total];
+    let grow = Vec3::splat(k + 2.0 * cell);
+    let cell_of = |p: Vec3| ((p - origin) / cell).floor().max(Vec3::ZERO).as_uvec3();
+    for c in &caps {
+        let lo = cell_of(c.a.min(c.b) - Vec3::splat(c.r) - grow);
+        let hi = (cell_of(c.a.max(c.b) + Vec3::splat(c.r) + grow) + 1).min(dims - 1);
+        for z in lo.z as usize..=hi.z as usize {
+            for y in lo.y as usize..=hi.y as usize {
+                for x in lo.x as usize..=hi.x as usize {
+                    let i = index(x, y, z);
+                    let e = c.distance(point(i));
+                    let d = sdf[i];
+                    sdf[i] = if d.is_finite() { smin(d, e, k) } else { e };
+                }
+            }
         }
+    }
+    for v in &mut sdf {
         // Never exactly on the surface: each tetrahedron then has a clear case.
-        *v = if d == 0.0 { 1e-7 * cell } else { d };
+        *v = if !v.is_finite() {
+            3.0 * cell
+        } else if *v == 0.0 {
+            1e-7 * cell
+        } else {
+            *v
+        };
     }
     let mut positions: Vec<Vec3> = Vec::new();
     let mut indices: Vec<u32> = Vec::new();
@@ -238,6 +257,42 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every vertex lies on the zero set of the blended field evaluated in full (all
+    /// capsules, every point), within the grid's interpolation error.
+    #[test]
+    fn vertices_lie_on_the_full_field() {
+        let clip = crate::builtin::walker();
+        let sk = clip.skeleton();
+        let opts = BodyOptions {
+            resolution: 48,
+            thickness: 1.0,
+        };
+        let m = body(sk, &opts).unwrap();
+        let caps = capsules(sk, 1.0).unwrap();
+        let r_min = caps.iter().map(|c| c.r).fold(f32::INFINITY, f32::min);
+        let r_max = caps.iter().map(|c| c.r).fold(0.0f32, f32::max);
+        let k = 0.25 * r_min.max(0.1 * r_max);
+        let field = |p: Vec3| {
+            caps.iter()
+                .map(|c| c.distance(p))
+                .reduce(|d, e| smin(d, e, k))
+                .unwrap()
+        };
+        let (lo, hi) = m
+            .positions
+            .iter()
+            .fold((m.positions[0], m.positions[0]), |(a, b), &p| {
+                (a.min(p), b.max(p))
+            });
+        let cell = ((hi - lo).max_element() / 48.0).min(r_min / 1.5);
+        let worst = m
+            .positions
+            .iter()
+            .map(|&p| field(p).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 0.5 * cell, "{worst} against a cell of {cell}");
+    }
 
     #[test]
     fn walker_body_is_closed_oriented_and_thicker_at_the_torso() {
