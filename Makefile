@@ -78,6 +78,11 @@ bench:
 	$(CARGO) bench --locked -p osteon
 	$(CARGO) run --release --locked -p osteon --example skin_bandwidth --features parallel
 	$(MAKE) bench-peers
+	$(MAKE) bench-viewer
+
+# The viewer in headless Chromium (software WebGL): first frame, frames per second.
+bench-viewer: build
+	node viewer/bench/viewer_bench.mjs
 
 bench-peers: build python
 	bash bench/peers/run.sh
