@@ -239,8 +239,8 @@ function frameCamera(box, everything) {
   camera.updateProjectionMatrix();
   controls.target.copy(center);
   controls.update();
-  // The floor under the lowest joint or vertex of any clip (0 when that is above it).
-  const floorY = Math.min(0, everything.min.y);
+  // The floor under the lowest joint of any clip.
+  const floorY = everything.min.y;
   const reach = Math.max(radius * 4, 0.6 * everything.getSize(new THREE.Vector3()).length());
   const c = everything.getCenter(new THREE.Vector3());
   ground.position.set(c.x, floorY, c.z);

@@ -453,16 +453,11 @@ impl Scene {
         Some(rig.deform(c.frame(frame), method).ok()?.positions)
     }
 
-    /// The bounding box of the bind mesh and of every joint over every clip.
+    /// The bounding box of every joint over every clip: where the character goes (the
+    /// bind mesh may be elsewhere: a BVH's rest pose stands at the origin).
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        if let Some(m) = &self.mesh {
-            for p in &m.positions {
-                lo = lo.min(*p);
-                hi = hi.max(*p);
-            }
-        }
         for c in &self.clips {
             for p in c.positions.chunks_exact(3) {
                 let p = Vec3::new(p[0], p[1], p[2]);
