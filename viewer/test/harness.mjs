@@ -6,6 +6,7 @@ import { existsSync, mkdtempSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
 
 export const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
@@ -91,4 +92,20 @@ export async function scrub(page, t) {
     el.dispatchEvent(new Event('input', { bubbles: true }));
   }, t);
   await page.evaluate(() => window.osteon.render());
+}
+
+/**
+ * `osteon view FILES` and a page on it for `body({ v, page })`; then no console error
+ * may have happened (but those `allow` accepts), and both are closed.
+ */
+export async function withPage(browser, files, body, allow = () => false) {
+  const v = await startViewer(files);
+  try {
+    const { page, errors } = await openPage(browser, v.url);
+    await body({ v, page });
+    assert.deepEqual(errors.filter((e) => !allow(e)), []);
+    await page.close();
+  } finally {
+    v.stop();
+  }
 }

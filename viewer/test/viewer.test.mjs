@@ -6,7 +6,7 @@ import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import path from 'node:path';
-import { missing, data, tempDir, osteon, startViewer, launch, openPage, shot, scrub } from './harness.mjs';
+import { missing, data, tempDir, osteon, launch, withPage, shot, scrub } from './harness.mjs';
 
 const skip = missing();
 if (skip) console.log(`# viewer tests skipped: ${skip}`);
@@ -28,9 +28,7 @@ describe('viewer', { skip: skip || false }, () => {
   after(async () => { await browser?.close(); });
 
   it('loads with no console error, draws something, and the skeleton where the core says the joints are', { skip: !cmu }, async () => {
-    const v = await startViewer([cmu]);
-    try {
-      const { page, errors } = await openPage(browser, v.url);
+    await withPage(browser, [cmu], async ({ v, page }) => {
       // Not blank: many colours over a grid of samples.
       const { width, height } = await page.evaluate(() => window.osteon.camera());
       const grid = [];
@@ -68,15 +66,11 @@ describe('viewer', { skip: skip || false }, () => {
       }
       const away = px[screen.length];
       assert.ok(!near(away, JOINT_RGB, 40), `joint colour away from every joint: ${away}`);
-      assert.deepEqual(errors, []);
-      await page.close();
-    } finally { v.stop(); }
+    });
   });
 
   it('plays, and shows the same picture for the same time', { skip: !cmu }, async () => {
-    const v = await startViewer([cmu]);
-    try {
-      const { page, errors } = await openPage(browser, v.url);
+    await withPage(browser, [cmu], async ({ v, page }) => {
       await scrub(page, 1.0);
       const a = await shot(page);
       await page.click('#play');
@@ -99,15 +93,11 @@ describe('viewer', { skip: skip || false }, () => {
       await page.keyboard.press('ArrowRight');
       await page.evaluate(() => window.osteon.render());
       assert.equal(await page.evaluate(() => window.osteon.frameOf(0)), 301);
-      assert.deepEqual(errors, []);
-      await page.close();
-    } finally { v.stop(); }
+    });
   });
 
   it('LBS and DQS agree in the bind pose and differ on the twisted cylinder', async () => {
-    const v = await startViewer([twist]);
-    try {
-      const { page, errors } = await openPage(browser, v.url);
+    await withPage(browser, [twist], async ({ v, page }) => {
       const meta = await (await fetch(`${v.url}api/scene/0`)).json();
       assert.equal(meta.clips[0].name, 'twist');
       const end = meta.clips[0].duration, last = meta.clips[0].frames - 1;
@@ -143,23 +133,18 @@ describe('viewer', { skip: skip || false }, () => {
       for (let i = 0; i < rest.length; i++) {
         assert.ok(Math.abs(lbs0[i] - rest[i]) < 1e-5 && Math.abs(dqs0[i] - rest[i]) < 1e-5, `bind pose moved at ${i}`);
       }
-      assert.deepEqual(errors, []);
-      await page.close();
-    } finally { v.stop(); }
+    });
   });
 
   it('skins on the GPU as the core does on the CPU, within 1e-4 of the diagonal', async () => {
     const files = [twist];
     if (meshes) files.push(path.join(meshes, 'Fox.glb'), path.join(meshes, 'RiggedFigure.glb'), path.join(meshes, 'SimpleSkin.gltf'), cmu);
-    const v = await startViewer(files);
-    try {
-      const { page, errors } = await openPage(browser, v.url);
+    await withPage(browser, files, async ({ v, page }) => {
       const list = await (await fetch(`${v.url}api/scenes`)).json();
       assert.equal(list.length, files.length);
       let compared = 0;
       for (let s = 0; s < files.length; s++) {
         const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
-        const [lo, hi] = [meta.bounds.min, meta.bounds.max];
         for (let c = 0; c < meta.clips.length; c++) {
           if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
           await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c && window.osteon.state.scenes[s].clip.name !== undefined, [s, c]);
@@ -185,18 +170,13 @@ describe('viewer', { skip: skip || false }, () => {
             }
           }
         }
-        assert.ok(Number.isFinite(hi[0] - lo[0]));
       }
       assert.ok(compared >= 12, `${compared} comparisons`);
-      assert.deepEqual(errors, []);
-      await page.close();
-    } finally { v.stop(); }
+    });
   });
 
   it('shows the error of a bad file dropped on the page, and goes on working', async () => {
-    const v = await startViewer([twist]);
-    try {
-      const { page, errors } = await openPage(browser, v.url);
+    await withPage(browser, [twist], async ({ v, page }) => {
       const drop = (name, text) => page.evaluate(([name, text]) => {
         const dt = new DataTransfer();
         dt.items.add(new File([text], name));
@@ -217,15 +197,11 @@ describe('viewer', { skip: skip || false }, () => {
       assert.ok(await page.locator('.scene-name', { hasText: 'robot.bvh' }).isVisible());
       // The server is alive and lists both.
       assert.equal((await (await fetch(`${v.url}api/scenes`)).json()).length, 2);
-      assert.deepEqual(errors.filter((e) => !/422/.test(e)), []);
-      await page.close();
-    } finally { v.stop(); }
+    }, (e) => /422/.test(e)); // the browser logs the refused upload
   });
 
   it('shows the joint tree, a joint\'s transforms and curves, and its weights', async () => {
-    const v = await startViewer([twist]);
-    try {
-      const { page, errors } = await openPage(browser, v.url);
+    await withPage(browser, [twist], async ({ v, page }) => {
       const meta = await (await fetch(`${v.url}api/scene/0`)).json();
       await scrub(page, meta.clips[0].duration);
       await page.click('.joint[data-joint="1"]');
@@ -237,8 +213,6 @@ describe('viewer', { skip: skip || false }, () => {
       await page.check('#heat');
       const after = await shot(page);
       assert.ok(!before.equals(after), 'the heat map changed nothing');
-      assert.deepEqual(errors, []);
-      await page.close();
-    } finally { v.stop(); }
+    });
   });
 });

@@ -67,9 +67,9 @@ fn report(loaded: &[Loaded]) -> usize {
     failed
 }
 
-/// Prints the URL first (a script may wait for it), opens a browser when asked and
-/// possible, and serves until Ctrl-C.
-fn serve(v: Viewer, serve: &ServeArgs, method: ViewMethod) -> Result<u8> {
+/// Prints the URL (first thing on stdout: a script may wait for it) and opens a
+/// browser when asked and there is a display.
+fn announce(v: &Viewer, serve: &ServeArgs, method: ViewMethod) -> Result<()> {
     let url = match method {
         ViewMethod::Lbs => v.url(),
         m => format!("{}?method={}", v.url(), method_name(m)),
@@ -79,9 +79,12 @@ fn serve(v: Viewer, serve: &ServeArgs, method: ViewMethod) -> Result<u8> {
     if !serve.no_open && !browser::open(&url) {
         eprintln!("no display to open a browser on: open {url} yourself");
     }
-    // Loading goes on in the background: say what it gave as it ends.
-    let loaded = v.wait_loaded();
-    report(&loaded);
+    Ok(())
+}
+
+/// Says what loading gave as it ends, then serves until Ctrl-C.
+fn serve(v: Viewer) -> Result<u8> {
+    report(&v.wait_loaded());
     v.serve_until_ctrl_c();
     Ok(0)
 }
@@ -116,7 +119,10 @@ pub fn view(a: &ViewArgs<'_>, r: &ReadArgs) -> Result<u8> {
             );
             Ok(if failed > 0 { 1 } else { 0 })
         }
-        None => serve(v, a.serve, a.method),
+        None => {
+            announce(&v, a.serve, a.method)?;
+            serve(v)
+        }
     }
 }
 
@@ -163,5 +169,6 @@ pub fn demo(dir: &Path, no_serve: bool, s: &ServeArgs) -> Result<u8> {
     if no_serve {
         return Ok(0);
     }
-    serve(v, s, ViewMethod::Lbs)
+    v.serve_until_ctrl_c();
+    Ok(0)
 }

@@ -535,3 +535,48 @@ fn rig_a_body_and_re_rig_a_character() {
     let g = osteon::io::gltf::read_gltf(&out).unwrap();
     assert_eq!(g.skins[0].animations.len(), 3);
 }
+
+#[test]
+fn twist_example_has_its_two_clips_and_is_gltf_only() {
+    let d = scratch("twist");
+    let glb = d.join("twist.glb");
+    let o = osteon(&["example", "twist", glb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let (out, _) = text(&osteon(&["info", glb.to_str().unwrap()]));
+    assert!(out.contains("twist") && out.contains("bend"), "{out}");
+    let o = osteon(&["example", "twist", d.join("twist.bvh").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("glTF"));
+}
+
+#[test]
+fn view_reports_bad_arguments_and_unreadable_files_before_serving() {
+    let d = scratch("view");
+    let missing = d.join("nothing.bvh");
+    // A screenshot of files that all fail: the errors, exit 1, no picture.
+    let png = d.join("x.png");
+    let o = osteon(&[
+        "view",
+        missing.to_str().unwrap(),
+        "--screenshot",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("nothing.bvh"), "{}", text(&o).1);
+    assert!(!png.exists());
+    let o = osteon(&[
+        "view",
+        &data("lecture_arm.bvh"),
+        "--screenshot",
+        png.to_str().unwrap(),
+        "--size",
+        "wide",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("WIDTHxHEIGHT"), "{}", text(&o).1);
+    assert_eq!(osteon(&["view"]).status.code(), Some(2));
+    assert_eq!(
+        osteon(&["view", "a.bvh", "--time", "1"]).status.code(),
+        Some(2)
+    );
+}

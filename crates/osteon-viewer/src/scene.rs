@@ -192,16 +192,7 @@ fn body_character(
             report.blind_vertices
         ));
     }
-    let ib = rest_inverse_bind(&skeleton);
-    Scene::new(
-        name,
-        skeleton,
-        Some((mesh, weights)),
-        ib,
-        Mat4::IDENTITY,
-        clips,
-        notes,
-    )
+    Scene::at_rest(name, skeleton, mesh, weights, clips, notes)
 }
 
 fn obj_character(name: String, mesh: Mesh, options: &LoadOptions) -> Result<Scene, String> {
@@ -258,16 +249,7 @@ fn obj_character(name: String, mesh: Mesh, options: &LoadOptions) -> Result<Scen
         },
         t.elapsed().as_secs_f64()
     );
-    let ib = rest_inverse_bind(&skeleton);
-    Scene::new(
-        name,
-        skeleton,
-        Some((mesh, weights)),
-        ib,
-        Mat4::IDENTITY,
-        clips,
-        vec![note],
-    )
+    Scene::at_rest(name, skeleton, mesh, weights, clips, vec![note])
 }
 
 /// A mesh with nothing to move it: one joint at the origin holding every vertex.
@@ -276,19 +258,32 @@ fn still_mesh(name: String, mesh: Mesh, notes: Vec<String>) -> Result<Scene, Str
         Skeleton::new(vec![JointDef::new("root", None, Vec3::ZERO)]).map_err(|e| e.to_string())?;
     let influences = vec![vec![(0u32, 1.0f32)]; mesh.num_vertices()];
     let weights = SkinWeights::from_influences(1, 1, influences).map_err(|e| e.to_string())?;
-    let ib = rest_inverse_bind(&skeleton);
-    Scene::new(
-        name,
-        skeleton,
-        Some((mesh, weights)),
-        ib,
-        Mat4::IDENTITY,
-        vec![],
-        notes,
-    )
+    Scene::at_rest(name, skeleton, mesh, weights, vec![], notes)
 }
 
 impl Scene {
+    /// A mesh modelled around the skeleton's rest pose: bind matrices from it, nothing
+    /// above the skeleton.
+    fn at_rest(
+        name: String,
+        skeleton: Skeleton,
+        mesh: Mesh,
+        weights: SkinWeights,
+        clips: Vec<(String, Clip)>,
+        notes: Vec<String>,
+    ) -> Result<Scene, String> {
+        let ib = rest_inverse_bind(&skeleton);
+        Scene::new(
+            name,
+            skeleton,
+            Some((mesh, weights)),
+            ib,
+            Mat4::IDENTITY,
+            clips,
+            notes,
+        )
+    }
+
     fn new(
         name: String,
         skeleton: Skeleton,

@@ -107,5 +107,10 @@ fn heat_and_distance_weights_against_the_artists() {
             sd.0, sd.1, sh.0, sh.1
         );
         assert!(wd < 2.0 && wh < 2.0);
+        // The bar: heat beats distance on the skinned mesh, mean and worst vertex.
+        assert!(
+            sh.0 < sd.0 && sh.1 < sd.1,
+            "{name}: heat {sh:?} against distance {sd:?}"
+        );
     }
 }

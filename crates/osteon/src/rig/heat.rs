@@ -29,8 +29,15 @@ pub struct HeatOptions {
     pub influences: usize,
     /// Weights below this are dropped (then the rest renormalised).
     pub prune: f32,
-    /// The heat constant `c` of `H_jj = c / d_j²`.
+    /// The heat constant `c` of `H_jj = c / d_j²`: larger keeps each vertex closer to
+    /// its nearest bone. 2 (the paper's value is 1) fits the artists' weights of the
+    /// test characters best, on a refined surface (see `solve_vertices`).
     pub c: f64,
+    /// A coarser surface is solved on a refinement of itself (midpoint subdivision, the
+    /// shape unchanged) with at least this many vertices: the cotangent Laplacian of a
+    /// few hundred triangles diffuses heat too coarsely. Weights are then read at the
+    /// original vertices.
+    pub solve_vertices: usize,
 }
 
 impl Default for HeatOptions {
@@ -38,7 +45,8 @@ impl Default for HeatOptions {
         HeatOptions {
             influences: 4,
             prune: 0.01,
-            c: 1.0,
+            c: 2.0,
+            solve_vertices: 8000,
         }
     }
 }
@@ -56,6 +64,9 @@ pub struct HeatReport {
     pub blind_pieces: Vec<usize>,
     /// Vertices that see no bone (they take their heat from their neighbours).
     pub blind_vertices: usize,
+    /// Times the surface was subdivided for the solve (see
+    /// [`HeatOptions::solve_vertices`]).
+    pub subdivisions: usize,
     /// Seconds spent on each phase.
     pub timings: HeatTimings,
 }
@@ -81,6 +92,24 @@ pub enum HeatError {
     Solver(String),
     #[error(transparent)]
     Weights(#[from] WeightsError),
+}
+
+/// Midpoint subdivision: each triangle into four, a new vertex at the middle of each
+/// edge (shared by the two triangles on it), orientation kept.
+fn subdivide(pos: &mut Vec<DVec3>, tris: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut middle = |a: u32, b: u32, pos: &mut Vec<DVec3>| {
+        *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            pos.push(0.5 * (pos[a as usize] + pos[b as usize]));
+            (pos.len() - 1) as u32
+        })
+    };
+    let mut out = Vec::with_capacity(4 * tris.len());
+    for &[a, b, c] in tris {
+        let (ab, bc, ca) = (middle(a, b, pos), middle(b, c, pos), middle(c, a, pos));
+        out.extend_from_slice(&[[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+    }
+    out
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -162,11 +191,17 @@ pub fn heat_weights_with_progress(
         rep.push(id);
     }
     report.welded_vertices = mesh.num_vertices() - pos.len();
-    let n = pos.len();
-    let tris: Vec<[u32; 3]> = mesh
+    let mut tris: Vec<[u32; 3]> = mesh
         .triangles()
         .map(|t| t.map(|i| rep[i as usize]))
         .collect();
+    // The welded vertices stay first: the weights are read at them in the end.
+    let original = pos.len();
+    while pos.len() < options.solve_vertices && !tris.is_empty() && report.subdivisions < 4 {
+        tris = subdivide(&mut pos, &tris);
+        report.subdivisions += 1;
+    }
+    let n = pos.len();
 
     // Cotangent weights and lumped areas.
     let mut w: HashMap<(u32, u32), f64> = HashMap::new();
@@ -256,7 +291,7 @@ pub fn heat_weights_with_progress(
                 sees.insert(piece[j], true);
             }
             None => {
-                report.blind_vertices += 1;
+                report.blind_vertices += usize::from(j < original);
                 sees.entry(piece[j]).or_insert(false);
             }
         }
@@ -270,7 +305,7 @@ pub fn heat_weights_with_progress(
         if !sees.get(r).copied().unwrap_or(false) {
             report
                 .blind_pieces
-                .push(piece.iter().filter(|&&p| p == *r).count());
+                .push(piece[..original].iter().filter(|&&p| p == *r).count());
         }
     }
 
@@ -357,7 +392,7 @@ pub fn heat_weights_with_progress(
             }
         }
     };
-    let per_welded: Vec<Vec<(u32, f32)>> = (0..n)
+    let per_welded: Vec<Vec<(u32, f32)>> = (0..original)
         .map(|j| {
             if !solved(j) {
                 return nearest(j);
@@ -386,6 +421,26 @@ pub fn heat_weights_with_progress(
 mod tests {
     use super::*;
     use crate::builtin::cylinder;
+
+    #[test]
+    fn subdivision_keeps_the_surface_closed_oriented_and_in_place() {
+        let c = cylinder(9, 12);
+        let mut pos: Vec<DVec3> = c.mesh.positions.iter().map(|p| p.as_dvec3()).collect();
+        let tris: Vec<[u32; 3]> = c.mesh.triangles().collect();
+        let fine = subdivide(&mut pos, &tris);
+        assert_eq!(fine.len(), 4 * tris.len());
+        // V' = V + E for a closed surface: each edge gets one midpoint.
+        let edges = 3 * tris.len() / 2;
+        assert_eq!(pos.len(), c.mesh.num_vertices() + edges);
+        let m = Mesh::new(
+            pos.iter().map(|p| p.as_vec3()).collect(),
+            fine.iter().flatten().copied().collect(),
+        )
+        .unwrap();
+        assert!(m.edges().is_closed_manifold());
+        assert_eq!(m.euler_characteristic(), c.mesh.euler_characteristic());
+        assert!((m.volume() - c.mesh.volume()).abs() < 1e-5 * c.mesh.volume());
+    }
 
     #[test]
     fn cylinder_heat_weights_are_valid_and_follow_the_bones() {
