@@ -73,10 +73,11 @@ test-viewer: build
 	cd viewer && OSTEON_BIN=$(CURDIR)/$(BIN) node --test --test-concurrency=1 test/
 
 # Criterion benchmarks (BVH read and write, FK, sampling, skinning), skinning against the
-# memory bandwidth, then the peers side by side.
+# memory bandwidth, bone heat by phase, the peers side by side, the viewer.
 bench:
 	$(CARGO) bench --locked -p osteon
 	$(CARGO) run --release --locked -p osteon --example skin_bandwidth --features parallel
+	$(CARGO) run --release --locked -p osteon --example heat_timing
 	$(MAKE) bench-peers
 	$(MAKE) bench-viewer
 

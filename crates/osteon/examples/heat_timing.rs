@@ -1,5 +1,7 @@
-//! Bone heat weights on generated bodies of the walker (resolutions 96, 200 and 320:
-//! about 25k, 70k and 180k vertices): time of the whole solve (Laplacian, visibility, factorisation, solves).
+//! Bone heat weights on generated bodies of the walker (26 joints) of about 10k, 50k and
+//! 200k vertices (the 10k body is twice as thick: at the walker's own thickness the
+//! grid's floor, three cells across the thinnest bone, gives 25k): the time of each
+//! phase of the solve (Laplacian, visibility, factorisation, solves).
 //!
 //!     cargo run --release --example heat_timing
 
@@ -8,13 +10,13 @@ use std::time::Instant;
 
 fn main() {
     let walker = osteon::builtin::walker();
-    for resolution in [96usize, 200, 320] {
+    for (thickness, resolution) in [(2.0f32, 40usize), (1.0, 168), (1.0, 336)] {
         let t = Instant::now();
         let mesh = body(
             walker.skeleton(),
             &BodyOptions {
                 resolution,
-                thickness: 1.0,
+                thickness,
             },
         )
         .unwrap();
