@@ -3,7 +3,7 @@
 //! kernel). Same equations: the blended affine matrix `Σ_i w_i M_i` by columns, the
 //! position through it, the normal through its cofactor (or the matrix itself for
 //! rigid palettes), renormalised. Fusing each multiply with its add halves the work of
-//! the blend, which dominates.
+//! the blend, and LBS blends two matrix columns to a 256-bit register.
 //!
 //! Positions and normals are 12-byte `Vec3`s: all but the last vertex are read and
 //! written with 16-byte loads and stores, the extra lane being the next vertex's first
@@ -102,21 +102,22 @@ pub unsafe fn lbs_fma(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mode: 
         let last = v + 1 == n;
         let js = joints.as_ptr().add(v * k);
         let ws = w.as_ptr().add(v * k);
-        let col = |i: usize, c: usize| _mm_loadu_ps(m.add(*js.add(i) as usize * 16 + c * 4));
-        let w0 = _mm_broadcast_ss(&*ws);
-        let (mut c0, mut c1, mut c2, mut c3) = (
-            _mm_mul_ps(col(0, 0), w0),
-            _mm_mul_ps(col(0, 1), w0),
-            _mm_mul_ps(col(0, 2), w0),
-            _mm_mul_ps(col(0, 3), w0),
-        );
+        // Two columns a 256-bit register: columns 0 and 1, then 2 and 3.
+        let cols =
+            |i: usize, half: usize| _mm256_loadu_ps(m.add(*js.add(i) as usize * 16 + half * 8));
+        let w0 = _mm256_broadcast_ss(&*ws);
+        let (mut lo, mut hi) = (_mm256_mul_ps(cols(0, 0), w0), _mm256_mul_ps(cols(0, 1), w0));
         for i in 1..k {
-            let wi = _mm_broadcast_ss(&*ws.add(i));
-            c0 = _mm_fmadd_ps(col(i, 0), wi, c0);
-            c1 = _mm_fmadd_ps(col(i, 1), wi, c1);
-            c2 = _mm_fmadd_ps(col(i, 2), wi, c2);
-            c3 = _mm_fmadd_ps(col(i, 3), wi, c3);
+            let wi = _mm256_broadcast_ss(&*ws.add(i));
+            lo = _mm256_fmadd_ps(cols(i, 0), wi, lo);
+            hi = _mm256_fmadd_ps(cols(i, 1), wi, hi);
         }
+        let (c0, c1, c2, c3) = (
+            _mm256_castps256_ps128(lo),
+            _mm256_extractf128_ps::<1>(lo),
+            _mm256_castps256_ps128(hi),
+            _mm256_extractf128_ps::<1>(hi),
+        );
         let p = load3(positions, v, last);
         let r = _mm_fmadd_ps(
             c0,
@@ -136,11 +137,21 @@ pub unsafe fn lbs_fma(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mode: 
                 splat::<0b10_10_10_10>(nv),
             );
             let out = match mode {
-                NormalMode::Cofactor => _mm_fmadd_ps(
-                    cross(c1, c2),
-                    nx,
-                    _mm_fmadd_ps(cross(c2, c0), ny, _mm_mul_ps(cross(c0, c1), nz)),
-                ),
+                // The cofactor columns c1 × c2, c2 × c0, c0 × c1, each `(a · b.yzx -
+                // a.yzx · b).yzx`: the columns rotated once, the final rotation done
+                // once on the sum.
+                NormalMode::Cofactor => {
+                    const YZX: i32 = 0b11_00_10_01;
+                    let (r0, r1, r2) = (splat::<YZX>(c0), splat::<YZX>(c1), splat::<YZX>(c2));
+                    let x12 = _mm_fmsub_ps(c1, r2, _mm_mul_ps(r1, c2));
+                    let x20 = _mm_fmsub_ps(c2, r0, _mm_mul_ps(r2, c0));
+                    let x01 = _mm_fmsub_ps(c0, r1, _mm_mul_ps(r0, c1));
+                    splat::<YZX>(_mm_fmadd_ps(
+                        x12,
+                        nx,
+                        _mm_fmadd_ps(x20, ny, _mm_mul_ps(x01, nz)),
+                    ))
+                }
                 NormalMode::Rigid => _mm_fmadd_ps(c0, nx, _mm_fmadd_ps(c1, ny, _mm_mul_ps(c2, nz))),
             };
             store3(out_normals, v, normalize3(out), last);
