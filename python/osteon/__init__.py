@@ -2,7 +2,8 @@
 
 A Rust core with numpy arrays in and out: read and write BVH motion capture, forward
 kinematics for every frame in one call, slerp sampling, resampling; glTF and OBJ
-meshes, skin weights, linear blend and dual quaternion skinning (osteon.skin).
+meshes, skin weights, linear blend and dual quaternion skinning (osteon.skin),
+automatic rigging (osteon.rig), and the browser viewer (osteon.view).
 
     >>> import osteon
     >>> clip = osteon.example("walker")
@@ -23,6 +24,7 @@ from ._osteon import (
     Skeleton,
     SkinWeights,
     __version__,
+    cli_main,
     example,
     parse_bvh,
     pose_distance,
@@ -31,6 +33,45 @@ from ._osteon import (
     read_obj,
 )
 from . import rig, skin
+
+
+def view(
+    *files,
+    screenshot=None,
+    time: float = 0.0,
+    size=(1280, 720),
+    method: str = "lbs",
+    port: int = 0,
+    open_browser: bool = True,
+) -> None:
+    """Show BVH, glTF/GLB or OBJ files in the osteon viewer, in the browser.
+
+    Without ``screenshot``: serves on 127.0.0.1 (a free port unless ``port``),
+    prints the URL, opens the default browser when there is a display and
+    ``open_browser``, and serves until Ctrl-C (which then raises
+    ``KeyboardInterrupt``, as usual). A BVH gets a body generated around its
+    skeleton and rigged by bone heat.
+
+    With ``screenshot="out.png"``: renders the frame at ``time`` seconds, of
+    ``size`` (width, height) pixels, with headless Chromium into that PNG, and
+    returns. ``method`` is the skinning shown: ``"lbs"``, ``"dqs"`` or
+    ``"side"`` (both side by side).
+
+    Raises ``RuntimeError`` when the command fails (its messages are on stderr).
+    """
+    import os
+
+    args = ["osteon", "view", *(os.fspath(f) for f in files)]
+    args += ["--method", method, "--port", str(int(port))]
+    if not open_browser:
+        args.append("--no-open")
+    if screenshot is not None:
+        w, h = size
+        args += ["--screenshot", os.fspath(screenshot), "--time", repr(float(time))]
+        args += ["--size", f"{int(w)}x{int(h)}"]
+    code = cli_main(args)
+    if code != 0:
+        raise RuntimeError(f"osteon view failed (exit code {code}; see its messages)")
 
 __all__ = [
     "Clip",
@@ -50,4 +91,5 @@ __all__ = [
     "parse_bvh",
     "pose_distance",
     "read_bvh",
+    "view",
 ]
