@@ -10,7 +10,6 @@ import { SkeletonView } from './skeleton.js';
 import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
 
-performance.mark('osteon:module');
 const params = new URLSearchParams(location.search);
 const SCREENSHOT = params.get('screenshot') === '1';
 if (SCREENSHOT) {
@@ -37,13 +36,11 @@ function makeRenderer() {
   gl?.getExtension('WEBGL_lose_context')?.loseContext();
   return [new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: SCREENSHOT }), false];
 }
-performance.mark('osteon:probe');
 const [renderer, SOFTWARE] = makeRenderer();
 renderer.setPixelRatio(window.devicePixelRatio || 1);
 renderer.shadowMap.enabled = true;
 renderer.shadowMap.type = SOFTWARE ? THREE.PCFShadowMap : THREE.PCFSoftShadowMap;
 view.append(renderer.domElement);
-performance.mark('osteon:renderer');
 const world = new THREE.Scene();
 world.background = new THREE.Color(0x24282e);
 const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
@@ -77,11 +74,9 @@ const state = {
   method: params.get('method') || 'lbs', // lbs | dqs | side
   heat: false,
   follow: false,
-  errors: [],
 };
 
 function showError(message) {
-  state.errors.push(message);
   const item = document.createElement('div');
   item.className = 'error';
   item.textContent = message;
@@ -165,12 +160,15 @@ function showViews(sc) {
 function buildViews(sc, texels) {
   for (const v of sc.views) {
     sc.group.remove(v.shaded, v.wire);
+    for (const m of [v.shaded.material, v.shaded.customDepthMaterial, v.wire.material]) m.dispose();
   }
   sc.views = [];
   if (!sc.geometry) return;
   const k = sc.mesh.influences;
   for (const method of [0, 1]) {
     const uniforms = skinUniforms(sc.tex, method);
+    uniforms.osteonHeatMap.value = state.heat;
+    uniforms.osteonSelected.value = sc === current() ? state.joint : -1;
     const shaded = new THREE.Mesh(sc.geometry, skinMaterial(
       new THREE.MeshStandardMaterial({ color: 0xc9b49f, roughness: 0.75, metalness: 0, side: THREE.DoubleSide }),
       uniforms, k, texels));
@@ -319,9 +317,11 @@ async function selectJoint(j) {
   const sc = current();
   if (!sc) return;
   state.joint = j;
-  for (const s of state.scenes) s.skel.select(s === sc ? j : -1, s.clip?.positions);
+  for (const s of state.scenes) {
+    s.skel.select(s === sc ? j : -1, s.clip?.positions);
+    for (const v of s.views) v.uniforms.osteonSelected.value = s === sc ? j : -1;
+  }
   sc.track = j >= 0 ? await api.joint(sc.meta, sc.clipIndex, j) : null;
-  for (const v of sc.views) v.uniforms.osteonSelected.value = j;
   jointTree($('tree'), sc.meta, j, (i) => selectJoint(i));
   refreshPanel();
   redraw();
@@ -478,6 +478,7 @@ async function loadInitial() {
   }
 }
 
+// Marks for the benchmark's breakdown of the first frame (viewer/bench).
 async function start() {
   performance.mark('osteon:start');
   bindUi();
