@@ -580,3 +580,23 @@ fn view_reports_bad_arguments_and_unreadable_files_before_serving() {
         Some(2)
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn a_chromium_that_dies_is_an_error_and_leaves_no_picture() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = scratch("deadchrome");
+    let fake = d.join("chromium");
+    std::fs::write(&fake, "#!/bin/sh\nexit 3\n").unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let png = d.join("x.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_osteon"))
+        .args(["view", &data("lecture_arm.bvh"), "--screenshot"])
+        .arg(&png)
+        .env("OSTEON_CHROMIUM", &fake)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("before rendering"), "{}", text(&o).1);
+    assert!(!png.exists());
+}

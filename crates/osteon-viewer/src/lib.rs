@@ -191,17 +191,30 @@ impl Viewer {
         let mut child = browser::headless(&chromium, &url, window, &profile)
             .map_err(|e| format!("{}: {e}", chromium.display()))?;
         let started = Instant::now();
-        let png = rx.recv_timeout(Duration::from_secs(90));
+        // The page posts its picture; a Chromium that dies or hangs is an error.
+        let png = loop {
+            match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok(png) => break Ok(png),
+                Err(_) => {
+                    if let Ok(Some(status)) = child.try_wait() {
+                        break Err(format!(
+                            "{} exited ({status}) before rendering the page",
+                            chromium.display()
+                        ));
+                    }
+                    if started.elapsed() > Duration::from_secs(90) {
+                        break Err(format!(
+                            "{} did not render the page in 90 s",
+                            chromium.display()
+                        ));
+                    }
+                }
+            }
+        };
         let _ = child.kill();
         let _ = child.wait();
         let _ = std::fs::remove_dir_all(&profile);
-        let png = png.map_err(|_| {
-            format!(
-                "{} did not render the page in {:.0} s",
-                chromium.display(),
-                started.elapsed().as_secs_f64()
-            )
-        })?;
+        let png = png?;
         osteon::io::atomic::write_atomic(out, |w| w.write_all(&png)).map_err(|e| e.to_string())
     }
 
