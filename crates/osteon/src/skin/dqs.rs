@@ -195,7 +195,7 @@ mod tests {
         let dq = DqsPalette::new(&palette);
         assert!(dq.is_rigid());
         for k in 1..=8 {
-            for v in [1usize, 2, 7, 64] {
+            for v in [1usize, 2, 7, 8, 9, 16, 17, 64, 100] {
                 let (pos, nrm, w) = rng.vertices(v, k, 9);
                 let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
                 let (mut p2, mut n2) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);

@@ -184,7 +184,7 @@ mod tests {
         let mut rng = Rng::new(0x1234_5678_9abc_def1);
         let palette = rng.palette(9, true);
         for k in 1..=8 {
-            for v in [1usize, 2, 7, 64] {
+            for v in [1usize, 2, 7, 8, 9, 16, 17, 64, 100] {
                 let (pos, nrm, w) = rng.vertices(v, k, 9);
                 for mode in [NormalMode::Cofactor, NormalMode::Rigid] {
                     let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
@@ -196,6 +196,7 @@ mod tests {
                     close(&p1, &p2, 1e-5);
                     close(&n1, &n2, 1e-5);
                     // Positions only.
+                    p1.fill(Vec3::ZERO);
                     lbs(&palette, &w, &pos, &[], &mut p1, &mut [], mode).unwrap();
                     close(&p1, &p2, 1e-5);
                 }

@@ -5,6 +5,14 @@
 //! rigid palettes), renormalised. Fusing each multiply with its add halves the work of
 //! the blend, and LBS blends two matrix columns to a 256-bit register.
 //!
+//! Both kernels run eight vertices at a time ([`lbs_blocks`], [`dqs_blocks`]): each
+//! vertex's blend is done as a row (its matrix, or its dual quaternion), then eight rows
+//! are transposed so that the rest (transform, cofactor, normalisation, the dual
+//! quaternion's rotation and translation) runs with a component a register, eight
+//! lanes wide, and transposed back. The vertices left over go through the one-vertex
+//! loop. (Array `map` and other generic helpers are not
+//! compiled with the kernel's target features: the hot paths spell their lanes out.)
+//!
 //! Positions and normals are 12-byte `Vec3`s: all but the last vertex are read and
 //! written with 16-byte loads and stores, the extra lane being the next vertex's first
 //! coordinate (read: harmless; written: rewritten by the next vertex, in order).
@@ -98,7 +106,8 @@ pub unsafe fn lbs_fma(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mode: 
     let m = palette.as_ptr() as *const f32;
     let n = positions.len();
     let with_normals = !normals.is_empty();
-    for v in 0..n {
+    let done = lbs_blocks(palette, b, out_positions, out_normals, mode);
+    for v in done..n {
         let last = v + 1 == n;
         let js = joints.as_ptr().add(v * k);
         let ws = w.as_ptr().add(v * k);
@@ -159,6 +168,347 @@ pub unsafe fn lbs_fma(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mode: 
     }
 }
 
+/// Eight rows of eight floats into eight columns.
+#[inline(always)]
+unsafe fn transpose8(r: &[__m256; 8]) -> [__m256; 8] {
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+    let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+    let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+    let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+    [
+        _mm256_permute2f128_ps::<0x20>(s0, s4),
+        _mm256_permute2f128_ps::<0x20>(s1, s5),
+        _mm256_permute2f128_ps::<0x20>(s2, s6),
+        _mm256_permute2f128_ps::<0x20>(s3, s7),
+        _mm256_permute2f128_ps::<0x31>(s0, s4),
+        _mm256_permute2f128_ps::<0x31>(s1, s5),
+        _mm256_permute2f128_ps::<0x31>(s2, s6),
+        _mm256_permute2f128_ps::<0x31>(s3, s7),
+    ]
+}
+
+/// `(a × b)` of three-vectors held as eight lanes a component.
+#[inline(always)]
+unsafe fn cross8(a: [__m256; 3], b: [__m256; 3]) -> [__m256; 3] {
+    [
+        _mm256_fmsub_ps(a[1], b[2], _mm256_mul_ps(a[2], b[1])),
+        _mm256_fmsub_ps(a[2], b[0], _mm256_mul_ps(a[0], b[2])),
+        _mm256_fmsub_ps(a[0], b[1], _mm256_mul_ps(a[1], b[0])),
+    ]
+}
+
+/// LBS eight vertices at a time: each vertex's matrix blended as in [`lbs_fma`], then
+/// the blended matrices, positions and normals of eight vertices transposed so that
+/// the transform, the cofactor and the normalisation run eight lanes wide, and
+/// transposed back. Whole blocks of eight only (so that a buffer split in chunks of a
+/// multiple of eight gives the very same numbers); returns how many vertices it did.
+#[inline(always)]
+unsafe fn lbs_blocks(
+    palette: &[Mat4],
+    b: &Batch<'_>,
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) -> usize {
+    // A constant influence count unrolls the blend (4, glTF's, is the common case).
+    match b.k {
+        4 => lbs_blocks_k::<4>(palette, b, out_positions, out_normals, mode),
+        _ => lbs_blocks_k::<0>(palette, b, out_positions, out_normals, mode),
+    }
+}
+
+/// [`lbs_blocks`] with `K` influences a vertex (0: `b.k`, read at run time).
+#[inline(always)]
+unsafe fn lbs_blocks_k<const K: usize>(
+    palette: &[Mat4],
+    b: &Batch<'_>,
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+    mode: NormalMode,
+) -> usize {
+    let (joints, w) = (b.joints, b.weights);
+    let k = if K == 0 { b.k } else { K };
+    let m = palette.as_ptr() as *const f32;
+    let n = b.positions.len();
+    let with_normals = !b.normals.is_empty();
+    let blocks = n / 8;
+    let (pin, nin) = (
+        b.positions.as_ptr() as *const f32,
+        b.normals.as_ptr() as *const f32,
+    );
+    let (pout, nout) = (
+        out_positions.as_mut_ptr() as *mut f32,
+        out_normals.as_mut_ptr() as *mut f32,
+    );
+    let zero = _mm256_setzero_ps();
+    for block in 0..blocks {
+        let v0 = block * 8;
+        let (mut lo, mut hi, mut pn) = ([zero; 8], [zero; 8], [zero; 8]);
+        for l in 0..8 {
+            let v = v0 + l;
+            let js = joints.as_ptr().add(v * k);
+            let ws = w.as_ptr().add(v * k);
+            let cols =
+                |i: usize, half: usize| _mm256_loadu_ps(m.add(*js.add(i) as usize * 16 + half * 8));
+            let w0 = _mm256_broadcast_ss(&*ws);
+            let (mut a, mut c) = (_mm256_mul_ps(cols(0, 0), w0), _mm256_mul_ps(cols(0, 1), w0));
+            for i in 1..k {
+                let wi = _mm256_broadcast_ss(&*ws.add(i));
+                a = _mm256_fmadd_ps(cols(i, 0), wi, a);
+                c = _mm256_fmadd_ps(cols(i, 1), wi, c);
+            }
+            lo[l] = a;
+            hi[l] = c;
+            pn[l] = load_pn(pin, nin, v, with_normals, v + 1 == n);
+        }
+        // Columns: a = c0.xyzw c1.xyzw, c = c2.xyzw c3.xyzw, q = p.xyz_ n.xyz_.
+        let (a, c, q) = (transpose8(&lo), transpose8(&hi), transpose8(&pn));
+        let (c0, c1, c2) = ([a[0], a[1], a[2]], [a[4], a[5], a[6]], [c[0], c[1], c[2]]);
+        let pos = |r: usize| {
+            _mm256_fmadd_ps(
+                c0[r],
+                q[0],
+                _mm256_fmadd_ps(c1[r], q[1], _mm256_fmadd_ps(c2[r], q[2], c[4 + r])),
+            )
+        };
+        let (px, py, pz) = (pos(0), pos(1), pos(2));
+        let (mut nx, mut ny, mut nz) = (zero, zero, zero);
+        if with_normals {
+            let (x, y, z) = (q[4], q[5], q[6]);
+            let (u, v, t) = match mode {
+                NormalMode::Cofactor => (cross8(c1, c2), cross8(c2, c0), cross8(c0, c1)),
+                NormalMode::Rigid => (c0, c1, c2),
+            };
+            let comb = |r: usize| {
+                _mm256_fmadd_ps(u[r], x, _mm256_fmadd_ps(v[r], y, _mm256_mul_ps(t[r], z)))
+            };
+            [nx, ny, nz] = normalize8([comb(0), comb(1), comb(2)]);
+        }
+        store_rows(
+            [px, py, pz],
+            [nx, ny, nz],
+            pout,
+            nout,
+            v0,
+            with_normals,
+            v0 + 8 == n,
+        );
+    }
+    blocks * 8
+}
+
+/// Vertex v's position and normal (zero without normals) as one row, `p.xyz_ n.xyz_`,
+/// read 16 bytes at a time unless v is the `last` vertex.
+#[inline(always)]
+unsafe fn load_pn(
+    pin: *const f32,
+    nin: *const f32,
+    v: usize,
+    with_normals: bool,
+    last: bool,
+) -> __m256 {
+    let load = |a: *const f32| {
+        if last {
+            _mm_set_ps(0.0, *a.add(2), *a.add(1), *a)
+        } else {
+            _mm_loadu_ps(a)
+        }
+    };
+    let p = load(pin.add(3 * v));
+    let n = if with_normals {
+        load(nin.add(3 * v))
+    } else {
+        _mm_setzero_ps()
+    };
+    _mm256_set_m128(n, p)
+}
+
+/// Eight positions and normals, a component a register, written to vertices v0 to
+/// v0 + 7 with 16-byte stores (the fourth float lands on the next vertex, written
+/// after), but for the last vertex of the buffer when the block ends it (`at_end`).
+#[inline(always)]
+unsafe fn store_rows(
+    p: [__m256; 3],
+    n: [__m256; 3],
+    pout: *mut f32,
+    nout: *mut f32,
+    v0: usize,
+    with_normals: bool,
+    at_end: bool,
+) {
+    let zero = _mm256_setzero_ps();
+    let o = transpose8(&[p[0], p[1], p[2], zero, n[0], n[1], n[2], zero]);
+    let store = |a: *mut f32, x: __m128, last: bool| {
+        if last {
+            let mut t = [0.0f32; 4];
+            _mm_storeu_ps(t.as_mut_ptr(), x);
+            std::ptr::copy_nonoverlapping(t.as_ptr(), a, 3);
+        } else {
+            _mm_storeu_ps(a, x);
+        }
+    };
+    for (l, row) in o.iter().enumerate() {
+        let (v, last) = (v0 + l, at_end && l == 7);
+        store(pout.add(3 * v), _mm256_castps256_ps128(*row), last);
+        if with_normals {
+            store(nout.add(3 * v), _mm256_extractf128_ps::<1>(*row), last);
+        }
+    }
+}
+
+/// `v / |v|` eight lanes wide (zero for a zero vector), as [`normalize3`].
+#[inline(always)]
+unsafe fn normalize8(v: [__m256; 3]) -> [__m256; 3] {
+    let len2 = _mm256_fmadd_ps(
+        v[0],
+        v[0],
+        _mm256_fmadd_ps(v[1], v[1], _mm256_mul_ps(v[2], v[2])),
+    );
+    let y = _mm256_rsqrt_ps(len2);
+    let inv = _mm256_mul_ps(
+        _mm256_mul_ps(_mm256_set1_ps(0.5), y),
+        _mm256_fnmadd_ps(_mm256_mul_ps(len2, y), y, _mm256_set1_ps(3.0)),
+    );
+    let inv = _mm256_and_ps(
+        inv,
+        _mm256_cmp_ps::<_CMP_GT_OQ>(len2, _mm256_set1_ps(f32::MIN_POSITIVE)),
+    );
+    [
+        _mm256_mul_ps(v[0], inv),
+        _mm256_mul_ps(v[1], inv),
+        _mm256_mul_ps(v[2], inv),
+    ]
+}
+
+/// `x + 2 r × (r × x + w x)`: x rotated by the unit quaternion (r, w), eight lanes wide.
+#[inline(always)]
+unsafe fn rotate8(r: [__m256; 3], w: __m256, x: [__m256; 3]) -> [__m256; 3] {
+    let c = cross8(r, x);
+    let inner = [
+        _mm256_fmadd_ps(w, x[0], c[0]),
+        _mm256_fmadd_ps(w, x[1], c[1]),
+        _mm256_fmadd_ps(w, x[2], c[2]),
+    ];
+    let c2 = cross8(r, inner);
+    let two = _mm256_set1_ps(2.0);
+    [
+        _mm256_fmadd_ps(two, c2[0], x[0]),
+        _mm256_fmadd_ps(two, c2[1], x[1]),
+        _mm256_fmadd_ps(two, c2[2], x[2]),
+    ]
+}
+
+/// DQS eight vertices at a time: each vertex's dual quaternion blended as in
+/// [`dqs_fma`], then eight of them transposed (a component a register) for the
+/// normalisation and the transform; the same bounds as [`lbs_blocks`].
+#[inline(always)]
+unsafe fn dqs_blocks(
+    rigid: &[DualQuat],
+    b: &Batch<'_>,
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) -> usize {
+    // (Unlike LBS, a constant influence count made it slower here.)
+    let (k, joints, w) = (b.k, b.joints, b.weights);
+    let q = rigid.as_ptr() as *const f32;
+    let n = b.positions.len();
+    let with_normals = !b.normals.is_empty();
+    let blocks = n / 8;
+    let (pin, nin) = (
+        b.positions.as_ptr() as *const f32,
+        b.normals.as_ptr() as *const f32,
+    );
+    let (pout, nout) = (
+        out_positions.as_mut_ptr() as *mut f32,
+        out_normals.as_mut_ptr() as *mut f32,
+    );
+    let sign = _mm_set1_ps(-0.0);
+    let zero = _mm256_setzero_ps();
+    for block in 0..blocks {
+        let v0 = block * 8;
+        let (mut dq, mut pn) = ([zero; 8], [zero; 8]);
+        for l in 0..8 {
+            let v = v0 + l;
+            let js = joints.as_ptr().add(v * k);
+            let ws = w.as_ptr().add(v * k);
+            let pivot = _mm_loadu_ps(q.add(*js as usize * 8));
+            let mut blend = zero;
+            for i in 0..k {
+                let x = _mm256_loadu_ps(q.add(*js.add(i) as usize * 8));
+                // The weight with the sign of r · pivot: the hemisphere of the pivot.
+                let s = _mm_xor_ps(
+                    _mm_broadcast_ss(&*ws.add(i)),
+                    _mm_and_ps(dot4(_mm256_castps256_ps128(x), pivot), sign),
+                );
+                blend = _mm256_fmadd_ps(x, _mm256_set_m128(s, s), blend);
+            }
+            dq[l] = blend;
+            pn[l] = load_pn(pin, nin, v, with_normals, v + 1 == n);
+        }
+        // Columns: t = real x y z w, dual x y z w; u = p.xyz_ n.xyz_.
+        let (t, u) = (transpose8(&dq), transpose8(&pn));
+        let len2 = _mm256_fmadd_ps(
+            t[0],
+            t[0],
+            _mm256_fmadd_ps(
+                t[1],
+                t[1],
+                _mm256_fmadd_ps(t[2], t[2], _mm256_mul_ps(t[3], t[3])),
+            ),
+        );
+        let y = _mm256_rsqrt_ps(len2);
+        let inv = _mm256_mul_ps(
+            _mm256_mul_ps(_mm256_set1_ps(0.5), y),
+            _mm256_fnmadd_ps(_mm256_mul_ps(len2, y), y, _mm256_set1_ps(3.0)),
+        );
+        let r = [
+            _mm256_mul_ps(t[0], inv),
+            _mm256_mul_ps(t[1], inv),
+            _mm256_mul_ps(t[2], inv),
+        ];
+        let d = [
+            _mm256_mul_ps(t[4], inv),
+            _mm256_mul_ps(t[5], inv),
+            _mm256_mul_ps(t[6], inv),
+        ];
+        let (wr, e) = (_mm256_mul_ps(t[3], inv), _mm256_mul_ps(t[7], inv));
+        // The translation 2 (w d - e r + r × d).
+        let two = _mm256_set1_ps(2.0);
+        let rd = cross8(r, d);
+        let tr = |i: usize| {
+            _mm256_mul_ps(
+                two,
+                _mm256_add_ps(_mm256_fmsub_ps(wr, d[i], _mm256_mul_ps(e, r[i])), rd[i]),
+            )
+        };
+        let p = rotate8(r, wr, [u[0], u[1], u[2]]);
+        let p = [
+            _mm256_add_ps(p[0], tr(0)),
+            _mm256_add_ps(p[1], tr(1)),
+            _mm256_add_ps(p[2], tr(2)),
+        ];
+        let nrm = if with_normals {
+            normalize8(rotate8(r, wr, [u[4], u[5], u[6]]))
+        } else {
+            [zero; 3]
+        };
+        store_rows(p, nrm, pout, nout, v0, with_normals, v0 + 8 == n);
+    }
+    blocks * 8
+}
+
 #[inline(always)]
 unsafe fn dot4(a: __m128, b: __m128) -> __m128 {
     let m = _mm_mul_ps(a, b);
@@ -176,7 +526,8 @@ pub unsafe fn dqs_fma(rigid: &[DualQuat], b: &Batch<'_>, out: &mut Out<'_>) {
     let n = positions.len();
     let with_normals = !normals.is_empty();
     let sign = _mm_set1_ps(-0.0);
-    for v in 0..n {
+    let done = dqs_blocks(rigid, b, out_positions, out_normals);
+    for v in done..n {
         let last = v + 1 == n;
         let js = joints.as_ptr().add(v * k);
         let ws = w.as_ptr().add(v * k);
