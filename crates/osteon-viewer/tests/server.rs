@@ -135,10 +135,7 @@ fn refuses_foreign_host_headers() {
     // An absolute-form request naming another host.
     let (status, _) = raw(
         &v,
-        format!(
-            "GET http://evil.example/ HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n"
-        )
-        .as_bytes(),
+        b"GET http://evil.example/ HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n",
     );
     assert_eq!(status, 403);
     assert_eq!(get(&v, "/", &format!("[::1]:{port}")).0, 200);
