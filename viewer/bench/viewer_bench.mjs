@@ -1,7 +1,8 @@
 // Viewer benchmark (not a test): time from `osteon view` to the first rendered frame of
 // cmu_01_03.bvh with its generated body, and frames per second while playing a
 // ~100k-vertex character, in headless Chromium with software WebGL (SwiftShader).
-//   node viewer/bench/viewer_bench.mjs        (make bench-viewer)
+//   node viewer/bench/viewer_bench.mjs [first]    (make bench-viewer; `first`: the
+//                                                 first-frame figure only)
 import { spawn } from 'node:child_process';
 import path from 'node:path';
 import { existsSync } from 'node:fs';
@@ -58,6 +59,11 @@ const runs = [];
 for (let i = 0; i < 7; i++) runs.push(await firstFrame(browser, cmu));
 const total = runs.map((r) => r[0]), page = runs.map((r) => r[1]);
 console.log(`first frame, cmu_01_03.bvh + generated body, from \`osteon view\`: median ${median(total).toFixed(0)} ms, best ${Math.min(...total).toFixed(0)} ms; from the page's navigation: median ${median(page).toFixed(0)} ms (${runs.length} runs, browser already open)`);
+
+if (process.argv[2] === 'first') {
+  await browser.close();
+  process.exit(0);
+}
 
 // A ~100k-vertex character: a fine body around the CMU skeleton, rigged by bone heat.
 const dir = tempDir();

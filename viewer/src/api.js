@@ -18,9 +18,26 @@ async function bytes(url, what) {
   return (await ok(await fetch(url), what)).arrayBuffer();
 }
 
+/**
+ * Starts downloading scene `id`'s mesh and first clip before its metadata is known
+ * (they are the big parts); `mesh` and `clip` take the result.
+ */
+export function prefetch(id) {
+  const start = (url) => {
+    const p = bytes(url, url);
+    p.catch(() => {}); // a scene without a mesh: the error is seen only if used
+    return p;
+  };
+  return {
+    mesh: start(`/api/scene/${id}/mesh`),
+    first: start(`/api/scene/${id}/clip/0?from=0&count=1`),
+    clip: start(`/api/scene/${id}/clip/0`),
+  };
+}
+
 /** positions, normals (3V), joints, weights (KV), indices (3T). */
-export async function mesh(m) {
-  const buf = await bytes(`/api/scene/${m.id}/mesh`, `${m.name}: mesh`);
+export async function mesh(m, early = null) {
+  const buf = await (early ?? bytes(`/api/scene/${m.id}/mesh`, `${m.name}: mesh`));
   const v = m.mesh.vertices, t = m.mesh.triangles, k = m.mesh.influences;
   let at = 0;
   const f32 = (n) => { const a = new Float32Array(buf, at, n); at += 4 * n; return a; };
@@ -29,14 +46,17 @@ export async function mesh(m) {
   return { vertices: v, triangles: t, influences: k, positions, normals, joints, weights, indices };
 }
 
-/** World joint positions (3JF) and palettes (4 texels J F) of clip `c`. */
-export async function clip(m, c) {
+/**
+ * World joint positions (3JF) and palettes (4 texels J F) of clip `c`, or of its
+ * first `frames` frames (`early`: the download started by `prefetch`).
+ */
+export async function clip(m, c, early = null, frames = m.clips[c].frames) {
   const info = m.clips[c];
-  const buf = await bytes(`/api/scene/${m.id}/clip/${c}`, `${m.name}: clip ${info.name}`);
-  const j = m.joints.length, f = info.frames;
+  const buf = await (early ?? bytes(`/api/scene/${m.id}/clip/${c}`, `${m.name}: clip ${info.name}`));
+  const j = m.joints.length, f = frames;
   const positions = new Float32Array(buf, 0, 3 * j * f);
   const palette = new Float32Array(buf, 12 * j * f, 4 * info.texels * j * f);
-  return { ...info, positions, palette };
+  return { ...info, frames: f, partial: f < info.frames, positions, palette };
 }
 
 /** 26 floats a frame: local t (3), local q (4), Euler degrees (3), world matrix (16). */

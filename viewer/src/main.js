@@ -98,10 +98,13 @@ function characterSize(mesh, clip, joints) {
 }
 
 async function addScene(id) {
+  // The mesh and the first clip download while the metadata comes, the mesh is set up
+  // and its shaders compile.
+  const early = api.prefetch(id);
   const meta = await api.meta(id);
-  // The first clip downloads while the mesh is set up and its shaders compile.
-  const firstClip = api.clip(meta, 0);
-  const mesh = meta.mesh ? await api.mesh(meta) : null;
+  // Frame 0 alone first, to draw at once; the whole clip takes its place when in.
+  const firstClip = api.clip(meta, 0, early.first, 1);
+  const mesh = meta.mesh ? await api.mesh(meta, early.mesh) : null;
   const sc = {
     id, meta, mesh, size: 1, group: new THREE.Group(), clips: [], clipIndex: 0,
     clip: null, tex: null, views: [], geometry: mesh ? skinnedGeometry(mesh) : null,
@@ -117,10 +120,28 @@ async function addScene(id) {
   sc.group.add(sc.skel.group);
   state.scenes.push(sc);
   await setClip(sc, 0);
+  loading++;
+  api.clip(meta, 0, early.clip)
+    .then((full) => {
+      sc.clips[0] = full;
+      if (sc.clipIndex === 0) {
+        sc.clip = full;
+        sc.frame = -1;
+        if (sc.skel.selected >= 0) sc.skel.setTrail(full.positions);
+        refreshUi();
+        redraw();
+      }
+    })
+    .catch((err) => showError(err.message))
+    .finally(() => { loading--; });
   return sc;
 }
 
+/** Clips still downloading in full. */
+let loading = 0;
+
 async function clipData(sc, c) {
+  // A partial clip (frame 0 of the first) is replaced when its download ends.
   if (!sc.clips[c]) sc.clips[c] = await api.clip(sc.meta, c);
   return sc.clips[c];
 }
@@ -510,6 +531,8 @@ async function start() {
 window.osteon = {
   state,
   frames: () => frames,
+  /** Clips still downloading in full (the first frame is drawn before). */
+  loading: () => loading,
   setTime: (t) => { setTime(t); renderNow(); },
   render: renderNow,
   /** camera.projectionMatrix * camera.matrixWorldInverse, and the canvas in CSS pixels. */

@@ -74,7 +74,7 @@ export async function openPage(browser, url, { width = 900, height = 540 } = {})
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   await page.goto(url);
-  await page.waitForFunction(() => window.osteon && window.osteon.firstFrame !== null, null, { timeout: 60000 });
+  await page.waitForFunction(() => window.osteon && window.osteon.firstFrame !== null && window.osteon.loading() === 0, null, { timeout: 60000 });
   return { page, errors };
 }
 

@@ -262,9 +262,21 @@ fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
     out
 }
 
+#[derive(Deserialize)]
+struct FramesQuery {
+    /// The first frame of a range (with `count`): the page asks for frame 0 alone
+    /// first, to draw before the whole clip has arrived.
+    from: Option<usize>,
+    count: Option<usize>,
+}
+
 /// World joint positions of every frame (3JF f32), then the palette of every frame
-/// (4 texels J F f32).
-async fn clip(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, usize)>) -> Response {
+/// (4 texels J F f32); of frames `from..from + count` only, when asked.
+async fn clip(
+    State(s): State<Arc<AppState>>,
+    Path((id, c)): Path<(usize, usize)>,
+    Query(q): Query<FramesQuery>,
+) -> Response {
     let sc = match ready(&s, id) {
         Ok(sc) => sc,
         Err(r) => return r,
@@ -272,12 +284,32 @@ async fn clip(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, usize)
     let Some(clip) = sc.clips.get(c) else {
         return refuse(StatusCode::NOT_FOUND, "no such clip");
     };
-    cached(&s, (id, c), || {
-        let mut out = Vec::with_capacity((clip.positions.len() + clip.palette.len()) * 4);
-        push_f32(&mut out, clip.positions.iter().copied());
-        push_f32(&mut out, clip.palette.iter().copied());
+    let frames = clip.clip.num_frames();
+    let encode = |from: usize, count: usize| {
+        let (p, t) = (clip.positions.len() / frames, clip.palette.len() / frames);
+        let mut out = Vec::with_capacity(count * (p + t) * 4);
+        push_f32(
+            &mut out,
+            clip.positions[from * p..(from + count) * p].iter().copied(),
+        );
+        push_f32(
+            &mut out,
+            clip.palette[from * t..(from + count) * t].iter().copied(),
+        );
         out
-    })
+    };
+    match (q.from, q.count) {
+        (None, None) => cached(&s, (id, c), || encode(0, frames)),
+        (Some(from), Some(count))
+            if count > 0 && from.checked_add(count).is_some_and(|e| e <= frames) =>
+        {
+            binary(encode(from, count))
+        }
+        _ => refuse(
+            StatusCode::BAD_REQUEST,
+            &format!("frames: from and count within the clip's {frames} frames"),
+        ),
+    }
 }
 
 /// 26 f32 a frame: see [`Scene::joint_track`].

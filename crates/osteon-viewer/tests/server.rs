@@ -211,3 +211,54 @@ fn a_file_that_fails_is_an_error_in_the_page_not_a_dead_server() {
     assert_eq!(get(&v, "/api/scene/0", &host(&v)).0, 422);
     assert_eq!(get(&v, "/api/scene/1", &host(&v)).0, 200);
 }
+
+#[test]
+fn a_clip_comes_whole_or_by_a_range_of_frames() {
+    let v = viewer(1 << 20);
+    let h = host(&v);
+    let length = |path: &str| {
+        let mut s = TcpStream::connect(v.addr()).unwrap();
+        write!(
+            s,
+            "GET {path} HTTP/1.1\r\nHost: {h}\r\nConnection: close\r\n\r\n"
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        s.read_to_end(&mut out).unwrap();
+        let head = String::from_utf8_lossy(&out).to_ascii_lowercase();
+        let status: u16 = head.split(' ').nth(1).unwrap().parse().unwrap();
+        let len = head
+            .lines()
+            .find_map(|l| l.strip_prefix("content-length: "))
+            .map(|n| n.trim().parse::<usize>().unwrap());
+        (status, len)
+    };
+    // A frame is 3 floats a joint of positions and 4 floats a texel of palette.
+    let meta: serde_json::Value = serde_json::from_str(&get(&v, "/api/scene/0", &h).1).unwrap();
+    let joints = meta["joints"].as_array().unwrap().len();
+    let frames = meta["clips"][0]["frames"].as_u64().unwrap() as usize;
+    let texels = meta["clips"][0]["texels"].as_u64().unwrap() as usize;
+    let frame = 4 * joints * (3 + 4 * texels);
+    assert_eq!(length("/api/scene/0/clip/0"), (200, Some(frames * frame)));
+    assert_eq!(
+        length("/api/scene/0/clip/0?from=0&count=1"),
+        (200, Some(frame))
+    );
+    assert_eq!(
+        length(&format!("/api/scene/0/clip/0?from={}&count=2", frames - 2)),
+        (200, Some(2 * frame))
+    );
+    for bad in [
+        "from=0",
+        "count=3",
+        "from=0&count=0",
+        &format!("from={frames}&count=1"),
+        "from=18446744073709551615&count=2",
+    ] {
+        assert_eq!(
+            length(&format!("/api/scene/0/clip/0?{bad}")).0,
+            400,
+            "{bad}"
+        );
+    }
+}
