@@ -20,14 +20,11 @@ async function bytes(url, what) {
 
 /**
  * Starts downloading scene `id`'s mesh and first clip before its metadata is known
- * (they are the big parts); `mesh` and `clip` take the result.
+ * (they are the big parts); `mesh` and `clip` take the result. A download that fails
+ * (the scene still loading, or without a mesh) resolves to null: they then ask again.
  */
 export function prefetch(id) {
-  const start = (url) => {
-    const p = bytes(url, url);
-    p.catch(() => {}); // a scene without a mesh: the error is seen only if used
-    return p;
-  };
+  const start = (url) => bytes(url, url).catch(() => null);
   return {
     mesh: start(`/api/scene/${id}/mesh`),
     first: start(`/api/scene/${id}/clip/0?from=0&count=1`),
@@ -37,7 +34,7 @@ export function prefetch(id) {
 
 /** positions, normals (3V), joints, weights (KV), indices (3T). */
 export async function mesh(m, early = null) {
-  const buf = await (early ?? bytes(`/api/scene/${m.id}/mesh`, `${m.name}: mesh`));
+  const buf = (await early) ?? (await bytes(`/api/scene/${m.id}/mesh`, `${m.name}: mesh`));
   const v = m.mesh.vertices, t = m.mesh.triangles, k = m.mesh.influences;
   let at = 0;
   const f32 = (n) => { const a = new Float32Array(buf, at, n); at += 4 * n; return a; };
@@ -52,7 +49,8 @@ export async function mesh(m, early = null) {
  */
 export async function clip(m, c, early = null, frames = m.clips[c].frames) {
   const info = m.clips[c];
-  const buf = await (early ?? bytes(`/api/scene/${m.id}/clip/${c}`, `${m.name}: clip ${info.name}`));
+  const range = frames < info.frames ? `?from=0&count=${frames}` : '';
+  const buf = (await early) ?? (await bytes(`/api/scene/${m.id}/clip/${c}${range}`, `${m.name}: clip ${info.name}`));
   const j = m.joints.length, f = frames;
   const positions = new Float32Array(buf, 0, 3 * j * f);
   const palette = new Float32Array(buf, 12 * j * f, 4 * info.texels * j * f);
