@@ -3,12 +3,12 @@
 // joint panel and file drops. No animation math here: a time becomes a frame index,
 // and the frame's data come from the core.
 import * as THREE from 'three';
-import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import * as api from './api.js';
 import { paletteTexture, setPaletteFrame, skinMaterial, skinUniforms, skinnedGeometry } from './skinning.js';
 import { SkeletonView } from './skeleton.js';
 import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
+import { Stage } from './stage.js';
 
 const params = new URLSearchParams(location.search);
 const SCREENSHOT = params.get('screenshot') === '1';
@@ -19,46 +19,10 @@ if (SCREENSHOT) {
 }
 const $ = (id) => document.getElementById(id);
 
-// ---- three.js scene --------------------------------------------------------------
-const view = $('view');
-/**
- * The renderer. On WebGL that runs on the CPU (SwiftShader, llvmpipe) every pixel
- * counts: no multisampling and a smaller, harder shadow map. The context is made first
- * without multisampling to ask what it runs on, and kept when that is software.
- */
-function makeRenderer() {
-  const canvas = document.createElement('canvas');
-  const gl = canvas.getContext('webgl2', { antialias: false, preserveDrawingBuffer: SCREENSHOT });
-  const info = gl?.getExtension('WEBGL_debug_renderer_info');
-  const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : '';
-  const software = params.has('quality') ? params.get('quality') === 'low' : /swiftshader|llvmpipe|software/i.test(name);
-  if (software) return [new THREE.WebGLRenderer({ canvas, context: gl }), true];
-  gl?.getExtension('WEBGL_lose_context')?.loseContext();
-  return [new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: SCREENSHOT }), false];
-}
-const [renderer, SOFTWARE] = makeRenderer();
-renderer.setPixelRatio(window.devicePixelRatio || 1);
-renderer.shadowMap.enabled = true;
-renderer.shadowMap.type = SOFTWARE ? THREE.PCFShadowMap : THREE.PCFSoftShadowMap;
-view.append(renderer.domElement);
-const world = new THREE.Scene();
-world.background = new THREE.Color(0x24282e);
-const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
-const controls = new OrbitControls(camera, renderer.domElement);
-controls.enableDamping = false;
+// ---- the stage ---------------------------------------------------------------------
+const stage = new Stage($('view'), { screenshot: SCREENSHOT, quality: params.get('quality') });
+const { renderer, world, camera, controls } = stage;
 controls.addEventListener('change', () => redraw());
-world.add(new THREE.HemisphereLight(0xdde6ff, 0x4a4238, 1.6));
-const sun = new THREE.DirectionalLight(0xffffff, 2.2);
-sun.castShadow = true;
-sun.shadow.mapSize.setScalar(SOFTWARE ? 1024 : 2048);
-world.add(sun, sun.target);
-// The floor takes shadows but writes no depth, so the grid on it never fights it.
-const ground = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.ShadowMaterial({ opacity: 0.35, depthWrite: false }));
-ground.renderOrder = -2;
-ground.rotation.x = -Math.PI / 2;
-ground.receiveShadow = true;
-world.add(ground);
-let grid = null;
 
 // ---- state -----------------------------------------------------------------------
 const state = {
@@ -121,7 +85,7 @@ async function addScene(id) {
   state.scenes.push(sc);
   await setClip(sc, 0);
   loading++;
-  api.clip(meta, 0, early.clip)
+  const full = api.clip(meta, 0, early.clip)
     .then((full) => {
       sc.clips[0] = full;
       if (sc.clipIndex === 0) {
@@ -134,8 +98,12 @@ async function addScene(id) {
     })
     .catch((err) => showError(err.message))
     .finally(() => { loading--; });
+  fullClips.push(full);
   return sc;
 }
+
+/** The downloads of whole first clips: a screenshot waits for them. */
+const fullClips = [];
 
 /** Clips still downloading in full. */
 let loading = 0;
@@ -224,7 +192,7 @@ function startBox(sc) {
  */
 function layout() {
   let x = 0;
-  const view = new THREE.Box3(), floor = new THREE.Box3();
+  const seen = new THREE.Box3(), floor = new THREE.Box3();
   for (const sc of state.scenes) {
     const start = startBox(sc);
     const w = Math.max(start.max.x - start.min.x, 0.3 * sc.size), gap = 0.3 * sc.size;
@@ -234,57 +202,12 @@ function layout() {
     for (const v of sc.views) v.shaded.position.x = v.wire.position.x = side && v.method === 1 ? w + gap : 0;
     const width = side ? 2 * w + gap : w;
     const moved = start.clone().translate(sc.group.position);
-    view.union(moved).expandByPoint(new THREE.Vector3(moved.min.x + width, moved.max.y, moved.max.z));
+    seen.union(moved).expandByPoint(new THREE.Vector3(moved.min.x + width, moved.max.y, moved.max.z));
     const a = sc.meta.bounds.min, b = sc.meta.bounds.max;
     floor.union(new THREE.Box3(new THREE.Vector3(...a), new THREE.Vector3(...b)).translate(sc.group.position));
     x += width + gap;
   }
-  if (!view.isEmpty()) frameCamera(view, floor);
-}
-
-let framed = null;
-let lightRadius = 1;
-function frameCamera(box, everything) {
-  const size = box.getSize(new THREE.Vector3());
-  const center = box.getCenter(new THREE.Vector3());
-  const radius = Math.max(1e-6, 0.5 * size.length());
-  const key = `${center.toArray().map((v) => v.toFixed(4))}|${radius.toFixed(4)}`;
-  if (key === framed) return;
-  framed = key;
-  const dist = (radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2))) * 1.05;
-  camera.near = dist / 200;
-  camera.far = dist * 50;
-  camera.position.copy(center).add(new THREE.Vector3(0.35, 0.3, 1).normalize().multiplyScalar(dist));
-  camera.updateProjectionMatrix();
-  controls.target.copy(center);
-  controls.update();
-  // The floor under the lowest joint of any clip.
-  const floorY = everything.min.y;
-  const reach = Math.max(radius * 4, 0.6 * everything.getSize(new THREE.Vector3()).length());
-  const c = everything.getCenter(new THREE.Vector3());
-  ground.position.set(c.x, floorY, c.z);
-  ground.scale.setScalar(reach * 3);
-  if (grid) world.remove(grid);
-  const step = Math.pow(10, Math.round(Math.log10(radius / 3)));
-  const cells = Math.min(400, Math.ceil((reach * 2.4) / step));
-  grid = new THREE.GridHelper(cells * step, cells, 0x6a7480, 0x4a525c);
-  grid.position.set(c.x, floorY, c.z);
-  grid.renderOrder = -1;
-  world.add(grid);
-  lightRadius = radius;
-  const s = sun.shadow.camera;
-  s.left = s.bottom = -radius * 1.6;
-  s.right = s.top = radius * 1.6;
-  s.near = radius * 0.1;
-  s.far = radius * 8;
-  s.updateProjectionMatrix();
-  placeSun();
-}
-
-/** The sun and its shadow camera stay over what the camera looks at. */
-function placeSun() {
-  sun.target.position.copy(controls.target);
-  sun.position.copy(controls.target).add(new THREE.Vector3(0.5, 1.2, 0.7).multiplyScalar(lightRadius * 2.5));
+  if (!seen.isEmpty()) stage.frame(seen, floor);
 }
 
 // ---- time ------------------------------------------------------------------------
@@ -449,27 +372,16 @@ async function uploadFile(file) {
 }
 
 // ---- loop ------------------------------------------------------------------------
-function resize() {
-  const w = view.clientWidth, h = view.clientHeight;
-  const c = renderer.domElement;
-  if (c.width !== Math.round(w * renderer.getPixelRatio()) || c.height !== Math.round(h * renderer.getPixelRatio())) {
-    renderer.setSize(w, h, true);
-    camera.aspect = w / Math.max(1, h);
-    camera.updateProjectionMatrix();
-  }
-}
-
 function renderNow() {
   dirty = false;
-  resize();
+  stage.resize();
   const sel = current();
   for (const sc of state.scenes) {
     const before = sc.frame;
     updateScene(sc, state.follow && sc === sel);
     if (sc === sel && before !== sc.frame) refreshPanel();
   }
-  placeSun();
-  renderer.render(world, camera);
+  stage.render();
   refreshTimeline();
 }
 
@@ -519,6 +431,7 @@ async function start() {
   performance.mark('osteon:rendered');
   window.osteon.firstFrame = performance.timeOrigin + performance.now();
   if (SCREENSHOT) {
+    await Promise.allSettled(fullClips);
     renderNow();
     const png = await new Promise((r) => renderer.domElement.toBlob(r, 'image/png'));
     await fetch('/api/screenshot', { method: 'POST', body: png });
@@ -538,8 +451,8 @@ window.osteon = {
   /** camera.projectionMatrix * camera.matrixWorldInverse, and the canvas in CSS pixels. */
   camera: () => ({
     viewProjection: new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse).toArray(),
-    width: view.clientWidth,
-    height: view.clientHeight,
+    width: stage.container.clientWidth,
+    height: stage.container.clientHeight,
   }),
   offset: (i) => state.scenes[i].group.position.toArray(),
   frameOf: (i) => state.scenes[i].frame,

@@ -48,6 +48,13 @@ it('osteon view --screenshot renders a frame into a PNG', { skip: skip || false 
   assert.deepEqual([p.w, p.h], [640, 360]);
   assert.ok(p.colours > 100, `${p.colours} colours`);
   assert.ok(!existsSync(`${out}.tmp`));
+  // The time is the frame shown: the bind pose and the full twist differ.
+  const shotAt = (t) => {
+    const f = path.join(dir, `t${t}.png`);
+    execFileSync(BIN, ['view', twist, '--screenshot', f, '--time', String(t), '--size', '320x200'], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+    return readFileSync(f);
+  };
+  assert.ok(!shotAt(0).equals(shotAt(1)), 'the screenshots at 0 s and 1 s are the same');
 });
 
 it('osteon view --screenshot without Chromium says so and writes nothing', { skip: skip || false }, () => {

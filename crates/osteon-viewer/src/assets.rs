@@ -28,6 +28,7 @@ pub static ASSETS: &[Asset] = &[
     asset!("/skeleton.js", JS, "src/skeleton.js"),
     asset!("/panel.js", JS, "src/panel.js"),
     asset!("/readback.js", JS, "src/readback.js"),
+    asset!("/stage.js", JS, "src/stage.js"),
     asset!("/favicon.svg", "image/svg+xml", "src/favicon.svg"),
     asset!(
         "/vendor/three.module.min.js",
