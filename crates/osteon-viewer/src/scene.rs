@@ -345,43 +345,46 @@ impl Scene {
             clip = clip.resample(fps).map_err(|e| format!("{name}: {e}"))?;
         }
         let frames = clip.num_frames();
-        let mut world = vec![Mat4::IDENTITY; j];
         let mut model = vec![Mat4::IDENTITY; j];
         let mut pal = vec![Mat4::IDENTITY; j];
-        let mut all = Vec::with_capacity(frames * j);
         let mut positions = Vec::with_capacity(frames * j * 3);
+        // Every frame's palette, split once: the texel layout waits on whether any
+        // frame has a scale part.
+        let (mut mats, mut dqs, mut scales) = (
+            Vec::with_capacity(frames * j),
+            Vec::with_capacity(frames * j),
+            Vec::with_capacity(frames * j),
+        );
         let mut dq = DqsPalette::default();
         let mut rigid = true;
         for f in 0..frames {
             forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
                 .expect("a clip matches its skeleton");
-            self.world(&clip, f, &mut world);
-            for m in &world {
-                positions.extend_from_slice(&m.w_axis.truncate().to_array());
+            for m in &model {
+                positions
+                    .extend_from_slice(&self.root.transform_point3(m.w_axis.truncate()).to_array());
             }
             palette(&self.root, &model, &self.inverse_bind, &mut pal)
                 .map_err(|e| format!("{name}: {e}"))?;
             dq.update(&pal);
             rigid &= dq.is_rigid();
-            all.extend_from_slice(&pal);
+            mats.extend_from_slice(&pal);
+            dqs.extend_from_slice(dq.rigid());
+            scales.extend_from_slice(dq.scale());
         }
         let texels = if rigid { RIGID_TEXELS } else { SCALED_TEXELS };
         let mut palette_data = Vec::with_capacity(frames * j * texels * 4);
-        for pal in all.chunks_exact(j) {
-            dq.update(pal);
-            for (k, m) in pal.iter().enumerate() {
-                let t = m.transpose();
-                for row in [t.x_axis, t.y_axis, t.z_axis] {
+        for ((m, q), s) in mats.iter().zip(&dqs).zip(&scales) {
+            let t = m.transpose();
+            for row in [t.x_axis, t.y_axis, t.z_axis] {
+                palette_data.extend_from_slice(&row.to_array());
+            }
+            palette_data.extend_from_slice(&q.real.to_array());
+            palette_data.extend_from_slice(&q.dual.to_array());
+            if !rigid {
+                let s = s.transpose();
+                for row in [s.x_axis, s.y_axis, s.z_axis] {
                     palette_data.extend_from_slice(&row.to_array());
-                }
-                let q = dq.rigid()[k];
-                palette_data.extend_from_slice(&q.real.to_array());
-                palette_data.extend_from_slice(&q.dual.to_array());
-                if !rigid {
-                    let s = dq.scale()[k].transpose();
-                    for row in [s.x_axis, s.y_axis, s.z_axis] {
-                        palette_data.extend_from_slice(&row.to_array());
-                    }
                 }
             }
         }
