@@ -67,10 +67,14 @@ impl Viewer {
             .worker_threads(2)
             .enable_all()
             .build()?;
-        let listener = runtime.block_on(tokio::net::TcpListener::bind((
-            Ipv4Addr::LOCALHOST,
-            options.port,
-        )))?;
+        let listener = runtime
+            .block_on(tokio::net::TcpListener::bind((
+                Ipv4Addr::LOCALHOST,
+                options.port,
+            )))
+            .map_err(|e| {
+                std::io::Error::new(e.kind(), format!("127.0.0.1:{}: {e}", options.port))
+            })?;
         let addr = listener.local_addr()?;
         let port = addr.port();
         let state = Arc::new(AppState {
