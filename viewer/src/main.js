@@ -38,6 +38,7 @@ const state = {
   method: params.get('method') || 'lbs', // lbs | dqs | side
   heat: false,
   follow: false,
+  sameSize: false,
 };
 
 function showError(message) {
@@ -188,26 +189,33 @@ function startBox(sc) {
 
 /**
  * Scenes in a row along x, a character's width apart; in side-by-side mode each has
- * its DQS copy on its right. The camera frames every character in frame 0.
+ * its DQS copy on its right. With "same size", each scene is scaled to the first's
+ * size and stood on the floor (files in other units side by side); otherwise every
+ * scene keeps its own units and place. The camera frames every character in frame 0.
  */
 function layout() {
   let x = 0;
   const seen = new THREE.Box3(), floor = new THREE.Box3();
+  const ref = state.scenes[0]?.size ?? 1;
   for (const sc of state.scenes) {
+    const k = state.sameSize ? ref / sc.size : 1;
     const start = startBox(sc);
     const w = Math.max(start.max.x - start.min.x, 0.3 * sc.size), gap = 0.3 * sc.size;
     const side = state.method === 'side' && sc.views.length;
-    sc.group.position.set(x - start.min.x, 0, 0);
+    sc.group.scale.setScalar(k);
+    sc.group.position.set(x - k * start.min.x, state.sameSize ? -k * sc.meta.bounds.min[1] : 0, 0);
     showViews(sc);
     for (const v of sc.views) v.shaded.position.x = v.wire.position.x = side && v.method === 1 ? w + gap : 0;
-    const width = side ? 2 * w + gap : w;
-    const moved = start.clone().translate(sc.group.position);
+    const width = k * (side ? 2 * w + gap : w);
+    sc.group.updateMatrixWorld();
+    const moved = start.clone().applyMatrix4(sc.group.matrixWorld);
     seen.union(moved).expandByPoint(new THREE.Vector3(moved.min.x + width, moved.max.y, moved.max.z));
     const a = sc.meta.bounds.min, b = sc.meta.bounds.max;
-    floor.union(new THREE.Box3(new THREE.Vector3(...a), new THREE.Vector3(...b)).translate(sc.group.position));
-    x += width + gap;
+    floor.union(new THREE.Box3(new THREE.Vector3(...a), new THREE.Vector3(...b)).applyMatrix4(sc.group.matrixWorld));
+    x += width + k * gap;
   }
   if (!seen.isEmpty()) stage.frame(seen, floor);
+  redraw();
 }
 
 // ---- time ------------------------------------------------------------------------
@@ -335,6 +343,7 @@ function bindUi() {
     redraw();
   };
   $('follow').onchange = (e) => { state.follow = e.target.checked; };
+  $('same-size').onchange = (e) => { state.sameSize = e.target.checked; layout(); };
   $('open').onchange = (e) => { for (const f of e.target.files) uploadFile(f); e.target.value = ''; };
   window.addEventListener('resize', () => redraw());
   window.addEventListener('keydown', (e) => {
@@ -455,6 +464,7 @@ window.osteon = {
     height: stage.container.clientHeight,
   }),
   offset: (i) => state.scenes[i].group.position.toArray(),
+  scale: (i) => state.scenes[i].group.scale.x,
   frameOf: (i) => state.scenes[i].frame,
   /** The skinned positions of scene i's current frame, computed by the GPU. */
   readback: (i, method) => {

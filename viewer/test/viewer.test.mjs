@@ -215,4 +215,20 @@ describe('viewer', { skip: skip || false }, () => {
       assert.ok(!before.equals(after), 'the heat map changed nothing');
     });
   });
+
+  it('shows files in other units at one size on demand', async () => {
+    const robot = path.join(tempDir(), 'robot.bvh');
+    osteon('example', 'robot', robot);
+    await withPage(browser, [twist, robot], async ({ page }) => {
+      const sizes = await page.evaluate(() => window.osteon.state.scenes.map((s) => s.size));
+      assert.ok(Math.abs(sizes[0] / sizes[1] - 1) > 0.2, `sizes ${sizes}`);
+      const before = await shot(page);
+      assert.deepEqual(await page.evaluate(() => [window.osteon.scale(0), window.osteon.scale(1)]), [1, 1]);
+      await page.check('#same-size');
+      const k = await page.evaluate(() => window.osteon.scale(1));
+      assert.ok(Math.abs(k - sizes[0] / sizes[1]) < 1e-9, `scale ${k}`);
+      assert.equal(await page.evaluate(() => window.osteon.scale(0)), 1);
+      assert.ok(!before.equals(await shot(page)));
+    });
+  });
 });
