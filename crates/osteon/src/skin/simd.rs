@@ -255,7 +255,7 @@ unsafe fn lbs_blocks_k<const K: usize>(
     let zero = _mm256_setzero_ps();
     for block in 0..blocks {
         let v0 = block * 8;
-        let (mut lo, mut hi, mut pn) = ([zero; 8], [zero; 8], [zero; 8]);
+        let (mut lo, mut hi) = ([zero; 8], [zero; 8]);
         for l in 0..8 {
             let v = v0 + l;
             let js = joints.as_ptr().add(v * k);
@@ -271,22 +271,27 @@ unsafe fn lbs_blocks_k<const K: usize>(
             }
             lo[l] = a;
             hi[l] = c;
-            pn[l] = load_pn(pin, nin, v, with_normals, v + 1 == n);
         }
         // Columns: a = c0.xyzw c1.xyzw, c = c2.xyzw c3.xyzw, q = p.xyz_ n.xyz_.
-        let (a, c, q) = (transpose8(&lo), transpose8(&hi), transpose8(&pn));
+        let (a, c) = (transpose8(&lo), transpose8(&hi));
+        let p = load_soa3(pin.add(3 * v0));
+        let q = if with_normals {
+            load_soa3(nin.add(3 * v0))
+        } else {
+            [zero; 3]
+        };
         let (c0, c1, c2) = ([a[0], a[1], a[2]], [a[4], a[5], a[6]], [c[0], c[1], c[2]]);
         let pos = |r: usize| {
             _mm256_fmadd_ps(
                 c0[r],
-                q[0],
-                _mm256_fmadd_ps(c1[r], q[1], _mm256_fmadd_ps(c2[r], q[2], c[4 + r])),
+                p[0],
+                _mm256_fmadd_ps(c1[r], p[1], _mm256_fmadd_ps(c2[r], p[2], c[4 + r])),
             )
         };
         let (px, py, pz) = (pos(0), pos(1), pos(2));
         let (mut nx, mut ny, mut nz) = (zero, zero, zero);
         if with_normals {
-            let (x, y, z) = (q[4], q[5], q[6]);
+            let (x, y, z) = (q[0], q[1], q[2]);
             let (u, v, t) = match mode {
                 NormalMode::Cofactor => (cross8(c1, c2), cross8(c2, c0), cross8(c0, c1)),
                 NormalMode::Rigid => (c0, c1, c2),
@@ -296,76 +301,52 @@ unsafe fn lbs_blocks_k<const K: usize>(
             };
             [nx, ny, nz] = normalize8([comb(0), comb(1), comb(2)]);
         }
-        store_rows(
-            [px, py, pz],
-            [nx, ny, nz],
-            pout,
-            nout,
-            v0,
-            with_normals,
-            v0 + 8 == n,
-        );
+        store_soa3(pout.add(3 * v0), [px, py, pz]);
+        if with_normals {
+            store_soa3(nout.add(3 * v0), [nx, ny, nz]);
+        }
     }
     blocks * 8
 }
 
-/// Vertex v's position and normal (zero without normals) as one row, `p.xyz_ n.xyz_`,
-/// read 16 bytes at a time unless v is the `last` vertex.
+/// Eight consecutive 3-vectors (24 floats at `p`) as three registers x, y, z: three
+/// loads, each lane blended from the right load, then put in order.
 #[inline(always)]
-unsafe fn load_pn(
-    pin: *const f32,
-    nin: *const f32,
-    v: usize,
-    with_normals: bool,
-    last: bool,
-) -> __m256 {
-    let load = |a: *const f32| {
-        if last {
-            _mm_set_ps(0.0, *a.add(2), *a.add(1), *a)
-        } else {
-            _mm_loadu_ps(a)
-        }
-    };
-    let p = load(pin.add(3 * v));
-    let n = if with_normals {
-        load(nin.add(3 * v))
-    } else {
-        _mm_setzero_ps()
-    };
-    _mm256_set_m128(n, p)
+unsafe fn load_soa3(p: *const f32) -> [__m256; 3] {
+    let (a, b, c) = (
+        _mm256_loadu_ps(p),
+        _mm256_loadu_ps(p.add(8)),
+        _mm256_loadu_ps(p.add(16)),
+    );
+    // x0..x7 sit at lanes 0 3 6 of a, 1 4 7 of b, 2 5 of c (y and z shifted by one).
+    let tx = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(a, b), c);
+    let ty = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(a, b), c);
+    let tz = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(a, b), c);
+    [
+        _mm256_permutevar8x32_ps(tx, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5)),
+        _mm256_permutevar8x32_ps(ty, _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6)),
+        _mm256_permutevar8x32_ps(tz, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7)),
+    ]
 }
 
-/// Eight positions and normals, a component a register, written to vertices v0 to
-/// v0 + 7 with 16-byte stores (the fourth float lands on the next vertex, written
-/// after), but for the last vertex of the buffer when the block ends it (`at_end`).
+/// The inverse of [`load_soa3`]: x, y, z registers written as eight 3-vectors at `p`.
 #[inline(always)]
-unsafe fn store_rows(
-    p: [__m256; 3],
-    n: [__m256; 3],
-    pout: *mut f32,
-    nout: *mut f32,
-    v0: usize,
-    with_normals: bool,
-    at_end: bool,
-) {
-    let zero = _mm256_setzero_ps();
-    let o = transpose8(&[p[0], p[1], p[2], zero, n[0], n[1], n[2], zero]);
-    let store = |a: *mut f32, x: __m128, last: bool| {
-        if last {
-            let mut t = [0.0f32; 4];
-            _mm_storeu_ps(t.as_mut_ptr(), x);
-            std::ptr::copy_nonoverlapping(t.as_ptr(), a, 3);
-        } else {
-            _mm_storeu_ps(a, x);
-        }
-    };
-    for (l, row) in o.iter().enumerate() {
-        let (v, last) = (v0 + l, at_end && l == 7);
-        store(pout.add(3 * v), _mm256_castps256_ps128(*row), last);
-        if with_normals {
-            store(nout.add(3 * v), _mm256_extractf128_ps::<1>(*row), last);
-        }
-    }
+unsafe fn store_soa3(p: *mut f32, v: [__m256; 3]) {
+    let tx = _mm256_permutevar8x32_ps(v[0], _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+    let ty = _mm256_permutevar8x32_ps(v[1], _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
+    let tz = _mm256_permutevar8x32_ps(v[2], _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+    _mm256_storeu_ps(
+        p,
+        _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(tx, ty), tz),
+    );
+    _mm256_storeu_ps(
+        p.add(8),
+        _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(tz, tx), ty),
+    );
+    _mm256_storeu_ps(
+        p.add(16),
+        _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(ty, tz), tx),
+    );
 }
 
 /// `v / |v|` eight lanes wide (zero for a zero vector), as [`normalize3`].
@@ -438,7 +419,7 @@ unsafe fn dqs_blocks(
     let zero = _mm256_setzero_ps();
     for block in 0..blocks {
         let v0 = block * 8;
-        let (mut dq, mut pn) = ([zero; 8], [zero; 8]);
+        let mut dq = [zero; 8];
         for l in 0..8 {
             let v = v0 + l;
             let js = joints.as_ptr().add(v * k);
@@ -455,10 +436,10 @@ unsafe fn dqs_blocks(
                 blend = _mm256_fmadd_ps(x, _mm256_set_m128(s, s), blend);
             }
             dq[l] = blend;
-            pn[l] = load_pn(pin, nin, v, with_normals, v + 1 == n);
         }
         // Columns: t = real x y z w, dual x y z w; u = p.xyz_ n.xyz_.
-        let (t, u) = (transpose8(&dq), transpose8(&pn));
+        let t = transpose8(&dq);
+        let pv = load_soa3(pin.add(3 * v0));
         let len2 = _mm256_fmadd_ps(
             t[0],
             t[0],
@@ -493,18 +474,21 @@ unsafe fn dqs_blocks(
                 _mm256_add_ps(_mm256_fmsub_ps(wr, d[i], _mm256_mul_ps(e, r[i])), rd[i]),
             )
         };
-        let p = rotate8(r, wr, [u[0], u[1], u[2]]);
+        let p = rotate8(r, wr, pv);
         let p = [
             _mm256_add_ps(p[0], tr(0)),
             _mm256_add_ps(p[1], tr(1)),
             _mm256_add_ps(p[2], tr(2)),
         ];
         let nrm = if with_normals {
-            normalize8(rotate8(r, wr, [u[4], u[5], u[6]]))
+            normalize8(rotate8(r, wr, load_soa3(nin.add(3 * v0))))
         } else {
             [zero; 3]
         };
-        store_rows(p, nrm, pout, nout, v0, with_normals, v0 + 8 == n);
+        store_soa3(pout.add(3 * v0), p);
+        if with_normals {
+            store_soa3(nout.add(3 * v0), nrm);
+        }
     }
     blocks * 8
 }
