@@ -7,15 +7,16 @@
 //!
 //! Both kernels run eight vertices at a time ([`lbs_blocks`], [`dqs_blocks`]): each
 //! vertex's blend is done as a row (its matrix, or its dual quaternion), then eight rows
-//! are transposed so that the rest (transform, cofactor, normalisation, the dual
-//! quaternion's rotation and translation) runs with a component a register, eight
-//! lanes wide, and transposed back. The vertices left over go through the one-vertex
-//! loop. (Array `map` and other generic helpers are not
+//! are transposed, the eight positions and normals are read as three registers x, y, z
+//! ([`load_soa3`]), and the rest (transform, cofactor, normalisation, the dual
+//! quaternion's rotation and translation) runs eight lanes wide before being written
+//! back the same way ([`store_soa3`]). (Array `map` and other generic helpers are not
 //! compiled with the kernel's target features: the hot paths spell their lanes out.)
 //!
-//! Positions and normals are 12-byte `Vec3`s: all but the last vertex are read and
-//! written with 16-byte loads and stores, the extra lane being the next vertex's first
-//! coordinate (read: harmless; written: rewritten by the next vertex, in order).
+//! The vertices left over go through the one-vertex loop, where positions and normals
+//! (12-byte `Vec3`s) are read and written with 16-byte loads and stores but for the
+//! last vertex, the extra lane being the next vertex's first coordinate (read:
+//! harmless; written: rewritten by the next vertex, in order).
 
 #![cfg(target_arch = "x86_64")]
 
