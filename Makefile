@@ -40,7 +40,9 @@ demo: build
 	$(BIN) example twist $(OUT)/twist.glb
 	$(CARGO) run --release --locked -q -p osteon --example render_twist -- $(OUT)/twist.png
 	@echo "demo files are in $(OUT)/"
-	$(BIN) demo --dir $(OUT)
+	@# From a terminal the viewer serves until Ctrl-C; from a script (no terminal on
+	@# stdin) it writes demo.glb and demo.png and exits, so that scripts never hang.
+	if [ -t 0 ]; then $(BIN) demo --dir $(OUT); else $(BIN) demo --dir $(OUT) --no-serve; fi
 
 # Every test: unit, integration, property and real-data tests, the command line's
 # tests, formatting, the Python module built and tested in a virtual environment, and

@@ -3,7 +3,7 @@ import { it } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, readFileSync } from 'node:fs';
 import path from 'node:path';
-import { execFileSync } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import { inflateSync } from 'node:zlib';
 import { missing, tempDir, osteon, BIN, CHROMIUM } from './harness.mjs';
 
@@ -77,4 +77,27 @@ it('osteon demo writes a rigged walker and its picture', { skip: skip || false }
   const p = png(path.join(dir, 'demo.png'));
   assert.deepEqual([p.w, p.h], [1280, 720]);
   assert.ok(p.colours > 100);
+});
+
+it('osteon demo prints its URL, serves the demo, and stops on Ctrl-C', { skip: skip || false }, async () => {
+  const dir = tempDir();
+  const child = spawn(BIN, ['demo', '--dir', dir, '--no-open'], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+  const url = await new Promise((resolve, reject) => {
+    let out = '';
+    child.stdout.on('data', (d) => { out += d; const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//); if (m) resolve(m[0]); });
+    child.on('exit', (code) => reject(new Error(`osteon demo exited (${code}) before printing its URL`)));
+  });
+  let scenes = [];
+  for (let i = 0; i < 200 && !(scenes[0]?.status === 'ready'); i++) {
+    scenes = await (await fetch(`${url}api/scenes`)).json();
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  assert.equal(scenes[0].name, 'demo.glb');
+  assert.equal(scenes[0].status, 'ready');
+  // Serving once its picture is written; Ctrl-C then stops it cleanly.
+  for (let i = 0; i < 600 && !existsSync(path.join(dir, 'demo.png')); i++) await new Promise((r) => setTimeout(r, 50));
+  assert.ok(existsSync(path.join(dir, 'demo.png')));
+  await new Promise((r) => setTimeout(r, 300));
+  const code = await new Promise((resolve) => { child.on('exit', (c) => resolve(c)); child.kill('SIGINT'); });
+  assert.equal(code, 0);
 });

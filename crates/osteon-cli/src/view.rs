@@ -156,6 +156,9 @@ pub fn demo(dir: &Path, no_serve: bool, s: &ServeArgs) -> Result<u8> {
         std::slice::from_ref(&glb),
         &viewer_options(s, LoadOptions::default()),
     )?;
+    if !no_serve {
+        announce(&v, s, ViewMethod::Lbs)?;
+    }
     if report(&v.wait_loaded()) > 0 {
         return Ok(1);
     }

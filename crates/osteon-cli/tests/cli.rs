@@ -600,3 +600,57 @@ fn a_chromium_that_dies_is_an_error_and_leaves_no_picture() {
     assert!(text(&o).1.contains("before rendering"), "{}", text(&o).1);
     assert!(!png.exists());
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_during_a_screenshot_stops_chromium_and_osteon() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = scratch("ctrlc");
+    let fake = d.join("chromium");
+    // A browser that never renders; it writes its pid so that the test can check it.
+    let pidfile = d.join("pid");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\necho $$ > {}\nexec sleep 60\n",
+            pidfile.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let png = d.join("x.png");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_osteon"))
+        .args(["view", &data("lecture_arm.bvh"), "--screenshot"])
+        .arg(&png)
+        .env("OSTEON_CHROMIUM", &fake)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = std::time::Instant::now();
+    while !pidfile.exists() && t.elapsed().as_secs() < 20 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let browser = std::fs::read_to_string(&pidfile)
+        .unwrap()
+        .trim()
+        .to_string();
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(t.elapsed().as_secs() < 20);
+    assert_eq!(status.code(), Some(1));
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(!png.exists());
+    // The browser is gone.
+    let alive = Command::new("kill")
+        .args(["-0", &browser])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(!alive.success(), "the browser {browser} still runs");
+}

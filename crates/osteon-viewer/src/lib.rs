@@ -50,6 +50,9 @@ pub struct Viewer {
     addr: SocketAddr,
     state: Arc<AppState>,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
+    /// Becomes true at Ctrl-C, from the moment the viewer starts: loading, a
+    /// screenshot (whose Chromium is then killed) and serving all end on it.
+    interrupted: tokio::sync::watch::Receiver<bool>,
 }
 
 /// How a scene's loading ended.
@@ -109,6 +112,12 @@ impl Viewer {
                 state.slots.write().expect("no panic holds the lock")[i] = slot;
             });
         }
+        let (ctrl_c, interrupted) = tokio::sync::watch::channel(false);
+        runtime.spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                let _ = ctrl_c.send(true);
+            }
+        });
         let app = server::router(state.clone(), options.max_upload);
         let (tx, rx) = tokio::sync::oneshot::channel::<()>();
         runtime.spawn(async move {
@@ -123,6 +132,7 @@ impl Viewer {
             addr,
             state,
             stop: Some(tx),
+            interrupted,
         })
     }
 
@@ -134,12 +144,18 @@ impl Viewer {
         format!("http://127.0.0.1:{}/", self.addr.port())
     }
 
-    /// Waits until every file given to [`Viewer::start`] has loaded or failed.
+    fn is_interrupted(&self) -> bool {
+        *self.interrupted.borrow()
+    }
+
+    /// Waits until every file given to [`Viewer::start`] has loaded or failed (or
+    /// Ctrl-C: the files still loading are then reported as failed).
     pub fn wait_loaded(&self) -> Vec<Loaded> {
         loop {
             {
                 let slots = self.state.slots.read().expect("no panic holds the lock");
-                if !slots.iter().any(|s| matches!(s, Slot::Loading { .. })) {
+                let stop = self.is_interrupted();
+                if stop || !slots.iter().any(|s| matches!(s, Slot::Loading { .. })) {
                     return slots
                         .iter()
                         .map(|s| match s {
@@ -151,7 +167,10 @@ impl Viewer {
                                 name: name.clone(),
                                 error: error.clone(),
                             },
-                            Slot::Loading { .. } => unreachable!("checked above"),
+                            Slot::Loading { name } => Loaded::Failed {
+                                name: name.clone(),
+                                error: format!("{name}: interrupted while loading"),
+                            },
                         })
                         .collect();
                 }
@@ -200,6 +219,9 @@ impl Viewer {
             match rx.recv_timeout(Duration::from_millis(200)) {
                 Ok(png) => break Ok(png),
                 Err(_) => {
+                    if self.is_interrupted() {
+                        break Err("interrupted".to_string());
+                    }
                     if let Ok(Some(status)) = child.try_wait() {
                         break Err(format!(
                             "{} exited ({status}) before rendering the page",
@@ -224,8 +246,9 @@ impl Viewer {
 
     /// Serves until Ctrl-C.
     pub fn serve_until_ctrl_c(mut self) {
+        let mut interrupted = self.interrupted.clone();
         self.runtime.block_on(async {
-            let _ = tokio::signal::ctrl_c().await;
+            let _ = interrupted.wait_for(|&stop| stop).await;
         });
         if let Some(tx) = self.stop.take() {
             let _ = tx.send(());
