@@ -97,6 +97,45 @@ unsafe fn store3(p: &mut [Vec3], v: usize, x: __m128, last: bool) {
     }
 }
 
+/// One vertex's blended LBS matrix `Σ_i w_i M_i`, two columns a 256-bit register:
+/// columns 0 and 1, then 2 and 3. `js` and `ws` point at its `k` joints and weights.
+#[inline(always)]
+unsafe fn blend_matrix(
+    m: *const f32,
+    js: *const u16,
+    ws: *const f32,
+    k: usize,
+) -> (__m256, __m256) {
+    let cols = |i: usize, half: usize| _mm256_loadu_ps(m.add(*js.add(i) as usize * 16 + half * 8));
+    let w0 = _mm256_broadcast_ss(&*ws);
+    let (mut lo, mut hi) = (_mm256_mul_ps(cols(0, 0), w0), _mm256_mul_ps(cols(0, 1), w0));
+    for i in 1..k {
+        let wi = _mm256_broadcast_ss(&*ws.add(i));
+        lo = _mm256_fmadd_ps(cols(i, 0), wi, lo);
+        hi = _mm256_fmadd_ps(cols(i, 1), wi, hi);
+    }
+    (lo, hi)
+}
+
+/// One vertex's blended dual quaternion `Σ_i ±w_i q̂_i`, real part then dual part in a
+/// 256-bit register, each sign that of `r_i · r_0` (the hemisphere of the most
+/// influential joint). `q` points at the palette's dual quaternions, eight floats each.
+#[inline(always)]
+unsafe fn blend_dual_quat(q: *const f32, js: *const u16, ws: *const f32, k: usize) -> __m256 {
+    let sign = _mm_set1_ps(-0.0);
+    let pivot = _mm_loadu_ps(q.add(*js as usize * 8));
+    let mut blend = _mm256_setzero_ps();
+    for i in 0..k {
+        let x = _mm256_loadu_ps(q.add(*js.add(i) as usize * 8));
+        let s = _mm_xor_ps(
+            _mm_broadcast_ss(&*ws.add(i)),
+            _mm_and_ps(dot4(_mm256_castps256_ps128(x), pivot), sign),
+        );
+        blend = _mm256_fmadd_ps(x, _mm256_set_m128(s, s), blend);
+    }
+    blend
+}
+
 /// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`available`]),
 /// and the batch was checked by `prepare` (k entries per vertex, joints below
 /// `palette.len()`, outputs matching).
@@ -112,16 +151,7 @@ pub unsafe fn lbs_fma(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mode: 
         let last = v + 1 == n;
         let js = joints.as_ptr().add(v * k);
         let ws = w.as_ptr().add(v * k);
-        // Two columns a 256-bit register: columns 0 and 1, then 2 and 3.
-        let cols =
-            |i: usize, half: usize| _mm256_loadu_ps(m.add(*js.add(i) as usize * 16 + half * 8));
-        let w0 = _mm256_broadcast_ss(&*ws);
-        let (mut lo, mut hi) = (_mm256_mul_ps(cols(0, 0), w0), _mm256_mul_ps(cols(0, 1), w0));
-        for i in 1..k {
-            let wi = _mm256_broadcast_ss(&*ws.add(i));
-            lo = _mm256_fmadd_ps(cols(i, 0), wi, lo);
-            hi = _mm256_fmadd_ps(cols(i, 1), wi, hi);
-        }
+        let (lo, hi) = blend_matrix(m, js, ws, k);
         let (c0, c1, c2, c3) = (
             _mm256_castps256_ps128(lo),
             _mm256_extractf128_ps::<1>(lo),
@@ -261,17 +291,7 @@ unsafe fn lbs_blocks_k<const K: usize>(
             let v = v0 + l;
             let js = joints.as_ptr().add(v * k);
             let ws = w.as_ptr().add(v * k);
-            let cols =
-                |i: usize, half: usize| _mm256_loadu_ps(m.add(*js.add(i) as usize * 16 + half * 8));
-            let w0 = _mm256_broadcast_ss(&*ws);
-            let (mut a, mut c) = (_mm256_mul_ps(cols(0, 0), w0), _mm256_mul_ps(cols(0, 1), w0));
-            for i in 1..k {
-                let wi = _mm256_broadcast_ss(&*ws.add(i));
-                a = _mm256_fmadd_ps(cols(i, 0), wi, a);
-                c = _mm256_fmadd_ps(cols(i, 1), wi, c);
-            }
-            lo[l] = a;
-            hi[l] = c;
+            (lo[l], hi[l]) = blend_matrix(m, js, ws, k);
         }
         // Columns: a = c0.xyzw c1.xyzw, c = c2.xyzw c3.xyzw, q = p.xyz_ n.xyz_.
         let (a, c) = (transpose8(&lo), transpose8(&hi));
@@ -416,7 +436,6 @@ unsafe fn dqs_blocks(
         out_positions.as_mut_ptr() as *mut f32,
         out_normals.as_mut_ptr() as *mut f32,
     );
-    let sign = _mm_set1_ps(-0.0);
     let zero = _mm256_setzero_ps();
     for block in 0..blocks {
         let v0 = block * 8;
@@ -425,18 +444,7 @@ unsafe fn dqs_blocks(
             let v = v0 + l;
             let js = joints.as_ptr().add(v * k);
             let ws = w.as_ptr().add(v * k);
-            let pivot = _mm_loadu_ps(q.add(*js as usize * 8));
-            let mut blend = zero;
-            for i in 0..k {
-                let x = _mm256_loadu_ps(q.add(*js.add(i) as usize * 8));
-                // The weight with the sign of r · pivot: the hemisphere of the pivot.
-                let s = _mm_xor_ps(
-                    _mm_broadcast_ss(&*ws.add(i)),
-                    _mm_and_ps(dot4(_mm256_castps256_ps128(x), pivot), sign),
-                );
-                blend = _mm256_fmadd_ps(x, _mm256_set_m128(s, s), blend);
-            }
-            dq[l] = blend;
+            dq[l] = blend_dual_quat(q, js, ws, k);
         }
         // Columns: t = real x y z w, dual x y z w; u = p.xyz_ n.xyz_.
         let t = transpose8(&dq);
@@ -510,25 +518,16 @@ pub unsafe fn dqs_fma(rigid: &[DualQuat], b: &Batch<'_>, out: &mut Out<'_>) {
     let q = rigid.as_ptr() as *const f32;
     let n = positions.len();
     let with_normals = !normals.is_empty();
-    let sign = _mm_set1_ps(-0.0);
     let done = dqs_blocks(rigid, b, out_positions, out_normals);
     for v in done..n {
         let last = v + 1 == n;
         let js = joints.as_ptr().add(v * k);
         let ws = w.as_ptr().add(v * k);
-        let pivot = _mm_loadu_ps(q.add(*js as usize * 8));
-        let (mut real, mut dual) = (_mm_setzero_ps(), _mm_setzero_ps());
-        for i in 0..k {
-            let base = q.add(*js.add(i) as usize * 8);
-            let (r, d) = (_mm_loadu_ps(base), _mm_loadu_ps(base.add(4)));
-            // The weight with the sign of r · pivot: the hemisphere of the pivot.
-            let s = _mm_xor_ps(
-                _mm_broadcast_ss(&*ws.add(i)),
-                _mm_and_ps(dot4(r, pivot), sign),
-            );
-            real = _mm_fmadd_ps(r, s, real);
-            dual = _mm_fmadd_ps(d, s, dual);
-        }
+        let blend = blend_dual_quat(q, js, ws, k);
+        let (real, dual) = (
+            _mm256_castps256_ps128(blend),
+            _mm256_extractf128_ps::<1>(blend),
+        );
         let x = dot4(real, real);
         let y = _mm_rsqrt_ps(x);
         let inv = _mm_mul_ps(
