@@ -7,11 +7,12 @@
 //! frame.
 
 use crate::channels::Channel;
-use crate::math::euler::{half_angle_sin_cos_deg4, mul_axis};
+use crate::math::euler::mul_axis;
+use crate::math::sincos::half_sin_cos_deg_slice;
 use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
 use crate::pose::{forward_kinematics, Pose, PoseRef};
 use crate::skeleton::Skeleton;
-use glam::{Mat4, Quat, Vec3, Vec4};
+use glam::{Mat4, Quat, Vec3};
 use std::borrow::Cow;
 
 /// Frames times joints that resampling may produce: a frame rate typed wrong (1e9 fps)
@@ -72,6 +73,37 @@ pub enum ClipError {
     },
     #[error("the channel values hold {0}, which is not a finite number")]
     NotFinite(f32),
+}
+
+/// The first value that is NaN or infinite. Blocks are checked without an early exit,
+/// which the compiler vectorises; only a failing block is searched.
+fn first_non_finite(values: &[f32]) -> Option<f32> {
+    values
+        .chunks(256)
+        .find(|b| !b.iter().fold(true, |ok, v| ok & v.is_finite()))
+        .and_then(|b| b.iter().find(|v| !v.is_finite()).copied())
+}
+
+/// Channel values converted per batch: the sines and cosines of a batch stay in the
+/// first-level cache.
+const BATCH_VALUES: usize = 2048;
+
+/// `q ← q R_axis` for `n` rows: `q` every `q_stride` quaternions, the half-angle sine
+/// and cosine every `stride` values. Inlined with a constant axis, the loop has no
+/// branch.
+#[inline(always)]
+fn apply_axis(
+    axis: Axis,
+    q: &mut [Quat],
+    q_stride: usize,
+    (sin, cos): (&[f32], &[f32]),
+    stride: usize,
+    n: usize,
+) {
+    for r in 0..n {
+        let q = &mut q[r * q_stride];
+        *q = mul_axis(*q, axis, sin[r * stride], cos[r * stride]);
+    }
 }
 
 /// How one joint's channels become its local transform, worked out once per clip.
@@ -212,7 +244,7 @@ impl Clip {
         let j = skeleton.len();
         let frames = values.len().checked_div(per_frame).unwrap_or(0);
         check_length("channel values", frames, per_frame, values.len())?;
-        if let Some(&bad) = values.iter().find(|v| !v.is_finite()) {
+        if let Some(bad) = first_non_finite(&values) {
             return Err(ClipError::NotFinite(bad));
         }
         let mut start = 0;
@@ -223,27 +255,39 @@ impl Clip {
                 p
             })
             .collect();
-        let mut rotations = Vec::with_capacity(frames * j);
-        let mut translations = Vec::with_capacity(frames * j);
-        for row in values.chunks_exact(per_frame.max(1)).take(frames) {
-            for p in &plans {
-                let ch = &row[p.start..];
-                let mut t = p.translation;
-                for &(slot, axis) in &p.positions[..p.n_positions] {
-                    t[axis as usize] += ch[slot as usize];
+        let mut rotations = vec![Quat::IDENTITY; frames * j];
+        let mut translations = vec![Vec3::ZERO; frames * j];
+        // The half-angle sines and cosines of a batch of rows first, eight lanes at a
+        // time (position channels too: cheaper than picking the rotations out), then,
+        // joint by joint and axis by axis, the product of axis rotations over the rows
+        // of the batch (one axis a loop: no branch inside).
+        let per = per_frame.max(1);
+        let batch_rows = (BATCH_VALUES / per).max(1);
+        let scratch = (batch_rows * per_frame).min(values.len());
+        let (mut sin, mut cos) = (vec![0.0f32; scratch], vec![0.0f32; scratch]);
+        let batches = values[..frames * per_frame].chunks(batch_rows * per);
+        let out = rotations.chunks_mut(batch_rows * j).zip(translations.chunks_mut(batch_rows * j));
+        for (rows, (rot, tr)) in batches.zip(out) {
+            half_sin_cos_deg_slice(rows, &mut sin, &mut cos);
+            let n = rows.len() / per;
+            for (ji, p) in plans.iter().enumerate() {
+                for r in 0..n {
+                    let mut t = p.translation;
+                    for &(slot, axis) in &p.positions[..p.n_positions] {
+                        t[axis as usize] += rows[r * per + p.start + slot as usize];
+                    }
+                    tr[r * j + ji] = t;
+                    rot[r * j + ji] = p.rest_rotation;
                 }
-                // The joint's rotation channels, in one four-wide sine and cosine.
-                let mut deg = [0.0f32; 4];
-                for (k, &(slot, _)) in p.rotations[..p.n_rotations].iter().enumerate() {
-                    deg[k] = ch[slot as usize];
+                for &(slot, axis) in &p.rotations[..p.n_rotations] {
+                    let k = p.start + slot as usize;
+                    let angles = (&sin[k..], &cos[k..]);
+                    match axis {
+                        Axis::X => apply_axis(Axis::X, &mut rot[ji..], j, angles, per, n),
+                        Axis::Y => apply_axis(Axis::Y, &mut rot[ji..], j, angles, per, n),
+                        Axis::Z => apply_axis(Axis::Z, &mut rot[ji..], j, angles, per, n),
+                    }
                 }
-                let (s, c) = half_angle_sin_cos_deg4(Vec4::from(deg));
-                let mut q = p.rest_rotation;
-                for (k, &(_, axis)) in p.rotations[..p.n_rotations].iter().enumerate() {
-                    q = mul_axis(q, axis, s[k], c[k]);
-                }
-                rotations.push(q);
-                translations.push(t);
             }
         }
         Ok(Clip {

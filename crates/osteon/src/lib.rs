@@ -33,6 +33,7 @@
 pub mod builtin;
 pub mod channels;
 pub mod clip;
+pub mod cpu;
 pub mod io;
 pub mod math;
 pub mod mesh;

@@ -160,6 +160,41 @@ mod tests {
     }
 
     #[test]
+    fn numbers_inside_longer_text_agree_with_std() {
+        // Numbers followed by more text, so that the eight-byte reads are taken: every
+        // split of up to ten digits before and after the point, signs, and endings.
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let (ni, nf) = ((x % 11) as usize, ((x >> 8) % 11) as usize);
+            let digits: String = (0..ni + nf)
+                .map(|i| char::from(b'0' + ((x >> (16 + 3 * (i % 15))) % 10) as u8))
+                .collect();
+            let sign = ["", "-", "+"][((x >> 60) % 3) as usize];
+            let point = if (x >> 62) & 1 == 0 || nf > 0 { "." } else { "" };
+            let s = format!("{sign}{}{point}{}", &digits[..ni], &digits[ni..]);
+            let end = [" 17.25 -3.5\n", "\n", "\t0", "x 1 2 3 4 5 6"][((x >> 56) % 4) as usize];
+            let text = format!("{s}{end}");
+            let want = s.parse::<f32>().ok();
+            let got = parse_f32_at(text.as_bytes(), 0);
+            if end.starts_with('x') {
+                assert_eq!(got.map(|g| g.0), None, "{text:?}");
+                continue;
+            }
+            match (got, want) {
+                (Some((g, e)), Some(w)) => {
+                    assert_eq!(g.to_bits(), w.to_bits(), "{text:?}");
+                    assert_eq!(e, s.len(), "{text:?}");
+                }
+                (None, None) => {}
+                (g, w) => panic!("{text:?}: {g:?} vs {w:?}"),
+            }
+        }
+    }
+
+    #[test]
     fn correctly_rounded_on_random_decimals() {
         // A deterministic sweep of 7- to 17-digit decimals, compared with std's parser.
         let mut x: u64 = 0x9e3779b97f4a7c15;

@@ -55,35 +55,6 @@ pub fn axis_quat(axis: Axis, angle: f32) -> Quat {
     }
 }
 
-/// `(sin x, cos x)` lane by lane for the half-angles of rotations given in degrees,
-/// `x = deg · π/360`, four at once (the three rotation channels of a joint fit one
-/// call). The reduction to `[-π/4, π/4]` happens in degrees, `deg - 180 n`, which is
-/// exact in f32 (both terms are multiples of the ulp of `deg`, and the difference is
-/// small), then Taylor polynomials to degree 9 and 10, whose remainder there is below
-/// 2e-9: within 2e-7 of the exact value for any |deg| below 2^24. Several times faster
-/// than libm's `sincosf` in the BVH reader's inner loop, and branch-free (the quadrant
-/// of mocap angles is unpredictable).
-#[inline(always)]
-pub fn half_angle_sin_cos_deg4(deg: Vec4) -> (Vec4, Vec4) {
-    let n = (deg * (1.0 / 180.0)).round();
-    let r = (deg - n * 180.0) * (std::f32::consts::PI / 360.0);
-    let r2 = r * r;
-    let s = r + r
-        * r2
-        * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0))));
-    let c = 1.0
-        + r2 * (-0.5
-            + r2 * (1.0 / 24.0
-                + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0 + r2 * (-1.0 / 3628800.0)))));
-    // Quadrant q = n mod 4: (s, c), (c, -s), (-s, -c), (-c, s).
-    let q = n - 4.0 * (n * 0.25).floor();
-    let odd = (q - 2.0 * (q * 0.5).floor()).cmpgt(Vec4::splat(0.5));
-    let (s, c) = (Vec4::select(odd, c, s), Vec4::select(odd, s, c));
-    let neg_s = q.cmpgt(Vec4::splat(1.5));
-    let neg_c = q.cmpgt(Vec4::splat(0.5)) & q.cmplt(Vec4::splat(2.5));
-    (Vec4::select(neg_s, -s, s), Vec4::select(neg_c, -c, c))
-}
-
 /// `q * R_axis(θ)` given `(s, c)`, the sine and cosine of `θ/2`, without a general
 /// quaternion product: with `q = (x, y, z, w)`,
 /// X: `c q + s (w, z, -y, -x)`, Y: `c q + s (-z, w, x, -y)`, Z: `c q + s (y, -x, w, -z)`.
@@ -102,8 +73,8 @@ pub fn mul_axis(q: Quat, axis: Axis, s: f32, c: f32) -> Quat {
 /// `q * R_axis(deg)`, angle in degrees.
 #[inline(always)]
 pub fn mul_axis_deg(q: Quat, axis: Axis, deg: f32) -> Quat {
-    let (s, c) = half_angle_sin_cos_deg4(Vec4::splat(deg));
-    mul_axis(q, axis, s.x, c.x)
+    let (s, c) = super::sincos::half_sin_cos_deg(deg);
+    mul_axis(q, axis, s, c)
 }
 
 /// `R_a0(θ0) R_a1(θ1) ...` for the axes given, angles in radians (as many as axes).
@@ -302,13 +273,12 @@ mod tests {
         let mut worst = 0.0f64;
         let mut d = -100000.0f32;
         while d < 100000.0 {
-            let v = Vec4::new(d, d + 0.1, -d * 0.5, d * 0.01);
-            let (s, c) = half_angle_sin_cos_deg4(v);
-            for k in 0..4 {
-                let x = (v[k] as f64).to_radians() / 2.0;
+            for v in [d, d + 0.1, -d * 0.5, d * 0.01] {
+                let (s, c) = super::super::sincos::half_sin_cos_deg(v);
+                let x = (v as f64).to_radians() / 2.0;
                 worst = worst
-                    .max((s[k] as f64 - x.sin()).abs())
-                    .max((c[k] as f64 - x.cos()).abs());
+                    .max((s as f64 - x.sin()).abs())
+                    .max((c as f64 - x.cos()).abs());
             }
             d += 3.7;
         }

@@ -4,6 +4,7 @@
 pub mod dual_quat;
 pub mod euler;
 pub mod interp;
+pub mod sincos;
 pub mod transform;
 
 pub use dual_quat::DualQuat;

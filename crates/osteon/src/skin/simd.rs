@@ -25,20 +25,10 @@ use super::{Batch, Out};
 use crate::math::DualQuat;
 use glam::{Mat4, Vec3};
 use std::arch::x86_64::*;
-use std::sync::atomic::{AtomicU8, Ordering};
-
-static HAVE_FMA: AtomicU8 = AtomicU8::new(2);
 
 /// Whether this processor has AVX2 and FMA (checked once).
 pub fn available() -> bool {
-    match HAVE_FMA.load(Ordering::Relaxed) {
-        2 => {
-            let yes = is_x86_feature_detected!("fma") && is_x86_feature_detected!("avx2");
-            HAVE_FMA.store(yes as u8, Ordering::Relaxed);
-            yes
-        }
-        v => v == 1,
-    }
+    crate::cpu::has_avx2_fma()
 }
 
 #[inline(always)]
