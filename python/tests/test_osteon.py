@@ -122,7 +122,8 @@ def test_dtypes_and_shapes():
     assert p64.dtype == np.float64
     # Matrices apply to column vectors: m @ [0, 0, 0, 1] is the joint's position.
     m = clip.world_matrices()
-    np.testing.assert_allclose(m[..., :3, 3], clip.world_positions(), atol=1e-5)
+    # Two f32 computations (matrices, quaternions): a few ulps apart.
+    np.testing.assert_allclose(m[..., :3, 3], clip.world_positions(), rtol=2e-6, atol=1e-5)
     np.testing.assert_allclose(m[5, 1] @ np.array([0, 0, 0, 1.0]), np.append(clip.world_positions()[5, 1], 1), atol=1e-4)
 
 
@@ -131,10 +132,12 @@ def test_sampling_resampling_and_poses():
     f10 = clip.frame(10)
     s = clip.sample(10 * clip.frame_time)
     np.testing.assert_array_equal(f10.rotations, s.rotations)
-    np.testing.assert_allclose(f10.world_positions(), clip.world_positions()[10], atol=1e-5)
+    # A pose's positions come through matrices, a clip's through quaternions: f32
+    # roundings apart, about 1e-7 of the walker's size.
+    np.testing.assert_allclose(f10.world_positions(), clip.world_positions()[10], atol=1e-4)
     t = (10.5) * clip.frame_time
     at = clip.world_positions_at([t, 0.0])
-    np.testing.assert_allclose(at[0], clip.sample(t).world_positions(), atol=1e-5)
+    np.testing.assert_allclose(at[0], clip.sample(t).world_positions(), atol=1e-4)
     np.testing.assert_allclose(at[1], clip.world_positions()[0], atol=1e-5)
     # Halfway between two frames the root is halfway.
     np.testing.assert_allclose(at[0][0], (clip.world_positions()[10][0] + clip.world_positions()[11][0]) / 2, atol=1e-4)

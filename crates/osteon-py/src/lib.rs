@@ -5,6 +5,14 @@
 //! results; the interpreter lock is released while the core works.
 
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
+
+/// The module's own allocations (clips, meshes, the arrays handed to numpy) come from
+/// mimalloc, which keeps freed memory for a while: reading file after file, the
+/// large buffers reuse pages the process already has, where the system allocator
+/// gives them back and the kernel must fault and zero them again (a third of the
+/// time of `read_bvh` + `world_positions` on a 3 MB file here).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use osteon::glam::{Mat4, Quat, Vec3};
 use osteon::io::bvh::{self, ReadOptions};
@@ -23,7 +31,9 @@ pyo3::create_exception!(
 
 /// Frames per chunk of a long batch: between chunks the interpreter gets a chance to
 /// deliver Ctrl-C (KeyboardInterrupt).
-const CHUNK: usize = 4096;
+/// Large enough that a whole clip of a few minutes is one chunk (split over the cores
+/// in the core), small enough that Ctrl-C waits a few milliseconds at most.
+const CHUNK: usize = 16384;
 
 fn parse_error(py: Python<'_>, e: &osteon::io::ParseError) -> PyErr {
     let err = ParseError::new_err(e.to_string());
@@ -605,7 +615,9 @@ impl Clip {
         dtype: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (f, j) = (self.inner.num_frames(), self.inner.num_joints());
-        let mut out = vec![Vec3::ZERO; f * j];
+        // Written in place into the buffer numpy will own: no copy.
+        let mut flat = vec![0.0f32; f * j * 3];
+        let out: &mut [Vec3] = bytemuck::cast_slice_mut(&mut flat);
         for start in (0..f).step_by(CHUNK) {
             let end = (start + CHUNK).min(f);
             let clip = self.inner.clone();
@@ -614,7 +626,7 @@ impl Clip {
                 .map_err(value_error)?;
             py.check_signals()?;
         }
-        with_dtype(vec3_array(py, &out, &[f, j]), dtype)
+        with_dtype(shaped(py, flat, &[f, j], &[3]), dtype)
     }
 
     /// Model-space matrices at every frame: (F, J, 4, 4).

@@ -1,5 +1,6 @@
 //! Reads a BVH file many times: a target for profilers (`perf record`), and a split
-//! of the time between parsing and the Euler-to-quaternion conversion.
+//! of the time between parsing and the Euler-to-quaternion conversion, and the time
+//! of the world positions of every joint at every frame.
 use osteon::io::bvh::parse_bvh;
 use osteon::Clip;
 use std::time::Instant;
@@ -29,6 +30,16 @@ fn main() {
         mean * 1e3,
         bytes.len() as f64 / mean / 1e6
     );
+    let mut s4 = f64::MAX;
+    for _ in 0..n {
+        let t = Instant::now();
+        std::hint::black_box(osteon::io::bvh::read_bvh(&path).unwrap());
+        s4 = s4.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "read_bvh (the file opened and read too): {:.2} ms",
+        s4 * 1e3
+    );
     let clip = clip.unwrap();
     let values = clip.channel_values().into_owned();
     let mut s2 = f64::MAX;
@@ -45,4 +56,14 @@ fn main() {
         s2 = s2.min(t.elapsed().as_secs_f64());
     }
     println!("of which channels to quaternions: {:.2} ms", s2 * 1e3);
+    let mut out = vec![osteon::glam::Vec3::ZERO; clip.num_frames() * clip.num_joints()];
+    let mut s3 = f64::MAX;
+    for _ in 0..n {
+        let t = Instant::now();
+        clip.world_positions(0..clip.num_frames(), &mut out)
+            .unwrap();
+        std::hint::black_box(&out);
+        s3 = s3.min(t.elapsed().as_secs_f64());
+    }
+    println!("world positions of every frame: {:.2} ms", s3 * 1e3);
 }

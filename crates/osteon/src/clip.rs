@@ -10,7 +10,7 @@ use crate::channels::Channel;
 use crate::math::euler::mul_axis;
 use crate::math::sincos::half_sin_cos_deg_slice;
 use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
-use crate::pose::{forward_kinematics, Pose, PoseRef};
+use crate::pose::{forward_kinematics, rigid_positions, Pose, PoseRef};
 use crate::skeleton::Skeleton;
 use glam::{Mat4, Quat, Vec3};
 use std::borrow::Cow;
@@ -87,6 +87,73 @@ fn first_non_finite(values: &[f32]) -> Option<f32> {
 /// Channel values converted per batch: the sines and cosines of a batch stay in the
 /// first-level cache.
 const BATCH_VALUES: usize = 2048;
+
+/// Clips from this many frames on are converted, and their world positions computed,
+/// on all cores (feature `parallel`).
+const PARALLEL_FRAMES: usize = 512;
+
+/// Frames a task of world positions.
+const POSITION_FRAMES: usize = 128;
+
+/// Runs `f` on each item with a scratch value made by `init`: on all cores (rayon)
+/// when `parallel` holds and the feature `parallel` is on, else in order here.
+fn for_each_with<I: Send, S>(
+    items: impl Iterator<Item = I>,
+    parallel: bool,
+    init: impl Fn() -> S + Sync + Send,
+    f: impl Fn(&mut S, I) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    if parallel {
+        use rayon::prelude::*;
+        let items: Vec<I> = items.collect();
+        items.into_par_iter().for_each_init(init, f);
+        return;
+    }
+    let _ = parallel;
+    let mut scratch = init();
+    for item in items {
+        f(&mut scratch, item);
+    }
+}
+
+/// The local transforms of the rows of `values` (`per` channels each) into `rot` and
+/// `tr` (`plans.len()` a row). First the half-angle sines and cosines of every value,
+/// eight lanes at a time (position channels too: cheaper than picking the rotations
+/// out), then, joint by joint and axis by axis, the product of axis rotations down
+/// the rows (one axis a loop: no branch inside).
+fn convert_rows(
+    plans: &[JointPlan],
+    per: usize,
+    values: &[f32],
+    rot: &mut [Quat],
+    tr: &mut [Vec3],
+    sin: &mut [f32],
+    cos: &mut [f32],
+) {
+    let j = plans.len();
+    half_sin_cos_deg_slice(values, sin, cos);
+    let n = values.len() / per;
+    for (ji, p) in plans.iter().enumerate() {
+        for r in 0..n {
+            let mut t = p.translation;
+            for &(slot, axis) in &p.positions[..p.n_positions] {
+                t[axis as usize] += values[r * per + p.start + slot as usize];
+            }
+            tr[r * j + ji] = t;
+            rot[r * j + ji] = p.rest_rotation;
+        }
+        for &(slot, axis) in &p.rotations[..p.n_rotations] {
+            let k = p.start + slot as usize;
+            let angles = (&sin[k..], &cos[k..]);
+            match axis {
+                Axis::X => apply_axis(Axis::X, &mut rot[ji..], j, angles, per, n),
+                Axis::Y => apply_axis(Axis::Y, &mut rot[ji..], j, angles, per, n),
+                Axis::Z => apply_axis(Axis::Z, &mut rot[ji..], j, angles, per, n),
+            }
+        }
+    }
+}
 
 /// `q ← q R_axis` for `n` rows: `q` every `q_stride` quaternions, the half-angle sine
 /// and cosine every `stride` values. Inlined with a constant axis, the loop has no
@@ -255,41 +322,23 @@ impl Clip {
                 p
             })
             .collect();
-        let mut rotations = vec![Quat::IDENTITY; frames * j];
-        let mut translations = vec![Vec3::ZERO; frames * j];
-        // The half-angle sines and cosines of a batch of rows first, eight lanes at a
-        // time (position channels too: cheaper than picking the rotations out), then,
-        // joint by joint and axis by axis, the product of axis rotations over the rows
-        // of the batch (one axis a loop: no branch inside).
+        // Zeroed by the system (calloc): the pages are first touched by the workers
+        // that fill them, in parallel, not by a fill loop here.
+        let mut rotations: Vec<Quat> = bytemuck::zeroed_vec(frames * j);
+        let mut translations: Vec<Vec3> = bytemuck::zeroed_vec(frames * j);
         let per = per_frame.max(1);
         let batch_rows = (BATCH_VALUES / per).max(1);
         let scratch = (batch_rows * per_frame).min(values.len());
-        let (mut sin, mut cos) = (vec![0.0f32; scratch], vec![0.0f32; scratch]);
         let batches = values[..frames * per_frame].chunks(batch_rows * per);
-        let out = rotations.chunks_mut(batch_rows * j).zip(translations.chunks_mut(batch_rows * j));
-        for (rows, (rot, tr)) in batches.zip(out) {
-            half_sin_cos_deg_slice(rows, &mut sin, &mut cos);
-            let n = rows.len() / per;
-            for (ji, p) in plans.iter().enumerate() {
-                for r in 0..n {
-                    let mut t = p.translation;
-                    for &(slot, axis) in &p.positions[..p.n_positions] {
-                        t[axis as usize] += rows[r * per + p.start + slot as usize];
-                    }
-                    tr[r * j + ji] = t;
-                    rot[r * j + ji] = p.rest_rotation;
-                }
-                for &(slot, axis) in &p.rotations[..p.n_rotations] {
-                    let k = p.start + slot as usize;
-                    let angles = (&sin[k..], &cos[k..]);
-                    match axis {
-                        Axis::X => apply_axis(Axis::X, &mut rot[ji..], j, angles, per, n),
-                        Axis::Y => apply_axis(Axis::Y, &mut rot[ji..], j, angles, per, n),
-                        Axis::Z => apply_axis(Axis::Z, &mut rot[ji..], j, angles, per, n),
-                    }
-                }
-            }
-        }
+        let out = rotations
+            .chunks_mut(batch_rows * j)
+            .zip(translations.chunks_mut(batch_rows * j));
+        for_each_with(
+            batches.zip(out),
+            frames >= PARALLEL_FRAMES,
+            || (vec![0.0f32; scratch], vec![0.0f32; scratch]),
+            |(sin, cos), (rows, (rot, tr))| convert_rows(&plans, per, rows, rot, tr, sin, cos),
+        );
         Ok(Clip {
             skeleton,
             frame_time,
@@ -473,6 +522,36 @@ impl Clip {
         self.check_range(&frames)?;
         self.check_output("position output", frames.len(), out.len())?;
         let j = self.skeleton.len();
+        if self.scales.is_empty() {
+            let parents = self.skeleton.parents();
+            let chunks = frames
+                .clone()
+                .step_by(POSITION_FRAMES)
+                .zip(out.chunks_mut(POSITION_FRAMES * j.max(1)));
+            for_each_with(
+                chunks,
+                frames.len() >= PARALLEL_FRAMES,
+                || vec![Quat::IDENTITY; 4 * j],
+                |world, (start, out)| {
+                    // Four frames side by side, then the rest one at a time.
+                    const K: usize = 4;
+                    let mut rows = out.chunks_exact_mut(j.max(1));
+                    let end = start + rows.len();
+                    let mut f = start;
+                    while f + K <= end {
+                        let o: [&mut [Vec3]; K] =
+                            std::array::from_fn(|_| rows.next().expect("rows"));
+                        let poses = std::array::from_fn(|k| self.frame(f + k));
+                        rigid_positions::<K>(parents, poses, world, o);
+                        f += K;
+                    }
+                    for (f, o) in (f..end).zip(rows) {
+                        rigid_positions::<1>(parents, [self.frame(f)], world, [o]);
+                    }
+                },
+            );
+            return Ok(());
+        }
         let mut model = vec![Mat4::IDENTITY; j];
         for (f, o) in frames.zip(out.chunks_exact_mut(j.max(1))) {
             forward_kinematics(&self.skeleton, self.frame(f), &mut model)
@@ -508,8 +587,14 @@ impl Clip {
         let j = self.skeleton.len();
         let mut pose = Pose::identity(j);
         let mut model = vec![Mat4::IDENTITY; j];
+        let mut world = vec![Quat::IDENTITY; j];
         for (&t, o) in times.iter().zip(out.chunks_exact_mut(j.max(1))) {
             self.sample(t, wrap, &mut pose)?;
+            if self.scales.is_empty() {
+                // The same forward kinematics as world_positions.
+                rigid_positions::<1>(self.skeleton.parents(), [pose.as_ref()], &mut world, [o]);
+                continue;
+            }
             forward_kinematics(&self.skeleton, pose.as_ref(), &mut model)
                 .expect("pose sizes match the skeleton");
             for (p, m) in o.iter_mut().zip(&model) {

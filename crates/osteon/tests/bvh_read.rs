@@ -367,3 +367,83 @@ fn hierarchy_errors_say_what_was_expected() {
     .unwrap_err();
     assert!(e.message.contains("whole number of frames"), "{e}");
 }
+
+/// A BVH text of `frames` lines (two joints, 4 channels), `end` line endings, with
+/// varied numbers; large ones are read in pieces on all cores (feature `parallel`).
+fn big_bvh(frames: usize, end: &str) -> (String, Vec<f32>) {
+    let head = [
+        "HIERARCHY",
+        "ROOT Hips",
+        "{",
+        " OFFSET 0 0 0",
+        " CHANNELS 3 Xposition Yposition Zposition",
+        " JOINT Leg",
+        " {",
+        "  OFFSET 0 -10 0",
+        "  CHANNELS 1 Zrotation",
+        "  End Site",
+        "  {",
+        "   OFFSET 0 -10 0",
+        "  }",
+        " }",
+        "}",
+        "MOTION",
+    ];
+    let mut text = head.join(end) + end;
+    text += &format!("Frames: {frames}{end}Frame Time: 0.01{end}");
+    let mut values = Vec::new();
+    for f in 0..frames {
+        let row = [
+            format!("{:.4}", f as f32 * 0.37 - 500.0),
+            format!("{}", f % 17),
+            format!("-{}.{:03}", f % 1000, f % 7),
+            format!("{:.6}", (f as f32 * 0.731).sin() * 180.0),
+        ];
+        values.extend(row.iter().map(|s| s.parse::<f32>().unwrap()));
+        text += &row.join(if f % 3 == 0 { "\t" } else { " " });
+        text += end;
+    }
+    (text, values)
+}
+
+#[test]
+fn large_files_read_the_same_values_as_a_naive_parse() {
+    for end in ["\n", "\r\n", "\r"] {
+        let (text, want) = big_bvh(40_000, end);
+        assert!(text.len() > 1 << 20);
+        let b = osteon::io::bvh::parse_bvh(text.as_bytes(), &ReadOptions::default()).unwrap();
+        assert_eq!(b.clip.num_frames(), 40_000, "{end:?}");
+        assert_eq!(b.clip.channel_values().as_ref(), &want[..], "{end:?}");
+        assert!(b.warnings.is_empty(), "{:?}", b.warnings);
+    }
+}
+
+#[test]
+fn large_files_name_every_bad_line_where_it_is() {
+    let (text, _) = big_bvh(40_000, "\n");
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    // Frame lines start at line 19 (1-based). Spoil three of them, far apart, and
+    // leave a blank line that is not an error.
+    let bad = [19 + 5, 19 + 20_000, 19 + 39_999];
+    lines[bad[0] - 1] = "1 2 3".into();
+    lines[bad[1] - 1] = "1 2 x 4".into();
+    lines[bad[2] - 1] += " 5";
+    lines.insert(19 + 30_000 - 1, String::new());
+    let text = lines.join("\n") + "\n";
+    let e = osteon::io::bvh::parse_bvh(text.as_bytes(), &ReadOptions::default()).unwrap_err();
+    assert_eq!(e.line, bad[0], "{e}");
+    let r = validate_bvh(text.as_bytes(), &ReadOptions::default());
+    let found: Vec<usize> = r.errors.iter().map(|e| e.line).collect();
+    // The blank line moved the last bad one down.
+    assert_eq!(found, [bad[0], bad[1], bad[2] + 1], "{:?}", r.errors);
+    assert_eq!(r.errors[1].column, 5, "{}", r.errors[1]);
+}
+
+#[test]
+fn large_truncated_files_say_where_the_data_ended() {
+    let (text, _) = big_bvh(40_000, "\r\n");
+    let text = text.replace("Frames: 40000", "Frames: 40010");
+    let e = osteon::io::bvh::parse_bvh(text.as_bytes(), &ReadOptions::default()).unwrap_err();
+    assert_eq!(e.line, 18 + 40_000, "{e}");
+    assert!(e.message.contains("after 40000 frames"), "{e}");
+}

@@ -260,3 +260,42 @@ fn moving_the_roots_moves_every_frame_and_writes_back_the_same() {
         }
     }
 }
+
+#[test]
+fn world_positions_and_matrices_of_real_clips_match_an_f64_chain() {
+    // Both forward kinematics (quaternions for positions, matrices for matrices; on
+    // all cores for long clips) against products in f64: within 1e-6 of the reach.
+    for path in common::real_bvh_files() {
+        let clip = read_bvh(&path).unwrap().clip;
+        let (f, j) = (clip.num_frames(), clip.num_joints());
+        let mut pos = vec![Vec3::ZERO; f * j];
+        clip.world_positions(0..f, &mut pos).unwrap();
+        let mut m = vec![Mat4::IDENTITY; f * j];
+        clip.world_matrices(0..f, &mut m).unwrap();
+        let parents = clip.skeleton().parents();
+        let (mut reach, mut err_p, mut err_m) = (0.0f64, 0.0f64, 0.0f64);
+        for fr in 0..f {
+            let pose = clip.frame(fr);
+            let mut wq = vec![glam::DQuat::IDENTITY; j];
+            let mut wp = vec![glam::DVec3::ZERO; j];
+            for i in 0..j {
+                let (q, t) = (
+                    pose.rotations[i].as_dquat(),
+                    pose.translations[i].as_dvec3(),
+                );
+                (wq[i], wp[i]) = match parents[i] {
+                    p if p < 0 => (q, t),
+                    p => (wq[p as usize] * q, wp[p as usize] + wq[p as usize] * t),
+                };
+                reach = reach.max(wp[i].length());
+                err_p = err_p.max((pos[fr * j + i].as_dvec3() - wp[i]).length());
+                err_m = err_m.max((m[fr * j + i].w_axis.truncate().as_dvec3() - wp[i]).length());
+            }
+        }
+        let name = path.file_name().unwrap().to_string_lossy();
+        assert!(
+            err_p < 1e-6 * reach && err_m < 1e-6 * reach,
+            "{name}: {err_p} {err_m} of {reach}"
+        );
+    }
+}

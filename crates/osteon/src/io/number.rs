@@ -76,7 +76,15 @@ fn fast_path(bytes: &[u8], mut p: usize) -> Option<(f32, usize)> {
             return None;
         }
     }
-    let d = m as f64 * NEG_POW10[frac];
+    Some((rounded(m, frac, neg)?, p))
+}
+
+/// `±m · 10^-frac` as the correctly rounded f32, or `None` when the f64 product is too
+/// near an f32 rounding boundary to tell.
+#[inline(always)]
+fn rounded(m: u64, frac: usize, neg: bool) -> Option<f32> {
+    // m < 2^53: as i64, one conversion instruction (u64 takes several without AVX-512).
+    let d = (m as i64) as f64 * NEG_POW10[frac];
     // The 29 low bits of the f64 mantissa are those f32 drops; 0x1000_0000 is the
     // midpoint. Near it, the exact value might round the other way.
     let low = (d.to_bits() & 0x1fff_ffff) as i64;
@@ -84,7 +92,7 @@ fn fast_path(bytes: &[u8], mut p: usize) -> Option<(f32, usize)> {
         return None;
     }
     let v = d as f32;
-    Some((if neg { -v } else { v }, p))
+    Some(if neg { -v } else { v })
 }
 
 #[cold]
@@ -169,27 +177,37 @@ mod tests {
             x ^= x >> 7;
             x ^= x << 17;
             let (ni, nf) = ((x % 11) as usize, ((x >> 8) % 11) as usize);
+            // Sometimes all nines: sixteen of them pass 2^53.
+            let nines = (x >> 20).is_multiple_of(5);
             let digits: String = (0..ni + nf)
-                .map(|i| char::from(b'0' + ((x >> (16 + 3 * (i % 15))) % 10) as u8))
+                .map(|i| match nines {
+                    true => '9',
+                    false => char::from(b'0' + ((x >> (16 + 3 * (i % 15))) % 10) as u8),
+                })
                 .collect();
             let sign = ["", "-", "+"][((x >> 60) % 3) as usize];
-            let point = if (x >> 62) & 1 == 0 || nf > 0 { "." } else { "" };
+            let point = if (x >> 62) & 1 == 0 || nf > 0 {
+                "."
+            } else {
+                ""
+            };
             let s = format!("{sign}{}{point}{}", &digits[..ni], &digits[ni..]);
             let end = [" 17.25 -3.5\n", "\n", "\t0", "x 1 2 3 4 5 6"][((x >> 56) % 4) as usize];
             let text = format!("{s}{end}");
             let want = s.parse::<f32>().ok();
-            let got = parse_f32_at(text.as_bytes(), 0);
-            if end.starts_with('x') {
-                assert_eq!(got.map(|g| g.0), None, "{text:?}");
-                continue;
-            }
-            match (got, want) {
-                (Some((g, e)), Some(w)) => {
-                    assert_eq!(g.to_bits(), w.to_bits(), "{text:?}");
-                    assert_eq!(e, s.len(), "{text:?}");
+            for got in [parse_f32_at(text.as_bytes(), 0)] {
+                if end.starts_with('x') {
+                    assert_eq!(got.map(|g| g.0), None, "{text:?}");
+                    continue;
                 }
-                (None, None) => {}
-                (g, w) => panic!("{text:?}: {g:?} vs {w:?}"),
+                match (got, want) {
+                    (Some((g, e)), Some(w)) => {
+                        assert_eq!(g.to_bits(), w.to_bits(), "{text:?}");
+                        assert_eq!(e, s.len(), "{text:?}");
+                    }
+                    (None, None) => {}
+                    (g, w) => panic!("{text:?}: {g:?} vs {w:?}"),
+                }
             }
         }
     }

@@ -22,10 +22,10 @@ const ROUND: f32 = 12_582_912.0;
 /// `(sin x, cos x)` with `x = deg · π/360`, within 2e-7, for any finite `deg`.
 #[inline]
 pub fn half_sin_cos_deg(deg: f32) -> (f32, f32) {
-    if deg.abs() < LIMIT {
-        lanes(deg)
-    } else {
+    if needs_exact(deg) {
         exact(deg)
+    } else {
+        lanes(deg)
     }
 }
 
@@ -71,6 +71,13 @@ fn lanes(deg: f32) -> (f32, f32) {
     (f32::from_bits(s ^ s_sign), f32::from_bits(c ^ c_sign))
 }
 
+/// Whether [`lanes`] does not hold for `deg`: 2^22 degrees or more, or NaN.
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // true for NaN as well
+fn needs_exact(deg: f32) -> bool {
+    !(deg.abs() < LIMIT)
+}
+
 /// The angle reduced modulo 720° (exactly, in f64) and its sine and cosine in f64.
 #[cold]
 fn exact(deg: f32) -> (f32, f32) {
@@ -89,7 +96,7 @@ fn slice_lanes(deg: &[f32], sin: &mut [f32], cos: &mut [f32]) -> bool {
         let (s, c) = lanes(deg[i]);
         sin[i] = s;
         cos[i] = c;
-        big |= !(deg[i].abs() < LIMIT);
+        big |= needs_exact(deg[i]);
     }
     big
 }
@@ -103,7 +110,7 @@ fn slice_avx2(deg: &[f32], sin: &mut [f32], cos: &mut [f32]) -> bool {
 #[cold]
 fn redo_big(deg: &[f32], sin: &mut [f32], cos: &mut [f32]) {
     for ((&d, s), c) in deg.iter().zip(sin).zip(cos) {
-        if !(d.abs() < LIMIT) {
+        if needs_exact(d) {
             (*s, *c) = exact(d);
         }
     }
@@ -163,7 +170,10 @@ mod tests {
         for i in 0..deg.len() {
             let (a, b) = half_sin_cos_deg(deg[i]);
             assert_eq!((s[i].to_bits(), c[i].to_bits()), (a.to_bits(), b.to_bits()));
-            assert_eq!((s2[i].to_bits(), c2[i].to_bits()), (a.to_bits(), b.to_bits()));
+            assert_eq!(
+                (s2[i].to_bits(), c2[i].to_bits()),
+                (a.to_bits(), b.to_bits())
+            );
         }
     }
 

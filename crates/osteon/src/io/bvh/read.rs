@@ -809,68 +809,22 @@ impl<'a> Parser<'a> {
         let cap = (declared.min(u32::MAX as u64) as usize)
             .saturating_mul(per_frame)
             .min(remaining / 2 + per_frame);
-        let mut values: Vec<f32> = Vec::with_capacity(cap);
-        let mut read = 0usize;
-        let mut bad_lines = 0usize;
-        let bytes = self.c.bytes;
         self.last_data_line = self.c.line;
-        loop {
-            // Start of a line (or of the rest of the header line).
-            self.c.skip_blanks();
-            if self.c.at_end() {
-                break;
+        #[cfg(feature = "parallel")]
+        if per_frame > 0 && remaining >= PARALLEL_BYTES {
+            if let Some(r) = self.frames_parallel(per_frame) {
+                return Some(r);
             }
-            if self.c.newline() {
-                continue;
-            }
-            let line_start_len = values.len();
-            let mut bad: Option<ParseError> = None;
-            loop {
-                match parse_f32_at(bytes, self.c.pos) {
-                    Some((v, end)) => {
-                        values.push(v);
-                        self.c.pos = end;
-                    }
-                    None => {
-                        let t = self.c.token();
-                        bad = Some(self.c.error_at(
-                            &t,
-                            format!("expected a finite number, found {}", t.describe()),
-                        ));
-                        break;
-                    }
-                }
-                self.c.skip_blanks();
-                match bytes.get(self.c.pos) {
-                    None | Some(b'\n') | Some(b'\r') => break,
-                    _ => {}
-                }
-            }
-            let count = values.len() - line_start_len;
-            if bad.is_none() && count != per_frame {
-                bad = Some(ParseError::new(
-                    self.c.line,
-                    1,
-                    format!(
-                        "frame line {} has {count} values, the hierarchy has {per_frame} channels",
-                        read + bad_lines + 1
-                    ),
-                ));
-            }
-            if let Some(e) = bad {
-                values.truncate(line_start_len);
-                bad_lines += 1;
-                if !self.fail(e) {
-                    return None;
-                }
-                // Skip the rest of the line and go on, to report every bad line.
-                while !self.c.at_line_end() {
-                    self.c.token();
-                }
-            } else {
-                read += 1;
-                self.last_data_line = self.c.line;
-            }
+        }
+        let mut values: Vec<f32> = Vec::with_capacity(cap);
+        let (errors, max_errors) = (&mut self.errors, self.max_errors);
+        let lines = frame_lines(&mut self.c, per_frame, &mut values, |e| {
+            errors.push(e);
+            errors.len() < max_errors
+        })?;
+        let (read, bad_lines) = (lines.read, lines.bad);
+        if let Some(l) = lines.last_data_line {
+            self.last_data_line = l;
         }
         if per_frame == 0 {
             // No channels: the frame lines are empty and the declared count is all
@@ -886,6 +840,152 @@ impl<'a> Parser<'a> {
             return Some((values, declared as usize, declared as usize));
         }
         Some((values, read, read + bad_lines))
+    }
+}
+
+/// Frame text from this size on is parsed on all cores (feature `parallel`).
+#[cfg(feature = "parallel")]
+const PARALLEL_BYTES: usize = 256 * 1024;
+
+/// What [`frame_lines`] found.
+struct FrameLines {
+    /// Frame lines read.
+    read: usize,
+    /// Frame lines that were not (an error was reported for each).
+    bad: usize,
+    /// The line number of the last frame line read, if any.
+    last_data_line: Option<usize>,
+}
+
+/// The frame lines from the cursor to the end of its text: the values of each line of
+/// `per_frame` numbers appended to `values`. A bad line is handed to `fail` (its
+/// values dropped) and skipped, until `fail` answers `false`: then `None`.
+fn frame_lines(
+    c: &mut Cursor,
+    per_frame: usize,
+    values: &mut Vec<f32>,
+    mut fail: impl FnMut(ParseError) -> bool,
+) -> Option<FrameLines> {
+    let bytes = c.bytes;
+    let mut found = FrameLines {
+        read: 0,
+        bad: 0,
+        last_data_line: None,
+    };
+    loop {
+        // Start of a line (or of the rest of the header line).
+        c.skip_blanks();
+        if c.at_end() {
+            break;
+        }
+        if c.newline() {
+            continue;
+        }
+        let line_start_len = values.len();
+        let mut bad: Option<ParseError> = None;
+        loop {
+            match parse_f32_at(bytes, c.pos) {
+                Some((v, end)) => {
+                    values.push(v);
+                    c.pos = end;
+                }
+                None => {
+                    let t = c.token();
+                    bad = Some(c.error_at(
+                        &t,
+                        format!("expected a finite number, found {}", t.describe()),
+                    ));
+                    break;
+                }
+            }
+            c.skip_blanks();
+            match bytes.get(c.pos) {
+                None | Some(b'\n') | Some(b'\r') => break,
+                _ => {}
+            }
+        }
+        let count = values.len() - line_start_len;
+        if bad.is_none() && count != per_frame {
+            bad = Some(ParseError::new(
+                c.line,
+                1,
+                format!(
+                    "frame line {} has {count} values, the hierarchy has {per_frame} channels",
+                    found.read + found.bad + 1
+                ),
+            ));
+        }
+        if let Some(e) = bad {
+            values.truncate(line_start_len);
+            found.bad += 1;
+            if !fail(e) {
+                return None;
+            }
+            // Skip the rest of the line and go on, to report every bad line.
+            while !c.at_line_end() {
+                c.token();
+            }
+        } else {
+            found.read += 1;
+            found.last_data_line = Some(c.line);
+        }
+    }
+    Some(found)
+}
+
+#[cfg(feature = "parallel")]
+impl Parser<'_> {
+    /// The frame lines cut into pieces at line ends and read on all cores; `None` at
+    /// the first bad line of any piece, and the caller reads them again in order to
+    /// report every error with its line.
+    fn frames_parallel(&mut self, per_frame: usize) -> Option<(Vec<f32>, usize, usize)> {
+        use rayon::prelude::*;
+        // The rest of the Frame Time line holds no values (checked): start after it.
+        self.c.skip_blanks();
+        self.c.newline();
+        let (bytes, start) = (self.c.bytes, self.c.pos);
+        let pieces = 4 * rayon::current_num_threads();
+        let mut cuts = vec![start];
+        for k in 1..pieces {
+            let target = start + (bytes.len() - start) * k / pieces;
+            let last = *cuts.last().expect("cuts");
+            let cut = match bytes[target.max(last)..].iter().position(|&b| b == b'\n') {
+                Some(i) => target.max(last) + i + 1,
+                None => bytes.len(),
+            };
+            if cut > last && cut < bytes.len() {
+                cuts.push(cut);
+            }
+        }
+        cuts.push(bytes.len());
+        let parsed: Vec<(Vec<f32>, FrameLines, usize)> = cuts
+            .par_windows(2)
+            .map(|w| {
+                let mut c = Cursor {
+                    bytes: &bytes[..w[1]],
+                    pos: w[0],
+                    line: 0,
+                    line_start: w[0],
+                };
+                let mut values = Vec::with_capacity((w[1] - w[0]) / 2 + per_frame);
+                let lines = frame_lines(&mut c, per_frame, &mut values, |_| false)?;
+                Some((values, lines, c.line))
+            })
+            .collect::<Option<_>>()?;
+        // Lines were counted from 0 in each piece.
+        let mut values = Vec::with_capacity(parsed.iter().map(|p| p.0.len()).sum());
+        let (mut read, mut line) = (0, self.c.line);
+        for (v, lines, newlines) in &parsed {
+            values.extend_from_slice(v);
+            read += lines.read;
+            if let Some(l) = lines.last_data_line {
+                self.last_data_line = line + l;
+            }
+            line += newlines;
+        }
+        self.c.pos = bytes.len();
+        self.c.line = line;
+        Some((values, read, read))
     }
 }
 
