@@ -10,6 +10,7 @@ use crate::channels::Channel;
 use crate::math::euler::mul_axis;
 use crate::math::sincos::half_sin_cos_deg_slice;
 use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
+use crate::parallel::for_each_with;
 use crate::pose::{forward_kinematics, rigid_positions, Pose, PoseRef};
 use crate::skeleton::Skeleton;
 use glam::{Mat4, Quat, Vec3};
@@ -94,28 +95,6 @@ const PARALLEL_FRAMES: usize = 512;
 
 /// Frames a task of world positions.
 const POSITION_FRAMES: usize = 128;
-
-/// Runs `f` on each item with a scratch value made by `init`: on all cores (rayon)
-/// when `parallel` holds and the feature `parallel` is on, else in order here.
-fn for_each_with<I: Send, S>(
-    items: impl Iterator<Item = I>,
-    parallel: bool,
-    init: impl Fn() -> S + Sync + Send,
-    f: impl Fn(&mut S, I) + Sync + Send,
-) {
-    #[cfg(feature = "parallel")]
-    if parallel {
-        use rayon::prelude::*;
-        let items: Vec<I> = items.collect();
-        items.into_par_iter().for_each_init(init, f);
-        return;
-    }
-    let _ = parallel;
-    let mut scratch = init();
-    for item in items {
-        f(&mut scratch, item);
-    }
-}
 
 /// The local transforms of the rows of `values` (`per` channels each) into `rot` and
 /// `tr` (`plans.len()` a row). First the half-angle sines and cosines of every value,

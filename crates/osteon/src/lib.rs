@@ -37,6 +37,7 @@ pub mod cpu;
 pub mod io;
 pub mod math;
 pub mod mesh;
+mod parallel;
 pub mod pose;
 pub mod rig;
 pub mod skeleton;

@@ -151,6 +151,10 @@ pub enum HeatPhase {
     Solves,
 }
 
+/// Surfaces from this many vertices on look for their visible bones on all cores
+/// (feature `parallel`).
+const PARALLEL_VERTICES: usize = 4096;
+
 /// [`heat_weights_at`] calling `progress(phase, fraction done)` along the way (often in
 /// the visibility phase, which is the longest; at the start of the others), so that a
 /// front end can draw a progress bar. The core itself prints nothing.
@@ -246,11 +250,9 @@ pub fn heat_weights_with_progress(
     let mut heat = vec![0.0f64; n];
     let mut target: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     let mut sees: HashMap<u32, bool> = HashMap::new();
-    let step = (n / 100).max(1);
-    for j in 0..n {
-        if j % step == 0 {
-            progress(HeatPhase::Visibility, j as f32 / n as f32);
-        }
+    // The heat and the bones of a vertex: `c / d²` for the nearest visible bone, and
+    // that bone with any other visible one as near (1/k each); `None` if none is.
+    let visible_bones = |j: usize| -> Option<(f64, Vec<(usize, f64)>)> {
         let p = pos[j].as_vec3();
         let mut cand: Vec<(f32, usize, Vec3)> = bones
             .iter()
@@ -267,32 +269,42 @@ pub fn heat_weights_with_progress(
             })
             .collect();
         cand.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let visible = cand
+        let k = cand
             .iter()
-            .position(|c| !tree.segment_hits(p, c.2, j as u32));
-        match visible {
-            Some(k) => {
-                let nearest = cand[k].0;
-                let d = (nearest as f64).max(1e-6 * size);
-                heat[j] = options.c / (d * d);
-                // The nearest visible bone, and any other visible one as near (1/k each).
-                let mut ties = vec![cand[k].1];
-                ties.extend(
-                    cand[k + 1..]
-                        .iter()
-                        .take_while(|c| ((c.0 - nearest) as f64) <= 1e-6 * size)
-                        .filter(|c| !tree.segment_hits(p, c.2, j as u32))
-                        .map(|c| c.1),
-                );
-                let share = 1.0 / ties.len() as f64;
-                for joint in ties {
-                    target[j].push((joint, share));
+            .position(|c| !tree.segment_hits(p, c.2, j as u32))?;
+        let nearest = cand[k].0;
+        let d = (nearest as f64).max(1e-6 * size);
+        let mut ties = vec![cand[k].1];
+        ties.extend(
+            cand[k + 1..]
+                .iter()
+                .take_while(|c| ((c.0 - nearest) as f64) <= 1e-6 * size)
+                .filter(|c| !tree.segment_hits(p, c.2, j as u32))
+                .map(|c| c.1),
+        );
+        let share = 1.0 / ties.len() as f64;
+        Some((
+            options.c / (d * d),
+            ties.into_iter().map(|t| (t, share)).collect(),
+        ))
+    };
+    // A hundred steps for the progress bar; each on all cores (feature `parallel`).
+    let step = (n / 100).max(1);
+    for start in (0..n).step_by(step) {
+        progress(HeatPhase::Visibility, start as f32 / n as f32);
+        let end = (start + step).min(n);
+        let found = crate::parallel::map_range(start..end, n >= PARALLEL_VERTICES, visible_bones);
+        for (j, found) in (start..end).zip(found) {
+            match found {
+                Some((h, t)) => {
+                    heat[j] = h;
+                    target[j] = t;
+                    sees.insert(piece[j], true);
                 }
-                sees.insert(piece[j], true);
-            }
-            None => {
-                report.blind_vertices += usize::from(j < original);
-                sees.entry(piece[j]).or_insert(false);
+                None => {
+                    report.blind_vertices += usize::from(j < original);
+                    sees.entry(piece[j]).or_insert(false);
+                }
             }
         }
     }
