@@ -15,6 +15,9 @@ use super::{prepare, Batch, Out, SkinError, SkinWeights};
 use crate::math::dual_quat::DualQuat;
 use glam::{Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 
+/// Palettes of up to this many joints carry the table of their hemisphere signs.
+const HEMISPHERE_JOINTS: usize = 128;
+
 /// The palette as dual quaternions plus scale parts, recomputed each frame into
 /// buffers that are reused.
 #[derive(Debug, Clone, Default)]
@@ -24,6 +27,19 @@ pub struct DqsPalette {
     scale: Vec<Mat4>,
     /// Whether any scale part differs from the identity.
     non_rigid: bool,
+    /// The antipodality check of every pair of joints, done once per palette rather
+    /// than once per influence of every vertex: entry `a · J + b` is the sign bit of
+    /// [`hemisphere_dot`]`(r_a, r_b)`, `0` or `0x8000_0000`, to be XORed into a weight.
+    /// Empty above [`HEMISPHERE_JOINTS`] joints (`J²` entries), where the kernels take
+    /// the dot products themselves.
+    hemisphere: Vec<u32>,
+}
+
+/// `r_a · r_b` summed as `(x x' + y y') + (z z' + w w')`: the order every kernel uses,
+/// so that a sign never depends on which kernel ran.
+#[inline(always)]
+pub(crate) fn hemisphere_dot(a: Quat, b: Quat) -> f32 {
+    (a.x * b.x + a.y * b.y) + (a.z * b.z + a.w * b.w)
 }
 
 impl DqsPalette {
@@ -52,6 +68,20 @@ impl DqsPalette {
             self.rigid
                 .push(DualQuat::from_rotation_translation(q, m.w_axis.truncate()));
             self.scale.push(Mat4::from_mat3(s));
+        }
+        self.build_hemisphere();
+    }
+
+    /// The table of signs from the rigid parts (see the field).
+    fn build_hemisphere(&mut self) {
+        self.hemisphere.clear();
+        if self.rigid.len() <= HEMISPHERE_JOINTS {
+            for a in &self.rigid {
+                for b in &self.rigid {
+                    let dot = hemisphere_dot(b.real, a.real);
+                    self.hemisphere.push(dot.to_bits() & 0x8000_0000);
+                }
+            }
         }
     }
 
@@ -128,7 +158,7 @@ fn run(palette: &DqsPalette, batch: &Batch<'_>, out: &mut Out<'_>) {
     #[cfg(target_arch = "x86_64")]
     if !palette.non_rigid && super::simd::available() {
         // SAFETY: the processor has FMA and AVX2, and the batch was checked (prepare).
-        unsafe { super::simd::dqs_fma(&palette.rigid, batch, out) };
+        unsafe { super::simd::dqs_fma(&palette.rigid, &palette.hemisphere, batch, out) };
         return;
     }
     portable(palette, batch, out)
@@ -141,15 +171,20 @@ pub(crate) fn portable(palette: &DqsPalette, b: &Batch<'_>, out: &mut Out<'_>) {
     for (v, (js, ws)) in rows.enumerate().take(b.positions.len()) {
         // SAFETY: every joint index is below palette.len(), checked by prepare.
         let dq = |j: u16| unsafe { palette.rigid.get_unchecked(j as usize) };
-        let pivot = Vec4::from(dq(js[0]).real);
+        let pivot = dq(js[0]).real;
+        let signs = (!palette.hemisphere.is_empty())
+            .then(|| &palette.hemisphere[js[0] as usize * palette.len()..]);
         let mut real = Vec4::ZERO;
         let mut dual = Vec4::ZERO;
         for (&j, &w) in js.iter().zip(ws) {
             let q = dq(j);
-            let r = Vec4::from(q.real);
             // Branch-free sign: neighbouring joints' hemispheres are not predictable.
-            let s = w.copysign(r.dot(pivot));
-            real += r * s;
+            let sign = match signs {
+                Some(row) => row[j as usize],
+                None => hemisphere_dot(q.real, pivot).to_bits() & 0x8000_0000,
+            };
+            let s = f32::from_bits(w.to_bits() ^ sign);
+            real += Vec4::from(q.real) * s;
             dual += q.dual * s;
         }
         let inv = real.length_recip();
@@ -187,16 +222,56 @@ mod tests {
     use super::super::testing::{close, Rng};
     use super::*;
 
-    /// The kernel that runs here (FMA where available) against the portable one.
+    /// The kernel that runs here (FMA where available) against the portable one, with
+    /// the table of hemisphere signs (9 joints) and without (200).
     #[test]
     fn dispatched_kernel_equals_portable_kernel() {
+        for joints in [9, 200] {
+            dispatched_equals_portable(joints);
+        }
+    }
+
+    /// Negating a dual quaternion leaves its rigid transform as it was: the
+    /// antipodality check must give the same skin, whatever the signs in the palette.
+    #[test]
+    fn negated_palette_entries_skin_the_same() {
+        let mut rng = Rng::new(0x1357_9bdf_2468_ace0);
+        for joints in [9, 200] {
+            let dq = DqsPalette::new(&rng.palette(joints, false));
+            let mut flipped = dq.clone();
+            for q in flipped.rigid.iter_mut().step_by(2) {
+                (q.real, q.dual) = (-q.real, -q.dual);
+            }
+            flipped.build_hemisphere();
+            assert_eq!(flipped.hemisphere.is_empty(), joints > HEMISPHERE_JOINTS);
+            let (pos, nrm, w) = rng.vertices(203, 4, joints);
+            let run = |p: &DqsPalette, portable_kernel: bool| {
+                let (mut op, mut on) = (vec![Vec3::ZERO; 203], vec![Vec3::ZERO; 203]);
+                if portable_kernel {
+                    let (b, mut o) = prepare(p.len(), &w, &pos, &nrm, &mut op, &mut on).unwrap();
+                    portable(p, &b, &mut o);
+                } else {
+                    dqs(p, &w, &pos, &nrm, &mut op, &mut on).unwrap();
+                }
+                (op, on)
+            };
+            for portable_kernel in [false, true] {
+                let (a, an) = run(&dq, portable_kernel);
+                let (b, bn) = run(&flipped, portable_kernel);
+                close(&a, &b, 1e-5);
+                close(&an, &bn, 1e-5);
+            }
+        }
+    }
+
+    fn dispatched_equals_portable(joints: usize) {
         let mut rng = Rng::new(0x0fed_cba9_8765_4321);
-        let palette = rng.palette(9, false);
+        let palette = rng.palette(joints, false);
         let dq = DqsPalette::new(&palette);
         assert!(dq.is_rigid());
         for k in 1..=8 {
             for v in [1usize, 2, 7, 8, 9, 16, 17, 64, 100] {
-                let (pos, nrm, w) = rng.vertices(v, k, 9);
+                let (pos, nrm, w) = rng.vertices(v, k, joints);
                 let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
                 let (mut p2, mut n2) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
                 dqs(&dq, &w, &pos, &nrm, &mut p1, &mut n1).unwrap();

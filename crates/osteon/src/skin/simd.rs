@@ -109,12 +109,32 @@ unsafe fn blend_matrix(
 
 /// One vertex's blended dual quaternion `Σ_i ±w_i q̂_i`, real part then dual part in a
 /// 256-bit register, each sign that of `r_i · r_0` (the hemisphere of the most
-/// influential joint). `q` points at the palette's dual quaternions, eight floats each.
+/// influential joint). `q` points at the palette's dual quaternions, eight floats each;
+/// `signs` at the row of the palette's hemisphere table for this vertex's first joint
+/// (the sign bits, XORed into the weights), or is null: then the dot products are
+/// taken here, in the order of [`super::dqs::hemisphere_dot`].
 #[inline(always)]
-unsafe fn blend_dual_quat(q: *const f32, js: *const u16, ws: *const f32, k: usize) -> __m256 {
+unsafe fn blend_dual_quat(
+    q: *const f32,
+    signs: *const u32,
+    js: *const u16,
+    ws: *const f32,
+    k: usize,
+) -> __m256 {
+    let mut blend = _mm256_setzero_ps();
+    if !signs.is_null() {
+        for i in 0..k {
+            let j = *js.add(i) as usize;
+            let s = _mm256_xor_ps(
+                _mm256_broadcast_ss(&*ws.add(i)),
+                _mm256_broadcast_ss(&*(signs.add(j) as *const f32)),
+            );
+            blend = _mm256_fmadd_ps(_mm256_loadu_ps(q.add(j * 8)), s, blend);
+        }
+        return blend;
+    }
     let sign = _mm_set1_ps(-0.0);
     let pivot = _mm_loadu_ps(q.add(*js as usize * 8));
-    let mut blend = _mm256_setzero_ps();
     for i in 0..k {
         let x = _mm256_loadu_ps(q.add(*js.add(i) as usize * 8));
         let s = _mm_xor_ps(
@@ -124,6 +144,17 @@ unsafe fn blend_dual_quat(q: *const f32, js: *const u16, ws: *const f32, k: usiz
         blend = _mm256_fmadd_ps(x, _mm256_set_m128(s, s), blend);
     }
     blend
+}
+
+/// The row of the hemisphere table for a vertex whose first joint is `j0`, or null
+/// without a table.
+#[inline(always)]
+unsafe fn sign_row(table: &[u32], joints: usize, j0: u16) -> *const u32 {
+    if table.is_empty() {
+        std::ptr::null()
+    } else {
+        table.as_ptr().add(j0 as usize * joints)
+    }
 }
 
 /// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`available`]),
@@ -384,9 +415,10 @@ unsafe fn normalize8(v: [__m256; 3]) -> [__m256; 3] {
     ]
 }
 
-/// `x + 2 r × (r × x + w x)`: x rotated by the unit quaternion (r, w), eight lanes wide.
+/// `x + s r × (r × x + w x)`: with `s = 2 / |(r, w)|²`, x rotated by the quaternion
+/// (r, w), unit or not, eight lanes wide.
 #[inline(always)]
-unsafe fn rotate8(r: [__m256; 3], w: __m256, x: [__m256; 3]) -> [__m256; 3] {
+unsafe fn rotate8(r: [__m256; 3], w: __m256, s: __m256, x: [__m256; 3]) -> [__m256; 3] {
     let c = cross8(r, x);
     let inner = [
         _mm256_fmadd_ps(w, x[0], c[0]),
@@ -394,11 +426,10 @@ unsafe fn rotate8(r: [__m256; 3], w: __m256, x: [__m256; 3]) -> [__m256; 3] {
         _mm256_fmadd_ps(w, x[2], c[2]),
     ];
     let c2 = cross8(r, inner);
-    let two = _mm256_set1_ps(2.0);
     [
-        _mm256_fmadd_ps(two, c2[0], x[0]),
-        _mm256_fmadd_ps(two, c2[1], x[1]),
-        _mm256_fmadd_ps(two, c2[2], x[2]),
+        _mm256_fmadd_ps(s, c2[0], x[0]),
+        _mm256_fmadd_ps(s, c2[1], x[1]),
+        _mm256_fmadd_ps(s, c2[2], x[2]),
     ]
 }
 
@@ -408,12 +439,29 @@ unsafe fn rotate8(r: [__m256; 3], w: __m256, x: [__m256; 3]) -> [__m256; 3] {
 #[inline(always)]
 unsafe fn dqs_blocks(
     rigid: &[DualQuat],
+    hemisphere: &[u32],
     b: &Batch<'_>,
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
 ) -> usize {
-    // (Unlike LBS, a constant influence count made it slower here.)
-    let (k, joints, w) = (b.k, b.joints, b.weights);
+    // As for LBS, a constant influence count unrolls the blend.
+    match b.k {
+        4 => dqs_blocks_k::<4>(rigid, hemisphere, b, out_positions, out_normals),
+        _ => dqs_blocks_k::<0>(rigid, hemisphere, b, out_positions, out_normals),
+    }
+}
+
+/// [`dqs_blocks`] with `K` influences a vertex (0: `b.k`, read at run time).
+#[inline(always)]
+unsafe fn dqs_blocks_k<const K: usize>(
+    rigid: &[DualQuat],
+    hemisphere: &[u32],
+    b: &Batch<'_>,
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) -> usize {
+    let (joints, w) = (b.joints, b.weights);
+    let k = if K == 0 { b.k } else { K };
     let q = rigid.as_ptr() as *const f32;
     let n = b.positions.len();
     let with_normals = !b.normals.is_empty();
@@ -434,12 +482,18 @@ unsafe fn dqs_blocks(
             let v = v0 + l;
             let js = joints.as_ptr().add(v * k);
             let ws = w.as_ptr().add(v * k);
-            dq[l] = blend_dual_quat(q, js, ws, k);
+            let signs = sign_row(hemisphere, rigid.len(), *js);
+            dq[l] = blend_dual_quat(q, signs, js, ws, k);
         }
         // Columns: t = real x y z w, dual x y z w; u = p.xyz_ n.xyz_.
         let t = transpose8(&dq);
         let pv = load_soa3(pin.add(3 * v0));
-        let len2 = _mm256_fmadd_ps(
+        // Not normalised: with n = |real|², a point goes to
+        // x + (2/n) (r × (r × x + w x + d) + w d - e r), the rotation
+        // x + (2/n) r × (r × x + w x) and the translation (2/n) (w d - e r + r × d)
+        // in one; the blend is divided by |real| once, as a factor (one reciprocal,
+        // no square root).
+        let n2 = _mm256_fmadd_ps(
             t[0],
             t[0],
             _mm256_fmadd_ps(
@@ -448,39 +502,26 @@ unsafe fn dqs_blocks(
                 _mm256_fmadd_ps(t[2], t[2], _mm256_mul_ps(t[3], t[3])),
             ),
         );
-        let y = _mm256_rsqrt_ps(len2);
-        let inv = _mm256_mul_ps(
-            _mm256_mul_ps(_mm256_set1_ps(0.5), y),
-            _mm256_fnmadd_ps(_mm256_mul_ps(len2, y), y, _mm256_set1_ps(3.0)),
-        );
-        let r = [
-            _mm256_mul_ps(t[0], inv),
-            _mm256_mul_ps(t[1], inv),
-            _mm256_mul_ps(t[2], inv),
+        // 2/n: the hardware's reciprocal (12 bits) and one Newton step, y (2 - n y).
+        let y = _mm256_rcp_ps(n2);
+        let y = _mm256_mul_ps(y, _mm256_fnmadd_ps(n2, y, _mm256_set1_ps(2.0)));
+        let s2 = _mm256_add_ps(y, y);
+        let (r, wr) = ([t[0], t[1], t[2]], t[3]);
+        let (d, e) = ([t[4], t[5], t[6]], t[7]);
+        let c = cross8(r, pv);
+        let inner = [
+            _mm256_add_ps(_mm256_fmadd_ps(wr, pv[0], c[0]), d[0]),
+            _mm256_add_ps(_mm256_fmadd_ps(wr, pv[1], c[1]), d[1]),
+            _mm256_add_ps(_mm256_fmadd_ps(wr, pv[2], c[2]), d[2]),
         ];
-        let d = [
-            _mm256_mul_ps(t[4], inv),
-            _mm256_mul_ps(t[5], inv),
-            _mm256_mul_ps(t[6], inv),
-        ];
-        let (wr, e) = (_mm256_mul_ps(t[3], inv), _mm256_mul_ps(t[7], inv));
-        // The translation 2 (w d - e r + r × d).
-        let two = _mm256_set1_ps(2.0);
-        let rd = cross8(r, d);
-        let tr = |i: usize| {
-            _mm256_mul_ps(
-                two,
-                _mm256_add_ps(_mm256_fmsub_ps(wr, d[i], _mm256_mul_ps(e, r[i])), rd[i]),
-            )
+        let c2 = cross8(r, inner);
+        let p = |i: usize| {
+            let shift = _mm256_fmsub_ps(wr, d[i], _mm256_mul_ps(e, r[i]));
+            _mm256_fmadd_ps(s2, _mm256_add_ps(c2[i], shift), pv[i])
         };
-        let p = rotate8(r, wr, pv);
-        let p = [
-            _mm256_add_ps(p[0], tr(0)),
-            _mm256_add_ps(p[1], tr(1)),
-            _mm256_add_ps(p[2], tr(2)),
-        ];
+        let p = [p(0), p(1), p(2)];
         let nrm = if with_normals {
-            normalize8(rotate8(r, wr, load_soa3(nin.add(3 * v0))))
+            normalize8(rotate8(r, wr, s2, load_soa3(nin.add(3 * v0))))
         } else {
             [zero; 3]
         };
@@ -500,47 +541,48 @@ unsafe fn dot4(a: __m128, b: __m128) -> __m128 {
 }
 
 /// The DQS kernel for rigid palettes (see [`super::dqs`] for the equations). Safety:
-/// as [`lbs_fma`], with `rigid` the palette's dual quaternions.
+/// as [`lbs_fma`], with `rigid` the palette's dual quaternions and `hemisphere` its
+/// table of signs (`rigid.len()²` entries) or empty.
 #[target_feature(enable = "avx2,fma")]
-pub unsafe fn dqs_fma(rigid: &[DualQuat], b: &Batch<'_>, out: &mut Out<'_>) {
+pub unsafe fn dqs_fma(rigid: &[DualQuat], hemisphere: &[u32], b: &Batch<'_>, out: &mut Out<'_>) {
     let (k, joints, w, positions, normals) = (b.k, b.joints, b.weights, b.positions, b.normals);
     let (out_positions, out_normals) = (&mut *out.positions, &mut *out.normals);
     let q = rigid.as_ptr() as *const f32;
     let n = positions.len();
     let with_normals = !normals.is_empty();
-    let done = dqs_blocks(rigid, b, out_positions, out_normals);
+    let done = dqs_blocks(rigid, hemisphere, b, out_positions, out_normals);
     for v in done..n {
         let last = v + 1 == n;
         let js = joints.as_ptr().add(v * k);
         let ws = w.as_ptr().add(v * k);
-        let blend = blend_dual_quat(q, js, ws, k);
+        let blend = blend_dual_quat(q, sign_row(hemisphere, rigid.len(), *js), js, ws, k);
         let (real, dual) = (
             _mm256_castps256_ps128(blend),
             _mm256_extractf128_ps::<1>(blend),
         );
-        let x = dot4(real, real);
-        let y = _mm_rsqrt_ps(x);
-        let inv = _mm_mul_ps(
-            _mm_mul_ps(_mm_set1_ps(0.5), y),
-            _mm_fnmadd_ps(_mm_mul_ps(x, y), y, _mm_set1_ps(3.0)),
-        );
-        let (r, d) = (_mm_mul_ps(real, inv), _mm_mul_ps(dual, inv));
+        // As in the blocks (see dqs_blocks): not normalised, the factor 2/|real|².
+        let n2 = dot4(real, real);
+        let y = _mm_rcp_ps(n2);
+        let y = _mm_mul_ps(y, _mm_fnmadd_ps(n2, y, _mm_set1_ps(2.0)));
+        let s2 = _mm_add_ps(y, y);
+        let (r, d) = (real, dual);
         let (wr, e) = (splat::<0b11_11_11_11>(r), splat::<0b11_11_11_11>(d));
-        // p + 2 r × (r × p + w p), and the translation 2 (w d - e r + r × d).
-        let rotate = |p: __m128| {
-            let t = _mm_fmadd_ps(wr, p, cross(r, p));
-            _mm_fmadd_ps(_mm_set1_ps(2.0), cross(r, t), p)
+        // x + s2 r × (r × x + w x + t): t = d for a point, 0 for a normal.
+        let rotate = |x: __m128, t: __m128| {
+            let inner = _mm_add_ps(_mm_fmadd_ps(wr, x, cross(r, x)), t);
+            _mm_fmadd_ps(s2, cross(r, inner), x)
         };
-        let two = _mm_set1_ps(2.0);
-        let tr = _mm_mul_ps(
-            two,
-            _mm_add_ps(_mm_fmsub_ps(wr, d, _mm_mul_ps(e, r)), cross(r, d)),
-        );
+        let shift = _mm_mul_ps(s2, _mm_fmsub_ps(wr, d, _mm_mul_ps(e, r)));
         let p = load3(positions, v, last);
-        store3(out_positions, v, _mm_add_ps(rotate(p), tr), last);
+        store3(out_positions, v, _mm_add_ps(rotate(p, d), shift), last);
         if with_normals {
             let nv = load3(normals, v, last);
-            store3(out_normals, v, normalize3(rotate(nv)), last);
+            store3(
+                out_normals,
+                v,
+                normalize3(rotate(nv, _mm_setzero_ps())),
+                last,
+            );
         }
     }
 }
