@@ -274,6 +274,9 @@ struct Parser<'a> {
     max_errors: usize,
     errors: Vec<ParseError>,
     warnings: Vec<Warning>,
+    /// Frame text from this size on is read in pieces on all cores (tests lower it).
+    #[cfg(feature = "parallel")]
+    parallel_bytes: usize,
 }
 
 fn parse_f32(tok: &Token) -> Option<f32> {
@@ -290,6 +293,8 @@ impl<'a> Parser<'a> {
             max_errors,
             errors: Vec::new(),
             warnings: Vec::new(),
+            #[cfg(feature = "parallel")]
+            parallel_bytes: PARALLEL_BYTES,
         }
     }
 
@@ -811,7 +816,7 @@ impl<'a> Parser<'a> {
             .min(remaining / 2 + per_frame);
         self.last_data_line = self.c.line;
         #[cfg(feature = "parallel")]
-        if per_frame > 0 && remaining >= PARALLEL_BYTES {
+        if per_frame > 0 && remaining >= self.parallel_bytes {
             if let Some(r) = self.frames_parallel(per_frame) {
                 return Some(r);
             }
@@ -1012,5 +1017,62 @@ mod tests {
         let e = parse_bvh(bad.as_bytes(), &ReadOptions::default()).unwrap_err();
         assert_eq!((e.line, e.column), (8, 13), "{e}");
         assert!(e.message.contains("'zero'"), "{e}");
+    }
+
+    /// The pieces read on all cores against the careful reader in order, on frame
+    /// text cut at every size and spoiled in every way: the same clip, warnings and
+    /// errors (lines and columns), or the same failure.
+    #[cfg(feature = "parallel")]
+    #[test]
+    fn pieces_in_parallel_read_as_the_careful_reader_does() {
+        let run = |text: &[u8], options: ReadOptions, parallel: bool| {
+            let mut p = Parser::new(text, options, 50);
+            p.parallel_bytes = if parallel { 0 } else { usize::MAX };
+            let bvh = p.run();
+            (
+                bvh.map(|b| (b.clip, b.warnings, b.declared_frames)),
+                p.errors,
+            )
+        };
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let head = "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zrotation\n End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\n";
+        let spoilers: [&[u8]; 9] = [
+            b"x", b"\n", b"\r", b"\r\n", b" ", b"1e5", b"-", b"\n\n", b"nan",
+        ];
+        for case in 0..400 {
+            let frames = (next() % 40) as usize;
+            let mut text = format!(
+                "{head}Frames: {}\nFrame Time: 0.1\n",
+                frames + (next() % 3) as usize
+            );
+            for f in 0..frames {
+                let end = ["\n", "\r\n", "\r"][(case / 3) % 3];
+                text += &format!("{} {}.5 -{}{end}", f, next() % 100, next() % 7);
+            }
+            let mut bytes = text.into_bytes();
+            for _ in 0..(next() % 3) {
+                let at = head.len() + (next() as usize % (bytes.len() - head.len()));
+                let s = spoilers[(next() % spoilers.len() as u64) as usize];
+                bytes.splice(at..at, s.iter().copied());
+            }
+            for options in [
+                ReadOptions::default(),
+                ReadOptions::lenient(),
+                ReadOptions::strict(),
+            ] {
+                assert_eq!(
+                    run(&bytes, options, true),
+                    run(&bytes, options, false),
+                    "case {case}: {:?}",
+                    String::from_utf8_lossy(&bytes)
+                );
+            }
+        }
     }
 }
