@@ -77,9 +77,9 @@ test-viewer: build
 # Criterion benchmarks (BVH read and write, FK, sampling, skinning), skinning against the
 # memory bandwidth, bone heat by phase, the peers side by side, the viewer.
 bench:
-	$(CARGO) bench --locked -p osteon
+	$(CARGO) bench --locked -p osteon --features parallel
 	$(CARGO) run --release --locked -p osteon --example skin_bandwidth --features parallel
-	$(CARGO) run --release --locked -p osteon --example heat_timing
+	$(CARGO) run --release --locked -p osteon --example heat_timing --features parallel
 	$(MAKE) bench-peers
 	$(MAKE) bench-viewer
 

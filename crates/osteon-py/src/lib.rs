@@ -1137,34 +1137,58 @@ fn skin_with(
     let pal = palette_arg(palette)?;
     let (m, w) = (mesh.inner.clone(), weights.inner.clone());
     let v = m.num_vertices();
-    let (mut p, mut n) = (
-        vec![Vec3::ZERO; v],
-        vec![Vec3::ZERO; if normals { v } else { 0 }],
+    // Written in place into the buffers numpy will own.
+    let (mut pf, mut nf) = (
+        vec![0.0f32; 3 * v],
+        vec![0.0f32; if normals { 3 * v } else { 0 }],
+    );
+    let (p, n): (&mut [Vec3], &mut [Vec3]) = (
+        bytemuck::cast_slice_mut(&mut pf),
+        bytemuck::cast_slice_mut(&mut nf),
     );
     let src_n: &[Vec3] = if normals { &m.normals } else { &[] };
+    // Large meshes are split over the cores (chunks of 4k vertices).
+    let parallel = v >= 16 * 1024;
     py.detach(|| match method {
+        osteon::skin::Method::Lbs if parallel => osteon::skin::lbs::lbs_parallel(
+            &pal,
+            &w,
+            &m.positions,
+            src_n,
+            p,
+            n,
+            osteon::skin::NormalMode::Cofactor,
+        ),
         osteon::skin::Method::Lbs => osteon::skin::lbs(
             &pal,
             &w,
             &m.positions,
             src_n,
-            &mut p,
-            &mut n,
+            p,
+            n,
             osteon::skin::NormalMode::Cofactor,
+        ),
+        osteon::skin::Method::Dqs if parallel => osteon::skin::dqs::dqs_parallel(
+            &osteon::skin::DqsPalette::new(&pal),
+            &w,
+            &m.positions,
+            src_n,
+            p,
+            n,
         ),
         osteon::skin::Method::Dqs => osteon::skin::dqs(
             &osteon::skin::DqsPalette::new(&pal),
             &w,
             &m.positions,
             src_n,
-            &mut p,
-            &mut n,
+            p,
+            n,
         ),
     })
     .map_err(value_error)?;
-    let pos = vec3_array(py, &p, &[v]);
+    let pos = shaped(py, pf, &[v], &[3]);
     if normals {
-        Ok((pos, vec3_array(py, &n, &[v]))
+        Ok((pos, shaped(py, nf, &[v], &[3]))
             .into_pyobject(py)?
             .into_any()
             .unbind())
