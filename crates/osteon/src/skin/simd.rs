@@ -281,6 +281,29 @@ unsafe fn lbs_blocks(
     }
 }
 
+/// What the eight-vertex loops walk: the whole blocks, and the positions and normals
+/// in and out as floats.
+struct Streams {
+    blocks: usize,
+    with_normals: bool,
+    pin: *const f32,
+    nin: *const f32,
+    pout: *mut f32,
+    nout: *mut f32,
+}
+
+#[inline(always)]
+fn streams(b: &Batch<'_>, out_positions: &mut [Vec3], out_normals: &mut [Vec3]) -> Streams {
+    Streams {
+        blocks: b.positions.len() / 8,
+        with_normals: !b.normals.is_empty(),
+        pin: b.positions.as_ptr() as *const f32,
+        nin: b.normals.as_ptr() as *const f32,
+        pout: out_positions.as_mut_ptr() as *mut f32,
+        nout: out_normals.as_mut_ptr() as *mut f32,
+    }
+}
+
 /// [`lbs_blocks`] with `K` influences a vertex (0: `b.k`, read at run time).
 #[inline(always)]
 unsafe fn lbs_blocks_k<const K: usize>(
@@ -293,17 +316,14 @@ unsafe fn lbs_blocks_k<const K: usize>(
     let (joints, w) = (b.joints, b.weights);
     let k = if K == 0 { b.k } else { K };
     let m = palette.as_ptr() as *const f32;
-    let n = b.positions.len();
-    let with_normals = !b.normals.is_empty();
-    let blocks = n / 8;
-    let (pin, nin) = (
-        b.positions.as_ptr() as *const f32,
-        b.normals.as_ptr() as *const f32,
-    );
-    let (pout, nout) = (
-        out_positions.as_mut_ptr() as *mut f32,
-        out_normals.as_mut_ptr() as *mut f32,
-    );
+    let Streams {
+        blocks,
+        with_normals,
+        pin,
+        nin,
+        pout,
+        nout,
+    } = streams(b, out_positions, out_normals);
     let zero = _mm256_setzero_ps();
     for block in 0..blocks {
         let v0 = block * 8;
@@ -463,17 +483,14 @@ unsafe fn dqs_blocks_k<const K: usize>(
     let (joints, w) = (b.joints, b.weights);
     let k = if K == 0 { b.k } else { K };
     let q = rigid.as_ptr() as *const f32;
-    let n = b.positions.len();
-    let with_normals = !b.normals.is_empty();
-    let blocks = n / 8;
-    let (pin, nin) = (
-        b.positions.as_ptr() as *const f32,
-        b.normals.as_ptr() as *const f32,
-    );
-    let (pout, nout) = (
-        out_positions.as_mut_ptr() as *mut f32,
-        out_normals.as_mut_ptr() as *mut f32,
-    );
+    let Streams {
+        blocks,
+        with_normals,
+        pin,
+        nin,
+        pout,
+        nout,
+    } = streams(b, out_positions, out_normals);
     let zero = _mm256_setzero_ps();
     for block in 0..blocks {
         let v0 = block * 8;
