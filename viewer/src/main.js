@@ -100,13 +100,39 @@ async function addScene(id) {
     .catch((err) => showError(err.message))
     .finally(() => { loading--; });
   fullClips.push(full);
+  if (meta.refining) {
+    loading++;
+    fullClips.push(settleWeights(sc).catch((err) => showError(err.message)).finally(() => { loading--; }));
+  }
   return sc;
 }
 
-/** The downloads of whole first clips: a screenshot waits for them. */
+/**
+ * A generated body comes weighted by distance, to be drawn at once, while the server
+ * solves bone heat (a few tenths of a second): when the scene has settled, its mesh
+ * comes again and the new weights replace the old on the GPU.
+ */
+async function settleWeights(sc) {
+  let meta = sc.meta;
+  while (meta.refining) {
+    await new Promise((r) => setTimeout(r, 50));
+    meta = await api.meta(sc.id);
+  }
+  const mesh = await api.mesh(meta);
+  sc.geometry.dispose();
+  sc.meta = meta;
+  sc.mesh = mesh;
+  sc.geometry = skinnedGeometry(mesh);
+  buildViews(sc, sc.tex.image.width);
+  sc.settledAt = performance.now();
+  layout();
+  refreshUi();
+}
+
+/** The downloads of whole first clips and of settled weights: a screenshot waits for them. */
 const fullClips = [];
 
-/** Clips still downloading in full. */
+/** Clips still downloading in full, and bodies whose weights are still to settle. */
 let loading = 0;
 
 async function clipData(sc, c) {
@@ -439,6 +465,8 @@ async function start() {
   renderNow();
   performance.mark('osteon:rendered');
   window.osteon.firstFrame = performance.timeOrigin + performance.now();
+  // The server holds back slower work (bone heat for generated bodies) until now.
+  fetch('/api/drawn', { method: 'POST' }).catch(() => {});
   if (SCREENSHOT) {
     await Promise.allSettled(fullClips);
     renderNow();
@@ -453,7 +481,7 @@ async function start() {
 window.osteon = {
   state,
   frames: () => frames,
-  /** Clips still downloading in full (the first frame is drawn before). */
+  /** Clips still downloading in full and weights still to settle (the first frame is drawn before). */
   loading: () => loading,
   setTime: (t) => { setTime(t); renderNow(); },
   render: renderNow,

@@ -175,6 +175,26 @@ describe('viewer', { skip: skip || false }, () => {
     });
   });
 
+  it('draws a generated body at once, weighted by distance, then settles on bone heat', async () => {
+    const walker = path.join(dir, 'walker.bvh');
+    osteon('example', 'walker', walker);
+    await withPage(browser, [walker], async ({ v, page }) => {
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      assert.equal(meta.refining, false);
+      assert.ok(meta.notes.some((n) => n.startsWith('weights by bone heat')), meta.notes.join('; '));
+      const [first, settled, weights] = await page.evaluate(() => {
+        const sc = window.osteon.state.scenes[0];
+        return [window.osteon.firstFrame, performance.timeOrigin + sc.settledAt, Array.from(sc.mesh.weights)];
+      });
+      // The server starts bone heat when the page has drawn: the first frame had the
+      // distance weights, and the page has the final ones now.
+      assert.ok(settled > first, `${settled} <= ${first}`);
+      const buf = await (await fetch(`${v.url}api/scene/0/mesh`)).arrayBuffer();
+      const n = meta.mesh.vertices, k = meta.mesh.influences;
+      assert.deepEqual(weights, Array.from(new Float32Array(buf, 4 * (6 + k) * n, k * n)));
+    });
+  });
+
   it('shows the error of a bad file dropped on the page, and goes on working', async () => {
     await withPage(browser, [twist], async ({ v, page }) => {
       const drop = (name, text) => page.evaluate(([name, text]) => {

@@ -96,6 +96,7 @@ impl Viewer {
                 .collect(),
             screenshot: Mutex::new(None),
             wire: Mutex::new(Default::default()),
+            drawn: Default::default(),
         });
         for (i, f) in files.iter().enumerate() {
             let (state, f, load) = (state.clone(), f.clone(), options.load.clone());
@@ -110,6 +111,7 @@ impl Viewer {
                     },
                 };
                 state.slots.write().expect("no panic holds the lock")[i] = slot;
+                server::refine(&state, i);
             });
         }
         let (ctrl_c, interrupted) = tokio::sync::watch::channel(false);
@@ -155,6 +157,7 @@ impl Viewer {
             {
                 let slots = self.state.slots.read().expect("no panic holds the lock");
                 let stop = self.is_interrupted();
+                // (Not for refining: that waits for a page to draw.)
                 if stop || !slots.iter().any(|s| matches!(s, Slot::Loading { .. })) {
                     return slots
                         .iter()

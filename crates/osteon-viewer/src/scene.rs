@@ -15,6 +15,7 @@ use osteon::rig::{BodyOptions, HeatOptions};
 use osteon::skin::{palette, rest_inverse_bind, DqsPalette, Method, Rig, SkinWeights};
 use osteon::{forward_kinematics, Axis, Clip, JointDef, Mesh, Pose, Skeleton};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// How weights are made for a mesh that comes without them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -59,9 +60,12 @@ pub struct Scene {
     pub inverse_bind: Vec<Mat4>,
     /// The transform above the skeleton (glTF parent nodes).
     pub root: Mat4,
-    pub clips: Vec<ServedClip>,
+    /// Shared, so that a scene whose weights are refined keeps its clips.
+    pub clips: Arc<Vec<ServedClip>>,
     /// Warnings from reading and what rigging did.
     pub notes: Vec<String>,
+    /// Weights by distance for now, by bone heat to come (see [`Scene::refined`]).
+    pub refining: bool,
 }
 
 /// The most palette data a scene serves; longer clips are resampled to fit.
@@ -170,7 +174,9 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
     body_character(name, skin.skeleton, clips, notes)
 }
 
-/// A skeleton with no mesh: a body around its rest pose, weights by bone heat.
+/// A skeleton with no mesh: a body around its rest pose, weighted by distance at once
+/// (a few hundredths of a second) so that the page can draw it; bone heat, several
+/// times slower, follows in [`Scene::refined`].
 fn body_character(
     name: String,
     skeleton: Skeleton,
@@ -178,21 +184,19 @@ fn body_character(
     mut notes: Vec<String>,
 ) -> Result<Scene, String> {
     let t = std::time::Instant::now();
-    let (mesh, weights, report) =
-        osteon::rig::rigged_body(&skeleton, &BodyOptions::default(), &HeatOptions::default())
-            .map_err(|e| format!("{name}: {e}"))?;
+    let mesh = osteon::rig::body(&skeleton, &BodyOptions::default())
+        .map_err(|e| format!("{name}: {e}"))?;
+    let joints = osteon::rig::rest_positions(&skeleton);
+    let weights = osteon::rig::distance_weights_at(&mesh, &skeleton, &joints, 4.0, 4)
+        .map_err(|e| format!("{name}: {e}"))?;
     notes.push(format!(
-        "generated body: {} vertices, weights by bone heat, in {:.2} s",
+        "generated body: {} vertices in {:.2} s, weighted by distance until bone heat is solved (after the page's first frame)",
         mesh.num_vertices(),
         t.elapsed().as_secs_f64()
     ));
-    if report.blind_vertices > 0 {
-        notes.push(format!(
-            "{} vertices see no bone (weighted by distance)",
-            report.blind_vertices
-        ));
-    }
-    Scene::at_rest(name, skeleton, mesh, weights, clips, notes)
+    let mut scene = Scene::at_rest(name, skeleton, mesh, weights, clips, notes)?;
+    scene.refining = true;
+    Ok(scene)
 }
 
 fn obj_character(name: String, mesh: Mesh, options: &LoadOptions) -> Result<Scene, String> {
@@ -284,6 +288,51 @@ impl Scene {
         )
     }
 
+    /// This scene with its generated body weighted by bone heat (it was by distance,
+    /// `refining`); the same scene, done refining, if heat fails or there is nothing
+    /// to refine (the distance weights stay, and a note says why).
+    pub fn refined(&self) -> Scene {
+        let mut notes = self.notes.clone();
+        let mut weights = self.weights.clone();
+        if let (true, Some(mesh)) = (self.refining, &self.mesh) {
+            let t = std::time::Instant::now();
+            let joints = osteon::rig::rest_positions(&self.skeleton);
+            let heat = HeatOptions::default();
+            match osteon::rig::heat_weights_at(mesh, &self.skeleton, &joints, &heat) {
+                Ok((w, report)) => {
+                    notes.push(format!(
+                        "weights by bone heat in {:.2} s",
+                        t.elapsed().as_secs_f64()
+                    ));
+                    if report.blind_vertices > 0 {
+                        notes.push(format!(
+                            "{} vertices see no bone (weighted by distance)",
+                            report.blind_vertices
+                        ));
+                    }
+                    weights = Some(w);
+                }
+                Err(e) => notes.push(format!("bone heat failed ({e}): weights by distance")),
+            }
+        }
+        self.settled(weights, notes)
+    }
+
+    /// This scene with `weights` and `notes`, done refining.
+    pub fn settled(&self, weights: Option<SkinWeights>, notes: Vec<String>) -> Scene {
+        Scene {
+            name: self.name.clone(),
+            skeleton: self.skeleton.clone(),
+            mesh: self.mesh.clone(),
+            weights,
+            inverse_bind: self.inverse_bind.clone(),
+            root: self.root,
+            clips: self.clips.clone(),
+            notes,
+            refining: false,
+        }
+    }
+
     fn new(
         name: String,
         skeleton: Skeleton,
@@ -314,13 +363,15 @@ impl Scene {
             weights,
             inverse_bind,
             root,
-            clips: vec![],
+            clips: Arc::new(vec![]),
             notes,
+            refining: false,
         };
-        for (n, c) in clips {
-            let served = scene.serve(n, c)?;
-            scene.clips.push(served);
-        }
+        let served = clips
+            .into_iter()
+            .map(|(n, c)| scene.serve(n, c))
+            .collect::<Result<Vec<_>, _>>()?;
+        scene.clips = Arc::new(served);
         Ok(scene)
     }
 
@@ -456,7 +507,7 @@ impl Scene {
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        for c in &self.clips {
+        for c in self.clips.iter() {
             for p in c.positions.chunks_exact(3) {
                 let p = Vec3::new(p[0], p[1], p[2]);
                 lo = lo.min(p);
@@ -526,6 +577,34 @@ mod tests {
             let p = &c.positions[(f * j + joint) * 3..][..3];
             assert!((Vec3::from_slice(p) - model[joint].w_axis.truncate()).length() < 1e-5);
         }
+    }
+
+    #[test]
+    fn generated_bodies_come_weighted_by_distance_then_by_bone_heat() {
+        let s = walker_scene();
+        assert!(s.refining);
+        let j = s.skeleton.len();
+        let joints = osteon::rig::rest_positions(&s.skeleton);
+        let mesh = s.mesh.as_ref().unwrap();
+        let distance =
+            osteon::rig::distance_weights_at(mesh, &s.skeleton, &joints, 4.0, 4).unwrap();
+        assert_eq!(s.weights.as_ref(), Some(&distance));
+        let r = s.refined();
+        assert!(!r.refining);
+        let heat =
+            osteon::rig::heat_weights_at(mesh, &s.skeleton, &joints, &HeatOptions::default())
+                .unwrap()
+                .0;
+        assert_eq!(r.weights.as_ref(), Some(&heat));
+        assert_ne!(heat, distance);
+        heat.validate(j).unwrap();
+        // The clips are shared, not recomputed; a refined scene refines no further.
+        assert!(Arc::ptr_eq(&s.clips, &r.clips));
+        assert!(r
+            .notes
+            .iter()
+            .any(|n| n.starts_with("weights by bone heat")));
+        assert_eq!(r.refined().weights, r.weights);
     }
 
     #[test]

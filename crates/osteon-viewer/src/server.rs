@@ -35,9 +35,82 @@ pub struct AppState {
     /// Meshes and clips encoded once, by (scene, clip or usize::MAX for the mesh): a
     /// page reload or a second page costs no copy.
     pub wire: Mutex<HashMap<(usize, usize), Bytes>>,
+    /// Raised when a page has drawn its first frame (`POST /api/drawn`).
+    pub drawn: Signal,
 }
 
-const MESH: usize = usize::MAX;
+/// How long refining waits for a page to draw before it starts anyway.
+const FIRST_FRAME_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// A flag raised once, that threads may wait for (with a limit).
+#[derive(Default)]
+pub struct Signal {
+    raised: Mutex<bool>,
+    changed: std::sync::Condvar,
+}
+
+impl Signal {
+    pub fn raise(&self) {
+        *self.raised.lock().expect("no panic holds the lock") = true;
+        self.changed.notify_all();
+    }
+
+    /// Returns once the flag is up, or after `limit`.
+    pub fn wait(&self, limit: std::time::Duration) {
+        let up = self.raised.lock().expect("no panic holds the lock");
+        let _ = self
+            .changed
+            .wait_timeout_while(up, limit, |up| !*up)
+            .expect("no panic holds the lock");
+    }
+}
+
+/// The calling thread (and the threads it starts) at nice 19. Linux keeps a nice
+/// value per thread; elsewhere nothing changes.
+fn lowest_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: plain system calls on the calling thread; a failure only leaves its
+    // priority as it was.
+    unsafe {
+        let tid = libc::gettid();
+        libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
+    }
+}
+
+/// The cache keys of a scene's mesh: one for its weights while refining, one after.
+fn mesh_key(sc: &Scene) -> usize {
+    usize::MAX - usize::from(sc.refining)
+}
+
+/// Replaces scene `id`, if it is refining, by its refined version (bone heat for a
+/// generated body: a few tenths of a second, on the caller's thread). The page sees
+/// `refining` in the scene's metadata, waits, and takes the mesh again.
+///
+/// It starts once a page has drawn its first frame (or after [`FIRST_FRAME_WAIT`]
+/// without one), and runs at the lowest CPU priority on one thread, so that the page
+/// never waits on it.
+pub fn refine(state: &AppState, id: usize) {
+    let sc = match state.slots.read().expect("no panic holds the lock").get(id) {
+        Some(Slot::Ready(sc)) if sc.refining => sc.clone(),
+        _ => return,
+    };
+    // Not while the page draws its first frame: in software WebGL that takes both
+    // cores (and a core's other hyperthread slows it even at the lowest priority).
+    state.drawn.wait(FIRST_FRAME_WAIT);
+    lowest_priority();
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build();
+    let solve = || match &one_thread {
+        Ok(pool) => pool.install(|| sc.refined()),
+        Err(_) => sc.refined(),
+    };
+    let refined =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve)).unwrap_or_else(|_| {
+            let mut notes = sc.notes.clone();
+            notes.push("bone heat failed unexpectedly: weights by distance".into());
+            sc.settled(sc.weights.clone(), notes)
+        });
+    state.slots.write().expect("no panic holds the lock")[id] = Slot::Ready(Arc::new(refined));
+}
 
 /// The encoded bytes of `key`, made by `encode` the first time.
 fn cached(s: &AppState, key: (usize, usize), encode: impl FnOnce() -> Vec<u8>) -> Response {
@@ -64,6 +137,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
             "/api/upload",
             post(upload).layer(DefaultBodyLimit::max(max_upload)),
         )
+        .route("/api/drawn", post(drawn))
         .route(
             "/api/screenshot",
             post(screenshot).layer(DefaultBodyLimit::max(64 << 20)),
@@ -199,6 +273,7 @@ fn meta(id: usize, sc: &Scene) -> Value {
         "mesh": mesh,
         "bounds": {"min": lo.to_array(), "max": hi.to_array()},
         "notes": sc.notes,
+        "refining": sc.refining,
     })
 }
 
@@ -239,7 +314,7 @@ async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response
     let (Some(m), Some(w)) = (&sc.mesh, &sc.weights) else {
         return refuse(StatusCode::NOT_FOUND, "no mesh");
     };
-    cached(&s, (id, MESH), || encode_mesh(m, w))
+    cached(&s, (id, mesh_key(&sc)), || encode_mesh(m, w))
 }
 
 fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
@@ -396,9 +471,15 @@ async fn upload(
     let loaded = tokio::task::spawn_blocking(move || load_bytes(&n, &body, &options)).await;
     match loaded {
         Ok(Ok(scene)) => {
-            let mut slots = s.slots.write().expect("no panic holds the lock");
-            slots.push(Slot::Ready(Arc::new(scene)));
-            Json(json!({"id": slots.len() - 1})).into_response()
+            let id = {
+                let mut slots = s.slots.write().expect("no panic holds the lock");
+                slots.push(Slot::Ready(Arc::new(scene)));
+                slots.len() - 1
+            };
+            // A thread of its own: refining lowers its priority.
+            let state = s.clone();
+            std::thread::spawn(move || refine(&state, id));
+            Json(json!({"id": id})).into_response()
         }
         Ok(Err(e)) => (StatusCode::UNPROCESSABLE_ENTITY, Json(json!({"error": e}))).into_response(),
         Err(_) => (
@@ -407,6 +488,12 @@ async fn upload(
         )
             .into_response(),
     }
+}
+
+/// The page has drawn its first frame: work held back for it (refining) may start.
+async fn drawn(State(s): State<Arc<AppState>>) -> Response {
+    s.drawn.raise();
+    StatusCode::NO_CONTENT.into_response()
 }
 
 async fn screenshot(State(s): State<Arc<AppState>>, body: Bytes) -> Response {
