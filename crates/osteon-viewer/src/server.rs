@@ -95,7 +95,7 @@ pub fn refine(state: &AppState, id: usize) {
         _ => return,
     };
     // Not while the page draws its first frame: in software WebGL that takes both
-    // cores (and a core's other hyperthread slows it even at the lowest priority).
+    // cores, and heat beside it slowed it by 0.1 s even at the lowest priority.
     state.drawn.wait(FIRST_FRAME_WAIT);
     lowest_priority();
     let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build();
