@@ -1147,10 +1147,9 @@ fn skin_with(
         bytemuck::cast_slice_mut(&mut nf),
     );
     let src_n: &[Vec3] = if normals { &m.normals } else { &[] };
-    // Large meshes are split over the cores (chunks of 4k vertices).
-    let parallel = v >= 16 * 1024;
+    // Large meshes are split over the cores (the core decides from what size).
     py.detach(|| match method {
-        osteon::skin::Method::Lbs if parallel => osteon::skin::lbs::lbs_parallel(
+        osteon::skin::Method::Lbs => osteon::skin::lbs::lbs_parallel(
             &pal,
             &w,
             &m.positions,
@@ -1159,24 +1158,7 @@ fn skin_with(
             n,
             osteon::skin::NormalMode::Cofactor,
         ),
-        osteon::skin::Method::Lbs => osteon::skin::lbs(
-            &pal,
-            &w,
-            &m.positions,
-            src_n,
-            p,
-            n,
-            osteon::skin::NormalMode::Cofactor,
-        ),
-        osteon::skin::Method::Dqs if parallel => osteon::skin::dqs::dqs_parallel(
-            &osteon::skin::DqsPalette::new(&pal),
-            &w,
-            &m.positions,
-            src_n,
-            p,
-            n,
-        ),
-        osteon::skin::Method::Dqs => osteon::skin::dqs(
+        osteon::skin::Method::Dqs => osteon::skin::dqs::dqs_parallel(
             &osteon::skin::DqsPalette::new(&pal),
             &w,
             &m.positions,

@@ -565,11 +565,13 @@ impl Clip {
         self.check_output("position output", times.len(), out.len())?;
         let j = self.skeleton.len();
         let mut pose = Pose::identity(j);
-        let mut model = vec![Mat4::IDENTITY; j];
-        let mut world = vec![Quat::IDENTITY; j];
+        // Quaternions for rigid clips, matrices for scaled ones: only one is used.
+        let rigid = self.scales.is_empty();
+        let mut model = vec![Mat4::IDENTITY; if rigid { 0 } else { j }];
+        let mut world = vec![Quat::IDENTITY; if rigid { j } else { 0 }];
         for (&t, o) in times.iter().zip(out.chunks_exact_mut(j.max(1))) {
             self.sample(t, wrap, &mut pose)?;
-            if self.scales.is_empty() {
+            if rigid {
                 // The same forward kinematics as world_positions.
                 rigid_positions::<1>(self.skeleton.parents(), [pose.as_ref()], &mut world, [o]);
                 continue;

@@ -258,7 +258,10 @@ fn parallel_kernels_equal_the_serial_ones() {
     let c = cylinder(801, 64);
     let pal = c.palette(Quat::from_rotation_z(1.0));
     let v = c.mesh.num_vertices();
-    assert!(v > 3 * 4 * 1024);
+    assert!(
+        v > 4 * 4 * 1024,
+        "{v}: fewer than 16k vertices run in one piece"
+    );
     let run = |parallel: bool, dual: bool| {
         let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
         let (m, w) = (&c.mesh, &c.weights);

@@ -109,7 +109,8 @@ pub(crate) fn prepare<'a, 'b>(
     ))
 }
 
-/// Runs `kernel` on chunks of 4k vertices over threads (rayon).
+/// Runs `kernel` on chunks of 4k vertices over threads (rayon); a batch of fewer than
+/// 16k vertices in one piece here (the same numbers either way).
 #[cfg(feature = "parallel")]
 pub(crate) fn par_for_each(
     batch: Batch<'_>,
@@ -118,6 +119,12 @@ pub(crate) fn par_for_each(
 ) {
     use rayon::prelude::*;
     const CHUNK: usize = 4 * 1024;
+    // Below a few chunks, waking the other threads costs more than they save.
+    if batch.positions.len() < 4 * CHUNK {
+        let mut out = out;
+        kernel(&batch, &mut out);
+        return;
+    }
     let k = batch.k;
     let with_normals = !batch.normals.is_empty();
     let chunk = |c: usize, n: usize| {

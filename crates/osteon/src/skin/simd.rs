@@ -26,11 +26,6 @@ use crate::math::DualQuat;
 use glam::{Mat4, Vec3};
 use std::arch::x86_64::*;
 
-/// Whether this processor has AVX2 and FMA (checked once).
-pub fn available() -> bool {
-    crate::cpu::has_avx2_fma()
-}
-
 #[inline(always)]
 unsafe fn splat<const L: i32>(v: __m128) -> __m128 {
     _mm_shuffle_ps::<L>(v, v)
@@ -157,7 +152,7 @@ unsafe fn sign_row(table: &[u32], joints: usize, j0: u16) -> *const u32 {
     }
 }
 
-/// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`available`]),
+/// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`crate::cpu::has_avx2_fma`]),
 /// and the batch was checked by `prepare` (k entries per vertex, joints below
 /// `palette.len()`, outputs matching).
 #[target_feature(enable = "avx2,fma")]
@@ -316,16 +311,9 @@ unsafe fn lbs_blocks_k<const K: usize>(
     let (joints, w) = (b.joints, b.weights);
     let k = if K == 0 { b.k } else { K };
     let m = palette.as_ptr() as *const f32;
-    let Streams {
-        blocks,
-        with_normals,
-        pin,
-        nin,
-        pout,
-        nout,
-    } = streams(b, out_positions, out_normals);
+    let s = streams(b, out_positions, out_normals);
     let zero = _mm256_setzero_ps();
-    for block in 0..blocks {
+    for block in 0..s.blocks {
         let v0 = block * 8;
         let (mut lo, mut hi) = ([zero; 8], [zero; 8]);
         for l in 0..8 {
@@ -336,9 +324,9 @@ unsafe fn lbs_blocks_k<const K: usize>(
         }
         // Columns: a = c0.xyzw c1.xyzw, c = c2.xyzw c3.xyzw, q = p.xyz_ n.xyz_.
         let (a, c) = (transpose8(&lo), transpose8(&hi));
-        let p = load_soa3(pin.add(3 * v0));
-        let q = if with_normals {
-            load_soa3(nin.add(3 * v0))
+        let p = load_soa3(s.pin.add(3 * v0));
+        let q = if s.with_normals {
+            load_soa3(s.nin.add(3 * v0))
         } else {
             [zero; 3]
         };
@@ -352,7 +340,7 @@ unsafe fn lbs_blocks_k<const K: usize>(
         };
         let (px, py, pz) = (pos(0), pos(1), pos(2));
         let (mut nx, mut ny, mut nz) = (zero, zero, zero);
-        if with_normals {
+        if s.with_normals {
             let (x, y, z) = (q[0], q[1], q[2]);
             let (u, v, t) = match mode {
                 NormalMode::Cofactor => (cross8(c1, c2), cross8(c2, c0), cross8(c0, c1)),
@@ -363,12 +351,12 @@ unsafe fn lbs_blocks_k<const K: usize>(
             };
             [nx, ny, nz] = normalize8([comb(0), comb(1), comb(2)]);
         }
-        store_soa3(pout.add(3 * v0), [px, py, pz]);
-        if with_normals {
-            store_soa3(nout.add(3 * v0), [nx, ny, nz]);
+        store_soa3(s.pout.add(3 * v0), [px, py, pz]);
+        if s.with_normals {
+            store_soa3(s.nout.add(3 * v0), [nx, ny, nz]);
         }
     }
-    blocks * 8
+    s.blocks * 8
 }
 
 /// Eight consecutive 3-vectors (24 floats at `p`) as three registers x, y, z: three
@@ -483,16 +471,9 @@ unsafe fn dqs_blocks_k<const K: usize>(
     let (joints, w) = (b.joints, b.weights);
     let k = if K == 0 { b.k } else { K };
     let q = rigid.as_ptr() as *const f32;
-    let Streams {
-        blocks,
-        with_normals,
-        pin,
-        nin,
-        pout,
-        nout,
-    } = streams(b, out_positions, out_normals);
+    let s = streams(b, out_positions, out_normals);
     let zero = _mm256_setzero_ps();
-    for block in 0..blocks {
+    for block in 0..s.blocks {
         let v0 = block * 8;
         let mut dq = [zero; 8];
         for l in 0..8 {
@@ -504,7 +485,7 @@ unsafe fn dqs_blocks_k<const K: usize>(
         }
         // Columns: t = real x y z w, dual x y z w; u = p.xyz_ n.xyz_.
         let t = transpose8(&dq);
-        let pv = load_soa3(pin.add(3 * v0));
+        let pv = load_soa3(s.pin.add(3 * v0));
         // Not normalised: with n = |real|², a point goes to
         // x + (2/n) (r × (r × x + w x + d) + w d - e r), the rotation
         // x + (2/n) r × (r × x + w x) and the translation (2/n) (w d - e r + r × d)
@@ -537,17 +518,17 @@ unsafe fn dqs_blocks_k<const K: usize>(
             _mm256_fmadd_ps(s2, _mm256_add_ps(c2[i], shift), pv[i])
         };
         let p = [p(0), p(1), p(2)];
-        let nrm = if with_normals {
-            normalize8(rotate8(r, wr, s2, load_soa3(nin.add(3 * v0))))
+        let nrm = if s.with_normals {
+            normalize8(rotate8(r, wr, s2, load_soa3(s.nin.add(3 * v0))))
         } else {
             [zero; 3]
         };
-        store_soa3(pout.add(3 * v0), p);
-        if with_normals {
-            store_soa3(nout.add(3 * v0), nrm);
+        store_soa3(s.pout.add(3 * v0), p);
+        if s.with_normals {
+            store_soa3(s.nout.add(3 * v0), nrm);
         }
     }
-    blocks * 8
+    s.blocks * 8
 }
 
 #[inline(always)]
