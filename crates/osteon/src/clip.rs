@@ -7,12 +7,12 @@
 //! frame.
 
 use crate::channels::Channel;
-use crate::math::euler::mul_axis;
 use crate::math::sincos::half_sin_cos_deg_slice;
 use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
 use crate::parallel::for_each_with;
-use crate::pose::{forward_kinematics, rigid_positions, Pose, PoseRef};
+use crate::pose::{forward_kinematics, Pose, PoseRef};
 use crate::skeleton::Skeleton;
+use crate::world_positions::{rigid_positions, Lanes};
 use glam::{Mat4, Quat, Vec3};
 use std::borrow::Cow;
 
@@ -85,9 +85,9 @@ fn first_non_finite(values: &[f32]) -> Option<f32> {
         .and_then(|b| b.iter().find(|v| !v.is_finite()).copied())
 }
 
-/// Channel values converted per batch: the sines and cosines of a batch stay in the
-/// first-level cache.
-const BATCH_VALUES: usize = 2048;
+/// Channel values converted per batch: a batch's columns, sines and cosines stay in
+/// the second-level cache, and its loops run over 64 rows or so.
+const BATCH_VALUES: usize = 6144;
 
 /// Clips from this many frames on are converted, and their world positions computed,
 /// on all cores (feature `parallel`).
@@ -96,59 +96,144 @@ const PARALLEL_FRAMES: usize = 512;
 /// Frames a task of world positions.
 const POSITION_FRAMES: usize = 128;
 
+/// Scratch of one batch: the channel values column by column (`cols[c * n + r]` for
+/// channel `c` of row `r`), their half-angle sines and cosines, and one joint's
+/// rotations, a component an array.
+struct Batch {
+    cols: Vec<f32>,
+    sin: Vec<f32>,
+    cos: Vec<f32>,
+    q: Vec<f32>,
+}
+
+impl Batch {
+    fn new(values: usize, rows: usize) -> Batch {
+        Batch {
+            cols: vec![0.0; values],
+            sin: vec![0.0; values],
+            cos: vec![0.0; values],
+            q: vec![0.0; 4 * rows],
+        }
+    }
+}
+
 /// The local transforms of the rows of `values` (`per` channels each) into `rot` and
-/// `tr` (`plans.len()` a row). First the half-angle sines and cosines of every value,
-/// eight lanes at a time (position channels too: cheaper than picking the rotations
-/// out), then, joint by joint and axis by axis, the product of axis rotations down
-/// the rows (one axis a loop: no branch inside).
+/// `tr` (`plans.len()` a row). The rows are turned into columns, so that every loop
+/// after runs down the rows over contiguous arrays, eight lanes at a time: the
+/// half-angle sines and cosines of every value (position channels too: cheaper than
+/// picking the rotations out), then, joint by joint, the product of its axis
+/// rotations, `q ← q R_axis` one axis a loop with the components in four arrays.
 fn convert_rows(
     plans: &[JointPlan],
     per: usize,
     values: &[f32],
     rot: &mut [Quat],
     tr: &mut [Vec3],
-    sin: &mut [f32],
-    cos: &mut [f32],
+    b: &mut Batch,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::has_avx2() {
+        // SAFETY: the processor has the AVX2 generation (checked above).
+        return unsafe { convert_rows_avx2(plans, per, values, rot, tr, b) };
+    }
+    convert_rows_in(plans, per, values, rot, tr, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn convert_rows_avx2(
+    plans: &[JointPlan],
+    per: usize,
+    values: &[f32],
+    rot: &mut [Quat],
+    tr: &mut [Vec3],
+    b: &mut Batch,
+) {
+    convert_rows_in(plans, per, values, rot, tr, b)
+}
+
+#[inline(always)]
+fn convert_rows_in(
+    plans: &[JointPlan],
+    per: usize,
+    values: &[f32],
+    rot: &mut [Quat],
+    tr: &mut [Vec3],
+    b: &mut Batch,
 ) {
     let j = plans.len();
-    half_sin_cos_deg_slice(values, sin, cos);
     let n = values.len() / per;
+    let cols = &mut b.cols[..n * per];
+    for (r, row) in values.chunks_exact(per).enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            cols[c * n + r] = v;
+        }
+    }
+    let (sin, cos) = (&mut b.sin[..n * per], &mut b.cos[..n * per]);
+    half_sin_cos_deg_slice(cols, sin, cos);
+    let (qx, q) = b.q.split_at_mut(n);
+    let (qy, q) = q.split_at_mut(n);
+    let (qz, q) = q.split_at_mut(n);
+    let qw = &mut q[..n];
     for (ji, p) in plans.iter().enumerate() {
+        let col = |slot: u8| (p.start + slot as usize) * n..(p.start + slot as usize + 1) * n;
         for r in 0..n {
             let mut t = p.translation;
             for &(slot, axis) in &p.positions[..p.n_positions] {
-                t[axis as usize] += values[r * per + p.start + slot as usize];
+                t[axis as usize] += cols[(p.start + slot as usize) * n + r];
             }
             tr[r * j + ji] = t;
-            rot[r * j + ji] = p.rest_rotation;
         }
+        let rest = p.rest_rotation;
+        qx.fill(rest.x);
+        qy.fill(rest.y);
+        qz.fill(rest.z);
+        qw.fill(rest.w);
         for &(slot, axis) in &p.rotations[..p.n_rotations] {
-            let k = p.start + slot as usize;
-            let angles = (&sin[k..], &cos[k..]);
+            let (s, c) = (&sin[col(slot)], &cos[col(slot)]);
+            // q R_axis for R = (s e_axis, c): mul_axis's products, in its order.
+            let rows = qx
+                .iter_mut()
+                .zip(qy.iter_mut())
+                .zip(qz.iter_mut())
+                .zip(qw.iter_mut());
+            let rows = rows.zip(s.iter().zip(c));
             match axis {
-                Axis::X => apply_axis(Axis::X, &mut rot[ji..], j, angles, per, n),
-                Axis::Y => apply_axis(Axis::Y, &mut rot[ji..], j, angles, per, n),
-                Axis::Z => apply_axis(Axis::Z, &mut rot[ji..], j, angles, per, n),
+                Axis::X => {
+                    for ((((x, y), z), w), (&s, &c)) in rows {
+                        (*x, *y, *z, *w) = (
+                            *x * c + *w * s,
+                            *y * c + *z * s,
+                            *z * c - *y * s,
+                            *w * c - *x * s,
+                        );
+                    }
+                }
+                Axis::Y => {
+                    for ((((x, y), z), w), (&s, &c)) in rows {
+                        (*x, *y, *z, *w) = (
+                            *x * c - *z * s,
+                            *y * c + *w * s,
+                            *z * c + *x * s,
+                            *w * c - *y * s,
+                        );
+                    }
+                }
+                Axis::Z => {
+                    for ((((x, y), z), w), (&s, &c)) in rows {
+                        (*x, *y, *z, *w) = (
+                            *x * c + *y * s,
+                            *y * c - *x * s,
+                            *z * c + *w * s,
+                            *w * c - *z * s,
+                        );
+                    }
+                }
             }
         }
-    }
-}
-
-/// `q ← q R_axis` for `n` rows: `q` every `q_stride` quaternions, the half-angle sine
-/// and cosine every `stride` values. Inlined with a constant axis, the loop has no
-/// branch.
-#[inline(always)]
-fn apply_axis(
-    axis: Axis,
-    q: &mut [Quat],
-    q_stride: usize,
-    (sin, cos): (&[f32], &[f32]),
-    stride: usize,
-    n: usize,
-) {
-    for r in 0..n {
-        let q = &mut q[r * q_stride];
-        *q = mul_axis(*q, axis, sin[r * stride], cos[r * stride]);
+        for r in 0..n {
+            rot[r * j + ji] = Quat::from_xyzw(qx[r], qy[r], qz[r], qw[r]);
+        }
     }
 }
 
@@ -306,8 +391,7 @@ impl Clip {
         let mut rotations: Vec<Quat> = bytemuck::zeroed_vec(frames * j);
         let mut translations: Vec<Vec3> = bytemuck::zeroed_vec(frames * j);
         let per = per_frame.max(1);
-        let batch_rows = (BATCH_VALUES / per).max(1);
-        let scratch = (batch_rows * per_frame).min(values.len());
+        let batch_rows = (BATCH_VALUES / per).max(8).min(frames).max(1);
         let batches = values[..frames * per_frame].chunks(batch_rows * per);
         let out = rotations
             .chunks_mut(batch_rows * j)
@@ -315,8 +399,8 @@ impl Clip {
         for_each_with(
             batches.zip(out),
             frames >= PARALLEL_FRAMES,
-            || (vec![0.0f32; scratch], vec![0.0f32; scratch]),
-            |(sin, cos), (rows, (rot, tr))| convert_rows(&plans, per, rows, rot, tr, sin, cos),
+            || Batch::new(batch_rows * per_frame, batch_rows),
+            |b, (rows, (rot, tr))| convert_rows(&plans, per, rows, rot, tr, b),
         );
         Ok(Clip {
             skeleton,
@@ -507,25 +591,29 @@ impl Clip {
                 .clone()
                 .step_by(POSITION_FRAMES)
                 .zip(out.chunks_mut(POSITION_FRAMES * j.max(1)));
+            let (rotations, translations) = (&self.rotations, &self.translations);
             for_each_with(
                 chunks,
                 frames.len() >= PARALLEL_FRAMES,
-                || vec![Quat::IDENTITY; 4 * j],
-                |world, (start, out)| {
-                    // Four frames side by side, then the rest one at a time.
-                    const K: usize = 4;
-                    let mut rows = out.chunks_exact_mut(j.max(1));
-                    let end = start + rows.len();
-                    let mut f = start;
-                    while f + K <= end {
-                        let o: [&mut [Vec3]; K] =
-                            std::array::from_fn(|_| rows.next().expect("rows"));
-                        let poses = std::array::from_fn(|k| self.frame(f + k));
-                        rigid_positions::<K>(parents, poses, world, o);
-                        f += K;
-                    }
-                    for (f, o) in (f..end).zip(rows) {
-                        rigid_positions::<1>(parents, [self.frame(f)], world, [o]);
+                || {
+                    (
+                        vec![Lanes::<8>::default(); j],
+                        vec![Lanes::<1>::default(); j],
+                    )
+                },
+                |(world8, world1), (start, out)| {
+                    // Eight frames side by side, then the rest one at a time.
+                    let (mut f, end) = (start, start + out.len() / j.max(1));
+                    let mut rest = out;
+                    while f < end {
+                        let lanes = if f + 8 <= end { 8 } else { 1 };
+                        let (o, r) = rest.split_at_mut(lanes * j);
+                        let (q, t) = (&rotations[f * j..], &translations[f * j..]);
+                        match lanes {
+                            8 => rigid_positions::<8>(parents, q, t, world8, o),
+                            _ => rigid_positions::<1>(parents, q, t, world1, o),
+                        }
+                        (f, rest) = (f + lanes, r);
                     }
                 },
             );
@@ -568,12 +656,13 @@ impl Clip {
         // Quaternions for rigid clips, matrices for scaled ones: only one is used.
         let rigid = self.scales.is_empty();
         let mut model = vec![Mat4::IDENTITY; if rigid { 0 } else { j }];
-        let mut world = vec![Quat::IDENTITY; if rigid { j } else { 0 }];
+        let mut world = vec![Lanes::<1>::default(); if rigid { j } else { 0 }];
         for (&t, o) in times.iter().zip(out.chunks_exact_mut(j.max(1))) {
             self.sample(t, wrap, &mut pose)?;
             if rigid {
                 // The same forward kinematics as world_positions.
-                rigid_positions::<1>(self.skeleton.parents(), [pose.as_ref()], &mut world, [o]);
+                let parents = self.skeleton.parents();
+                rigid_positions::<1>(parents, &pose.rotations, &pose.translations, &mut world, o);
                 continue;
             }
             forward_kinematics(&self.skeleton, pose.as_ref(), &mut model)

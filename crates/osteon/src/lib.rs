@@ -42,6 +42,7 @@ pub mod pose;
 pub mod rig;
 pub mod skeleton;
 pub mod skin;
+mod world_positions;
 
 pub use channels::{Channel, ChannelLayout};
 pub use clip::{Clip, ClipError, PositionMode, Wrap};

@@ -133,37 +133,6 @@ pub fn forward_kinematics(
     Ok(())
 }
 
-/// Model-space joint positions of `K` poses without scales, by quaternions: rotations
-/// `Q_i = Q_p q_i` and positions `x_i = x_p + Q_p t_i Q_p*`. The poses are done side by
-/// side, joint by joint: each is a chain of dependent products down the tree, and
-/// several independent chains keep the processor busy. `world_rotations` is
-/// caller-owned scratch (`K` times the joint count). Slices of the joint count; the
-/// caller checks.
-#[inline]
-pub(crate) fn rigid_positions<const K: usize>(
-    parents: &[i32],
-    poses: [PoseRef<'_>; K],
-    world_rotations: &mut [Quat],
-    out: [&mut [Vec3]; K],
-) {
-    let n = parents.len();
-    let wr = &mut world_rotations[..n * K];
-    for i in 0..n {
-        let p = parents[i];
-        for k in 0..K {
-            let (q, t) = (poses[k].rotations[i], poses[k].translations[i]);
-            if p < 0 {
-                wr[i * K + k] = q;
-                out[k][i] = t;
-            } else {
-                let (pq, px) = (wr[p as usize * K + k], out[k][p as usize]);
-                wr[i * K + k] = pq * q;
-                out[k][i] = px + pq * t;
-            }
-        }
-    }
-}
-
 /// `parent * [R(q) t; 0 1]` for an affine `parent`: the product of the 3x3 parts and
 /// `parent * t`, skipping the constant bottom row that a full 4x4 product recomputes.
 #[inline(always)]

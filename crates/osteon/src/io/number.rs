@@ -82,17 +82,86 @@ fn fast_path(bytes: &[u8], mut p: usize) -> Option<(f32, usize)> {
 /// `±m · 10^-frac` as the correctly rounded f32, or `None` when the f64 product is too
 /// near an f32 rounding boundary to tell.
 #[inline(always)]
-fn rounded(m: u64, frac: usize, neg: bool) -> Option<f32> {
+pub(crate) fn rounded(m: u64, frac: usize, neg: bool) -> Option<f32> {
     // m < 2^53: as i64, one conversion instruction (u64 takes several without AVX-512).
     let d = (m as i64) as f64 * NEG_POW10[frac];
     // The 29 low bits of the f64 mantissa are those f32 drops; 0x1000_0000 is the
     // midpoint. Near it, the exact value might round the other way.
-    let low = (d.to_bits() & 0x1fff_ffff) as i64;
-    if (low - 0x1000_0000).abs() <= 4 {
+    // Within 4 of it: one unsigned comparison.
+    let low = d.to_bits() & 0x1fff_ffff;
+    if low.wrapping_sub(0x1000_0000 - 4) <= 8 {
         return None;
     }
-    let v = d as f32;
-    Some(if neg { -v } else { v })
+    // The sign as a bit, not a branch: signs in motion capture follow no pattern.
+    Some(f32::from_bits((d as f32).to_bits() | (neg as u32) << 31))
+}
+
+/// The digits of a number's body (its bytes after any sign: digits and at most one
+/// point) as the integer they spell, `m` of `m · 10^-frac`: the 16 bytes at `p` minus
+/// `'0'`, shuffled by [`BODY_SHUFFLE`] so that the digits sit at the right end of the
+/// register without the point and everything else is zero, then multiply-adds join
+/// neighbours into 2-, 4- and 8-digit groups (`10a + b`, `100a + b`, `10^4 a + b`)
+/// and `m = hi · 10^8 + lo`. No loop, and no branch on the length.
+///
+/// # Safety
+/// The processor has the AVX2 generation ([`crate::cpu::has_avx2`]), 16 bytes are
+/// readable at `p`, the body is `len` bytes (1 to 15) of which the last `frac` follow
+/// its one point (`frac` = 16: no point) and the others are digits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn body_digits_16(p: *const u8, len: usize, frac: usize) -> u64 {
+    use std::arch::x86_64::*;
+    debug_assert!((1..16).contains(&len) && (frac < len || frac == 16));
+    let v = _mm_loadu_si128(p as *const __m128i);
+    // In bounds by the contract above.
+    let order = _mm_loadu_si128(
+        BODY_SHUFFLE.get_unchecked(len).get_unchecked(frac).as_ptr() as *const __m128i
+    );
+    let x = _mm_shuffle_epi8(_mm_sub_epi8(v, _mm_set1_epi8(b'0' as i8)), order);
+    let x = _mm_maddubs_epi16(x, _mm_set1_epi16(0x010a));
+    let x = _mm_madd_epi16(x, _mm_set1_epi32(0x0001_0064));
+    let x = _mm_packus_epi32(x, x);
+    let x = _mm_madd_epi16(x, _mm_set1_epi32(0x0001_2710));
+    let hi_lo = _mm_cvtsi128_si64(x) as u64;
+    (hi_lo & 0xffff_ffff) * 100_000_000 + (hi_lo >> 32)
+}
+
+/// `BODY_SHUFFLE[len][frac]`: for a body of `len` bytes whose last `frac` follow a
+/// point (16: none), the byte shuffle that puts its digits at the end of 16 bytes in
+/// order, without the point; 0x80 (zero) before them.
+#[cfg(target_arch = "x86_64")]
+static BODY_SHUFFLE: [[[u8; 16]; 17]; 16] = body_shuffles();
+
+#[cfg(target_arch = "x86_64")]
+const fn body_shuffles() -> [[[u8; 16]; 17]; 16] {
+    let mut t = [[[0x80u8; 16]; 17]; 16];
+    let mut len = 1;
+    while len < 16 {
+        let mut frac = 0;
+        while frac <= 16 {
+            if frac < len || frac == 16 {
+                // The point's index in the body, or none.
+                let point = if frac == 16 {
+                    usize::MAX
+                } else {
+                    len - 1 - frac
+                };
+                // Fill from the right: the last digit goes to byte 15.
+                let (mut src, mut dst) = (len, 16);
+                while src > 0 {
+                    src -= 1;
+                    if src != point {
+                        dst -= 1;
+                        t[len][frac][dst] = src as u8;
+                    }
+                }
+            }
+            frac += 1;
+        }
+        len += 1;
+    }
+    t
 }
 
 #[cold]

@@ -33,7 +33,7 @@ pub fn half_sin_cos_deg(deg: f32) -> (f32, f32) {
 /// length; only the common length is written).
 pub fn half_sin_cos_deg_slice(deg: &[f32], sin: &mut [f32], cos: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if crate::cpu::has_avx2_fma() {
+    if crate::cpu::has_avx2() {
         // SAFETY: the processor has AVX2 and FMA (checked above).
         let big = unsafe { slice_avx2(deg, sin, cos) };
         if big {

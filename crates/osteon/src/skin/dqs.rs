@@ -156,7 +156,7 @@ pub fn dqs_parallel(
 /// portable one.
 fn run(palette: &DqsPalette, batch: &Batch<'_>, out: &mut Out<'_>) {
     #[cfg(target_arch = "x86_64")]
-    if !palette.non_rigid && crate::cpu::has_avx2_fma() {
+    if !palette.non_rigid && crate::cpu::has_avx2() {
         // SAFETY: the processor has FMA and AVX2, and the batch was checked (prepare).
         unsafe { super::simd::dqs_fma(&palette.rigid, &palette.hemisphere, batch, out) };
         return;

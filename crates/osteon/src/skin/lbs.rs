@@ -126,7 +126,7 @@ pub(crate) fn cofactor_normal(c: &[Vec4; 4], n: Vec3) -> Vec3 {
 /// Runs the FMA kernel where the processor has it, else the portable one.
 fn run(palette: &[Mat4], batch: &Batch<'_>, out: &mut Out<'_>, mode: NormalMode) {
     #[cfg(target_arch = "x86_64")]
-    if crate::cpu::has_avx2_fma() {
+    if crate::cpu::has_avx2() {
         // SAFETY: the processor has FMA and AVX2, and the batch was checked (prepare).
         unsafe { super::simd::lbs_fma(palette, batch, out, mode) };
         return;

@@ -152,7 +152,7 @@ unsafe fn sign_row(table: &[u32], joints: usize, j0: u16) -> *const u32 {
     }
 }
 
-/// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`crate::cpu::has_avx2_fma`]),
+/// The LBS kernel with FMA. Safety: the processor has FMA and AVX2 ([`crate::cpu::has_avx2`]),
 /// and the batch was checked by `prepare` (k entries per vertex, joints below
 /// `palette.len()`, outputs matching).
 #[target_feature(enable = "avx2,fma")]

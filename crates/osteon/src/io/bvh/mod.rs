@@ -6,6 +6,7 @@
 //! on any joint. Frame-count mismatches and other doubtful but readable things come
 //! back as [`Warning`]s with the clip; the core never prints.
 
+mod frame_scan;
 mod read;
 mod write;
 

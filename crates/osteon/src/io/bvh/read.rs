@@ -7,6 +7,7 @@
 //! array. Memory stays proportional to the file: the declared frame count never sizes
 //! an allocation by itself.
 
+use super::frame_scan;
 use super::{Policy, ReadOptions, Warning, WarningKind};
 use crate::channels::{Channel, ChannelLayout};
 use crate::clip::Clip;
@@ -277,6 +278,9 @@ struct Parser<'a> {
     /// Frame text from this size on is read in pieces on all cores (tests lower it).
     #[cfg(feature = "parallel")]
     parallel_bytes: usize,
+    /// Whether the frame lines go to the block scanner first (tests compare it with
+    /// the careful reader alone).
+    scan: bool,
 }
 
 fn parse_f32(tok: &Token) -> Option<f32> {
@@ -295,6 +299,7 @@ impl<'a> Parser<'a> {
             warnings: Vec::new(),
             #[cfg(feature = "parallel")]
             parallel_bytes: PARALLEL_BYTES,
+            scan: true,
         }
     }
 
@@ -823,7 +828,7 @@ impl<'a> Parser<'a> {
         }
         let mut values: Vec<f32> = Vec::with_capacity(cap);
         let (errors, max_errors) = (&mut self.errors, self.max_errors);
-        let lines = frame_lines(&mut self.c, per_frame, &mut values, |e| {
+        let lines = read_frame_lines(&mut self.c, per_frame, &mut values, self.scan, |e| {
             errors.push(e);
             errors.len() < max_errors
         })?;
@@ -860,6 +865,29 @@ struct FrameLines {
     bad: usize,
     /// The line number of the last frame line read, if any.
     last_data_line: Option<usize>,
+}
+
+/// The frame lines from the cursor to the end of its text, by the block scanner when
+/// `scan` and it can, or else by [`frame_lines`].
+fn read_frame_lines(
+    c: &mut Cursor,
+    per_frame: usize,
+    values: &mut Vec<f32>,
+    scan: bool,
+    fail: impl FnMut(ParseError) -> bool,
+) -> Option<FrameLines> {
+    if scan {
+        if let Some(s) = frame_scan::scan(c.bytes, c.pos, (c.line, c.line_start), per_frame, values)
+        {
+            (c.pos, c.line, c.line_start) = (c.bytes.len(), s.line, s.line_start);
+            return Some(FrameLines {
+                read: s.read,
+                bad: 0,
+                last_data_line: s.last_data_line,
+            });
+        }
+    }
+    frame_lines(c, per_frame, values, fail)
 }
 
 /// The frame lines from the cursor to the end of its text: the values of each line of
@@ -949,6 +977,7 @@ impl Parser<'_> {
         self.c.skip_blanks();
         self.c.newline();
         let (bytes, start) = (self.c.bytes, self.c.pos);
+        let scan = self.scan;
         let pieces = 4 * rayon::current_num_threads();
         let mut cuts = vec![start];
         for k in 1..pieces {
@@ -973,7 +1002,7 @@ impl Parser<'_> {
                     line_start: w[0],
                 };
                 let mut values = Vec::with_capacity((w[1] - w[0]) / 2 + per_frame);
-                let lines = frame_lines(&mut c, per_frame, &mut values, |_| false)?;
+                let lines = read_frame_lines(&mut c, per_frame, &mut values, scan, |_| false)?;
                 Some((values, lines, c.line))
             })
             .collect::<Option<_>>()?;
@@ -1019,15 +1048,143 @@ mod tests {
         assert!(e.message.contains("'zero'"), "{e}");
     }
 
+    /// A frame text of `per_frame` values a line in the forms motion capture writes
+    /// and some it rarely does, with blanks, LF or CRLF ends, blank lines.
+    fn frame_text(next: &mut impl FnMut() -> u64, per_frame: usize, frames: usize) -> String {
+        let crlf = next().is_multiple_of(3);
+        let mut text = String::from(if crlf { "\r\n" } else { "\n" });
+        for _ in 0..frames {
+            if next().is_multiple_of(9) {
+                text += if crlf { " \r\n" } else { "\n" };
+            }
+            for v in 0..per_frame {
+                let blanks = [" ", "  ", "\t", "   ", " \u{b}", "\u{c} "];
+                if v > 0 || next().is_multiple_of(4) {
+                    text += blanks[(next() % blanks.len() as u64) as usize];
+                }
+                let sign = ["", "", "-", "+"][(next() % 4) as usize];
+                let x = next();
+                let number = match x % 12 {
+                    0 => "0".to_string(),
+                    1 => format!("{}", x >> 40),
+                    2..=4 => format!("{:.6}", (x >> 11) as f64 / (1u64 << 53) as f64 * 180.0),
+                    5 => format!("{:.4}", (x >> 20) as f64 / 1e4),
+                    6 => format!(".{}", (x >> 50) % 1000),
+                    7 => format!("{}.", (x >> 50) % 1000),
+                    // Halfway between two f32: the ties go to even.
+                    8 => ["16777217", "33554435", "0.5", "16777219.0"][((x >> 30) % 4) as usize]
+                        .to_string(),
+                    // Longer than the 16 bytes read at once, and exponents.
+                    9 => format!("{}.{:012}", x >> 44, x % 1_000_000_000_000),
+                    10 => format!("{}e-{}", (x >> 50) % 100, (x >> 20) % 9),
+                    _ => format!("{:.2}", (x >> 11) as f64 / (1u64 << 53) as f64 * 1e5),
+                };
+                text += sign;
+                text += &number;
+            }
+            if next().is_multiple_of(5) {
+                text += " ";
+            }
+            text += if crlf { "\r\n" } else { "\n" };
+        }
+        if next().is_multiple_of(4) {
+            text.pop();
+            if crlf {
+                text.pop();
+            }
+        }
+        text
+    }
+
+    /// The block scanner against the careful reader: on plain frame lines it must read
+    /// them (on a processor with AVX2) and give every value bit for bit, the frame
+    /// count and the line bookkeeping; on spoiled ones, give up or agree.
+    #[test]
+    fn the_block_scanner_reads_as_the_careful_reader_does() {
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let spoilers: [&[u8]; 12] = [
+            b"x",
+            b"\r",
+            b"-",
+            b".",
+            b"1.2.3",
+            b"--1",
+            b"nan",
+            b"{",
+            b"\0",
+            b"7\n",
+            b" 12345678901234567890123456789012345678901234567890123456789012345678901234567890",
+            b"\n\n",
+        ];
+        let mut scanned = 0;
+        for case in 0..3000 {
+            let per_frame = 1 + (next() % 70) as usize;
+            let frames = (next() % 12) as usize;
+            let head = "Frame Time: 0.1";
+            let mut bytes =
+                format!("{head}{}", frame_text(&mut next, per_frame, frames)).into_bytes();
+            let spoiled = case % 3 == 0 && bytes.len() > head.len();
+            if spoiled {
+                for _ in 0..1 + next() % 2 {
+                    let at = head.len() + (next() as usize % (bytes.len() - head.len()));
+                    let s = spoilers[(next() % spoilers.len() as u64) as usize];
+                    bytes.splice(at..at, s.iter().copied());
+                }
+            }
+            let mut careful = Cursor::new(&bytes);
+            careful.pos = head.len();
+            careful.line = 3;
+            let mut want = vec![f32::NAN];
+            let lines = frame_lines(&mut careful, per_frame, &mut want, |_| false);
+            let mut got = vec![f32::NAN];
+            let scan = frame_scan::scan(&bytes, head.len(), (3, 0), per_frame, &mut got);
+            let text = String::from_utf8_lossy(&bytes);
+            match (&scan, &lines) {
+                (Some(s), Some(l)) => {
+                    scanned += 1;
+                    let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&got), bits(&want), "case {case}: {text:?}");
+                    assert_eq!(
+                        (s.read, s.last_data_line, s.line, s.line_start),
+                        (l.read, l.last_data_line, careful.line, careful.line_start),
+                        "case {case}: {text:?}"
+                    );
+                    assert_eq!(l.bad, 0);
+                }
+                (Some(_), None) => {
+                    panic!("case {case}: scanned what the careful reader refuses: {text:?}")
+                }
+                (None, l) => {
+                    assert_eq!(got.len(), 1, "case {case}: values left behind");
+                    assert!(
+                        spoiled || l.is_none() || !crate::cpu::has_avx2(),
+                        "case {case}: plain frame lines not scanned: {text:?}"
+                    );
+                }
+            }
+        }
+        if crate::cpu::has_avx2() {
+            assert!(scanned > 1500, "{scanned}");
+        }
+    }
+
     /// The pieces read on all cores against the careful reader in order, on frame
     /// text cut at every size and spoiled in every way: the same clip, warnings and
     /// errors (lines and columns), or the same failure.
     #[cfg(feature = "parallel")]
     #[test]
     fn pieces_in_parallel_read_as_the_careful_reader_does() {
-        let run = |text: &[u8], options: ReadOptions, parallel: bool| {
+        // The reference reads in order, without the block scanner.
+        let run = |text: &[u8], options: ReadOptions, parallel: bool, scan: bool| {
             let mut p = Parser::new(text, options, 50);
             p.parallel_bytes = if parallel { 0 } else { usize::MAX };
+            p.scan = scan;
             let bvh = p.run();
             (
                 bvh.map(|b| (b.clip, b.warnings, b.declared_frames)),
@@ -1066,12 +1223,15 @@ mod tests {
                 ReadOptions::lenient(),
                 ReadOptions::strict(),
             ] {
-                assert_eq!(
-                    run(&bytes, options, true),
-                    run(&bytes, options, false),
-                    "case {case}: {:?}",
-                    String::from_utf8_lossy(&bytes)
-                );
+                let reference = run(&bytes, options, false, false);
+                for (parallel, scan) in [(true, true), (true, false), (false, true)] {
+                    assert_eq!(
+                        run(&bytes, options, parallel, scan),
+                        reference,
+                        "case {case}, parallel {parallel}, scan {scan}: {:?}",
+                        String::from_utf8_lossy(&bytes)
+                    );
+                }
             }
         }
     }
