@@ -8,6 +8,7 @@
 
 use crate::channels::Channel;
 use crate::math::sincos::half_sin_cos_deg_slice;
+use crate::math::transpose::transpose;
 use crate::math::{quat_to_euler_near, Axis, SlerpWeights};
 use crate::parallel::for_each_with;
 use crate::pose::{forward_kinematics, Pose, PoseRef};
@@ -15,6 +16,7 @@ use crate::skeleton::Skeleton;
 use crate::world_positions::{rigid_positions, Lanes};
 use glam::{Mat4, Quat, Vec3};
 use std::borrow::Cow;
+use std::mem::MaybeUninit;
 
 /// Frames times joints that resampling may produce: a frame rate typed wrong (1e9 fps)
 /// is an error rather than an allocation that cannot succeed.
@@ -97,22 +99,25 @@ const PARALLEL_FRAMES: usize = 512;
 const POSITION_FRAMES: usize = 128;
 
 /// Scratch of one batch: the channel values column by column (`cols[c * n + r]` for
-/// channel `c` of row `r`), their half-angle sines and cosines, and one joint's
-/// rotations, a component an array.
+/// channel `c` of row `r`), their half-angle sines and cosines, one joint's
+/// rotations, a component an array, and the translations of a row before position
+/// channels are added.
 struct Batch {
     cols: Vec<f32>,
     sin: Vec<f32>,
     cos: Vec<f32>,
     q: Vec<f32>,
+    translations: Vec<Vec3>,
 }
 
 impl Batch {
-    fn new(values: usize, rows: usize) -> Batch {
+    fn new(plans: &[JointPlan], values: usize, rows: usize) -> Batch {
         Batch {
             cols: vec![0.0; values],
             sin: vec![0.0; values],
             cos: vec![0.0; values],
             q: vec![0.0; 4 * rows],
+            translations: plans.iter().map(|p| p.translation).collect(),
         }
     }
 }
@@ -127,8 +132,8 @@ fn convert_rows(
     plans: &[JointPlan],
     per: usize,
     values: &[f32],
-    rot: &mut [Quat],
-    tr: &mut [Vec3],
+    rot: &mut [MaybeUninit<Quat>],
+    tr: &mut [MaybeUninit<Vec3>],
     b: &mut Batch,
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -145,8 +150,8 @@ unsafe fn convert_rows_avx2(
     plans: &[JointPlan],
     per: usize,
     values: &[f32],
-    rot: &mut [Quat],
-    tr: &mut [Vec3],
+    rot: &mut [MaybeUninit<Quat>],
+    tr: &mut [MaybeUninit<Vec3>],
     b: &mut Batch,
 ) {
     convert_rows_in(plans, per, values, rot, tr, b)
@@ -157,18 +162,22 @@ fn convert_rows_in(
     plans: &[JointPlan],
     per: usize,
     values: &[f32],
-    rot: &mut [Quat],
-    tr: &mut [Vec3],
+    rot: &mut [MaybeUninit<Quat>],
+    tr: &mut [MaybeUninit<Vec3>],
     b: &mut Batch,
 ) {
     let j = plans.len();
     let n = values.len() / per;
-    let cols = &mut b.cols[..n * per];
-    for (r, row) in values.chunks_exact(per).enumerate() {
-        for (c, &v) in row.iter().enumerate() {
-            cols[c * n + r] = v;
+    // Every entry of `rot` and `tr` is written below (the caller relies on it).
+    assert!(rot.len() == n * j && tr.len() == n * j && values.len() == n * per);
+    // Every row's translations start as the template; the position channels add on.
+    for row in tr.chunks_exact_mut(j) {
+        for (t, &v) in row.iter_mut().zip(&b.translations) {
+            t.write(v);
         }
     }
+    let cols = &mut b.cols[..n * per];
+    transpose(values, n, per, cols);
     let (sin, cos) = (&mut b.sin[..n * per], &mut b.cos[..n * per]);
     half_sin_cos_deg_slice(cols, sin, cos);
     let (qx, q) = b.q.split_at_mut(n);
@@ -177,12 +186,12 @@ fn convert_rows_in(
     let qw = &mut q[..n];
     for (ji, p) in plans.iter().enumerate() {
         let col = |slot: u8| (p.start + slot as usize) * n..(p.start + slot as usize + 1) * n;
-        for r in 0..n {
-            let mut t = p.translation;
-            for &(slot, axis) in &p.positions[..p.n_positions] {
-                t[axis as usize] += cols[(p.start + slot as usize) * n + r];
+        for &(slot, axis) in &p.positions[..p.n_positions] {
+            let values = &cols[(p.start + slot as usize) * n..][..n];
+            for (t, &v) in tr[ji..].iter_mut().step_by(j).zip(values) {
+                // Written above from the template: initialised.
+                unsafe { t.assume_init_mut()[axis as usize] += v };
             }
-            tr[r * j + ji] = t;
         }
         let rest = p.rest_rotation;
         qx.fill(rest.x);
@@ -232,7 +241,7 @@ fn convert_rows_in(
             }
         }
         for r in 0..n {
-            rot[r * j + ji] = Quat::from_xyzw(qx[r], qy[r], qz[r], qw[r]);
+            rot[r * j + ji].write(Quat::from_xyzw(qx[r], qy[r], qz[r], qw[r]));
         }
     }
 }
@@ -386,22 +395,27 @@ impl Clip {
                 p
             })
             .collect();
-        // Zeroed by the system (calloc): the pages are first touched by the workers
-        // that fill them, in parallel, not by a fill loop here.
-        let mut rotations: Vec<Quat> = bytemuck::zeroed_vec(frames * j);
-        let mut translations: Vec<Vec3> = bytemuck::zeroed_vec(frames * j);
+        // Left uninitialised until the workers fill them (every entry, in parallel):
+        // no pass to zero them first.
+        let mut rotations: Vec<Quat> = Vec::with_capacity(frames * j);
+        let mut translations: Vec<Vec3> = Vec::with_capacity(frames * j);
         let per = per_frame.max(1);
         let batch_rows = (BATCH_VALUES / per).max(8).min(frames).max(1);
         let batches = values[..frames * per_frame].chunks(batch_rows * per);
-        let out = rotations
+        let out = rotations.spare_capacity_mut()[..frames * j]
             .chunks_mut(batch_rows * j)
-            .zip(translations.chunks_mut(batch_rows * j));
+            .zip(translations.spare_capacity_mut()[..frames * j].chunks_mut(batch_rows * j));
         for_each_with(
             batches.zip(out),
             frames >= PARALLEL_FRAMES,
-            || Batch::new(batch_rows * per_frame, batch_rows),
+            || Batch::new(&plans, batch_rows * per_frame, batch_rows),
             |b, (rows, (rot, tr))| convert_rows(&plans, per, rows, rot, tr, b),
         );
+        // SAFETY: convert_rows wrote every rotation and translation of every row.
+        unsafe {
+            rotations.set_len(frames * j);
+            translations.set_len(frames * j);
+        }
         Ok(Clip {
             skeleton,
             frame_time,

@@ -6,6 +6,7 @@ pub mod euler;
 pub mod interp;
 pub mod sincos;
 pub mod transform;
+pub mod transpose;
 
 pub use dual_quat::DualQuat;
 pub use euler::{euler_to_quat, quat_to_euler, quat_to_euler_near, Axis};

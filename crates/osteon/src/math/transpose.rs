@@ -1,0 +1,86 @@
+//! Rows to columns: `dst[c * rows + r] = src[r * cols + c]`, in tiles of 8 × 8 with
+//! AVX2 (eight loads, 24 shuffles, eight stores a tile, where element by element is
+//! 64 loads and 64 scattered stores), the edges element by element.
+
+/// `dst[c * rows + r] = src[r * cols + c]` for the `rows × cols` matrix in `src`.
+pub fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+    let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+    let (mut r0, mut c0) = (0, 0);
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::has_avx2() {
+        // SAFETY: the processor has AVX2; every tile is inside both slices.
+        unsafe { tiles_avx2(src, rows, cols, dst) };
+        (r0, c0) = (rows / 8 * 8, cols / 8 * 8);
+    }
+    // What the tiles left: the columns right of them, then the rows below.
+    for r in 0..r0 {
+        for c in c0..cols {
+            dst[c * rows + r] = src[r * cols + c];
+        }
+    }
+    for r in r0..rows {
+        for c in 0..cols {
+            dst[c * rows + r] = src[r * cols + c];
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn tiles_avx2(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let (s, d) = (src.as_ptr(), dst.as_mut_ptr());
+    for r in (0..rows / 8 * 8).step_by(8) {
+        for c in (0..cols / 8 * 8).step_by(8) {
+            let row = |i: usize| _mm256_loadu_ps(s.add((r + i) * cols + c));
+            let (a0, a1, a2, a3) = (row(0), row(1), row(2), row(3));
+            let (a4, a5, a6, a7) = (row(4), row(5), row(6), row(7));
+            let (t0, t1) = (_mm256_unpacklo_ps(a0, a1), _mm256_unpackhi_ps(a0, a1));
+            let (t2, t3) = (_mm256_unpacklo_ps(a2, a3), _mm256_unpackhi_ps(a2, a3));
+            let (t4, t5) = (_mm256_unpacklo_ps(a4, a5), _mm256_unpackhi_ps(a4, a5));
+            let (t6, t7) = (_mm256_unpacklo_ps(a6, a7), _mm256_unpackhi_ps(a6, a7));
+            let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+            let u1 = _mm256_shuffle_ps::<0xee>(t0, t2);
+            let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+            let u3 = _mm256_shuffle_ps::<0xee>(t1, t3);
+            let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+            let u5 = _mm256_shuffle_ps::<0xee>(t4, t6);
+            let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+            let u7 = _mm256_shuffle_ps::<0xee>(t5, t7);
+            let col = |i: usize, v: __m256| _mm256_storeu_ps(d.add((c + i) * rows + r), v);
+            col(0, _mm256_permute2f128_ps::<0x20>(u0, u4));
+            col(1, _mm256_permute2f128_ps::<0x20>(u1, u5));
+            col(2, _mm256_permute2f128_ps::<0x20>(u2, u6));
+            col(3, _mm256_permute2f128_ps::<0x20>(u3, u7));
+            col(4, _mm256_permute2f128_ps::<0x31>(u0, u4));
+            col(5, _mm256_permute2f128_ps::<0x31>(u1, u5));
+            col(6, _mm256_permute2f128_ps::<0x31>(u2, u6));
+            col(7, _mm256_permute2f128_ps::<0x31>(u3, u7));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_shape_against_the_definition() {
+        for rows in 0..20 {
+            for cols in 0..20 {
+                let src: Vec<f32> = (0..rows * cols).map(|i| i as f32 * 0.5 - 3.0).collect();
+                let mut dst = vec![f32::NAN; rows * cols];
+                transpose(&src, rows, cols, &mut dst);
+                for r in 0..rows {
+                    for c in 0..cols {
+                        assert_eq!(
+                            dst[c * rows + r],
+                            src[r * cols + c],
+                            "{rows}x{cols} at {r},{c}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
