@@ -20,6 +20,7 @@ use osteon::{Channel, ChannelLayout, JointDef, PositionMode, Wrap};
 use pyo3::exceptions::{PyFileNotFoundError, PyIndexError, PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
+use std::mem::MaybeUninit;
 use std::sync::Arc;
 
 pyo3::create_exception!(
@@ -615,17 +616,24 @@ impl Clip {
         dtype: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (f, j) = (self.inner.num_frames(), self.inner.num_joints());
-        // Written in place into the buffer numpy will own: no copy.
-        let mut flat = vec![0.0f32; f * j * 3];
-        let out: &mut [Vec3] = bytemuck::cast_slice_mut(&mut flat);
+        // Written in place into the buffer numpy will own: no copy, and no pass to
+        // zero it first.
+        let mut flat: Vec<f32> = Vec::with_capacity(f * j * 3);
+        let spare = &mut flat.spare_capacity_mut()[..f * j * 3];
+        // SAFETY: three f32 are one Vec3 (same alignment, no padding).
+        let out = unsafe {
+            std::slice::from_raw_parts_mut(spare.as_mut_ptr() as *mut MaybeUninit<Vec3>, f * j)
+        };
         for start in (0..f).step_by(CHUNK) {
             let end = (start + CHUNK).min(f);
             let clip = self.inner.clone();
             let slice = &mut out[start * j..end * j];
-            py.detach(|| clip.world_positions(start..end, slice))
+            py.detach(|| clip.world_positions_uninit(start..end, slice).map(|_| ()))
                 .map_err(value_error)?;
             py.check_signals()?;
         }
+        // SAFETY: every chunk was written (an error returned above).
+        unsafe { flat.set_len(f * j * 3) };
         with_dtype(shaped(py, flat, &[f, j], &[3]), dtype)
     }
 

@@ -596,6 +596,18 @@ impl Clip {
         frames: std::ops::Range<usize>,
         out: &mut [Vec3],
     ) -> Result<(), ClipError> {
+        // SAFETY: a Vec3 is a valid MaybeUninit<Vec3>, and only Vec3s are written.
+        let out = unsafe { &mut *(out as *mut [Vec3] as *mut [MaybeUninit<Vec3>]) };
+        self.world_positions_uninit(frames, out).map(|_| ())
+    }
+
+    /// [`Clip::world_positions`] into a buffer that need not be initialised (no pass
+    /// to zero it first): every entry is written, and returned as initialised.
+    pub fn world_positions_uninit<'o>(
+        &self,
+        frames: std::ops::Range<usize>,
+        out: &'o mut [MaybeUninit<Vec3>],
+    ) -> Result<&'o mut [Vec3], ClipError> {
         self.check_range(&frames)?;
         self.check_output("position output", frames.len(), out.len())?;
         let j = self.skeleton.len();
@@ -631,17 +643,19 @@ impl Clip {
                     }
                 },
             );
-            return Ok(());
-        }
-        let mut model = vec![Mat4::IDENTITY; j];
-        for (f, o) in frames.zip(out.chunks_exact_mut(j.max(1))) {
-            forward_kinematics(&self.skeleton, self.frame(f), &mut model)
-                .expect("frame sizes match the skeleton");
-            for (p, m) in o.iter_mut().zip(&model) {
-                *p = m.w_axis.truncate();
+        } else {
+            let mut model = vec![Mat4::IDENTITY; j];
+            for (f, o) in frames.zip(out.chunks_exact_mut(j.max(1))) {
+                forward_kinematics(&self.skeleton, self.frame(f), &mut model)
+                    .expect("frame sizes match the skeleton");
+                for (p, m) in o.iter_mut().zip(&model) {
+                    p.write(m.w_axis.truncate());
+                }
             }
         }
-        Ok(())
+        // SAFETY: both ways wrote every entry (rigid_positions every joint of every
+        // pose; the loop above every joint of every frame).
+        Ok(unsafe { &mut *(out as *mut [MaybeUninit<Vec3>] as *mut [Vec3]) })
     }
 
     fn check_range(&self, frames: &std::ops::Range<usize>) -> Result<(), ClipError> {
@@ -676,6 +690,8 @@ impl Clip {
             if rigid {
                 // The same forward kinematics as world_positions.
                 let parents = self.skeleton.parents();
+                // SAFETY: a Vec3 is a valid MaybeUninit<Vec3>, and only Vec3s are written.
+                let o = unsafe { &mut *(o as *mut [Vec3] as *mut [MaybeUninit<Vec3>]) };
                 rigid_positions::<1>(parents, &pose.rotations, &pose.translations, &mut world, o);
                 continue;
             }

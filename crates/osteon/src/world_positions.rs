@@ -11,6 +11,7 @@
 //! (Rust does not fuse multiplications and additions on its own).
 
 use glam::{Quat, Vec3};
+use std::mem::MaybeUninit;
 
 /// `L` quaternions and `L` points, a component an array.
 #[derive(Clone, Copy)]
@@ -30,13 +31,14 @@ impl<const L: usize> Default for Lanes<L> {
 
 /// The positions of `L` poses of the skeleton with `parents`: pose `k` is
 /// `rotations[k * n..][..n]` and the same of `translations`, its positions go to
-/// `out[k * n..][..n]`; `world` is caller-owned scratch of `n` (the joint count).
+/// `out[k * n..][..n]` (every entry written); `world` is caller-owned scratch of `n`
+/// (the joint count).
 pub(crate) fn rigid_positions<const L: usize>(
     parents: &[i32],
     rotations: &[Quat],
     translations: &[Vec3],
     world: &mut [Lanes<L>],
-    out: &mut [Vec3],
+    out: &mut [MaybeUninit<Vec3>],
 ) {
     #[cfg(target_arch = "x86_64")]
     if L > 1 && crate::cpu::has_avx2() {
@@ -53,7 +55,7 @@ unsafe fn rigid_positions_avx2<const L: usize>(
     rotations: &[Quat],
     translations: &[Vec3],
     world: &mut [Lanes<L>],
-    out: &mut [Vec3],
+    out: &mut [MaybeUninit<Vec3>],
 ) {
     rigid_positions_in::<L>(parents, rotations, translations, world, out)
 }
@@ -64,7 +66,7 @@ fn rigid_positions_in<const L: usize>(
     rotations: &[Quat],
     translations: &[Vec3],
     world: &mut [Lanes<L>],
-    out: &mut [Vec3],
+    out: &mut [MaybeUninit<Vec3>],
 ) {
     let n = parents.len();
     let (rotations, translations) = (&rotations[..L * n], &translations[..L * n]);
@@ -92,7 +94,7 @@ fn rigid_positions_in<const L: usize>(
         };
         world[i] = w;
         for k in 0..L {
-            out[k * n + i] = Vec3::new(w.x[0][k], w.x[1][k], w.x[2][k]);
+            out[k * n + i].write(Vec3::new(w.x[0][k], w.x[1][k], w.x[2][k]));
         }
     }
 }
@@ -168,14 +170,16 @@ mod tests {
         let translations: Vec<Vec3> = (0..L * n)
             .map(|_| Vec3::new(next() as f32, next() as f32, next() as f32) * 10.0)
             .collect();
-        let mut out = vec![Vec3::ZERO; L * n];
+        let mut out = vec![MaybeUninit::new(Vec3::ZERO); L * n];
         let mut world = vec![Lanes::<L>::default(); n];
         rigid_positions::<L>(&parents, &rotations, &translations, &mut world, &mut out);
+        let out: Vec<Vec3> = out.iter().map(|v| unsafe { v.assume_init() }).collect();
         let mut world1 = vec![Lanes::<1>::default(); n];
         for k in 0..L {
-            let mut one = vec![Vec3::ZERO; n];
+            let mut one = vec![MaybeUninit::new(Vec3::ZERO); n];
             let (r, t) = (&rotations[k * n..][..n], &translations[k * n..][..n]);
             rigid_positions::<1>(&parents, r, t, &mut world1, &mut one);
+            let one: Vec<Vec3> = one.iter().map(|v| unsafe { v.assume_init() }).collect();
             assert_eq!(one, out[k * n..][..n], "lane {k}");
             // The f64 chain.
             let mut m = vec![[[0.0f64; 3]; 3]; n];
