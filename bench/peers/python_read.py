@@ -17,17 +17,20 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 BVHIO_PY = os.path.join(HERE, ".work", "venv", "bin", "python")
 
 
-def best(f, runs):
-    t = float("inf")
-    for _ in range(runs):
+def best(f, min_runs, budget, max_runs):
+    """The fastest of at least min_runs calls, more while budget seconds last (at most
+    max_runs): the least disturbed by the rest of the machine. The peers get the same."""
+    t, runs, start = float("inf"), 0, time.perf_counter()
+    while runs < min_runs or (time.perf_counter() - start < budget and runs < max_runs):
         s = time.perf_counter()
         f()
         t = min(t, time.perf_counter() - s)
+        runs += 1
     return t
 
 
 def osteon_time(path):
-    return best(lambda: osteon.read_bvh(path).world_positions(), 20)
+    return best(lambda: osteon.read_bvh(path).world_positions(), 20, 2.0, 5000)
 
 
 BVHIO_CODE = """
@@ -49,14 +52,15 @@ import sys, time
 from pymotion.io.bvh import BVH
 from pymotion.ops.skeleton_np import fk
 path = sys.argv[1]
-best = float("inf")
-for _ in range(5):
+best, runs, start = float("inf"), 0, time.perf_counter()
+while runs < 5 or (time.perf_counter() - start < 6.0 and runs < 50):
     s = time.perf_counter()
     bvh = BVH()
     bvh.load(path)
     rots, pos, parents, offsets, _, _ = bvh.get_data()
     fk(rots, pos[:, 0, :], offsets, parents)
     best = min(best, time.perf_counter() - s)
+    runs += 1
 print(best)
 """
 

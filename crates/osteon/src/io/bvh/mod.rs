@@ -10,7 +10,7 @@ mod frame_scan;
 mod read;
 mod write;
 
-pub use read::{parse_bvh, read_bvh, read_bvh_with, validate_bvh, Bvh, Report};
+pub use read::{parse_bvh, parse_bvh_careful, read_bvh, read_bvh_with, validate_bvh, Bvh, Report};
 pub use write::{with_bvh_channels, write_bvh, write_bvh_to};
 
 use crate::clip::PositionMode;

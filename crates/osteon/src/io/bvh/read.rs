@@ -22,7 +22,7 @@ const MAX_EMPTY_FRAMES: u64 = 1_000_000;
 
 /// A BVH file read: the clip, the frame count its header declared, and what was worth
 /// a warning.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Bvh {
     pub clip: Clip,
     pub declared_frames: usize,
@@ -94,7 +94,24 @@ fn read_file(path: &Path) -> Result<Vec<u8>, Error> {
 
 /// Parses BVH text; the first error found stops it.
 pub fn parse_bvh(bytes: &[u8], options: &ReadOptions) -> Result<Bvh, ParseError> {
+    finish_parse(Parser::new(bytes, *options, 1))
+}
+
+/// [`parse_bvh`] by the careful reader alone: in order, byte by byte, without the
+/// block scanner or the pieces read on all cores. The reference that differential
+/// tests and the fuzzer hold the fast ways to.
+#[doc(hidden)]
+pub fn parse_bvh_careful(bytes: &[u8], options: &ReadOptions) -> Result<Bvh, ParseError> {
     let mut p = Parser::new(bytes, *options, 1);
+    p.scan = false;
+    #[cfg(feature = "parallel")]
+    {
+        p.parallel_bytes = usize::MAX;
+    }
+    finish_parse(p)
+}
+
+fn finish_parse(mut p: Parser) -> Result<Bvh, ParseError> {
     let result = p.run();
     match (result, p.errors.into_iter().next()) {
         (_, Some(e)) => Err(e),
