@@ -41,22 +41,11 @@ pub(crate) fn rigid_positions<const L: usize>(
     out: &mut [MaybeUninit<Vec3>],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if L > 1 && crate::cpu::has_avx2() {
-        // SAFETY: the processor has the AVX2 generation (checked above).
-        return unsafe { rigid_positions_avx2::<L>(parents, rotations, translations, world, out) };
+    if L == 8 && crate::cpu::has_avx2() {
+        // SAFETY: the processor has the AVX2 generation (checked above); L is 8.
+        let world = unsafe { &mut *(world as *mut [Lanes<L>] as *mut [Lanes<8>]) };
+        return unsafe { avx2::rigid_positions_8(parents, rotations, translations, world, out) };
     }
-    rigid_positions_in::<L>(parents, rotations, translations, world, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn rigid_positions_avx2<const L: usize>(
-    parents: &[i32],
-    rotations: &[Quat],
-    translations: &[Vec3],
-    world: &mut [Lanes<L>],
-    out: &mut [MaybeUninit<Vec3>],
-) {
     rigid_positions_in::<L>(parents, rotations, translations, world, out)
 }
 
@@ -96,6 +85,134 @@ fn rigid_positions_in<const L: usize>(
         for k in 0..L {
             out[k * n + i].write(Vec3::new(w.x[0][k], w.x[1][k], w.x[2][k]));
         }
+    }
+}
+
+/// Eight poses with AVX2: the same products, the lanes loaded and stored by register
+/// transposes (eight quaternions or points to four rows of eight: four loads, four
+/// inserts, eight shuffles) instead of one component at a time.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{moved, product, Lanes};
+    use glam::{Quat, Vec3};
+    use std::arch::x86_64::*;
+    use std::mem::MaybeUninit;
+
+    /// Safety: AVX2 generation.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn rigid_positions_8(
+        parents: &[i32],
+        rotations: &[Quat],
+        translations: &[Vec3],
+        world: &mut [Lanes<8>],
+        out: &mut [MaybeUninit<Vec3>],
+    ) {
+        let n = parents.len();
+        let (rotations, translations) = (&rotations[..8 * n], &translations[..8 * n]);
+        let (world, out) = (&mut world[..n], &mut out[..8 * n]);
+        let (q, t) = (
+            rotations.as_ptr() as *const f32,
+            translations.as_ptr() as *const f32,
+        );
+        // A point is read as 16 bytes, its last 4 the next one's: all but the last.
+        let safe_points = 8 * n - 1;
+        let o = out.as_mut_ptr() as *mut f32;
+        for i in 0..n {
+            let rows = |k: usize| k * n + i;
+            let q4 = |k: usize| _mm_loadu_ps(q.add(4 * rows(k)));
+            let rot = transpose(q4(0), q4(1), q4(2), q4(3), q4(4), q4(5), q4(6), q4(7));
+            let t4 = |k: usize| match rows(k) < safe_points {
+                true => _mm_loadu_ps(t.add(3 * rows(k))),
+                false => {
+                    let v = translations[rows(k)];
+                    _mm_setr_ps(v.x, v.y, v.z, 0.0)
+                }
+            };
+            let tr = transpose(t4(0), t4(1), t4(2), t4(3), t4(4), t4(5), t4(6), t4(7));
+            let lanes = |v: __m256| std::mem::transmute::<__m256, [f32; 8]>(v);
+            let local = Lanes {
+                q: [lanes(rot[0]), lanes(rot[1]), lanes(rot[2]), lanes(rot[3])],
+                x: [lanes(tr[0]), lanes(tr[1]), lanes(tr[2])],
+            };
+            let p = parents[i];
+            let w = if p < 0 {
+                local
+            } else {
+                let parent = &world[p as usize];
+                Lanes {
+                    q: product(&parent.q, &local.q),
+                    x: moved(&parent.q, &parent.x, &local.x),
+                }
+            };
+            world[i] = w;
+            // Back to eight points of four floats. Each is stored as 16 bytes, the
+            // last 4 over the next joint of the pose, written after it; but not the
+            // pose's last joint (the next pose's first is written already).
+            let reg = |c: usize| std::mem::transmute::<[f32; 8], __m256>(w.x[c]);
+            let [a, b, c, d] = transpose_back(reg(0), reg(1), reg(2));
+            let points = [
+                _mm256_castps256_ps128(a),
+                _mm256_castps256_ps128(b),
+                _mm256_castps256_ps128(c),
+                _mm256_castps256_ps128(d),
+                _mm256_extractf128_ps::<1>(a),
+                _mm256_extractf128_ps::<1>(b),
+                _mm256_extractf128_ps::<1>(c),
+                _mm256_extractf128_ps::<1>(d),
+            ];
+            for (k, v) in points.into_iter().enumerate() {
+                let at = o.add(3 * rows(k));
+                if i + 1 < n {
+                    _mm_storeu_ps(at, v);
+                } else {
+                    _mm_storel_pd(at as *mut f64, _mm_castps_pd(v));
+                    *at.add(2) = _mm_cvtss_f32(_mm_movehl_ps(v, v));
+                }
+            }
+        }
+    }
+
+    /// Eight rows of four (x, y, z, w) to four rows of eight: the x of each, then y,
+    /// z, w. Rows k and k + 4 share a register.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn transpose(
+        r0: __m128,
+        r1: __m128,
+        r2: __m128,
+        r3: __m128,
+        r4: __m128,
+        r5: __m128,
+        r6: __m128,
+        r7: __m128,
+    ) -> [__m256; 4] {
+        let pair =
+            |lo: __m128, hi: __m128| _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi);
+        let (a, b, c, d) = (pair(r0, r4), pair(r1, r5), pair(r2, r6), pair(r3, r7));
+        let (t0, t1) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
+        let (t2, t3) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
+        [
+            _mm256_shuffle_ps::<0x44>(t0, t2),
+            _mm256_shuffle_ps::<0xee>(t0, t2),
+            _mm256_shuffle_ps::<0x44>(t1, t3),
+            _mm256_shuffle_ps::<0xee>(t1, t3),
+        ]
+    }
+
+    /// Three rows of eight (x, y, z) to eight points of four floats: rows 0 to 3 in
+    /// the low halves of the four registers, 4 to 7 in the high halves.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn transpose_back(x: __m256, y: __m256, z: __m256) -> [__m256; 4] {
+        let (t0, t1) = (_mm256_unpacklo_ps(x, y), _mm256_unpackhi_ps(x, y));
+        let (t2, t3) = (_mm256_unpacklo_ps(z, z), _mm256_unpackhi_ps(z, z));
+        [
+            _mm256_shuffle_ps::<0x44>(t0, t2),
+            _mm256_shuffle_ps::<0xee>(t0, t2),
+            _mm256_shuffle_ps::<0x44>(t1, t3),
+            _mm256_shuffle_ps::<0xee>(t1, t3),
+        ]
     }
 }
 
