@@ -94,6 +94,7 @@ fn rigid_positions_in<const L: usize>(
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{moved, product, Lanes};
+    use crate::math::transpose::{lanes_to_rows, rows_to_lanes};
     use glam::{Quat, Vec3};
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
@@ -120,7 +121,7 @@ mod avx2 {
         for i in 0..n {
             let rows = |k: usize| k * n + i;
             let q4 = |k: usize| _mm_loadu_ps(q.add(4 * rows(k)));
-            let rot = transpose(q4(0), q4(1), q4(2), q4(3), q4(4), q4(5), q4(6), q4(7));
+            let rot = rows_to_lanes([q4(0), q4(1), q4(2), q4(3), q4(4), q4(5), q4(6), q4(7)]);
             let t4 = |k: usize| match rows(k) < safe_points {
                 true => _mm_loadu_ps(t.add(3 * rows(k))),
                 false => {
@@ -128,7 +129,7 @@ mod avx2 {
                     _mm_setr_ps(v.x, v.y, v.z, 0.0)
                 }
             };
-            let tr = transpose(t4(0), t4(1), t4(2), t4(3), t4(4), t4(5), t4(6), t4(7));
+            let tr = rows_to_lanes([t4(0), t4(1), t4(2), t4(3), t4(4), t4(5), t4(6), t4(7)]);
             let lanes = |v: __m256| std::mem::transmute::<__m256, [f32; 8]>(v);
             let local = Lanes {
                 q: [lanes(rot[0]), lanes(rot[1]), lanes(rot[2]), lanes(rot[3])],
@@ -149,7 +150,7 @@ mod avx2 {
             // last 4 over the next joint of the pose, written after it; but not the
             // pose's last joint (the next pose's first is written already).
             let reg = |c: usize| std::mem::transmute::<[f32; 8], __m256>(w.x[c]);
-            let [a, b, c, d] = transpose_back(reg(0), reg(1), reg(2));
+            let [a, b, c, d] = lanes_to_rows(reg(0), reg(1), reg(2), reg(2));
             let points = [
                 _mm256_castps256_ps128(a),
                 _mm256_castps256_ps128(b),
@@ -170,49 +171,6 @@ mod avx2 {
                 }
             }
         }
-    }
-
-    /// Eight rows of four (x, y, z, w) to four rows of eight: the x of each, then y,
-    /// z, w. Rows k and k + 4 share a register.
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn transpose(
-        r0: __m128,
-        r1: __m128,
-        r2: __m128,
-        r3: __m128,
-        r4: __m128,
-        r5: __m128,
-        r6: __m128,
-        r7: __m128,
-    ) -> [__m256; 4] {
-        let pair =
-            |lo: __m128, hi: __m128| _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi);
-        let (a, b, c, d) = (pair(r0, r4), pair(r1, r5), pair(r2, r6), pair(r3, r7));
-        let (t0, t1) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
-        let (t2, t3) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
-        [
-            _mm256_shuffle_ps::<0x44>(t0, t2),
-            _mm256_shuffle_ps::<0xee>(t0, t2),
-            _mm256_shuffle_ps::<0x44>(t1, t3),
-            _mm256_shuffle_ps::<0xee>(t1, t3),
-        ]
-    }
-
-    /// Three rows of eight (x, y, z) to eight points of four floats: rows 0 to 3 in
-    /// the low halves of the four registers, 4 to 7 in the high halves.
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn transpose_back(x: __m256, y: __m256, z: __m256) -> [__m256; 4] {
-        let (t0, t1) = (_mm256_unpacklo_ps(x, y), _mm256_unpackhi_ps(x, y));
-        let (t2, t3) = (_mm256_unpacklo_ps(z, z), _mm256_unpackhi_ps(z, z));
-        [
-            _mm256_shuffle_ps::<0x44>(t0, t2),
-            _mm256_shuffle_ps::<0xee>(t0, t2),
-            _mm256_shuffle_ps::<0x44>(t1, t3),
-            _mm256_shuffle_ps::<0xee>(t1, t3),
-        ]
     }
 }
 

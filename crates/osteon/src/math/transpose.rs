@@ -1,6 +1,8 @@
 //! Rows to columns: `dst[c * rows + r] = src[r * cols + c]`, in tiles of 8 × 8 with
 //! AVX2 (eight loads, 24 shuffles, eight stores a tile, where element by element is
-//! 64 loads and 64 scattered stores), the edges element by element.
+//! 64 loads and 64 scattered stores), the edges element by element; and the register
+//! transposes between eight rows of four floats (quaternions, points) and four
+//! registers of eight lanes, for the kernels that work eight lanes wide.
 
 /// `dst[c * rows + r] = src[r * cols + c]` for the `rows × cols` matrix in `src`.
 pub fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
@@ -58,6 +60,62 @@ unsafe fn tiles_avx2(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
             col(7, _mm256_permute2f128_ps::<0x31>(u3, u7));
         }
     }
+}
+
+/// Eight rows of four floats (x, y, z, w) to four registers of eight lanes: the x of
+/// every row, then y, z, w. Rows k and k + 4 share a register on the way (four
+/// inserts, eight shuffles).
+///
+/// # Safety
+/// The processor has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn rows_to_lanes(
+    r: [std::arch::x86_64::__m128; 8],
+) -> [std::arch::x86_64::__m256; 4] {
+    use std::arch::x86_64::*;
+    let pair = |lo: __m128, hi: __m128| _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi);
+    let (a, b, c, d) = (
+        pair(r[0], r[4]),
+        pair(r[1], r[5]),
+        pair(r[2], r[6]),
+        pair(r[3], r[7]),
+    );
+    let (t0, t1) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
+    let (t2, t3) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xee>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xee>(t1, t3),
+    ]
+}
+
+/// The way back: four registers of eight lanes (x, y, z, w) to eight rows of four,
+/// rows 0 to 3 in the low halves of the four registers returned, 4 to 7 in the high
+/// halves.
+///
+/// # Safety
+/// The processor has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn lanes_to_rows(
+    x: std::arch::x86_64::__m256,
+    y: std::arch::x86_64::__m256,
+    z: std::arch::x86_64::__m256,
+    w: std::arch::x86_64::__m256,
+) -> [std::arch::x86_64::__m256; 4] {
+    use std::arch::x86_64::*;
+    let (t0, t1) = (_mm256_unpacklo_ps(x, y), _mm256_unpackhi_ps(x, y));
+    let (t2, t3) = (_mm256_unpacklo_ps(z, w), _mm256_unpackhi_ps(z, w));
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xee>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xee>(t1, t3),
+    ]
 }
 
 #[cfg(test)]
