@@ -26,6 +26,15 @@ fn bench(c: &mut Criterion) {
             black_box(&model);
         })
     });
+    // Positions only, every frame in one call (quaternions, eight frames side by side,
+    // on all cores): what `Clip.world_positions()` runs from Python.
+    let mut positions = vec![glam::Vec3::ZERO; frames * joints];
+    g.bench_function(format!("{name}_world_positions"), |b| {
+        b.iter(|| {
+            clip.world_positions(0..frames, &mut positions).unwrap();
+            black_box(&positions);
+        })
+    });
     g.finish();
 
     // Times spread over the clip, not on frames (a golden-ratio walk).
