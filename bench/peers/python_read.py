@@ -83,7 +83,7 @@ def main():
         ours = osteon_time(path)
         b, br = fmt(peer_time(BVHIO_CODE, path), ours)
         p, pr = fmt(peer_time(PYMOTION_CODE, path), ours)
-        print(f"{os.path.basename(path):34} {ours * 1e3:7.2f}ms {b} {br} {p} {pr}")
+        print(f"{os.path.basename(path):34} {ours * 1e3:7.3f}ms {b} {br} {p} {pr}")
     print("fairmotion: not timed (it needs PyTorch, too large to install here)")
 
 
