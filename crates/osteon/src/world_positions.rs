@@ -71,16 +71,7 @@ fn rigid_positions_in<const L: usize>(
                 local.x[c][k] = v;
             }
         }
-        let p = parents[i];
-        let w = if p < 0 {
-            local
-        } else {
-            let parent = &world[p as usize];
-            Lanes {
-                q: product(&parent.q, &local.q),
-                x: moved(&parent.q, &parent.x, &local.x),
-            }
-        };
+        let w = placed(world, parents[i], local);
         world[i] = w;
         for k in 0..L {
             out[k * n + i].write(Vec3::new(w.x[0][k], w.x[1][k], w.x[2][k]));
@@ -93,7 +84,7 @@ fn rigid_positions_in<const L: usize>(
 /// inserts, eight shuffles) instead of one component at a time.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{moved, product, Lanes};
+    use super::{placed, Lanes};
     use crate::math::transpose::{lanes_to_rows, rows_to_lanes};
     use glam::{Quat, Vec3};
     use std::arch::x86_64::*;
@@ -135,16 +126,7 @@ mod avx2 {
                 q: [lanes(rot[0]), lanes(rot[1]), lanes(rot[2]), lanes(rot[3])],
                 x: [lanes(tr[0]), lanes(tr[1]), lanes(tr[2])],
             };
-            let p = parents[i];
-            let w = if p < 0 {
-                local
-            } else {
-                let parent = &world[p as usize];
-                Lanes {
-                    q: product(&parent.q, &local.q),
-                    x: moved(&parent.q, &parent.x, &local.x),
-                }
-            };
+            let w = placed(world, parents[i], local);
             world[i] = w;
             // Back to eight points of four floats. Each is stored as 16 bytes, the
             // last 4 over the next joint of the pose, written after it; but not the
@@ -171,6 +153,20 @@ mod avx2 {
                 }
             }
         }
+    }
+}
+
+/// A joint's world rotations and positions from its local ones and its parent's
+/// (already in `world`; none for a root).
+#[inline(always)]
+fn placed<const L: usize>(world: &[Lanes<L>], parent: i32, local: Lanes<L>) -> Lanes<L> {
+    if parent < 0 {
+        return local;
+    }
+    let p = &world[parent as usize];
+    Lanes {
+        q: product(&p.q, &local.q),
+        x: moved(&p.q, &p.x, &local.x),
     }
 }
 

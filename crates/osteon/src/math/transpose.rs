@@ -34,32 +34,53 @@ unsafe fn tiles_avx2(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
     let (s, d) = (src.as_ptr(), dst.as_mut_ptr());
     for r in (0..rows / 8 * 8).step_by(8) {
         for c in (0..cols / 8 * 8).step_by(8) {
-            let row = |i: usize| _mm256_loadu_ps(s.add((r + i) * cols + c));
-            let (a0, a1, a2, a3) = (row(0), row(1), row(2), row(3));
-            let (a4, a5, a6, a7) = (row(4), row(5), row(6), row(7));
-            let (t0, t1) = (_mm256_unpacklo_ps(a0, a1), _mm256_unpackhi_ps(a0, a1));
-            let (t2, t3) = (_mm256_unpacklo_ps(a2, a3), _mm256_unpackhi_ps(a2, a3));
-            let (t4, t5) = (_mm256_unpacklo_ps(a4, a5), _mm256_unpackhi_ps(a4, a5));
-            let (t6, t7) = (_mm256_unpacklo_ps(a6, a7), _mm256_unpackhi_ps(a6, a7));
-            let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
-            let u1 = _mm256_shuffle_ps::<0xee>(t0, t2);
-            let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
-            let u3 = _mm256_shuffle_ps::<0xee>(t1, t3);
-            let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
-            let u5 = _mm256_shuffle_ps::<0xee>(t4, t6);
-            let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
-            let u7 = _mm256_shuffle_ps::<0xee>(t5, t7);
-            let col = |i: usize, v: __m256| _mm256_storeu_ps(d.add((c + i) * rows + r), v);
-            col(0, _mm256_permute2f128_ps::<0x20>(u0, u4));
-            col(1, _mm256_permute2f128_ps::<0x20>(u1, u5));
-            col(2, _mm256_permute2f128_ps::<0x20>(u2, u6));
-            col(3, _mm256_permute2f128_ps::<0x20>(u3, u7));
-            col(4, _mm256_permute2f128_ps::<0x31>(u0, u4));
-            col(5, _mm256_permute2f128_ps::<0x31>(u1, u5));
-            col(6, _mm256_permute2f128_ps::<0x31>(u2, u6));
-            col(7, _mm256_permute2f128_ps::<0x31>(u3, u7));
+            let tile: [__m256; 8] =
+                std::array::from_fn(|i| _mm256_loadu_ps(s.add((r + i) * cols + c)));
+            for (i, v) in transpose8(&tile).into_iter().enumerate() {
+                _mm256_storeu_ps(d.add((c + i) * rows + r), v);
+            }
         }
     }
+}
+
+/// Eight rows of eight floats into eight columns (the skinning kernels' blended rows,
+/// the tiles above).
+///
+/// # Safety
+/// The processor has AVX2; called only from functions built for it (it is inlined
+/// into them, and takes their features).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn transpose8(
+    r: &[std::arch::x86_64::__m256; 8],
+) -> [std::arch::x86_64::__m256; 8] {
+    use std::arch::x86_64::*;
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+    let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+    let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+    let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+    [
+        _mm256_permute2f128_ps::<0x20>(s0, s4),
+        _mm256_permute2f128_ps::<0x20>(s1, s5),
+        _mm256_permute2f128_ps::<0x20>(s2, s6),
+        _mm256_permute2f128_ps::<0x20>(s3, s7),
+        _mm256_permute2f128_ps::<0x31>(s0, s4),
+        _mm256_permute2f128_ps::<0x31>(s1, s5),
+        _mm256_permute2f128_ps::<0x31>(s2, s6),
+        _mm256_permute2f128_ps::<0x31>(s3, s7),
+    ]
 }
 
 /// Eight rows of four floats (x, y, z, w) to four registers of eight lanes: the x of
