@@ -84,8 +84,8 @@ pub(crate) unsafe fn transpose8(
 }
 
 /// Eight rows of four floats (x, y, z, w) to four registers of eight lanes: the x of
-/// every row, then y, z, w. Rows k and k + 4 share a register on the way (four
-/// inserts, eight shuffles).
+/// every row, then y, z, w. Rows k and k + 4 share a register (four inserts), then
+/// the 4 × 4 transpose of [`lanes_to_rows`] in each half, its own inverse.
 ///
 /// # Safety
 /// The processor has AVX2.
@@ -97,25 +97,17 @@ pub(crate) unsafe fn rows_to_lanes(
 ) -> [std::arch::x86_64::__m256; 4] {
     use std::arch::x86_64::*;
     let pair = |lo: __m128, hi: __m128| _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi);
-    let (a, b, c, d) = (
+    lanes_to_rows(
         pair(r[0], r[4]),
         pair(r[1], r[5]),
         pair(r[2], r[6]),
         pair(r[3], r[7]),
-    );
-    let (t0, t1) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
-    let (t2, t3) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
-    [
-        _mm256_shuffle_ps::<0x44>(t0, t2),
-        _mm256_shuffle_ps::<0xee>(t0, t2),
-        _mm256_shuffle_ps::<0x44>(t1, t3),
-        _mm256_shuffle_ps::<0xee>(t1, t3),
-    ]
+    )
 }
 
-/// The way back: four registers of eight lanes (x, y, z, w) to eight rows of four,
-/// rows 0 to 3 in the low halves of the four registers returned, 4 to 7 in the high
-/// halves.
+/// Four registers of eight lanes (x, y, z, w) to eight rows of four, by a 4 × 4
+/// transpose in each half (four unpacks, four shuffles): rows 0 to 3 in the low halves
+/// of the four registers returned, 4 to 7 in the high halves.
 ///
 /// # Safety
 /// The processor has AVX2.
