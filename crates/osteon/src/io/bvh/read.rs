@@ -213,6 +213,16 @@ impl<'a> Cursor<'a> {
 
     #[inline(always)]
     fn skip_blanks(&mut self) {
+        // Indentation eight spaces at a time (hierarchies are indented deeply).
+        while let Some(word) = self.bytes.get(self.pos..self.pos + 8) {
+            let x =
+                u64::from_le_bytes(word.try_into().expect("eight bytes")) ^ 0x2020_2020_2020_2020;
+            if x != 0 {
+                self.pos += x.trailing_zeros() as usize / 8;
+                break;
+            }
+            self.pos += 8;
+        }
         while let Some(&b) = self.bytes.get(self.pos) {
             if !is_blank(b) {
                 break;
@@ -347,7 +357,8 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn expect_open(&mut self, what: &str) -> Result<(), ParseError> {
+    /// A `{`; the error names what it opens (`what` is only formatted then).
+    fn expect_open(&mut self, what: impl std::fmt::Display) -> Result<(), ParseError> {
         let t = self.c.token();
         if t.text == b"{" {
             Ok(())
@@ -522,7 +533,7 @@ impl<'a> Parser<'a> {
             )
         })?;
         let name = self.unique_name(name, keyword)?;
-        self.expect_open(&format!("joint '{name}'"))?;
+        self.expect_open(format_args!("joint '{name}'"))?;
         joints.push(PendingJoint {
             def: JointDef::new(name, parent, Vec3::ZERO),
             line: keyword.line,
