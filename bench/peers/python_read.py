@@ -30,7 +30,7 @@ def best(f, min_runs, budget, max_runs):
 
 
 def osteon_time(path):
-    return best(lambda: osteon.read_bvh(path).world_positions(), 20, 2.0, 5000)
+    return best(lambda: osteon.read_bvh(path).world_positions(), 20, 6.0, 20000)
 
 
 BVHIO_CODE = """
