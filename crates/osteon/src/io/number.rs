@@ -281,6 +281,44 @@ mod tests {
         }
     }
 
+    /// Every body length and point place against the integer its digits spell.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn body_digits_spell_the_integer_for_every_length_and_point() {
+        if !crate::cpu::has_avx2() {
+            return;
+        }
+        let mut x: u64 = 0x1234_5678_9abc_def1;
+        for len in 1..16usize {
+            for frac in (0..len).chain([16]) {
+                for _ in 0..50 {
+                    let mut body = [b' '; 32];
+                    let mut want: u64 = 0;
+                    for (i, b) in body[..len].iter_mut().enumerate() {
+                        x ^= x << 13;
+                        x ^= x >> 7;
+                        x ^= x << 17;
+                        if frac != 16 && i == len - 1 - frac {
+                            *b = b'.';
+                        } else {
+                            let d = (x % 10) as u8;
+                            *b = b'0' + d;
+                            want = want * 10 + d as u64;
+                        }
+                    }
+                    // SAFETY: AVX2 (checked); 32 bytes readable; the body as promised.
+                    let got = unsafe { body_digits_16(body.as_ptr(), len, frac) };
+                    assert_eq!(
+                        got,
+                        want,
+                        "{:?} frac {frac}",
+                        std::str::from_utf8(&body[..len])
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn correctly_rounded_on_random_decimals() {
         // A deterministic sweep of 7- to 17-digit decimals, compared with std's parser.

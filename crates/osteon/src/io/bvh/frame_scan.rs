@@ -1,18 +1,23 @@
 //! The frame lines read 64 bytes at a time, for the common case: plain numbers
 //! between blanks, LF or CRLF line ends, `per_frame` values a line.
 //!
-//! Each block of 64 bytes is classified with AVX2 into bit masks (whitespace, LF, CR);
-//! a token starts where a non-space follows a space, `starts = !ws & (ws << 1 | carry)`,
-//! and the starts are visited by clearing the lowest bit. Finding the next number
-//! then depends on no byte of the one before, so the processor reads several numbers
-//! at once ([`parse_f32_16`] has no loop either); the byte-by-byte reader waits on
-//! each number's end before it can begin the next. Line ends count the tokens before
-//! them (a popcount) to check each line holds `per_frame` values or none.
+//! Each window of 64 bytes is classified with AVX2 into bit masks (whitespace, LF,
+//! CR, points, signs, anything else); a token starts where a non-space follows a
+//! space, `starts = !ws & (ws << 1 | 1)`, and ends where a space follows a non-space.
+//! The window reads the tokens that end in it (the starts and the ends are visited
+//! together by clearing their lowest bits) and the next window starts at the first
+//! that does not. A number's length, sign and point come from the masks, and its
+//! digits from [`body_digits_16`](crate::io::number::body_digits_16) (no loop, no branch on the length), so finding the
+//! next number depends on no byte of the one before and the processor reads several
+//! at once; the byte-by-byte reader waits on each number's end before it can begin
+//! the next. Line ends count the tokens before them (a popcount) to check that each
+//! line holds `per_frame` values or none.
 //!
-//! Anything else (a word, a lone CR, a line of the wrong length, a number the fast
-//! reading cannot take and [`parse_f32_at`] refuses) makes [`scan`] give up with
-//! `None`, and the careful reader reads the text again with lines and columns for its
-//! errors. On every text it accepts, it gives what the careful reader gives.
+//! A token the fast reading cannot take (an exponent, more than 15 characters, too
+//! near an f32 rounding boundary) goes to [`parse_f32_at`](crate::io::number::parse_f32_at). Anything else (a word, a
+//! lone CR, a line of the wrong length, a token of 64 bytes) makes [`scan`] give up
+//! with `None`, and the careful reader reads the text again with lines and columns
+//! for its errors. On every text it accepts, it gives what the careful reader gives.
 
 /// What [`scan`] read: the text up to its end.
 pub(super) struct Scanned {

@@ -1099,7 +1099,7 @@ mod tests {
                     5 => format!("{:.4}", (x >> 20) as f64 / 1e4),
                     6 => format!(".{}", (x >> 50) % 1000),
                     7 => format!("{}.", (x >> 50) % 1000),
-                    // Halfway between two f32: the ties go to even.
+                    // Halfway between two f32 (the ties go to even), and exact.
                     8 => ["16777217", "33554435", "0.5", "16777219.0"][((x >> 30) % 4) as usize]
                         .to_string(),
                     // Longer than the 16 bytes read at once, and exponents.
