@@ -14,46 +14,52 @@
 //! line holds `per_frame` values or none.
 //!
 //! A token the fast reading cannot take (an exponent, more than 15 characters, too
-//! near an f32 rounding boundary) goes to [`parse_f32_at`](crate::io::number::parse_f32_at). Anything else (a word, a
-//! lone CR, a line of the wrong length, a token of 64 bytes) makes [`scan`] give up
-//! with `None`, and the careful reader reads the text again with lines and columns
-//! for its errors. On every text it accepts, it gives what the careful reader gives.
+//! near an f32 rounding boundary) goes to
+//! [`parse_f32_at`](crate::io::number::parse_f32_at). Anything else (a word, a lone
+//! CR, a line of the wrong length, a token of 64 bytes) makes [`scan`] stop at the
+//! start of the line it was in, and the careful reader goes on from there, with lines
+//! and columns for its errors: a truncated last line costs the careful reading of
+//! that line, not of the whole text. What the scanner read, it read as the careful
+//! reader does.
 
-/// What [`scan`] read: the text up to its end.
+/// What [`scan`] read: the frame lines of `bytes[start..end]`.
 pub(super) struct Scanned {
     /// Frame lines read.
     pub read: usize,
     /// The line number of the last frame line, if any.
     pub last_data_line: Option<usize>,
-    /// The line number at the end of the text.
+    /// Where it stopped: the end of the text, or the start of a line it could not
+    /// read (`start` itself if that was the first).
+    pub end: usize,
+    /// The line number there, and where that line starts.
     pub line: usize,
-    /// Where that line starts.
     pub line_start: usize,
 }
 
 /// Reads the frame lines of `bytes[start..]` (at a token boundary on line `line`,
-/// which starts at `line_start`), appending their values to `values`; `None` (and
-/// `values` as it was) when the text is not plain frame lines, or the processor lacks
-/// AVX2.
+/// which starts at `line_start`), appending their values to `values`, up to the end
+/// or to the first line that is not plain frame values (the processor lacking AVX2:
+/// none).
 pub(super) fn scan(
     bytes: &[u8],
     start: usize,
     (line, line_start): (usize, usize),
     per_frame: usize,
     values: &mut Vec<f32>,
-) -> Option<Scanned> {
+) -> Scanned {
     #[cfg(target_arch = "x86_64")]
     if per_frame > 0 && crate::cpu::has_avx2() {
-        let len = values.len();
         // Safety: the processor has the AVX2 generation.
-        let r = unsafe { x86::scan(bytes, start, (line, line_start), per_frame, values) };
-        if r.is_none() {
-            values.truncate(len);
-        }
-        return r;
+        return unsafe { x86::scan(bytes, start, (line, line_start), per_frame, values) };
     }
-    let _ = (bytes, start, line, line_start, per_frame, values);
-    None
+    let _ = (bytes, per_frame, values);
+    Scanned {
+        read: 0,
+        last_data_line: None,
+        end: start,
+        line,
+        line_start,
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -78,10 +84,14 @@ mod x86 {
 
     struct State<'v> {
         values: &'v mut Vec<f32>,
+        /// The length of `values` before the scan.
+        base: usize,
         per_frame: usize,
         /// Tokens so far, and before the current line.
         tokens: usize,
         line_tokens: usize,
+        /// The current line: its number and start in `found`, and where to go on from
+        /// if it cannot be read (`found.end`).
         found: Scanned,
     }
 
@@ -99,6 +109,13 @@ mod x86 {
             self.line_tokens = tokens;
             Some(())
         }
+
+        /// Stops at the start of the current line: the values of the lines before it
+        /// are kept, its own dropped.
+        fn stop(self) -> Scanned {
+            self.values.truncate(self.base + self.line_tokens);
+            self.found
+        }
     }
 
     /// Safety: AVX2 generation.
@@ -109,8 +126,9 @@ mod x86 {
         (line, line_start): (usize, usize),
         per_frame: usize,
         values: &mut Vec<f32>,
-    ) -> Option<Scanned> {
+    ) -> Scanned {
         let mut st = State {
+            base: values.len(),
             values,
             per_frame,
             tokens: 0,
@@ -118,6 +136,7 @@ mod x86 {
             found: Scanned {
                 read: 0,
                 last_data_line: None,
+                end: start,
                 line,
                 line_start,
             },
@@ -128,18 +147,27 @@ mod x86 {
         // the rest copied into spaces.
         let mut at = start;
         while at + 80 <= bytes.len() {
-            at += window(&mut st, bytes, at, at)?;
+            match window(&mut st, bytes, at, at) {
+                Some(read) => at += read,
+                None => return st.stop(),
+            }
         }
         let rest = &bytes[at..];
         let mut padded = [b' '; 160];
         padded[..rest.len()].copy_from_slice(rest);
         let mut k = 0;
         while k < rest.len() {
-            k += window(&mut st, &padded, k, at + k)?;
+            match window(&mut st, &padded, k, at + k) {
+                Some(read) => k += read,
+                None => return st.stop(),
+            }
         }
         // The last line, when no line end follows it.
-        st.end_line(st.tokens)?;
-        Some(st.found)
+        if st.end_line(st.tokens).is_none() {
+            return st.stop();
+        }
+        st.found.end = bytes.len();
+        st.found
     }
 
     /// The masks of the 64 bytes at `p`.
@@ -220,14 +248,6 @@ mod x86 {
         // Bytes other than whitespace, digits, a point, or a sign that starts a token
         // (an exponent, a word): their tokens go to `parse_f32_at`.
         let odd = m.other & !(m.sign & starts);
-        let mut lines = m.lf & below;
-        while lines != 0 {
-            let k = lines.trailing_zeros();
-            st.end_line(st.tokens + (starts & ((1u64 << k) - 1)).count_ones() as usize)?;
-            st.found.line += 1;
-            st.found.line_start = abs + k as usize + 1;
-            lines &= lines - 1;
-        }
         st.values.reserve(n);
         let out = st.values.as_mut_ptr().add(st.values.len());
         let (mut s, mut e, mut i) = (starts, ends, 0);
@@ -267,6 +287,17 @@ mod x86 {
             e &= e - 1;
         }
         st.values.set_len(st.values.len() + n);
+        // Then the line ends (after the values: a bad value above leaves the current
+        // line where it was, the line to go on from).
+        let mut lines = m.lf & below;
+        while lines != 0 {
+            let k = lines.trailing_zeros();
+            st.end_line(st.tokens + (starts & ((1u64 << k) - 1)).count_ones() as usize)?;
+            st.found.line += 1;
+            st.found.line_start = abs + k as usize + 1;
+            st.found.end = st.found.line_start;
+            lines &= lines - 1;
+        }
         st.tokens += n;
         Some(read)
     }

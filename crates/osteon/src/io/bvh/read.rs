@@ -895,8 +895,8 @@ struct FrameLines {
     last_data_line: Option<usize>,
 }
 
-/// The frame lines from the cursor to the end of its text, by the block scanner when
-/// `scan` and it can, or else by [`frame_lines`].
+/// The frame lines from the cursor to the end of its text: by the block scanner when
+/// `scan`, as far as it can, then by [`frame_lines`] from the line it stopped at.
 fn read_frame_lines(
     c: &mut Cursor,
     per_frame: usize,
@@ -904,35 +904,32 @@ fn read_frame_lines(
     scan: bool,
     fail: impl FnMut(ParseError) -> bool,
 ) -> Option<FrameLines> {
-    if scan {
-        if let Some(s) = frame_scan::scan(c.bytes, c.pos, (c.line, c.line_start), per_frame, values)
-        {
-            (c.pos, c.line, c.line_start) = (c.bytes.len(), s.line, s.line_start);
-            return Some(FrameLines {
-                read: s.read,
-                bad: 0,
-                last_data_line: s.last_data_line,
-            });
-        }
-    }
-    frame_lines(c, per_frame, values, fail)
-}
-
-/// The frame lines from the cursor to the end of its text: the values of each line of
-/// `per_frame` numbers appended to `values`. A bad line is handed to `fail` (its
-/// values dropped) and skipped, until `fail` answers `false`: then `None`.
-fn frame_lines(
-    c: &mut Cursor,
-    per_frame: usize,
-    values: &mut Vec<f32>,
-    mut fail: impl FnMut(ParseError) -> bool,
-) -> Option<FrameLines> {
-    let bytes = c.bytes;
     let mut found = FrameLines {
         read: 0,
         bad: 0,
         last_data_line: None,
     };
+    if scan {
+        let s = frame_scan::scan(c.bytes, c.pos, (c.line, c.line_start), per_frame, values);
+        (c.pos, c.line, c.line_start) = (s.end, s.line, s.line_start);
+        (found.read, found.last_data_line) = (s.read, s.last_data_line);
+    }
+    frame_lines(c, per_frame, values, found, fail)
+}
+
+/// The frame lines from the cursor (a line start, or the rest of the header line) to
+/// the end of its text: the values of each line of `per_frame` numbers appended to
+/// `values`, counted on from `found` (the lines before, read another way). A bad line
+/// is handed to `fail` (its values dropped) and skipped, until `fail` answers `false`:
+/// then `None`.
+fn frame_lines(
+    c: &mut Cursor,
+    per_frame: usize,
+    values: &mut Vec<f32>,
+    mut found: FrameLines,
+    mut fail: impl FnMut(ParseError) -> bool,
+) -> Option<FrameLines> {
+    let bytes = c.bytes;
     loop {
         // Start of a line (or of the rest of the header line).
         c.skip_blanks();
@@ -1125,8 +1122,9 @@ mod tests {
     }
 
     /// The block scanner against the careful reader: on plain frame lines it must read
-    /// them (on a processor with AVX2) and give every value bit for bit, the frame
-    /// count and the line bookkeeping; on spoiled ones, give up or agree.
+    /// them to the end (on a processor with AVX2); on spoiled ones it stops at a line
+    /// start and the careful reader goes on; either way every value bit for bit, the
+    /// counts, every error and the line bookkeeping are the careful reader's alone.
     #[test]
     fn the_block_scanner_reads_as_the_careful_reader_does() {
         let mut x: u64 = 0x2545_f491_4f6c_dd1d;
@@ -1165,36 +1163,38 @@ mod tests {
                     bytes.splice(at..at, s.iter().copied());
                 }
             }
-            let mut careful = Cursor::new(&bytes);
-            careful.pos = head.len();
-            careful.line = 3;
-            let mut want = vec![f32::NAN];
-            let lines = frame_lines(&mut careful, per_frame, &mut want, |_| false);
-            let mut got = vec![f32::NAN];
-            let scan = frame_scan::scan(&bytes, head.len(), (3, 0), per_frame, &mut got);
             let text = String::from_utf8_lossy(&bytes);
-            match (&scan, &lines) {
-                (Some(s), Some(l)) => {
-                    scanned += 1;
-                    let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&got), bits(&want), "case {case}: {text:?}");
-                    assert_eq!(
-                        (s.read, s.last_data_line, s.line, s.line_start),
-                        (l.read, l.last_data_line, careful.line, careful.line_start),
-                        "case {case}: {text:?}"
-                    );
-                    assert_eq!(l.bad, 0);
-                }
-                (Some(_), None) => {
-                    panic!("case {case}: scanned what the careful reader refuses: {text:?}")
-                }
-                (None, l) => {
-                    assert_eq!(got.len(), 1, "case {case}: values left behind");
-                    assert!(
-                        spoiled || l.is_none() || !crate::cpu::has_avx2(),
-                        "case {case}: plain frame lines not scanned: {text:?}"
-                    );
-                }
+            // The careful reader alone, and the scanner followed by it: the same
+            // values bit for bit, counts, errors (every one), and line bookkeeping.
+            let read = |scan: bool| {
+                let mut c = Cursor::new(&bytes);
+                (c.pos, c.line) = (head.len(), 3);
+                let mut values = vec![f32::NAN];
+                let mut errors = Vec::new();
+                let lines = read_frame_lines(&mut c, per_frame, &mut values, scan, |e| {
+                    errors.push(e);
+                    true
+                });
+                let bits: Vec<u32> = values.iter().map(|f| f.to_bits()).collect();
+                let counts = lines.map(|l| (l.read, l.bad, l.last_data_line));
+                (bits, counts, errors, c.pos, c.line, c.line_start)
+            };
+            assert_eq!(read(true), read(false), "case {case}: {text:?}");
+            // Where the scanner alone stops: the end of a clean text, else a line start.
+            let mut got = vec![f32::NAN];
+            let s = frame_scan::scan(&bytes, head.len(), (3, 0), per_frame, &mut got);
+            assert!(
+                s.end == head.len() || s.end == bytes.len() || bytes[s.end - 1] == b'\n',
+                "case {case}: stopped at {} inside a line: {text:?}",
+                s.end
+            );
+            if s.end == bytes.len() {
+                scanned += 1;
+            } else {
+                assert!(
+                    spoiled || !crate::cpu::has_avx2(),
+                    "case {case}: plain frame lines not scanned to the end: {text:?}"
+                );
             }
         }
         if crate::cpu::has_avx2() {
