@@ -98,11 +98,13 @@ const PARALLEL_FRAMES: usize = 512;
 /// Frames a task of world positions.
 const POSITION_FRAMES: usize = 128;
 
-/// Scratch of one batch: the channel values column by column (`cols[c * n + r]` for
-/// channel `c` of row `r`), their half-angle sines and cosines, one joint's
-/// rotations, a component an array, and the translations of a row before position
-/// channels are added.
-struct Batch {
+/// One worker's batch: the clip's joint plans and channels a row, and scratch: the
+/// channel values column by column (`cols[c * n + r]` for channel `c` of row `r`),
+/// their half-angle sines and cosines, one joint's rotations, a component an array,
+/// and the translations of a row before position channels are added.
+struct Batch<'p> {
+    plans: &'p [JointPlan],
+    per: usize,
     cols: Vec<f32>,
     sin: Vec<f32>,
     cos: Vec<f32>,
@@ -110,62 +112,60 @@ struct Batch {
     translations: Vec<Vec3>,
 }
 
-impl Batch {
-    fn new(plans: &[JointPlan], values: usize, rows: usize) -> Batch {
+impl<'p> Batch<'p> {
+    /// For batches of up to `rows` rows of `per` channels.
+    fn new(plans: &'p [JointPlan], per: usize, rows: usize) -> Batch<'p> {
         Batch {
-            cols: vec![0.0; values],
-            sin: vec![0.0; values],
-            cos: vec![0.0; values],
+            plans,
+            per,
+            cols: vec![0.0; rows * per],
+            sin: vec![0.0; rows * per],
+            cos: vec![0.0; rows * per],
             q: vec![0.0; 4 * rows],
             translations: plans.iter().map(|p| p.translation).collect(),
         }
     }
 }
 
-/// The local transforms of the rows of `values` (`per` channels each) into `rot` and
-/// `tr` (`plans.len()` a row). The rows are turned into columns, so that every loop
+/// The local transforms of the rows of `values` (`b.per` channels each) into `rot`
+/// and `tr` (one per joint plan a row). The rows are turned into columns, so that every loop
 /// after runs down the rows over contiguous arrays, eight lanes at a time: the
 /// half-angle sines and cosines of every value (position channels too: cheaper than
 /// picking the rotations out), then, joint by joint, the product of its axis
 /// rotations, `q ← q R_axis` one axis a loop with the components in four arrays.
 fn convert_rows(
-    plans: &[JointPlan],
-    per: usize,
+    b: &mut Batch,
     values: &[f32],
     rot: &mut [MaybeUninit<Quat>],
     tr: &mut [MaybeUninit<Vec3>],
-    b: &mut Batch,
 ) {
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::has_avx2() {
         // SAFETY: the processor has the AVX2 generation (checked above).
-        return unsafe { convert_rows_avx2(plans, per, values, rot, tr, b) };
+        return unsafe { convert_rows_avx2(b, values, rot, tr) };
     }
-    convert_rows_in(plans, per, values, rot, tr, b)
+    convert_rows_in(b, values, rot, tr)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn convert_rows_avx2(
-    plans: &[JointPlan],
-    per: usize,
+    b: &mut Batch,
     values: &[f32],
     rot: &mut [MaybeUninit<Quat>],
     tr: &mut [MaybeUninit<Vec3>],
-    b: &mut Batch,
 ) {
-    convert_rows_in(plans, per, values, rot, tr, b)
+    convert_rows_in(b, values, rot, tr)
 }
 
 #[inline(always)]
 fn convert_rows_in(
-    plans: &[JointPlan],
-    per: usize,
+    b: &mut Batch,
     values: &[f32],
     rot: &mut [MaybeUninit<Quat>],
     tr: &mut [MaybeUninit<Vec3>],
-    b: &mut Batch,
 ) {
+    let (plans, per) = (b.plans, b.per);
     let j = plans.len();
     let n = values.len() / per;
     // Every entry of `rot` and `tr` is written below (the caller relies on it).
@@ -408,8 +408,8 @@ impl Clip {
         for_each_with(
             batches.zip(out),
             frames >= PARALLEL_FRAMES,
-            || Batch::new(&plans, batch_rows * per_frame, batch_rows),
-            |b, (rows, (rot, tr))| convert_rows(&plans, per, rows, rot, tr, b),
+            || Batch::new(&plans, per, batch_rows),
+            |b, (rows, (rot, tr))| convert_rows(b, rows, rot, tr),
         );
         // SAFETY: convert_rows wrote every rotation and translation of every row.
         unsafe {

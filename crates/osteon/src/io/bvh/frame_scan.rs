@@ -36,6 +36,19 @@ pub(super) struct Scanned {
     pub line_start: usize,
 }
 
+impl Scanned {
+    /// Nothing read yet: stopped at `start`, on line `line` starting at `line_start`.
+    fn nothing(start: usize, line: usize, line_start: usize) -> Scanned {
+        Scanned {
+            read: 0,
+            last_data_line: None,
+            end: start,
+            line,
+            line_start,
+        }
+    }
+}
+
 /// Reads the frame lines of `bytes[start..]` (at a token boundary on line `line`,
 /// which starts at `line_start`), appending their values to `values`, up to the end
 /// or to the first line that is not plain frame values (the processor lacking AVX2:
@@ -53,13 +66,7 @@ pub(super) fn scan(
         return unsafe { x86::scan(bytes, start, (line, line_start), per_frame, values) };
     }
     let _ = (bytes, per_frame, values);
-    Scanned {
-        read: 0,
-        last_data_line: None,
-        end: start,
-        line,
-        line_start,
-    }
+    Scanned::nothing(start, line, line_start)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -133,13 +140,7 @@ mod x86 {
             per_frame,
             tokens: 0,
             line_tokens: 0,
-            found: Scanned {
-                read: 0,
-                last_data_line: None,
-                end: start,
-                line,
-                line_start,
-            },
+            found: Scanned::nothing(start, line, line_start),
         };
         // Windows of 64 bytes from a token boundary each; a window reads the tokens
         // that end in it, and the next starts at the first that does not. A token is
