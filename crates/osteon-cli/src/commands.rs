@@ -12,6 +12,25 @@ use std::path::Path;
 
 pub(crate) type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
+/// A command line asking for what cannot be done (a flag's value, an output format, a
+/// missing input): exit code 2, as clap's own usage errors, where a file that cannot
+/// be read or written gives 1.
+#[derive(Debug)]
+pub(crate) struct Usage(pub String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// A usage error (exit code 2) saying `message`.
+pub(crate) fn usage<T>(message: impl Into<String>) -> Result<T> {
+    Err(Box::new(Usage(message.into())))
+}
+
 pub(crate) fn options(r: &ReadArgs) -> ReadOptions {
     let base = if r.lenient {
         ReadOptions::lenient()
@@ -40,6 +59,10 @@ fn is_bvh(path: &Path) -> bool {
 
 fn is_gltf(path: &Path) -> bool {
     has_ext(path, &["glb", "gltf"])
+}
+
+fn is_obj(path: &Path) -> bool {
+    has_ext(path, &["obj"])
 }
 
 /// A glTF file with at least one skin.
@@ -74,7 +97,7 @@ fn gltf_clip(path: &Path, g: &Gltf, key: Option<&str>) -> Result<(String, Clip)>
 
 fn read(path: &Path, r: &ReadArgs) -> Result<Bvh> {
     if !is_bvh(path) {
-        return Err(format!("{}: expected a .bvh file", path.display()).into());
+        return usage(format!("{}: expected a .bvh file", path.display()));
     }
     Ok(read_bvh_with(path, &options(r))?)
 }
@@ -88,11 +111,10 @@ fn write_clip(path: &Path, name: &str, clip: &Clip) -> Result<()> {
         )?);
     }
     if !is_bvh(path) {
-        return Err(format!(
+        return usage(format!(
             "{}: unsupported output format (expected .bvh, .glb or .gltf)",
             path.display()
-        )
-        .into());
+        ));
     }
     Ok(write_bvh(
         path,
@@ -139,7 +161,7 @@ fn gltf_info(path: &Path) -> Result<u8> {
             m.mesh.num_vertices(),
             m.mesh.num_triangles(),
             m.skin.map_or("none".into(), |s| s.to_string()),
-            m.weights.as_ref().map_or(0, |w| w.k()),
+            m.weights.as_ref().map_or(0, |w| w.max_influences()),
             m.morph_targets.len(),
             fmt_vec(lo),
             fmt_vec(hi)
@@ -151,20 +173,66 @@ fn gltf_info(path: &Path) -> Result<u8> {
     Ok(0)
 }
 
+/// "joints: 21 (+ 5 end sites)": how `info` and `example` count joints.
+fn joint_count(sk: &osteon::Skeleton) -> String {
+    let ends = (0..sk.len()).filter(|&j| sk.is_end_site(j)).count();
+    format!("joints: {} (+ {ends} end sites)", sk.len() - ends)
+}
+
+fn obj_info(path: &Path) -> Result<u8> {
+    let m = osteon::io::obj::read_obj(path)?;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{}", path.display())?;
+    let (lo, hi) = m.bounds().unwrap_or_default();
+    writeln!(
+        out,
+        "mesh: {} vertices, {} triangles, normals {}, texture coordinates {}, bounds {} to {} (size {})",
+        m.num_vertices(),
+        m.num_triangles(),
+        if m.normals.len() == m.num_vertices() { "yes" } else { "no" },
+        if m.uvs.len() == m.num_vertices() { "yes" } else { "no" },
+        fmt_vec(lo),
+        fmt_vec(hi),
+        fmt_vec(hi - lo)
+    )?;
+    let e = m.edges();
+    writeln!(
+        out,
+        "edges: {}",
+        if e.is_closed_manifold() {
+            format!("{}, a closed manifold surface", e.edges)
+        } else {
+            format!(
+                "{}, {} on a boundary (holes), {} in more than two triangles, {} where the orientation flips",
+                e.edges, e.boundary, e.non_manifold, e.inconsistent
+            )
+        }
+    )?;
+    Ok(0)
+}
+
 pub fn info(path: &Path, r: &ReadArgs) -> Result<u8> {
     if is_gltf(path) {
         return gltf_info(path);
     }
+    if is_obj(path) {
+        return obj_info(path);
+    }
+    if !is_bvh(path) {
+        return usage(format!(
+            "{}: info reads BVH, glTF (.glb, .gltf) and OBJ files",
+            path.display()
+        ));
+    }
     let b = read(path, r)?;
     let clip = &b.clip;
     let sk = clip.skeleton();
-    let ends = (0..sk.len()).filter(|&j| sk.is_end_site(j)).count();
     let mut out = std::io::stdout().lock();
     writeln!(out, "{}", path.display())?;
     writeln!(
         out,
-        "joints: {} (+ {ends} end sites), {} root(s), {} channels per frame",
-        sk.len() - ends,
+        "{}, {} root(s), {} channels per frame",
+        joint_count(sk),
         sk.roots().count(),
         sk.channel_count()
     )?;
@@ -224,13 +292,24 @@ pub fn info(path: &Path, r: &ReadArgs) -> Result<u8> {
 
 pub fn fk(
     path: &Path,
+    clip_key: Option<&str>,
     frame: Option<usize>,
     time: Option<f64>,
     format: Format,
     r: &ReadArgs,
 ) -> Result<u8> {
-    let b = read(path, r)?;
-    let clip = &b.clip;
+    // A glTF clip's positions are the joints' global ones: the nodes above the
+    // skeleton (the skin's root transform) apply.
+    let (clip, above) = if is_gltf(path) {
+        let g = read_character_file(path)?;
+        let above = g.skins[0].root_transform;
+        (gltf_clip(path, &g, clip_key)?.1, above)
+    } else {
+        if clip_key.is_some() {
+            return usage("--clip names an animation of a glTF file; a BVH file has one clip");
+        }
+        (read(path, r)?.clip, Mat4::IDENTITY)
+    };
     let sk = clip.skeleton();
     if clip.num_frames() == 0 {
         return Err(format!("{}: the clip has no frames", path.display()).into());
@@ -238,13 +317,7 @@ pub fn fk(
     let mut model = vec![Mat4::IDENTITY; sk.len()];
     match time {
         Some(t) => {
-            if !(0.0..=clip.duration() + 1e-9).contains(&t) {
-                return Err(format!(
-                    "time {t} s is outside the clip (0 to {} s)",
-                    clip.duration()
-                )
-                .into());
-            }
+            clip.check_time(t)?;
             let mut pose = Pose::identity(sk.len());
             clip.sample(t, Wrap::Clamp, &mut pose)?;
             forward_kinematics(sk, pose.as_ref(), &mut model)?;
@@ -264,7 +337,7 @@ pub fn fk(
     }
     let positions: Vec<[f32; 3]> = model
         .iter()
-        .map(|m| m.w_axis.truncate().to_array())
+        .map(|m| (above * *m).w_axis.truncate().to_array())
         .collect();
     let mut out = std::io::stdout().lock();
     match format {
@@ -314,7 +387,10 @@ fn read_mesh(path: &Path) -> Result<Mesh> {
             None => Err(format!("{}: no mesh in this glTF file", path.display()).into()),
         };
     }
-    Err(format!("{}: expected a mesh (.obj, .glb or .gltf)", path.display()).into())
+    usage(format!(
+        "{}: expected a mesh (.obj, .glb or .gltf)",
+        path.display()
+    ))
 }
 
 pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
@@ -336,13 +412,25 @@ pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
     }
     if let Some(s) = a.scale {
         if !(s.is_finite() && s != 0.0) {
-            return Err(format!("--scale must be a finite non-zero number, found {s}").into());
+            return usage(format!(
+                "--scale must be a finite non-zero number, found {s}"
+            ));
         }
         clip = clip.scaled(s);
     }
     match a.mesh {
         Some(m) if is_gltf(a.output) => {
             let mesh = read_mesh(m)?;
+            // As rig does: a mesh in other units than the skeleton is refused, not
+            // skinned into nonsense.
+            osteon::rig::check_overlap(&mesh, &osteon::rig::rest_positions(clip.skeleton()))
+                .map_err(|e| {
+                    format!(
+                        "{} and {}: {e}; use --scale (units), or osteon rig --fit",
+                        m.display(),
+                        a.input.display()
+                    )
+                })?;
             let weights = osteon::rig::distance_weights(&mesh, clip.skeleton(), 4.0, a.influences)?;
             let clips = [(name.as_str(), &clip)];
             let out = GltfOutput {
@@ -356,7 +444,7 @@ pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
                 mesh.num_vertices()
             );
         }
-        Some(_) => return Err("--mesh needs a glTF output (.glb or .gltf)".into()),
+        Some(_) => return usage("--mesh needs a glTF output (.glb or .gltf)"),
         None => write_clip(a.output, &name, &clip)?,
     }
     eprintln!(
@@ -377,6 +465,18 @@ pub fn skin(
     method: SkinMethod,
     output: &Path,
 ) -> Result<u8> {
+    if !is_gltf(path) {
+        return usage(format!(
+            "{}: skin deforms a skinned glTF character (.glb or .gltf); rig a mesh to a skeleton first (osteon rig MESH SKELETON -o x.glb, or osteon rig --body SKELETON -o x.glb)",
+            path.display()
+        ));
+    }
+    if !frames && !is_obj(output) {
+        return usage(format!(
+            "{}: skin writes the deformed mesh as OBJ (-o x.obj); for a rigged glTF use osteon rig or convert --mesh",
+            output.display()
+        ));
+    }
     let g = read_character_file(path)?;
     let Some((asset, skin)) = g.character() else {
         return Err(format!("{}: no skinned mesh in this glTF file", path.display()).into());
@@ -420,14 +520,8 @@ pub fn skin(
         );
         return Ok(0);
     }
-    if !(0.0..=c.duration() + 1e-9).contains(&time) {
-        return Err(format!(
-            "time {time} s is outside '{}' (0 to {} s)",
-            anim.name,
-            c.duration()
-        )
-        .into());
-    }
+    c.check_time(time)
+        .map_err(|e| format!("'{}': {e}", anim.name))?;
     let mut pose = Pose::identity(skin.skeleton.len());
     c.sample(time, Wrap::Clamp, &mut pose)?;
     osteon::io::obj::write_obj(output, &rig.deform(pose.as_ref(), method)?)?;
@@ -435,38 +529,65 @@ pub fn skin(
     Ok(0)
 }
 
+/// Validates BVH, glTF and OBJ files: every problem (errors and warnings, with file,
+/// line and column where the format has lines) on stderr, where problems go; on
+/// stdout one `FILE: ok` per valid file and the count, which scripts read.
 pub fn validate(files: &[std::path::PathBuf], r: &ReadArgs) -> Result<u8> {
     let opts = options(r);
     let mut invalid = 0;
+    let mut out = std::io::stdout().lock();
     for path in files {
-        let errors: Vec<String> = match std::fs::read(path) {
-            Err(e) => vec![format!("{}: {e}", path.display())],
-            Ok(_) if !is_bvh(path) => vec![format!("{}: expected a .bvh file", path.display())],
-            Ok(bytes) => {
+        let (errors, warnings): (Vec<String>, Vec<String>) = match std::fs::read(path) {
+            Err(e) => (vec![format!("{}: {e}", path.display())], Vec::new()),
+            Ok(bytes) if is_bvh(path) => {
                 let report = validate_bvh(&bytes, &opts);
-                for w in &report.warnings {
-                    match w.line {
-                        Some(l) => println!("{}:{l}: warning: {}", path.display(), WarningText(w)),
-                        None => println!("{}: warning: {w}", path.display()),
-                    }
-                }
-                report
+                let warnings = report
+                    .warnings
+                    .iter()
+                    .map(|w| match w.line {
+                        Some(l) => format!("{}:{l}: warning: {}", path.display(), WarningText(w)),
+                        None => format!("{}: warning: {w}", path.display()),
+                    })
+                    .collect();
+                let errors = report
                     .errors
                     .into_iter()
                     .map(|e| format!("{}", e.in_file(path)))
-                    .collect()
+                    .collect();
+                (errors, warnings)
             }
+            Ok(_) if is_gltf(path) => match read_gltf(path) {
+                Ok(g) => (
+                    Vec::new(),
+                    g.warnings
+                        .iter()
+                        .map(|w| format!("{}: warning: {w}", path.display()))
+                        .collect(),
+                ),
+                Err(e) => (vec![e.to_string()], Vec::new()),
+            },
+            Ok(_) if is_obj(path) => match osteon::io::obj::read_obj(path) {
+                Ok(_) => (Vec::new(), Vec::new()),
+                Err(e) => (vec![e.to_string()], Vec::new()),
+            },
+            Ok(_) => (
+                vec![format!(
+                    "{}: validate reads BVH, glTF (.glb, .gltf) and OBJ files",
+                    path.display()
+                )],
+                Vec::new(),
+            ),
         };
-        for e in &errors {
-            println!("{e}");
+        for p in warnings.iter().chain(&errors) {
+            eprintln!("{p}");
         }
         if errors.is_empty() {
-            println!("{}: ok", path.display());
+            writeln!(out, "{}: ok", path.display())?;
         } else {
             invalid += 1;
         }
     }
-    println!("{} file(s), {invalid} invalid", files.len());
+    writeln!(out, "{} file(s), {invalid} invalid", files.len())?;
     Ok(if invalid > 0 { 1 } else { 0 })
 }
 
@@ -491,9 +612,9 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
     };
     write_clip(output, &format!("{name:?}").to_lowercase(), &clip)?;
     eprintln!(
-        "wrote {}: {} joints, {} frames at {} fps",
+        "wrote {}: {}, {} frames at {} fps",
         output.display(),
-        clip.num_joints(),
+        joint_count(clip.skeleton()),
         clip.num_frames(),
         clip.fps()
     );
@@ -503,11 +624,10 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
 /// The skinned cylinder with its twist and bend clips, as glTF.
 fn twist(output: &Path) -> Result<u8> {
     if !is_gltf(output) {
-        return Err(format!(
+        return usage(format!(
             "{}: the twist example is glTF (.glb or .gltf)",
             output.display()
-        )
-        .into());
+        ));
     }
     let c = osteon::builtin::cylinder(33, 32);
     let clips = c.clips();
@@ -538,7 +658,15 @@ pub fn body(
     r: &ReadArgs,
 ) -> Result<u8> {
     if !(thickness.is_finite() && thickness > 0.0) {
-        return Err(format!("--thickness must be a positive number, found {thickness}").into());
+        return usage(format!(
+            "--thickness must be a positive number, found {thickness}"
+        ));
+    }
+    if !is_obj(output) {
+        return usage(format!(
+            "{}: body writes OBJ (-o x.obj); for a body skinned to the skeleton as glTF use osteon rig --body",
+            output.display()
+        ));
     }
     let skeleton = if is_gltf(path) {
         read_character_file(path)?.skins.swap_remove(0).skeleton
@@ -607,15 +735,16 @@ fn skeleton_and_clips(path: &Path, r: &ReadArgs) -> Result<SkeletonSide> {
 
 pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
     if !is_gltf(a.output) {
-        return Err(format!("{}: rig writes glTF (.glb or .gltf)", a.output.display()).into());
+        return usage(format!(
+            "{}: rig writes glTF (.glb or .gltf)",
+            a.output.display()
+        ));
     }
     let (mesh_path, skel_path) = match (a.body, a.inputs) {
         (true, [s]) => (None, s.as_path()),
         (false, [m, s]) => (Some(m.as_path()), s.as_path()),
-        (true, _) => return Err("with --body, give only the skeleton".into()),
-        (false, _) => {
-            return Err("give the mesh and the skeleton (or --body and the skeleton)".into())
-        }
+        (true, _) => return usage("with --body, give only the skeleton"),
+        (false, _) => return usage("give the mesh and the skeleton (or --body and the skeleton)"),
     };
     let (mut skeleton, mut inverse_bind, root_transform, mut clips) =
         skeleton_and_clips(skel_path, r)?;
@@ -637,7 +766,7 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
     }
     if let Some(s) = a.scale {
         if !(s.is_finite() && s > 0.0) {
-            return Err(format!("--scale must be a positive number, found {s}").into());
+            return usage(format!("--scale must be a positive number, found {s}"));
         }
         skeleton = skeleton.scaled(s);
         clips = clips.into_iter().map(|(n, c)| (n, c.scaled(s))).collect();
@@ -676,7 +805,7 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
     let joints = bind(&skeleton, &inverse_bind);
     osteon::rig::check_overlap(&mesh, &joints).map_err(|m| {
         format!(
-            "{} and {}: {m}",
+            "{} and {}: {m}; use --scale (units) or --fit",
             mesh_path.map_or(skel_path, |p| p).display(),
             skel_path.display()
         )

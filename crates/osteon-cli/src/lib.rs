@@ -3,7 +3,8 @@
 //! `python -m osteon` runs the very same command line.
 //!
 //! Exit codes: 0 success; 1 a file could not be read, was invalid, or the output could
-//! not be written; 2 the command line itself was wrong.
+//! not be written; 2 the command line itself was wrong (an unknown flag, a value out of
+//! range, an output format the command does not write, a missing input).
 
 mod commands;
 mod view;
@@ -109,9 +110,13 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
-    /// World positions of every joint (end sites included) at a frame or a time.
+    /// World positions of every joint (end sites included) at a frame or a time, of a
+    /// BVH clip or of a glTF file's animation.
     Fk {
         file: PathBuf,
+        /// With a glTF file: the animation, by name or index (default: the first).
+        #[arg(long)]
+        clip: Option<String>,
         /// Frame index, from 0 (the default is frame 0).
         #[arg(long, conflicts_with = "time")]
         frame: Option<usize>,
@@ -152,7 +157,9 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
-    /// Deform a rigged glTF character at a time of one of its clips and write OBJ.
+    /// Deform a rigged glTF character at a time of one of its clips and write OBJ
+    /// (-o x.obj), or with --frames every frame into a folder (-o DIR gets
+    /// DIR/frame_0000.obj, frame_0001.obj, ...).
     Skin {
         file: PathBuf,
         /// The animation, by name or index (default: the first; none: the bind pose).
@@ -166,7 +173,7 @@ enum Command {
         frames: bool,
         #[arg(long, value_enum, default_value_t = SkinMethod::Lbs)]
         method: SkinMethod,
-        /// Output OBJ file (or folder, with --frames).
+        /// Output OBJ file (.obj), or with --frames the folder of one OBJ a frame.
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -213,7 +220,8 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
-    /// Read each file and print every problem with its line and column.
+    /// Read each file (BVH, glTF, OBJ) and print every problem with its line and column
+    /// on stderr; `FILE: ok` and the count of invalid files on stdout.
     Validate {
         #[arg(required = true)]
         files: Vec<PathBuf>,
@@ -286,11 +294,12 @@ where
         Command::Info { file, read } => commands::info(&file, &read),
         Command::Fk {
             file,
+            clip,
             frame,
             time,
             format,
             read,
-        } => commands::fk(&file, frame, time, format, &read),
+        } => commands::fk(&file, clip.as_deref(), frame, time, format, &read),
         Command::Convert {
             input,
             output,
@@ -396,7 +405,11 @@ where
         }
         Err(e) => {
             eprintln!("osteon: error: {e}");
-            1
+            if e.downcast_ref::<commands::Usage>().is_some() {
+                2
+            } else {
+                1
+            }
         }
     }
 }

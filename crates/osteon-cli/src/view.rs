@@ -1,7 +1,7 @@
 //! `osteon view` and `osteon demo`: the viewer server (crate osteon-viewer) started,
 //! its URL printed, a browser opened or a screenshot taken.
 
-use crate::commands::{options, Result};
+use crate::commands::{options, usage, Result};
 use crate::{ReadArgs, RigMethod, ServeArgs, ViewMethod};
 use osteon::io::gltf::{write_gltf, GltfOutput};
 use osteon_viewer::{browser, LoadOptions, Loaded, Options, Viewer, WeightMethod};
@@ -36,14 +36,18 @@ fn method_name(m: ViewMethod) -> &'static str {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let bad = || format!("--size {s:?}: expected WIDTHxHEIGHT, for example 1280x720");
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (
-        w.trim().parse().map_err(|_| bad())?,
-        h.trim().parse().map_err(|_| bad())?,
-    );
+    let parsed = s
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
+    let Some((w, h)): Option<(u32, u32)> = parsed else {
+        return usage(format!(
+            "--size {s:?}: expected WIDTHxHEIGHT, for example 1280x720"
+        ));
+    };
     if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
-        return Err(format!("--size {s:?}: each side between 16 and 8192 pixels").into());
+        return usage(format!(
+            "--size {s:?}: each side between 16 and 8192 pixels"
+        ));
     }
     Ok((w, h))
 }
@@ -99,7 +103,10 @@ pub fn view(a: &ViewArgs<'_>, r: &ReadArgs) -> Result<u8> {
         bvh: options(r),
     };
     if !(a.time.is_finite() && a.time >= 0.0) {
-        return Err(format!("--time must be a time in seconds, found {}", a.time).into());
+        return usage(format!(
+            "--time must be a time in seconds, found {}",
+            a.time
+        ));
     }
     let size = parse_size(a.size)?;
     let v = Viewer::start(a.files, &viewer_options(a.serve, load))?;

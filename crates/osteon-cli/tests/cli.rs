@@ -205,20 +205,22 @@ fn validate_lists_problems_with_line_and_column_and_fails() {
         &data("nan_value.bvh"),
     ]);
     assert_eq!(o.status.code(), Some(1));
-    let (out, _) = text(&o);
+    // Problems on stderr; what was valid and the count on stdout.
+    let (out, err) = text(&o);
     assert!(out.contains("lecture_arm.bvh: ok"), "{out}");
     assert!(
-        out.contains("bad_value_count.bvh:34:1: frame line 2 has 3 values"),
-        "{out}"
+        err.contains("bad_value_count.bvh:34:1: frame line 2 has 3 values"),
+        "{err}"
     );
     assert!(
-        out.contains("bad_value_count.bvh:35:1: frame line 3 has 5 values"),
-        "{out}"
+        err.contains("bad_value_count.bvh:35:1: frame line 3 has 5 values"),
+        "{err}"
     );
     assert!(
-        out.contains("nan_value.bvh:34:3: expected a finite number, found 'nan'"),
-        "{out}"
+        err.contains("nan_value.bvh:34:3: expected a finite number, found 'nan'"),
+        "{err}"
     );
+    assert!(!out.contains("nan_value"), "{out}");
     assert!(out.contains("3 file(s), 2 invalid"), "{out}");
     let o = osteon(&[
         "validate",
@@ -265,7 +267,7 @@ fn a_failed_write_leaves_no_file() {
         &data("lecture_arm.bvh"),
         dir.join("x.fbx").to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("unsupported output format"));
 }
 
@@ -407,7 +409,7 @@ fn convert_with_a_mesh_skins_it_by_distance() {
         "--mesh",
         obj.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]
@@ -434,7 +436,7 @@ fn body_wraps_a_skeleton_in_a_closed_mesh() {
         "-o",
         obj.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]
@@ -545,7 +547,7 @@ fn twist_example_has_its_two_clips_and_is_gltf_only() {
     let (out, _) = text(&osteon(&["info", glb.to_str().unwrap()]));
     assert!(out.contains("twist") && out.contains("bend"), "{out}");
     let o = osteon(&["example", "twist", d.join("twist.bvh").to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("glTF"));
 }
 
@@ -572,7 +574,7 @@ fn view_reports_bad_arguments_and_unreadable_files_before_serving() {
         "--size",
         "wide",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("WIDTHxHEIGHT"), "{}", text(&o).1);
     assert_eq!(osteon(&["view"]).status.code(), Some(2));
     assert_eq!(
@@ -653,4 +655,137 @@ fn ctrl_c_during_a_screenshot_stops_chromium_and_osteon() {
         .status()
         .unwrap();
     assert!(!alive.success(), "the browser {browser} still runs");
+}
+
+#[test]
+fn commands_say_which_files_they_take_and_usage_errors_exit_2() {
+    let d = scratch("usage");
+    let out = |n: &str| d.join(n).to_string_lossy().into_owned();
+    // skin takes a skinned glTF; a BVH gets that said, not a JSON error.
+    let o = osteon(&["skin", &data("lecture_arm.bvh"), "-o", &out("x.obj")]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o).1;
+    assert!(
+        err.contains("skinned glTF") && !err.contains("JSON"),
+        "{err}"
+    );
+    // Outputs in a format the command does not write are refused, nothing written.
+    let o = osteon(&["body", &data("lecture_arm.bvh"), "-o", &out("x.glb")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("OBJ"), "{}", text(&o).1);
+    assert!(!d.join("x.glb").exists());
+    let body = out("arm.obj");
+    let o = osteon(&[
+        "body",
+        &data("lecture_arm.bvh"),
+        "--resolution",
+        "32",
+        "-o",
+        &body,
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    // rig with a mesh and no skeleton.
+    let o = osteon(&["rig", &body, "-o", &out("x.glb")]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+    // fk --clip is for glTF.
+    let o = osteon(&["fk", &data("lecture_arm.bvh"), "--clip", "a"]);
+    assert_eq!(o.status.code(), Some(2));
+    // info and validate of an OBJ.
+    let o = osteon(&["info", &body]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(
+        text(&o).0.contains("vertices") && text(&o).0.contains("closed"),
+        "{}",
+        text(&o).0
+    );
+    std::fs::write(d.join("bad.obj"), "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    let o = osteon(&["validate", &body, &out("bad.obj")]);
+    assert_eq!(o.status.code(), Some(1));
+    let (so, se) = text(&o);
+    assert!(
+        so.contains("arm.obj: ok") && so.contains("2 file(s), 1 invalid"),
+        "{so}"
+    );
+    assert!(se.contains("bad.obj:3"), "{se}");
+}
+
+#[test]
+fn gltf_files_validate_and_give_joint_positions() {
+    let d = scratch("gltf-fk");
+    let glb = d.join("arm.glb");
+    let glb = glb.to_str().unwrap();
+    assert!(osteon(&["convert", &data("lecture_arm.bvh"), glb])
+        .status
+        .success());
+    let o = osteon(&["validate", glb]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(text(&o).0.contains("arm.glb: ok"));
+    // A glTF cut short is invalid, said on stderr.
+    let bytes = std::fs::read(glb).unwrap();
+    std::fs::write(d.join("cut.glb"), &bytes[..bytes.len() / 2]).unwrap();
+    let o = osteon(&["validate", d.join("cut.glb").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("cut.glb"), "{}", text(&o).1);
+    // fk of the glTF clip gives the BVH's positions at the same time.
+    for t in ["0", "0.25", "0.6"] {
+        let (names, a) = fk_json(&[
+            "fk",
+            &data("lecture_arm.bvh"),
+            "--time",
+            t,
+            "--format",
+            "json",
+        ]);
+        let (gnames, b) = fk_json(&["fk", glb, "--clip", "0", "--time", t, "--format", "json"]);
+        assert_eq!(names, gnames);
+        for (p, q) in a.iter().zip(&b) {
+            for c in 0..3 {
+                assert!((p[c] - q[c]).abs() < 1e-3, "t = {t}: {p:?} {q:?}");
+            }
+        }
+    }
+    let o = osteon(&["fk", glb, "--time", "99"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("outside the clip"), "{}", text(&o).1);
+}
+
+#[test]
+fn lenient_reads_a_file_cut_in_a_frame_line() {
+    let d = scratch("cut");
+    let text_in = std::fs::read_to_string(data("lecture_arm.bvh")).unwrap();
+    let cut = &text_in[..text_in.trim_end().len() - 2];
+    let path = d.join("cut.bvh");
+    std::fs::write(&path, cut).unwrap();
+    let p = path.to_str().unwrap();
+    assert_eq!(osteon(&["info", p]).status.code(), Some(1));
+    let o = osteon(&["info", p, "--lenient"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(out.contains("cut short"), "{out}");
+}
+
+#[test]
+fn info_reports_the_influences_a_file_uses() {
+    let d = scratch("influences");
+    let glb = d.join("arm2.glb");
+    let o = osteon(&[
+        "rig",
+        "--body",
+        &data("lecture_arm.bvh"),
+        "--method",
+        "distance",
+        "--influences",
+        "2",
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let (out, _) = text(&osteon(&["info", glb.to_str().unwrap()]));
+    assert!(out.contains(" 2 influences"), "{out}");
+    // The same joint count in example and info.
+    let w = d.join("w.bvh");
+    let e = text(&osteon(&["example", "walker", w.to_str().unwrap()])).1;
+    let i = text(&osteon(&["info", w.to_str().unwrap()])).0;
+    assert!(e.contains("joints: 21 (+ 5 end sites)"), "{e}");
+    assert!(i.contains("joints: 21 (+ 5 end sites)"), "{i}");
 }

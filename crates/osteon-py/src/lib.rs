@@ -688,9 +688,14 @@ impl Clip {
         })
     }
 
-    /// The pose at time t (seconds): slerp between the two frames around t.
+    /// The pose at time t (seconds): slerp between the two frames around t. A time
+    /// outside the clip (0 to duration) is a ValueError, as in `osteon fk` and `osteon
+    /// skin`; with loop=True time wraps around instead.
     #[pyo3(signature = (t, r#loop=false))]
     fn sample(&self, t: f64, r#loop: bool) -> PyResult<Pose> {
+        if !r#loop {
+            self.inner.check_time(t).map_err(value_error)?;
+        }
         let mut pose = osteon::Pose::identity(self.inner.num_joints());
         self.inner
             .sample(t, wrap(r#loop), &mut pose)

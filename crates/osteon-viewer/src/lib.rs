@@ -182,6 +182,27 @@ impl Viewer {
         }
     }
 
+    /// A screenshot's time must be a time of the longest clip shown, as `osteon fk` and
+    /// `osteon skin` ask of theirs (scenes without clips take any time).
+    fn check_time(&self, time: f64) -> Result<(), String> {
+        let slots = self.state.slots.read().expect("no panic holds the lock");
+        let longest = slots
+            .iter()
+            .filter_map(|s| match s {
+                Slot::Ready(sc) => sc
+                    .clips
+                    .iter()
+                    .max_by(|a, b| a.clip.duration().total_cmp(&b.clip.duration())),
+                _ => None,
+            })
+            .max_by(|a, b| a.clip.duration().total_cmp(&b.clip.duration()));
+        match longest {
+            Some(c) => c.clip.check_time(time).map_err(|e| format!("--time: {e}")),
+            None if time.is_finite() && time >= 0.0 => Ok(()),
+            None => Err(format!("--time must be a time in seconds, found {time}")),
+        }
+    }
+
     /// Renders the page in headless Chromium at `time` seconds and writes the picture
     /// to `out` (PNG, through a temporary file).
     /// `method` is the skinning shown: `lbs`, `dqs` or `side`.
@@ -192,6 +213,7 @@ impl Viewer {
         size: (u32, u32),
         method: &str,
     ) -> Result<(), String> {
+        self.check_time(time)?;
         let chromium = browser::find_chromium().ok_or(
             "no Chromium found for the screenshot: install chromium (or set OSTEON_CHROMIUM to a Chrome or Chromium)",
         )?;

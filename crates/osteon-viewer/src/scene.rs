@@ -388,12 +388,17 @@ impl Scene {
         let j = self.skeleton.len();
         let mut clip = clip;
         if clip.num_frames() > 1 && clip.fps() < 59.0 {
-            clip = clip.resample(60.0).map_err(|e| format!("{name}: {e}"))?;
+            // Fitted: the served clip keeps the duration and ends on the last key.
+            clip = clip
+                .resample_fitted(60.0)
+                .map_err(|e| format!("{name}: {e}"))?;
         }
         let bytes = clip.num_frames() * j * (3 + 4 * SCALED_TEXELS) * 4;
         if bytes > FRAME_BYTES_BUDGET {
-            let fps = clip.fps() * FRAME_BYTES_BUDGET as f64 / bytes as f64;
-            clip = clip.resample(fps).map_err(|e| format!("{name}: {e}"))?;
+            let fps = 0.99 * clip.fps() * FRAME_BYTES_BUDGET as f64 / bytes as f64;
+            clip = clip
+                .resample_fitted(fps)
+                .map_err(|e| format!("{name}: {e}"))?;
         }
         let frames = clip.num_frames();
         let mut model = vec![Mat4::IDENTITY; j];
@@ -617,8 +622,10 @@ mod tests {
             vec![],
         )
         .unwrap();
-        assert!((s.clips[0].clip.fps() - 60.0).abs() < 1e-6);
-        assert!((s.clips[0].clip.duration() - clip.duration()).abs() < 1e-3);
+        let served = &s.clips[0].clip;
+        assert!(served.fps() >= 60.0 - 1e-6 && served.fps() < 61.0);
+        // The served clip ends on the last frame, not on the last whole 1/60 s.
+        assert!((served.duration() - clip.duration()).abs() < 1e-9);
     }
 
     #[test]

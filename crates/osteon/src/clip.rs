@@ -60,6 +60,8 @@ pub enum ClipError {
     NoFrames,
     #[error("the sampling time must be finite, found {0}")]
     Time(f64),
+    #[error("time {time} s is outside the clip (0 to {duration} s)")]
+    OutOfRange { time: f64, duration: f64 },
     #[error("the pose buffer has {found} joints, the clip's skeleton has {expected}")]
     PoseSize { expected: usize, found: usize },
     #[error("the frame rate must be a positive finite number, found {0}")]
@@ -500,6 +502,26 @@ impl Clip {
         }
     }
 
+    /// Whether `t` names a time of the clip, 0 to [`Clip::duration`] (a nanosecond
+    /// past the end still counts: durations are sums of rounded frame times). What the
+    /// command line, the viewer and Python check before sampling a time a person typed;
+    /// [`Clip::sample`] itself clamps, as runtimes want.
+    pub fn check_time(&self, t: f64) -> Result<(), ClipError> {
+        if !t.is_finite() {
+            return Err(ClipError::Time(t));
+        }
+        if self.frames == 0 {
+            return Err(ClipError::NoFrames);
+        }
+        if !(0.0..=self.duration() + 1e-9).contains(&t) {
+            return Err(ClipError::OutOfRange {
+                time: t,
+                duration: self.duration(),
+            });
+        }
+        Ok(())
+    }
+
     /// Fractional frame index for time `t` (seconds), after wrapping.
     fn frame_position(&self, t: f64, wrap: Wrap) -> Result<f64, ClipError> {
         if !t.is_finite() {
@@ -719,13 +741,40 @@ impl Clip {
         Some((min, max))
     }
 
-    /// A new clip of the same motion at `fps` frames per second, sampled by slerp,
-    /// from time 0 to the last whole new frame within the duration.
+    /// A new clip of the same motion at exactly `fps` frames per second, sampled by
+    /// slerp from time 0. The last key's pose is part of the clip: when the duration
+    /// is not a whole number of new frames, one more frame past it holds the last pose
+    /// (clamped), so 3.417 s at 30 fps gives 104 frames, 3.433 s.
     pub fn resample(&self, fps: f64) -> Result<Clip, ClipError> {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(ClipError::Fps(fps));
         }
-        self.sample_range(0.0, self.duration(), 1.0 / fps)
+        let step = 1.0 / fps;
+        self.sample_frames(0.0, step, self.frames_to_cover(self.duration(), step))
+    }
+
+    /// A new clip of the same motion and duration at `fps` frames per second or a
+    /// little more: the frame time divides the duration, so that the first and last
+    /// frames are the clip's own (what playback that loops needs).
+    pub fn resample_fitted(&self, fps: f64) -> Result<Clip, ClipError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(ClipError::Fps(fps));
+        }
+        let d = self.duration();
+        let count = self.frames_to_cover(d, 1.0 / fps);
+        let step = if count > 1 {
+            d / (count - 1) as f64
+        } else {
+            1.0 / fps
+        };
+        self.sample_frames(0.0, step, count)
+    }
+
+    /// Frames every `step` seconds from 0 until one is at or past `span` (a frame
+    /// short of it by a thousandth of a step counts: frame times read from files are
+    /// rounded, 0.0083333 for 1/120 s).
+    fn frames_to_cover(&self, span: f64, step: f64) -> usize {
+        ((span / step - 1e-3).ceil().max(0.0) as usize).saturating_add(1)
     }
 
     /// The part of the clip from `start` to `end` seconds (clamped to the clip), at the
@@ -773,12 +822,17 @@ impl Clip {
 
     /// Frames sampled every `step` seconds from `start` while not past `end`.
     fn sample_range(&self, start: f64, end: f64, step: f64) -> Result<Clip, ClipError> {
-        if self.frames == 0 {
-            return Err(ClipError::NoFrames);
-        }
         // A frame time read from a file is rounded (0.0083333 for 1/120 s): a last frame
         // short of `end` by a thousandth of a step still counts.
         let count = ((end - start) / step + 1e-3).floor() as usize + 1;
+        self.sample_frames(start, step, count)
+    }
+
+    /// `count` frames sampled every `step` seconds from `start` (clamped to the clip).
+    fn sample_frames(&self, start: f64, step: f64, count: usize) -> Result<Clip, ClipError> {
+        if self.frames == 0 {
+            return Err(ClipError::NoFrames);
+        }
         let j = self.skeleton.len();
         if count.saturating_mul(j.max(1)) > MAX_SAMPLES {
             return Err(ClipError::TooLarge {

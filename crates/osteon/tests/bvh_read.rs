@@ -447,3 +447,47 @@ fn large_truncated_files_say_where_the_data_ended() {
     assert_eq!(e.line, 18 + 40_000, "{e}");
     assert!(e.message.contains("after 40000 frames"), "{e}");
 }
+
+#[test]
+fn lenient_reads_the_frames_before_a_line_cut_in_the_middle() {
+    for end in ["\n", "\r\n", "\r"] {
+        for (frames, cut) in [(5usize, 4usize), (40_000, 39_000)] {
+            let (text, want) = big_bvh(frames, end);
+            // Cut the file inside the value after the first of frame line `cut` (0-based).
+            let line_start: usize = text.split_inclusive(end).take(18 + cut).map(str::len).sum();
+            let first = text[line_start..].find([' ', '\t']).unwrap();
+            let text = &text[..line_start + first + 3];
+            let e =
+                osteon::io::bvh::parse_bvh(text.as_bytes(), &ReadOptions::default()).unwrap_err();
+            assert_eq!(e.line, 19 + cut, "{end:?}: {e}");
+            let b = osteon::io::bvh::parse_bvh(text.as_bytes(), &ReadOptions::lenient())
+                .unwrap_or_else(|e| panic!("{end:?} {frames}: {e}"));
+            assert_eq!(b.clip.num_frames(), cut, "{end:?}");
+            assert_eq!(b.clip.channel_values().as_ref(), &want[..cut * 4]);
+            let cut_warning = b
+                .warnings
+                .iter()
+                .find(|w| {
+                    matches!(
+                        w.kind,
+                        WarningKind::CutFrameLine {
+                            values: 2,
+                            channels: 4
+                        }
+                    )
+                })
+                .unwrap_or_else(|| panic!("{:?}", b.warnings));
+            assert_eq!(cut_warning.line, Some(19 + cut), "{end:?}");
+            assert!(b
+                .warnings
+                .iter()
+                .any(|w| matches!(w.kind, WarningKind::MissingFrames { .. })));
+        }
+    }
+    // A short line that is not the last is still an error, lenient or not.
+    let (text, _) = big_bvh(5, "\n");
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[19] = "1 2";
+    let text = lines.join("\n") + "\n";
+    assert!(osteon::io::bvh::parse_bvh(text.as_bytes(), &ReadOptions::lenient()).is_err());
+}

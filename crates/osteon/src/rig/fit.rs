@@ -28,7 +28,7 @@ pub fn check_overlap(mesh: &Mesh, joint_positions: &[Vec3]) -> Result<(), String
         return Ok(());
     }
     Err(format!(
-        "{inside} of {} joints lie in the mesh's box and the skeleton is {ratio:.3} times the mesh's size: the mesh spans {:.3?} to {:.3?} (height {:.3}), the skeleton {:.3?} to {:.3?} (height {:.3}); use --scale (units) or --fit",
+        "{inside} of {} joints lie in the mesh's box and the skeleton is {ratio:.3} times the mesh's size: the mesh spans {:.3?} to {:.3?} (height {:.3}), the skeleton {:.3?} to {:.3?} (height {:.3})",
         joint_positions.len(),
         lo.to_array(),
         hi.to_array(),

@@ -131,6 +131,16 @@ impl SkinWeights {
     }
 
     /// Influences per vertex.
+    /// The most influences any vertex uses (weights above zero): what a file written
+    /// with 2 influences a vertex holds, whatever `k` it is stored with.
+    pub fn max_influences(&self) -> usize {
+        self.weights
+            .chunks_exact(self.k.max(1))
+            .map(|w| w.iter().filter(|&&x| x > 0.0).count())
+            .max()
+            .unwrap_or(0)
+    }
+
     pub fn k(&self) -> usize {
         self.k
     }

@@ -97,6 +97,9 @@ pub enum WarningKind {
     ZeroLengthBones { joints: Vec<String> },
     /// The file ends after the hierarchy: a skeleton with no frames.
     NoMotion,
+    /// The last frame line is cut short (the file was truncated in the middle of it):
+    /// dropped, the frames before it read (lenient option).
+    CutFrameLine { values: usize, channels: usize },
 }
 
 impl fmt::Display for Warning {
@@ -134,6 +137,10 @@ impl fmt::Display for Warning {
                 joints.join(", ")
             ),
             WarningKind::NoMotion => write!(f, "no MOTION section: a skeleton with no frames"),
+            WarningKind::CutFrameLine { values, channels } => write!(
+                f,
+                "the last frame line is cut short ({values} of {channels} values): dropped, the frames before it were read"
+            ),
         }
     }
 }

@@ -833,6 +833,57 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// A file cut in the middle of its last frame line (a copy that stopped, a capture
+    /// that crashed): with the lenient option the text ends before that line, with a
+    /// warning, so that the frames before it are read. The line must hold fewer values
+    /// than a frame, or end the file with its last value cut to something that is not
+    /// a number; each value before the last must be a number.
+    fn drop_cut_last_line(&mut self, per_frame: usize) {
+        let bytes = self.c.bytes;
+        let is_end = |b: u8| b == b'\n' || b == b'\r';
+        let mut end = bytes.len();
+        while end > self.c.pos && (is_end(bytes[end - 1]) || is_blank(bytes[end - 1])) {
+            end -= 1;
+        }
+        let start = bytes[self.c.pos..end]
+            .iter()
+            .rposition(|&b| is_end(b))
+            .map(|i| self.c.pos + i + 1);
+        // The Frame Time line is not a frame line.
+        let Some(start) = start else { return };
+        let tokens: Vec<&[u8]> = bytes[start..end]
+            .split(|&b| is_blank(b))
+            .filter(|t| !t.is_empty())
+            .collect();
+        let number = |t: &&[u8]| parse_f32_at(t, 0).is_some_and(|(_, e)| e == t.len());
+        let Some((last, before)) = tokens.split_last() else {
+            return;
+        };
+        // Fewer values than a frame, or all of them with the last cut inside a number
+        // ("-", "1.5e") where the file ends without a line end.
+        let short = tokens.len() < per_frame
+            || (tokens.len() == per_frame && end == bytes.len() && !number(last));
+        if !short || !before.iter().all(number) {
+            return;
+        }
+        // Lines counted as the cursor counts them: LF, CRLF or a lone CR.
+        let rest = &bytes[self.c.pos..start];
+        let newlines = rest.iter().filter(|&&b| b == b'\n').count()
+            + rest
+                .windows(2)
+                .filter(|w| w[0] == b'\r' && w[1] != b'\n')
+                .count()
+            + usize::from(rest.last() == Some(&b'\r'));
+        self.warnings.push(Warning {
+            line: Some(self.c.line + newlines),
+            kind: WarningKind::CutFrameLine {
+                values: tokens.len(),
+                channels: per_frame,
+            },
+        });
+        self.c.bytes = &bytes[..start];
+    }
+
     /// The frame lines: returns the values and the number of frames read. Stops early
     /// (None) once the error budget is spent.
     /// Returns the values, the frames read and the frame lines seen (bad ones included).
@@ -848,6 +899,9 @@ impl<'a> Parser<'a> {
             .saturating_mul(per_frame)
             .min(remaining / 2 + per_frame);
         self.last_data_line = self.c.line;
+        if self.options.missing_frames == Policy::Warn {
+            self.drop_cut_last_line(per_frame);
+        }
         #[cfg(feature = "parallel")]
         if per_frame > 0 && remaining >= self.parallel_bytes {
             if let Some(r) = self.frames_parallel(per_frame) {

@@ -5,13 +5,25 @@
 //! of the glTF specification, `p(s) = (2s³-3s²+1) v_k + (s³-2s²+s) Δt b_k
 //! + (-2s³+3s²) v_k+1 + (s³-s²) Δt a_k+1`, with `b_k` the out-tangent of key k and
 //! `a_k+1` the in-tangent of key k+1 (rotations normalised after).
+//!
+//! Time is the file's own: frame 0 of a clip is glTF time 0, whatever its first key.
+//! Before a channel's first key it holds its first value, after its last key its last
+//! (the specification's clamping), and the clip's duration is the last key's time.
+//!
+//! A skin's joint matrices are the joints' global transforms, ancestors included
+//! (glTF 2.0, "Skins"): nodes that are not joints but lie above a joint (a scene root,
+//! an armature) or between two joints may be animated too. Their motion is carried
+//! into the local transform of the joint below them, `L'_j(t) = P_j(t) L_j(t)`, with
+//! `P_j` the product of the non-joint nodes between the joint and its joint parent
+//! (for a root: `R⁻¹` times every node above it, `R` the skin's fixed root
+//! transform), so that `R · model_j(t)` is the spec's global transform at every time.
 
 use super::accessor::{self, err, item, opt_usize, Component, JsonError, Result};
 use super::read::Nodes;
 use super::{Animation, Skin};
 use crate::clip::Clip;
-use crate::math::slerp;
-use glam::{Quat, Vec3, Vec4};
+use crate::math::{slerp, Transform};
+use glam::{Mat4, Quat, Vec3, Vec4};
 use serde_json::Value;
 
 #[derive(Clone, Copy, PartialEq)]
@@ -29,7 +41,7 @@ enum Interp {
 }
 
 struct Channel {
-    joint: usize,
+    node: usize,
     path: Path,
     interp: Interp,
     times: Vec<f64>,
@@ -81,14 +93,24 @@ impl Channel {
             }
         }
     }
+
+    /// Applies the curve at `t` to a node's local transform.
+    fn apply(&self, t: f64, local: &mut Transform) {
+        let v = self.eval(t);
+        match self.path {
+            Path::Translation => local.translation = v.truncate(),
+            Path::Rotation => local.rotation = Quat::from_vec4(v).normalize(),
+            Path::Scale => local.scale = v.truncate(),
+        }
+    }
 }
 
+/// Every transform channel of animation `ai` (morph weights are not clip data).
 fn channels(
     doc: &Value,
     buffers: &[Vec<u8>],
     ai: usize,
-    joint_of_node: &[Option<usize>],
-    warnings: &mut Vec<String>,
+    node_count: usize,
 ) -> Result<Vec<Channel>> {
     let at = format!("animations[{ai}]");
     let a = item(doc, "animations", ai, "animations")?;
@@ -124,21 +146,12 @@ fn channels(
         let Some(node) = opt_usize(&target, &format!("{cat}.target"), "node")? else {
             continue;
         };
-        if node >= joint_of_node.len() {
+        if node >= node_count {
             return err(
                 format!("{cat}.target.node"),
-                format!(
-                    "refers to nodes[{node}], the file has {}",
-                    joint_of_node.len()
-                ),
+                format!("refers to nodes[{node}], the file has {node_count}"),
             );
         }
-        let Some(joint) = joint_of_node[node] else {
-            warnings.push(format!(
-                "{cat}: animates node {node}, which is not a joint of this skin: not in the clip"
-            ));
-            continue;
-        };
         let si = accessor::req_usize(c, &cat, "sampler")?;
         let Some(sampler) = samplers.get(si) else {
             return err(
@@ -179,6 +192,12 @@ fn channels(
             return err(
                 format!("accessors[{ti}].count"),
                 "an animation input needs at least one key",
+            );
+        }
+        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
+            return err(
+                format!("accessors[{ti}]"),
+                format!("key {k} has time {}", times[k]),
             );
         }
         if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
@@ -231,7 +250,7 @@ fn channels(
             })
             .collect();
         out.push(Channel {
-            joint,
+            node,
             path,
             interp,
             times,
@@ -246,45 +265,99 @@ const MAX_SUBDIVISION: usize = 64;
 /// Frames times joints a clip sampled from glTF may hold (a file's key times could
 /// otherwise ask for any number).
 const MAX_SAMPLES: usize = 50_000_000;
+/// The finest frame spacing a clip is sampled at.
+const MIN_STEP: f64 = 1.0 / 240.0;
 
-/// The frame spacing: the largest step that puts every key on a frame — the keys' own
-/// spacing when they are evenly spaced, else a whole fraction of the smallest spacing
-/// (a key 0.2 s after a run of 1/24 s steps gives 1/120 s) — but at least 1/240 s;
-/// keys that fit no such grid are approximated by the frames around them.
-fn frame_step(channels: &[Channel]) -> f64 {
-    let mut times: Vec<f64> = channels
-        .iter()
-        .flat_map(|c| c.times.iter().copied())
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times.dedup_by(|b, a| (*b - *a).abs() < 1e-6);
+/// How far a key time may be from its frame and still be on it: key times are f32, so
+/// a frame time `k h` written by any tool comes back rounded to within half an f32
+/// ulp; `4 ε |t|` leaves room for times summed in f32, and a thousandth of a frame for
+/// times written in short decimals.
+fn on_grid(t: f64, h: f64) -> bool {
+    let k = (t / h).round();
+    (t - k * h).abs() <= 4.0 * f32::EPSILON as f64 * t.abs() + 1e-3 * h
+}
+
+/// `h` rounded to `digits` significant decimal digits.
+fn round_significant(h: f64, digits: i32) -> f64 {
+    let scale = 10f64.powi(digits - 1 - h.log10().floor() as i32);
+    (h * scale).round() / scale
+}
+
+/// The frame spacing for key times `times` (sorted, distinct, 0 among them): the
+/// largest step from time 0 that puts every key on a frame, at least [`MIN_STEP`].
+///
+/// `hint` is a step the file states (osteon writes its clip's frame time in the
+/// animation's `extras`), taken when every key sits on it. Otherwise the step is found
+/// from the smallest key spacing or a whole fraction of it (a key 0.2 s after a run of
+/// 1/24 s steps gives 1/120 s), refined key by key (f32 times at 40 s are off by
+/// 4e-6, enough to miscount frames of a long clip), then given its plainest spelling
+/// that still fits: a whole number of frames per second, else the fewest decimal
+/// digits (a BVH's 0.0083333 comes back as 0.0083333, not 0.0083332998). Keys that fit
+/// no grid are approximated by the frames around them.
+fn frame_step(times: &[f64], hint: Option<f64>) -> f64 {
+    let fits = |h: f64| h >= MIN_STEP * (1.0 - 1e-9) && times.iter().all(|&t| on_grid(t, h));
+    if let Some(h) = hint.filter(|&h| h.is_finite() && h > 0.0 && fits(h)) {
+        return h;
+    }
     if times.len() < 2 {
         return 1.0 / 30.0;
     }
-    let t0 = times[0];
-    let span = times[times.len() - 1] - t0;
+    let last = times[times.len() - 1];
     let min_gap = times
         .windows(2)
         .map(|w| w[1] - w[0])
         .fold(f64::INFINITY, f64::min);
     for m in 1..=MAX_SUBDIVISION {
-        // A step that divides the whole span into equal frames, near min_gap / m.
-        let frames = (span / (min_gap / m as f64)).round().max(1.0);
-        let h = span / frames;
-        if h < 1.0 / 240.0 {
+        let mut h = min_gap / m as f64;
+        if h < MIN_STEP * (1.0 - 1e-3) {
             break;
         }
-        if times.iter().all(|&t| {
-            let u = (t - t0) / h;
-            (u - u.round()).abs() < 1e-3
-        }) {
-            return h;
+        for &t in times {
+            let k = (t / h).round();
+            if k >= 1.0 {
+                h = t / k;
+            }
         }
+        if !fits(h) {
+            continue;
+        }
+        let frames = (last / h).round();
+        let same = |g: f64| fits(g) && (last / g).round() == frames;
+        let fps = (1.0 / h).round();
+        if fps >= 1.0 && same(1.0 / fps) {
+            return 1.0 / fps;
+        }
+        return (1..=15)
+            .map(|d| round_significant(h, d))
+            .find(|&g| g > 0.0 && same(g))
+            .unwrap_or(h);
     }
-    (min_gap).clamp(1.0 / 240.0, f64::INFINITY)
+    min_gap.max(MIN_STEP)
 }
 
-/// One clip per animation that moves any joint of `skin`.
+/// For joint `i` of a skin: the non-joint nodes whose transforms sit between it and
+/// its joint parent (for a root, every node above it), top-down.
+fn between(nodes: &Nodes, joint_nodes: &[usize], is_joint: &[bool]) -> Vec<Vec<usize>> {
+    joint_nodes
+        .iter()
+        .map(|&n| {
+            let mut path = Vec::new();
+            let mut p = nodes.parent[n];
+            while let Some(q) = p {
+                if is_joint[q] {
+                    break;
+                }
+                path.push(q);
+                p = nodes.parent[q];
+            }
+            path.reverse();
+            path
+        })
+        .collect()
+}
+
+/// One clip per animation that moves any joint of `skin` or any node above or between
+/// its joints.
 pub(super) fn skin_clips(
     doc: &Value,
     buffers: &[Vec<u8>],
@@ -292,77 +365,122 @@ pub(super) fn skin_clips(
     skin: &Skin,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Animation>> {
-    let mut joint_of_node = vec![None; nodes.local.len()];
-    for (j, &n) in skin.joint_nodes.iter().enumerate() {
-        joint_of_node[n] = Some(j);
+    let node_count = nodes.local.len();
+    let mut is_joint = vec![false; node_count];
+    for &n in &skin.joint_nodes {
+        is_joint[n] = true;
     }
+    let paths = between(nodes, &skin.joint_nodes, &is_joint);
+    let mut relevant = is_joint.clone();
+    for p in &paths {
+        for &q in p {
+            relevant[q] = true;
+        }
+    }
+    let sk = &skin.skeleton;
+    let j = sk.len();
+    let root_inv = skin.root_transform.inverse();
+    // The fixed part below which each joint's own transform goes: `P_j` of the module
+    // comment, at rest. `None` when it is the identity (the joint's node is its local).
+    let rest_fold = |i: usize, local: &dyn Fn(usize) -> Transform| -> Option<Mat4> {
+        let mut m = Mat4::IDENTITY;
+        for &q in &paths[i] {
+            m *= local(q).to_mat4();
+        }
+        if sk.parent(i).is_none() {
+            m = root_inv * m;
+        }
+        (m != Mat4::IDENTITY).then_some(m)
+    };
     let count = doc
         .get("animations")
         .and_then(Value::as_array)
         .map_or(0, Vec::len);
-    let sk = &skin.skeleton;
-    let j = sk.len();
     let mut out = Vec::new();
     for ai in 0..count {
-        let chans = channels(doc, buffers, ai, &joint_of_node, warnings)?;
+        let mut chans = channels(doc, buffers, ai, node_count)?;
+        chans.retain(|c| relevant[c.node]);
         if chans.is_empty() {
             continue;
         }
-        let t0 = chans
-            .iter()
-            .map(|c| c.times[0])
-            .fold(f64::INFINITY, f64::min);
-        let t1 = chans
-            .iter()
-            .map(|c| c.times[c.times.len() - 1])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let h = frame_step(&chans);
-        let frames = ((t1 - t0) / h).round() as usize + 1;
-        if frames.saturating_mul(j.max(1)) > MAX_SAMPLES {
-            return err(
-                format!("animations[{ai}]"),
-                format!("{:.3} s sampled every {h:.6} s is {frames} frames of {j} joints: more than osteon samples ({MAX_SAMPLES} joint poses)", t1 - t0),
-            );
-        }
-        let with_scale = chans.iter().any(|c| c.path == Path::Scale)
-            || sk.rest().iter().any(|r| r.scale != Vec3::ONE);
-        let mut rotations = Vec::with_capacity(frames * j);
-        let mut translations = Vec::with_capacity(frames * j);
-        let mut scales = Vec::with_capacity(if with_scale { frames * j } else { 0 });
-        for f in 0..frames {
-            let t = (t0 + f as f64 * h).min(t1);
-            let start = rotations.len();
-            rotations.extend(sk.rest().iter().map(|r| r.rotation));
-            translations.extend(sk.rest().iter().map(|r| r.translation));
-            if with_scale {
-                scales.extend(sk.rest().iter().map(|r| r.scale));
-            }
-            for c in &chans {
-                let v = c.eval(t);
-                let i = start + c.joint;
-                match c.path {
-                    Path::Translation => translations[i] = v.truncate(),
-                    Path::Rotation => rotations[i] = Quat::from_vec4(v).normalize(),
-                    Path::Scale => scales[i] = v.truncate(),
-                }
-            }
-        }
-        let name = item(doc, "animations", ai, "animations")?
+        let anim = item(doc, "animations", ai, "animations")?;
+        let name = anim
             .get("name")
             .and_then(Value::as_str)
             .map_or_else(|| format!("animation{ai}"), str::to_string);
+        let mut moved = vec![false; node_count];
+        for c in &chans {
+            moved[c.node] = true;
+        }
+        let path_moves: Vec<bool> = paths.iter().map(|p| p.iter().any(|&q| moved[q])).collect();
+        let joint_moves: Vec<bool> = skin.joint_nodes.iter().map(|&n| moved[n]).collect();
+        let rest_local = |q: usize| nodes.local[q];
+        let folds: Vec<Option<Mat4>> = (0..j).map(|i| rest_fold(i, &rest_local)).collect();
+
+        let mut times: Vec<f64> = chans.iter().flat_map(|c| c.times.iter().copied()).collect();
+        let first = times.iter().copied().fold(f64::INFINITY, f64::min);
+        // glTF times start at 0 or later; a file that starts before 0 has its clip
+        // start at its first key.
+        let start = first.min(0.0);
+        if start < 0.0 {
+            warnings.push(format!(
+                "animations[{ai}] ('{name}') has keys before 0 s (from {first} s): the clip starts at its first key"
+            ));
+        }
+        for t in &mut times {
+            *t -= start;
+        }
+        times.push(0.0);
+        times.sort_by(f64::total_cmp);
+        times.dedup_by(|b, a| (*b - *a).abs() <= 4.0 * f32::EPSILON as f64 * b.abs());
+        let last = times[times.len() - 1];
+        let hint = anim
+            .pointer("/extras/osteon/frameTime")
+            .and_then(Value::as_f64);
+        let h = frame_step(&times, hint);
+        let frames = (last / h).round() as usize + 1;
+        if frames.saturating_mul(j.max(1)) > MAX_SAMPLES {
+            return err(
+                format!("animations[{ai}]"),
+                format!("{last:.3} s sampled every {h:.6} s is {frames} frames of {j} joints: more than osteon samples ({MAX_SAMPLES} joint poses)"),
+            );
+        }
+        let mut rotations = Vec::with_capacity(frames * j);
+        let mut translations = Vec::with_capacity(frames * j);
+        let mut scales = Vec::with_capacity(frames * j);
+        let mut local: Vec<Transform> = nodes.local.clone();
+        for f in 0..frames {
+            let t = (f as f64 * h).min(last) + start;
+            for c in &chans {
+                c.apply(t, &mut local[c.node]);
+            }
+            for i in 0..j {
+                let n = skin.joint_nodes[i];
+                let tr = if !joint_moves[i] && !path_moves[i] {
+                    sk.rest()[i]
+                } else {
+                    let fold = if path_moves[i] {
+                        rest_fold(i, &|q| local[q])
+                    } else {
+                        folds[i]
+                    };
+                    match fold {
+                        None => local[n],
+                        Some(p) => Transform::from_mat4(&(p * local[n].to_mat4())),
+                    }
+                };
+                rotations.push(tr.rotation);
+                translations.push(tr.translation);
+                scales.push(tr.scale);
+            }
+        }
         let bad = |e: crate::clip::ClipError| JsonError {
             at: format!("animations[{ai}]"),
             message: e.to_string(),
         };
         let mut clip = Clip::new(sk.clone(), h, rotations, translations).map_err(bad)?;
-        if with_scale {
+        if scales.iter().any(|&s| s != Vec3::ONE) {
             clip = clip.with_scales(scales).map_err(bad)?;
-        }
-        if t0 != 0.0 {
-            warnings.push(format!(
-                "animations[{ai}] ('{name}') starts at {t0} s: the clip starts at its first key"
-            ));
         }
         out.push(Animation { name, clip });
     }

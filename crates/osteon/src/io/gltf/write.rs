@@ -288,7 +288,13 @@ fn encode(out: &GltfOutput<'_>, glb: bool) -> Result<Vec<u8>, String> {
             }
         }
         if !channels.is_empty() {
-            animations.push(json!({ "name": name, "samplers": samplers, "channels": channels }));
+            // The exact frame time, which f32 key times cannot hold: a reader that knows
+            // it gets the frame grid back number for number (osteon's reader checks the
+            // keys sit on it before it trusts it).
+            animations.push(
+                json!({ "name": name, "samplers": samplers, "channels": channels,
+                "extras": { "osteon": { "frameTime": clip.frame_time() } } }),
+            );
         }
     }
     if !animations.is_empty() {
