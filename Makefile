@@ -7,7 +7,7 @@ export OSTEON_DATA
 BIN := target/release/osteon
 OUT := out
 
-.PHONY: all build demo test test-rust test-python test-viewer python bench bench-peers bench-viewer fuzz fmt lint clean
+.PHONY: all build install demo test test-rust test-python test-viewer python bench bench-peers bench-viewer fuzz fmt lint clean
 
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -16,6 +16,11 @@ all: build
 
 build: viewer/node_modules
 	$(CARGO) build --release --locked
+
+# The `osteon` binary into cargo's bin folder (~/.cargo/bin), on the PATH of most Rust
+# set-ups; the viewer's files are inside it.
+install: viewer/node_modules
+	$(CARGO) install --locked --path crates/osteon-cli
 
 # The viewer's three.js (embedded in the binary) and playwright-core (its browser tests).
 viewer/node_modules: viewer/package-lock.json
@@ -37,8 +42,7 @@ demo: build
 	$(BIN) convert $(OUT)/walker.bvh $(OUT)/walker.glb
 	$(BIN) body $(OUT)/walker.bvh -o $(OUT)/walker_body.obj
 	$(BIN) rig $(OUT)/walker_body.obj $(OUT)/walker.bvh --method heat -o $(OUT)/walker_skinned.glb
-	$(BIN) example twist $(OUT)/twist.glb
-	$(CARGO) run --release --locked -q -p osteon --example render_twist -- $(OUT)/twist.png
+	$(BIN) example twist $(OUT)/twist.glb --png $(OUT)/twist.png
 	@echo "demo files are in $(OUT)/"
 	@# From a terminal the viewer serves until Ctrl-C; from a script (no terminal on
 	@# stdin) it writes demo.glb and demo.png and exits, so that scripts never hang.

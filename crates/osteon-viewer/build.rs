@@ -9,9 +9,14 @@ fn main() {
         .join("../../viewer/node_modules/three/build/three.module.min.js");
     println!("cargo:rerun-if-changed={}", three.display());
     if !three.exists() {
-        panic!(
-            "{} is missing: run `npm ci` in viewer/ (`make viewer/node_modules` does it)",
+        // One line that says what to run, without a build-script backtrace.
+        eprintln!(
+            "error: {} is missing: run `npm ci` in viewer/ (or build with `make`, which does it)",
             three.display()
         );
+        println!(
+            "cargo:warning=three.js is missing: run `npm ci` in viewer/ (or build with `make`)"
+        );
+        std::process::exit(1);
     }
 }

@@ -31,6 +31,7 @@ from ._osteon import (
     read_bvh,
     read_gltf,
     read_obj,
+    write_gltf,
 )
 from . import rig, skin
 
@@ -92,4 +93,5 @@ __all__ = [
     "pose_distance",
     "read_bvh",
     "view",
+    "write_gltf",
 ]

@@ -1,8 +1,15 @@
-"""`python -m osteon ...` runs the osteon command line (the same code as the binary)."""
+"""`python -m osteon ...` and the `osteon` console script run the osteon command line
+(the same code as the binary)."""
 
 import sys
 
 from ._osteon import cli_main
 
+
+def main() -> int:
+    """The command line on ``sys.argv``; returns its exit code."""
+    return cli_main(["osteon", *sys.argv[1:]])
+
+
 if __name__ == "__main__":
-    sys.exit(cli_main(["osteon", *sys.argv[1:]]))
+    sys.exit(main())

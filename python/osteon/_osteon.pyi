@@ -46,10 +46,23 @@ class Skeleton:
     def children(self, joint: int) -> List[int]: ...
     def depth(self, joint: int) -> int: ...
     def chain(self, a: int, b: int) -> Optional[List[int]]: ...
+    def rest_pose(self) -> "Pose": ...
+    def inverse_bind(self) -> npt.NDArray[np.float32]:
+        """(J, 4, 4) inverse model matrices of the rest pose."""
+    def palette(self, pose: "Pose", inverse_bind: Optional[npt.ArrayLike] = None) -> npt.NDArray[np.float32]:
+        """(J, 4, 4) model_j @ inverse_bind_j (bound at the rest pose by default)."""
     def dof(self, joint: int) -> Tuple[int, int]:
         """(rotation, translation) degrees of freedom."""
 
 class Pose:
+    def __init__(
+        self,
+        skeleton: Skeleton,
+        rotations: Optional[npt.ArrayLike] = None,
+        translations: Optional[npt.ArrayLike] = None,
+    ) -> None: ...
+    @staticmethod
+    def rest(skeleton: Skeleton) -> "Pose": ...
     """One pose: local rotations and translations of every joint."""
 
     @property
@@ -171,6 +184,14 @@ class Gltf:
 
 def read_gltf(path: Union[str, PathLike]) -> Gltf: ...
 def read_obj(path: Union[str, PathLike]) -> Mesh: ...
+def write_gltf(
+    path: Union[str, PathLike],
+    skeleton: Skeleton,
+    clips: Any = None,
+    mesh: Optional[Mesh] = None,
+    weights: Optional[SkinWeights] = None,
+    inverse_bind: Optional[npt.ArrayLike] = None,
+) -> None: ...
 def read_bvh(
     path: Union[str, PathLike], *, positions: str = "replace", strict: bool = False, lenient: bool = False
 ) -> Clip: ...

@@ -604,11 +604,14 @@ impl std::fmt::Display for WarningText<'_> {
     }
 }
 
-pub fn example(name: Example, output: &Path) -> Result<u8> {
+pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
+    if png.is_some() && !matches!(name, Example::Twist) {
+        return usage("--png is a picture of the twist example");
+    }
     let clip = match name {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
-        Example::Twist => return twist(output),
+        Example::Twist => return twist(output, png),
     };
     write_clip(output, &format!("{name:?}").to_lowercase(), &clip)?;
     eprintln!(
@@ -621,13 +624,16 @@ pub fn example(name: Example, output: &Path) -> Result<u8> {
     Ok(0)
 }
 
-/// The skinned cylinder with its twist and bend clips, as glTF.
-fn twist(output: &Path) -> Result<u8> {
+/// The skinned cylinder with its twist and bend clips, as glTF; and its picture.
+fn twist(output: &Path, png: Option<&Path>) -> Result<u8> {
     if !is_gltf(output) {
         return usage(format!(
             "{}: the twist example is glTF (.glb or .gltf)",
             output.display()
         ));
+    }
+    if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
+        return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let c = osteon::builtin::cylinder(33, 32);
     let clips = c.clips();
@@ -647,6 +653,14 @@ fn twist(output: &Path) -> Result<u8> {
         output.display(),
         c.mesh.num_vertices()
     );
+    if let Some(p) = png {
+        let bytes = osteon::builtin::twist_picture(180.0);
+        osteon::io::atomic::write_atomic(p, |w| w.write_all(&bytes))?;
+        eprintln!(
+            "wrote {}: LBS (left) and DQS (right), twisted 180 degrees",
+            p.display()
+        );
+    }
     Ok(0)
 }
 

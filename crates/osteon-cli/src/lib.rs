@@ -274,6 +274,10 @@ enum Command {
         #[arg(value_enum)]
         name: Example,
         output: PathBuf,
+        /// With twist: also a picture of the cylinder twisted 180 degrees, LBS (left)
+        /// against DQS (right), drawn in software (no browser needed).
+        #[arg(long)]
+        png: Option<PathBuf>,
     },
 }
 
@@ -364,7 +368,7 @@ where
             output,
             read,
         } => commands::body(&skeleton, resolution, thickness, &output, &read),
-        Command::Example { name, output } => commands::example(name, &output),
+        Command::Example { name, output, png } => commands::example(name, &output, png.as_deref()),
         Command::View {
             files,
             skeleton,

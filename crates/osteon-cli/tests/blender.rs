@@ -36,7 +36,18 @@ fn points(text: &str, obj: bool) -> Vec<[f64; 3]> {
 fn blender_poses_a_rigged_walker_as_osteon_does() {
     let found = Command::new("blender").arg("--version").output();
     if !found.is_ok_and(|o| o.status.success()) {
-        eprintln!("skipped: Blender not found (apt-get install blender python3-numpy)");
+        // Written to the process's stderr itself, not through eprintln! (which the test
+        // harness captures and drops for a passing test), so that a CI log shows it.
+        use std::io::Write;
+        let why = if std::env::var("CI").is_ok_and(|v| v == "true") {
+            "SKIPPED under CI: Blender is not installed (.ci/run tried apt-get install blender python3-numpy; see its warning above)"
+        } else {
+            "skipped: Blender not found (apt-get install blender python3-numpy)"
+        };
+        let _ = writeln!(
+            std::io::stderr(),
+            "blender_poses_a_rigged_walker_as_osteon_does: {why}"
+        );
         return;
     }
     let dir = std::env::temp_dir().join(format!("osteon-blender-{}", std::process::id()));

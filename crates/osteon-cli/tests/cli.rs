@@ -546,6 +546,19 @@ fn twist_example_has_its_two_clips_and_is_gltf_only() {
     assert!(o.status.success(), "{}", text(&o).1);
     let (out, _) = text(&osteon(&["info", glb.to_str().unwrap()]));
     assert!(out.contains("twist") && out.contains("bend"), "{out}");
+    // The picture, drawn without a browser: a PNG of 640x220 pixels.
+    let png = d.join("twist.png");
+    let o = osteon(&[
+        "example",
+        "twist",
+        glb.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&bytes[16..24], &[0, 0, 2, 128, 0, 0, 0, 220]);
     let o = osteon(&["example", "twist", d.join("twist.bvh").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("glTF"));

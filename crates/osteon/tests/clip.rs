@@ -127,8 +127,14 @@ fn resampled_real_clip_keeps_its_frames() {
         .unwrap()
         .clip; // 100 fps
     let half = clip.resample(50.0).unwrap();
-    assert_eq!(half.num_frames(), 50);
-    for k in 0..half.num_frames() {
+    // 100 frames are 0.99 s: 50 frames every 0.02 s, and a 51st at 1.0 s that holds
+    // the last frame's pose (the last key is part of the clip).
+    assert_eq!(half.num_frames(), 51);
+    let last = clip.frame(clip.num_frames() - 1).rotations;
+    for (a, b) in half.frame(50).rotations.iter().zip(last) {
+        assert_eq!(a, b);
+    }
+    for k in 0..50 {
         for (a, b) in half
             .frame(k)
             .rotations

@@ -2,10 +2,12 @@
 
 mod cylinder;
 mod robot;
+mod twist_picture;
 mod walker;
 
 pub use cylinder::{cylinder, SkinnedCylinder};
 pub use robot::robot;
+pub use twist_picture::twist_picture;
 pub use walker::walker;
 
 use crate::channels::ChannelLayout;

@@ -1,23 +1,18 @@
-//! Renders the twisted cylinder skinned by LBS (left) and DQS (right) to a PNG with a
-//! tiny software rasteriser (z-buffer, Lambert shading, stripes around the axis so
-//! that the twist shows). The README's picture; the viewer's screenshots will replace
-//! it.
-//!
-//!     cargo run --release --example render_twist -- docs/twist.png [degrees]
+//! A picture of the twisted cylinder skinned by LBS (left) and DQS (right), drawn by
+//! a tiny software rasteriser (z-buffer, Lambert shading, stripes around the axis so
+//! that the twist shows), written as PNG without a dependency: the demo's picture of
+//! where the two methods differ, `osteon example twist OUT.glb --png OUT.png`.
 
-use osteon::builtin::cylinder;
-use osteon::glam::{Mat4, Quat, Vec3};
-use osteon::skin::{dqs, lbs, DqsPalette, NormalMode};
+use super::cylinder;
+use crate::skin::{dqs, lbs, DqsPalette, NormalMode};
+use glam::{Mat4, Quat, Vec3};
 
 const W: usize = 640;
 const H: usize = 220;
 
-fn main() {
-    let mut args = std::env::args().skip(1);
-    let out = args.next().unwrap_or_else(|| "twist.png".into());
-    let degrees: f32 = args
-        .next()
-        .map_or(180.0, |d| d.parse().expect("an angle in degrees"));
+/// The picture of the cylinder twisted by `degrees` about its axis, as PNG bytes
+/// (640x220): LBS on the left, DQS on the right.
+pub fn twist_picture(degrees: f32) -> Vec<u8> {
     let c = cylinder(81, 64);
     let pal = c.palette(Quat::from_rotation_y(degrees.to_radians()));
     let v = c.mesh.num_vertices();
@@ -35,7 +30,7 @@ fn main() {
         &mut n,
         NormalMode::Cofactor,
     )
-    .unwrap();
+    .expect("the cylinder's palette, weights and buffers agree");
     dqs(
         &DqsPalette::new(&pal),
         &c.weights,
@@ -44,7 +39,7 @@ fn main() {
         &mut pd,
         &mut n,
     )
-    .unwrap();
+    .expect("the cylinder's palette, weights and buffers agree");
 
     let mut rgb = vec![[245u8, 245, 240]; W * H];
     let mut depth = vec![f32::INFINITY; W * H];
@@ -80,8 +75,7 @@ fn main() {
             fill(&mut rgb, &mut depth, &s, color);
         }
     }
-    write_png(&out, &rgb);
-    println!("wrote {out}: LBS (left) and DQS (right), twist {degrees}°");
+    png(&rgb)
 }
 
 /// Fills a triangle given in screen space (x, y, depth), nearest wins.
@@ -123,7 +117,7 @@ fn fill(rgb: &mut [[u8; 3]], depth: &mut [f32], s: &[Vec3], color: [u8; 3]) {
 }
 
 /// A PNG with stored (uncompressed) deflate blocks: no dependency needed.
-fn write_png(path: &str, rgb: &[[u8; 3]]) {
+fn png(rgb: &[[u8; 3]]) -> Vec<u8> {
     fn crc(data: &[u8]) -> u32 {
         let mut c = 0xffff_ffffu32;
         for &b in data {
@@ -172,5 +166,5 @@ fn write_png(path: &str, rgb: &[[u8; 3]]) {
     chunk(b"IHDR", &ihdr);
     chunk(b"IDAT", &z);
     chunk(b"IEND", &[]);
-    std::fs::write(path, png).unwrap();
+    png
 }
