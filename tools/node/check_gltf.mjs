@@ -13,6 +13,18 @@ globalThis.ProgressEvent ??= class ProgressEvent extends Event {
   constructor(type, init = {}) { super(type); Object.assign(this, init); }
 };
 
+// Textures: three.js decodes images with the browser's createImageBitmap, which Node
+// lacks; a stand-in that reads the PNG/JPEG size keeps the loader's path (blob, fetch,
+// texture) and reports how many textures each material got.
+globalThis.self ??= globalThis;
+globalThis.createImageBitmap ??= async (blob) => {
+  const b = new Uint8Array(await blob.arrayBuffer());
+  const png = b[0] === 0x89 && b[1] === 0x50;
+  const width = png ? (b[16] << 24) | (b[17] << 16) | (b[18] << 8) | b[19] : 1;
+  const height = png ? (b[20] << 24) | (b[21] << 16) | (b[22] << 8) | b[23] : 1;
+  return { width, height, bytes: b.length, close() {} };
+};
+
 let failed = false;
 for (const path of process.argv.slice(2)) {
   const data = new Uint8Array(readFileSync(path));
@@ -23,8 +35,12 @@ for (const path of process.argv.slice(2)) {
     const buf = data.buffer.slice(data.byteOffset, data.byteOffset + data.byteLength);
     const gltf = await new Promise((ok, fail) => new GLTFLoader().parse(buf, '', ok, fail));
     let skinned = 0, bones = 0;
-    gltf.scene.traverse((o) => { if (o.isSkinnedMesh) { skinned += 1; bones = o.skeleton.bones.length; } });
-    result.three = { animations: gltf.animations.length, skinnedMeshes: skinned, bones, tracks: gltf.animations.map((a) => a.tracks.length) };
+    let textured = 0;
+    gltf.scene.traverse((o) => {
+      if (o.isSkinnedMesh) { skinned += 1; bones = o.skeleton.bones.length; }
+      if (o.isMesh && o.material?.map?.image?.bytes > 0) textured += 1;
+    });
+    result.three = { animations: gltf.animations.length, skinnedMeshes: skinned, bones, tracks: gltf.animations.map((a) => a.tracks.length), texturedMeshes: textured };
   } catch (e) {
     result.three = { error: String(e) };
     failed = true;

@@ -5,7 +5,9 @@ use osteon::glam::{Mat4, Vec3};
 use osteon::io::bvh::{
     read_bvh_with, validate_bvh, with_bvh_channels, write_bvh, Bvh, ReadOptions,
 };
-use osteon::io::gltf::{read_gltf, write_gltf, Gltf, GltfOutput};
+use osteon::io::gltf::{
+    read_gltf, write_gltf, write_gltf_document, Gltf, GltfOutput, Materials, MeshLook, Primitive,
+};
 use osteon::{forward_kinematics, Axis, Clip, Mesh, Pose, PositionMode, Wrap};
 use std::io::Write;
 use std::path::Path;
@@ -375,15 +377,48 @@ pub struct ConvertArgs<'a> {
     pub scale: Option<f32>,
 }
 
-/// A mesh from OBJ, or the first mesh of a glTF file.
-fn read_mesh(path: &Path) -> Result<Mesh> {
-    if has_ext(path, &["obj"]) {
-        return Ok(osteon::io::obj::read_obj(path)?);
+/// A mesh as read, with what it is called and how it is drawn.
+struct MeshFile {
+    mesh: Mesh,
+    name: String,
+    /// From a glTF file: its primitives' materials, and the file's materials.
+    primitives: Vec<Primitive>,
+    materials: Materials,
+}
+
+impl MeshFile {
+    fn look(&self) -> MeshLook<'_> {
+        MeshLook {
+            name: &self.name,
+            primitives: &self.primitives,
+            materials: &self.materials,
+        }
+    }
+}
+
+/// A mesh from OBJ (named by the file), or the first mesh of a glTF file (its name,
+/// materials, textures and images kept).
+fn read_mesh(path: &Path) -> Result<MeshFile> {
+    if is_obj(path) {
+        return Ok(MeshFile {
+            mesh: osteon::io::obj::read_obj(path)?,
+            name: path
+                .file_stem()
+                .map_or("mesh".into(), |s| s.to_string_lossy().into_owned()),
+            primitives: Vec::new(),
+            materials: Materials::default(),
+        });
     }
     if is_gltf(path) {
         let g = read_gltf(path)?;
+        let materials = g.materials;
         return match g.meshes.into_iter().next() {
-            Some(m) => Ok(m.mesh),
+            Some(m) => Ok(MeshFile {
+                mesh: m.mesh,
+                name: m.name,
+                primitives: m.primitives,
+                materials,
+            }),
             None => Err(format!("{}: no mesh in this glTF file", path.display()).into()),
         };
     }
@@ -393,8 +428,69 @@ fn read_mesh(path: &Path) -> Result<Mesh> {
     ))
 }
 
+/// A clip trimmed and resampled as `convert` was asked.
+fn edit_clip(clip: Clip, a: &ConvertArgs<'_>) -> Result<Clip> {
+    let mut clip = clip;
+    if a.start.is_some() || a.end.is_some() {
+        clip = clip.trim(a.start.unwrap_or(0.0), a.end.unwrap_or(clip.duration()))?;
+    }
+    if let Some(f) = a.fps {
+        clip = clip.resample(f)?;
+    }
+    Ok(clip)
+}
+
+fn check_scale(s: Option<f32>) -> Result<()> {
+    match s {
+        Some(s) if !(s.is_finite() && s != 0.0) => usage(format!(
+            "--scale must be a finite non-zero number, found {s}"
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// glTF to glTF: the whole file kept (every mesh, skin, material and clip), its clips
+/// edited, or only the clip `--clip` names.
+fn convert_gltf_file(a: &ConvertArgs<'_>) -> Result<u8> {
+    let mut g = read_gltf(a.input)?;
+    let mut kept = 0;
+    for skin in &mut g.skins {
+        let animations = std::mem::take(&mut skin.animations);
+        for (i, mut anim) in animations.into_iter().enumerate() {
+            let chosen = a
+                .clip
+                .is_none_or(|k| anim.name == k || k.parse::<usize>() == Ok(i));
+            if chosen {
+                anim.clip = edit_clip(anim.clip, a)?;
+                skin.animations.push(anim);
+                kept += 1;
+            }
+        }
+    }
+    if let (Some(k), 0) = (a.clip, kept) {
+        return Err(format!("{}: no animation {k:?}", a.input.display()).into());
+    }
+    if let Some(s) = a.scale {
+        g = g.scaled(s);
+    }
+    write_gltf_document(a.output, &g)?;
+    let clips = g.skins.first().map_or(0, |s| s.animations.len());
+    eprintln!(
+        "wrote {}: {} meshes, {} skins, {clips} clips, {} materials",
+        a.output.display(),
+        g.meshes.len(),
+        g.skins.len(),
+        g.materials.materials.len()
+    );
+    Ok(0)
+}
+
 pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
-    let (name, mut clip) = if is_gltf(a.input) {
+    check_scale(a.scale)?;
+    if is_gltf(a.input) && is_gltf(a.output) && a.mesh.is_none() {
+        return convert_gltf_file(a);
+    }
+    let (name, clip) = if is_gltf(a.input) {
         let g = read_character_file(a.input)?;
         gltf_clip(a.input, &g, a.clip)?
     } else {
@@ -404,26 +500,17 @@ pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
             .map_or("clip".into(), |s| s.to_string_lossy().into_owned());
         (name, read(a.input, r)?.clip)
     };
-    if a.start.is_some() || a.end.is_some() {
-        clip = clip.trim(a.start.unwrap_or(0.0), a.end.unwrap_or(clip.duration()))?;
-    }
-    if let Some(f) = a.fps {
-        clip = clip.resample(f)?;
-    }
+    let mut clip = edit_clip(clip, a)?;
     if let Some(s) = a.scale {
-        if !(s.is_finite() && s != 0.0) {
-            return usage(format!(
-                "--scale must be a finite non-zero number, found {s}"
-            ));
-        }
         clip = clip.scaled(s);
     }
     match a.mesh {
         Some(m) if is_gltf(a.output) => {
-            let mesh = read_mesh(m)?;
+            let file = read_mesh(m)?;
+            let mesh = &file.mesh;
             // As rig does: a mesh in other units than the skeleton is refused, not
             // skinned into nonsense.
-            osteon::rig::check_overlap(&mesh, &osteon::rig::rest_positions(clip.skeleton()))
+            osteon::rig::check_overlap(mesh, &osteon::rig::rest_positions(clip.skeleton()))
                 .map_err(|e| {
                     format!(
                         "{} and {}: {e}; use --scale (units), or osteon rig --fit",
@@ -431,10 +518,11 @@ pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
                         a.input.display()
                     )
                 })?;
-            let weights = osteon::rig::distance_weights(&mesh, clip.skeleton(), 4.0, a.influences)?;
+            let weights = osteon::rig::distance_weights(mesh, clip.skeleton(), 4.0, a.influences)?;
             let clips = [(name.as_str(), &clip)];
             let out = GltfOutput {
-                mesh: Some((&mesh, &weights)),
+                mesh: Some((mesh, &weights)),
+                look: Some(file.look()),
                 ..GltfOutput::skeleton(clip.skeleton(), &clips)
             };
             write_gltf(a.output, &out)?;
@@ -646,6 +734,7 @@ fn twist(output: &Path, png: Option<&Path>) -> Result<u8> {
             inverse_bind: None,
             clips: &named,
             root_transform: Mat4::IDENTITY,
+            look: None,
         },
     )?;
     eprintln!(
@@ -791,7 +880,7 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
         None => osteon::rig::rest_positions(sk),
     };
     let t = std::time::Instant::now();
-    let mesh = match mesh_path {
+    let file = match mesh_path {
         Some(m) => read_mesh(m)?,
         None => {
             let m = osteon::rig::body(&skeleton, &Default::default())?;
@@ -800,11 +889,17 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
                 m.num_vertices(),
                 t.elapsed().as_secs_f64()
             );
-            m
+            MeshFile {
+                mesh: m,
+                name: "body".into(),
+                primitives: Vec::new(),
+                materials: Materials::default(),
+            }
         }
     };
+    let mesh = &file.mesh;
     if a.fit {
-        let (s, d) = osteon::rig::fit(&mesh, &bind(&skeleton, &inverse_bind));
+        let (s, d) = osteon::rig::fit(mesh, &bind(&skeleton, &inverse_bind));
         skeleton = osteon::rig::fitted_skeleton(&skeleton, s, d);
         clips = clips
             .into_iter()
@@ -817,7 +912,7 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
         );
     }
     let joints = bind(&skeleton, &inverse_bind);
-    osteon::rig::check_overlap(&mesh, &joints).map_err(|m| {
+    osteon::rig::check_overlap(mesh, &joints).map_err(|m| {
         format!(
             "{} and {}: {m}; use --scale (units) or --fit",
             mesh_path.map_or(skel_path, |p| p).display(),
@@ -827,7 +922,7 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
     let t = std::time::Instant::now();
     let weights = match a.method {
         RigMethod::Distance => {
-            osteon::rig::distance_weights_at(&mesh, &skeleton, &joints, 4.0, a.influences)?
+            osteon::rig::distance_weights_at(mesh, &skeleton, &joints, 4.0, a.influences)?
         }
         RigMethod::Heat => {
             let opts = osteon::rig::HeatOptions {
@@ -863,7 +958,7 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
                 }
             };
             let (w, rep) = osteon::rig::heat_weights_with_progress(
-                &mesh,
+                mesh,
                 &skeleton,
                 &joints,
                 &opts,
@@ -890,10 +985,11 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
     let named: Vec<(&str, &Clip)> = clips.iter().map(|(n, c)| (n.as_str(), c)).collect();
     let out = GltfOutput {
         skeleton: &skeleton,
-        mesh: Some((&mesh, &weights)),
+        mesh: Some((mesh, &weights)),
         inverse_bind: inverse_bind.as_deref(),
         clips: &named,
         root_transform,
+        look: Some(file.look()),
     };
     write_gltf(a.output, &out)?;
     eprintln!(

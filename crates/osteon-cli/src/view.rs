@@ -150,6 +150,7 @@ pub fn demo(dir: &Path, no_serve: bool, s: &ServeArgs) -> Result<u8> {
             inverse_bind: None,
             clips: &[("walk", &clip)],
             root_transform: osteon::glam::Mat4::IDENTITY,
+            look: None,
         },
     )?;
     eprintln!(

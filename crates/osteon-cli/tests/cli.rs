@@ -802,3 +802,80 @@ fn info_reports_the_influences_a_file_uses() {
     assert!(e.contains("joints: 21 (+ 5 end sites)"), "{e}");
     assert!(i.contains("joints: 21 (+ 5 end sites)"), "{i}");
 }
+
+#[test]
+fn conversions_keep_what_they_are_given() {
+    let (Some(fox), Some(robot)) = (shared("mesh/Fox.glb"), shared("mesh/RobotExpressive.glb"))
+    else {
+        return;
+    };
+    let d = scratch("keep");
+    let out = |n: &str| d.join(n).to_string_lossy().into_owned();
+    // glTF to glTF: every mesh, skin, clip and material.
+    let o = osteon(&["convert", &robot, &out("robot.glb"), "--fps", "30"]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let a = osteon::io::gltf::read_gltf(&robot).unwrap();
+    let b = osteon::io::gltf::read_gltf(out("robot.glb")).unwrap();
+    assert_eq!(a.meshes.len(), b.meshes.len());
+    assert_eq!(a.skins.len(), b.skins.len());
+    assert_eq!(b.skins[0].animations.len(), 14);
+    assert!(b.skins[0]
+        .animations
+        .iter()
+        .all(|c| (c.clip.fps() - 30.0).abs() < 1e-9));
+    assert_eq!(a.materials.materials, b.materials.materials);
+    // rig keeps the mesh's name, materials, textures and images.
+    let o = osteon(&[
+        "rig",
+        &fox,
+        &fox,
+        "--method",
+        "distance",
+        "-o",
+        &out("fox.glb"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let f = osteon::io::gltf::read_gltf(&fox).unwrap();
+    let r = osteon::io::gltf::read_gltf(out("fox.glb")).unwrap();
+    assert_eq!(r.meshes[0].name, "fox1");
+    assert_eq!(r.meshes[0].primitives[0].material, Some(0));
+    assert_eq!(r.materials.materials, f.materials.materials);
+    assert_eq!(r.materials.images[0].bytes, f.materials.images[0].bytes);
+    assert_eq!(r.skins[0].animations.len(), 3);
+    // convert --mesh checks sizes as rig does: a mesh 100 times the skeleton is refused.
+    let body = out("arm.obj");
+    assert!(osteon(&[
+        "body",
+        &data("lecture_arm.bvh"),
+        "--resolution",
+        "32",
+        "-o",
+        &body
+    ])
+    .status
+    .success());
+    let o = osteon(&[
+        "convert",
+        &data("lecture_arm.bvh"),
+        &out("small.glb"),
+        "--mesh",
+        &body,
+        "--scale",
+        "0.01",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).1.contains("times the mesh's size"),
+        "{}",
+        text(&o).1
+    );
+    assert!(!d.join("small.glb").exists());
+    let o = osteon(&[
+        "convert",
+        &data("lecture_arm.bvh"),
+        &out("arm.glb"),
+        "--mesh",
+        &body,
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+}

@@ -6,37 +6,7 @@ mod common;
 use glam::{Mat4, Vec3};
 use osteon::io::gltf::{read_gltf, write_gltf, GltfOutput};
 use osteon::skin::{lbs, palette, NormalMode};
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-/// Runs tools/node/check_gltf.mjs; `None` (skip) when its packages are not installed,
-/// except under CI=true.
-fn check_with_other_tools(files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
-    let tools = common::repo_root().join("tools/node");
-    if !tools.join("node_modules/gltf-validator").is_dir() {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("tools/node/node_modules is missing (npm ci in tools/node) and CI=true");
-        }
-        eprintln!("skipped: tools/node/node_modules not installed (cd tools/node && npm ci)");
-        return None;
-    }
-    let out = Command::new("node")
-        .arg(tools.join("check_gltf.mjs"))
-        .args(files)
-        .output()
-        .expect("node runs");
-    let text = String::from_utf8_lossy(&out.stdout);
-    let rows: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    assert!(
-        out.status.success(),
-        "other tools refused the files:\n{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    Some(rows)
-}
+use std::path::Path;
 
 fn skinned(path: &Path, anim: usize, frame: usize) -> Vec<Vec3> {
     let g = read_gltf(path).unwrap_or_else(|e| panic!("{e}"));
@@ -82,6 +52,7 @@ fn real_characters_write_validate_and_read_back() {
             inverse_bind: Some(&skin.inverse_bind),
             clips: &clips,
             root_transform: skin.root_transform,
+            look: None,
         };
         for ext in ["glb", "gltf"] {
             let dst = out_dir.join(format!("{}.{ext}", name.split('.').next().unwrap()));
@@ -110,7 +81,7 @@ fn real_characters_write_validate_and_read_back() {
             written.push(dst);
         }
     }
-    if let Some(rows) = check_with_other_tools(&written) {
+    if let Some(rows) = common::check_with_other_tools(&written) {
         for r in &rows {
             assert_eq!(r["errors"], 0, "{r}");
             assert_eq!(r["three"]["skinnedMeshes"], 1, "{r}");
@@ -150,7 +121,7 @@ fn a_bvh_clip_becomes_a_skeleton_with_an_animation() {
             );
         }
     }
-    if let Some(rows) = check_with_other_tools(&[dst]) {
+    if let Some(rows) = common::check_with_other_tools(&[dst]) {
         assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
         assert_eq!(rows[0]["three"]["animations"], 1, "{}", rows[0]);
     }
@@ -200,7 +171,7 @@ fn eight_influences_write_as_two_sets_and_read_back() {
             assert!((wa - wb).abs() < 1e-6);
         }
     }
-    if let Some(rows) = check_with_other_tools(&[path]) {
+    if let Some(rows) = common::check_with_other_tools(&[path]) {
         assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
     }
 }
@@ -241,7 +212,7 @@ fn tangents_are_written_read_and_skinned() {
             "{t}"
         );
     }
-    if let Some(rows) = check_with_other_tools(&[path]) {
+    if let Some(rows) = common::check_with_other_tools(&[path]) {
         assert_eq!(rows[0]["errors"], 0, "{}", rows[0]);
     }
 }

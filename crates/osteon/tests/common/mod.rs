@@ -59,3 +59,32 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Runs tools/node/check_gltf.mjs; `None` (skip) when its packages are not installed,
+/// except under CI=true.
+pub fn check_with_other_tools(files: &[PathBuf]) -> Option<Vec<serde_json::Value>> {
+    let tools = repo_root().join("tools/node");
+    if !tools.join("node_modules/gltf-validator").is_dir() {
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("tools/node/node_modules is missing (npm ci in tools/node) and CI=true");
+        }
+        eprintln!("skipped: tools/node/node_modules not installed (cd tools/node && npm ci)");
+        return None;
+    }
+    let out = std::process::Command::new("node")
+        .arg(tools.join("check_gltf.mjs"))
+        .args(files)
+        .output()
+        .expect("node runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(
+        out.status.success(),
+        "other tools refused the files:\n{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(rows)
+}

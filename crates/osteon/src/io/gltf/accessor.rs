@@ -346,7 +346,7 @@ pub fn read(
 }
 
 /// The bytes of buffer view `index` and its stride.
-fn view<'a>(
+pub fn view<'a>(
     doc: &Value,
     buffers: &'a [Vec<u8>],
     index: usize,

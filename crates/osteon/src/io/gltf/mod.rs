@@ -11,11 +11,13 @@
 
 mod accessor;
 mod animation;
+mod materials;
 mod read;
 mod write;
 
+pub use materials::{Image, Materials};
 pub use read::{parse_gltf, read_gltf, ReadError};
-pub use write::{write_gltf, GltfOutput};
+pub use write::{write_gltf, write_gltf_document, GltfOutput, MeshLook};
 
 use crate::clip::Clip;
 use crate::mesh::Mesh;
@@ -28,6 +30,8 @@ use glam::{Mat4, Vec3};
 pub struct Gltf {
     pub skins: Vec<Skin>,
     pub meshes: Vec<MeshAsset>,
+    /// Materials, textures and images, as the file gave them (for writing back).
+    pub materials: Materials,
     /// Things skipped or repaired while reading, as text.
     pub warnings: Vec<String>,
 }
@@ -70,6 +74,32 @@ pub struct MeshAsset {
     pub morph_targets: Vec<MorphTarget>,
     /// World transform of the mesh's node (glTF ignores it for skinned meshes).
     pub transform: Mat4,
+    /// The glTF primitives the mesh was merged from, in order: each one's triangles
+    /// and material, so that a mesh written back keeps its materials.
+    pub primitives: Vec<Primitive>,
+    /// A mesh without a skin whose node hangs under a joint (a helmet on a head
+    /// bone): that joint and the mesh's transform relative to it, so that it moves
+    /// with the joint in what is written back.
+    pub parent_joint: Option<ParentJoint>,
+}
+
+/// The joint a rigid mesh hangs under: joint `joint` of skin `skin`, and the mesh
+/// node's transform relative to that joint's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParentJoint {
+    pub skin: usize,
+    pub joint: usize,
+    pub local: Mat4,
+}
+
+/// A run of a merged mesh's triangles that came from one glTF primitive: indices
+/// `first .. first + count` of [`crate::Mesh::indices`], drawn with `material` (an
+/// index into [`Materials::materials`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Primitive {
+    pub first: usize,
+    pub count: usize,
+    pub material: Option<usize>,
 }
 
 impl Gltf {
@@ -94,6 +124,46 @@ impl Gltf {
         self.meshes
             .iter()
             .find_map(|m| Some((m, self.skins.get(m.skin?)?)))
+    }
+}
+
+/// `m` with its translation times `s` (a rigid or similarity transform in other units).
+fn translation_scaled(m: Mat4, s: f32) -> Mat4 {
+    let mut m = m;
+    m.w_axis = (m.w_axis.truncate() * s).extend(m.w_axis.w);
+    m
+}
+
+impl Gltf {
+    /// The same file in other units: every length times `s` (mesh positions and morph
+    /// offsets, joint offsets, clip translations, the translations of inverse bind
+    /// matrices and of the transforms above skeletons and meshes). Skinned and placed
+    /// meshes then land at `s` times where they were: for similarity transforms,
+    /// `s (R M B v) = R' M' B' (s v)` with every primed translation scaled.
+    pub fn scaled(&self, s: f32) -> Gltf {
+        let mut g = self.clone();
+        for skin in &mut g.skins {
+            skin.skeleton = skin.skeleton.scaled(s);
+            skin.root_transform = translation_scaled(skin.root_transform, s);
+            for b in &mut skin.inverse_bind {
+                *b = translation_scaled(*b, s);
+            }
+            for a in &mut skin.animations {
+                a.clip = a.clip.scaled(s);
+            }
+        }
+        for m in &mut g.meshes {
+            for p in &mut m.mesh.positions {
+                *p *= s;
+            }
+            for t in &mut m.morph_targets {
+                for p in &mut t.positions {
+                    *p *= s;
+                }
+            }
+            m.transform = translation_scaled(m.transform, s);
+        }
+        g
     }
 }
 

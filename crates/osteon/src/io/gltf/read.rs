@@ -3,7 +3,8 @@
 
 use super::accessor::{self, err, item, opt_floats, opt_usize, Component, JsonError, Result};
 use super::animation::skin_clips;
-use super::{Gltf, MeshAsset, MorphTarget, Skin};
+use super::materials::read_materials;
+use super::{Gltf, MeshAsset, MorphTarget, ParentJoint, Primitive, Skin};
 use crate::io::Error;
 use crate::math::Transform;
 use crate::mesh::Mesh;
@@ -175,7 +176,7 @@ fn load_buffers(
 }
 
 /// `%20`-style escapes of a URI decoded (bytes, so that any text is safe).
-fn percent_decode(s: &str) -> String {
+pub(super) fn percent_decode(s: &str) -> String {
     let b = s.as_bytes();
     let hex = |c: u8| (c as char).to_digit(16).map(|d| d as u8);
     let mut out = Vec::with_capacity(b.len());
@@ -550,6 +551,7 @@ fn mesh_asset(
     let mut have_normals = true;
     let mut have_uvs = true;
     let mut have_tangents = true;
+    let mut primitives = Vec::new();
     for (pi, p) in prims.iter().enumerate() {
         let pat = format!("{at}.primitives[{pi}]");
         let attrs = p.get("attributes").cloned().unwrap_or(Value::Null);
@@ -749,6 +751,12 @@ fn mesh_asset(
             }
         }
         mesh.positions.extend(pos);
+        let material = opt_usize(p, &pat, "material")?;
+        primitives.push(Primitive {
+            first: mesh.indices.len(),
+            count: tris.len(),
+            material,
+        });
         mesh.indices.extend(tris.iter().map(|&i| i + base));
     }
     if !have_normals || mesh.normals.len() != mesh.positions.len() {
@@ -794,7 +802,27 @@ fn mesh_asset(
         weights,
         morph_targets: targets,
         transform: node.map_or(Mat4::IDENTITY, |(n, nodes)| nodes.world[n]),
+        primitives,
+        parent_joint: None,
     })
+}
+
+/// The nearest joint above node `n` among the skins' joints, if any.
+fn parent_joint(nodes: &Nodes, layouts: &[SkinLayout], n: usize) -> Option<ParentJoint> {
+    let mut p = nodes.parent[n];
+    while let Some(q) = p {
+        for (si, l) in layouts.iter().enumerate() {
+            if let Some(j) = l.skin.joint_nodes.iter().position(|&x| x == q) {
+                return Some(ParentJoint {
+                    skin: si,
+                    joint: j,
+                    local: nodes.world[q].inverse() * nodes.world[n],
+                });
+            }
+        }
+        p = nodes.parent[q];
+    }
+    None
 }
 
 /// Parses glTF from bytes: a GLB, or JSON whose external buffers are looked up in
@@ -863,14 +891,11 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
             }
             None => None,
         };
-        meshes.push(mesh_asset(
-            &doc,
-            &buffers,
-            mi,
-            Some((ni, &nodes)),
-            skin,
-            &mut warnings,
-        )?);
+        let mut asset = mesh_asset(&doc, &buffers, mi, Some((ni, &nodes)), skin, &mut warnings)?;
+        if skin.is_none() {
+            asset.parent_joint = parent_joint(&nodes, &layouts, ni);
+        }
+        meshes.push(asset);
         placed[mi] = true;
     }
     for mi in (0..mesh_count).filter(|&m| !placed[m]) {
@@ -880,9 +905,26 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
     for s in &mut skins {
         s.animations = skin_clips(&doc, &buffers, &nodes, s, &mut warnings)?;
     }
+    let materials = read_materials(&doc, &buffers, dir, &mut warnings)?;
+    if let Some((mi, k)) = meshes.iter().enumerate().find_map(|(mi, m)| {
+        m.primitives
+            .iter()
+            .filter_map(|p| p.material)
+            .find(|&k| k >= materials.materials.len())
+            .map(|k| (mi, k))
+    }) {
+        return Err(json_error(
+            format!("meshes[{mi}].primitives"),
+            format!(
+                "refers to materials[{k}], the file has {}",
+                materials.materials.len()
+            ),
+        ));
+    }
     Ok(Gltf {
         skins,
         meshes,
+        materials,
         warnings,
     })
 }
