@@ -226,11 +226,17 @@ def test_python_m_osteon_runs_the_command_line(test_file, tmp_path):
     assert "joints: 4 (+ 2 end sites)" in r.stdout
     r = run("validate", str(test_file("nan_value.bvh")))
     assert r.returncode == 1
-    assert "nan_value.bvh:34:3" in r.stdout
+    assert "nan_value.bvh:34:3" in r.stderr and "1 invalid" in r.stdout
     out = tmp_path / "w.bvh"
     assert run("example", "walker", str(out)).returncode == 0
     assert osteon.read_bvh(out).num_frames == 133
     assert run("nonsense").returncode == 2
+    # The console script installed with the package runs the same command line.
+    import shutil
+    script = shutil.which("osteon", path=str(__import__("pathlib").Path(sys.executable).parent))
+    assert script, "no osteon console script beside the interpreter"
+    r = subprocess.run([script, "info", str(test_file("lecture_arm.bvh"))], capture_output=True, text=True)
+    assert r.returncode == 0 and "joints: 4" in r.stdout, r.stderr
 
 
 def test_help_explains():

@@ -32,7 +32,7 @@ export function prefetch(id) {
   };
 }
 
-/** positions, normals (3V), joints, weights (KV), indices (3T). */
+/** positions, normals (3V), joints, weights (KV), indices (3T), uvs (2V) when the mesh has them. */
 export async function mesh(m, early = null) {
   const buf = (await early) ?? (await bytes(`/api/scene/${m.id}/mesh`, `${m.name}: mesh`));
   const v = m.mesh.vertices, t = m.mesh.triangles, k = m.mesh.influences;
@@ -40,7 +40,17 @@ export async function mesh(m, early = null) {
   const f32 = (n) => { const a = new Float32Array(buf, at, n); at += 4 * n; return a; };
   const positions = f32(3 * v), normals = f32(3 * v), joints = f32(k * v), weights = f32(k * v);
   const indices = new Uint32Array(buf, at, 3 * t);
-  return { vertices: v, triangles: t, influences: k, positions, normals, joints, weights, indices };
+  at += 12 * t;
+  const uvs = m.mesh.uvs ? f32(2 * v) : null;
+  return { vertices: v, triangles: t, influences: k, positions, normals, joints, weights, indices, uvs };
+}
+
+/** The mesh's base colour texture (glTF conventions: no flip, sRGB), loaded. */
+export async function texture(m, THREE) {
+  const tex = await new THREE.TextureLoader().loadAsync(`/api/scene/${m.id}/texture`);
+  tex.flipY = false;
+  tex.colorSpace = THREE.SRGBColorSpace;
+  return tex;
 }
 
 /**

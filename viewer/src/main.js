@@ -76,6 +76,14 @@ async function addScene(id) {
     skel: null, frame: -1, track: null,
   };
   world.add(sc.group);
+  if (meta.mesh?.texture) {
+    // The picture comes after the first frame; the mesh takes it when it is in.
+    loading++;
+    fullClips.push(api.texture(meta, THREE)
+      .then((map) => { sc.map = map; buildViews(sc, sc.tex.image.width); layout(); })
+      .catch((err) => showError(`${meta.name}: texture: ${err.message}`))
+      .finally(() => { loading--; }));
+  }
   preparePalette(sc, 0);
   showViews(sc);
   renderer.compile(world, camera);
@@ -185,9 +193,14 @@ function buildViews(sc, texels) {
     const uniforms = skinUniforms(sc.tex, method);
     uniforms.osteonHeatMap.value = state.heat;
     uniforms.osteonSelected.value = sc === current() ? state.joint : -1;
-    const shaded = new THREE.Mesh(sc.geometry, skinMaterial(
-      new THREE.MeshStandardMaterial({ color: 0xc9b49f, roughness: 0.75, metalness: 0, side: THREE.DoubleSide }),
-      uniforms, k, texels));
+    // The file's base colour (texture and factor) when it has one, else clay.
+    const look = sc.meta.mesh?.color;
+    const surface = new THREE.MeshStandardMaterial({ color: 0xc9b49f, roughness: 0.75, metalness: 0, side: THREE.DoubleSide });
+    if (look) {
+      surface.color.setRGB(look[0], look[1], look[2]); // glTF factors are linear, as three.js works
+      if (sc.map) surface.map = sc.map;
+    }
+    const shaded = new THREE.Mesh(sc.geometry, skinMaterial(surface, uniforms, k, texels));
     shaded.customDepthMaterial = skinMaterial(new THREE.MeshDepthMaterial({ depthPacking: THREE.RGBADepthPacking }), uniforms, k, texels);
     shaded.castShadow = true;
     const wire = new THREE.Mesh(sc.geometry, skinMaterial(
@@ -206,42 +219,64 @@ function current() {
 }
 
 // ---- layout and camera -----------------------------------------------------------
-/** The box of the character in frame 0 of its clip (joints, with room for the flesh). */
-function startBox(sc) {
-  const j = sc.meta.joints.length;
-  const box = new THREE.Box3().setFromArray(sc.clip.positions.subarray(0, 3 * j));
+/** The box of the character's joints in frames `from` to `to` of its clip, with room for the flesh. */
+function jointBox(sc, from, to) {
+  const j = sc.meta.joints.length, p = sc.clip.positions;
+  const last = Math.min(to, p.length / (3 * j) - 1);
+  const box = new THREE.Box3().setFromArray(p.subarray(3 * j * from, 3 * j * (last + 1)));
   return box.expandByScalar(0.12 * sc.size);
 }
 
+/** The frame the camera frames: the one shown in a screenshot, frame 0 live. */
+function framedFrame(sc) {
+  return SCREENSHOT ? frameAt(sc.clip, state.time) : 0;
+}
+
 /**
- * Scenes in a row along x, a character's width apart; in side-by-side mode each has
- * its DQS copy on its right. With "same size", each scene is scaled to the first's
- * size and stood on the floor (files in other units side by side); otherwise every
- * scene keeps its own units and place. The camera frames every character in frame 0.
+ * Scenes in a row along x, each as wide as its path over the whole clip, so that
+ * characters that start at one place and walk never overlap; in side-by-side mode
+ * each has its DQS copy on its right. With "same size", each scene is scaled to the
+ * first's size and stood on the floor (files in other units side by side); otherwise
+ * the first scene keeps its own units and place. The camera frames every character at
+ * the frame shown (a screenshot at 8 s of a walk frames the walker where it is then).
  */
 function layout() {
-  let x = 0;
   const seen = new THREE.Box3(), floor = new THREE.Box3();
   const ref = state.scenes[0]?.size ?? 1;
+  let x = null;
   for (const sc of state.scenes) {
     const k = state.sameSize ? ref / sc.size : 1;
-    const start = startBox(sc);
-    const w = Math.max(start.max.x - start.min.x, 0.3 * sc.size), gap = 0.3 * sc.size;
+    const path = jointBox(sc, 0, Infinity);
+    const w = Math.max(path.max.x - path.min.x, 0.3 * sc.size), gap = 0.3 * sc.size;
     const side = state.method === 'side' && sc.views.length;
+    x ??= k * path.min.x;
     sc.group.scale.setScalar(k);
-    sc.group.position.set(x - k * start.min.x, state.sameSize ? -k * sc.meta.bounds.min[1] : 0, 0);
+    sc.group.position.set(x - k * path.min.x, state.sameSize ? -k * sc.meta.bounds.min[1] : 0, 0);
     showViews(sc);
     for (const v of sc.views) v.shaded.position.x = v.wire.position.x = side && v.method === 1 ? w + gap : 0;
     const width = k * (side ? 2 * w + gap : w);
     sc.group.updateMatrixWorld();
-    const moved = start.clone().applyMatrix4(sc.group.matrixWorld);
-    seen.union(moved).expandByPoint(new THREE.Vector3(moved.min.x + width, moved.max.y, moved.max.z));
+    const f = framedFrame(sc);
+    const shown = jointBox(sc, f, f).applyMatrix4(sc.group.matrixWorld);
+    seen.union(shown);
+    if (side) seen.union(shown.clone().translate(new THREE.Vector3(k * (w + gap), 0, 0)));
     const a = sc.meta.bounds.min, b = sc.meta.bounds.max;
     floor.union(new THREE.Box3(new THREE.Vector3(...a), new THREE.Vector3(...b)).applyMatrix4(sc.group.matrixWorld));
     x += width + k * gap;
   }
   if (!seen.isEmpty()) stage.frame(seen, floor);
   redraw();
+}
+
+/**
+ * Whether a scene's character travels: its joints over the clip cover the floor more
+ * than its own size beyond where it stands at the start (a walk, not an idle).
+ */
+function travels(sc) {
+  const b = sc.meta.bounds, j = sc.meta.joints.length;
+  const start = new THREE.Box3().setFromArray(sc.clip.positions.subarray(0, 3 * j));
+  const reach = Math.max(b.max[0] - b.min[0] - (start.max.x - start.min.x), b.max[2] - b.min[2] - (start.max.z - start.min.z));
+  return reach > 0.5 * sc.size;
 }
 
 // ---- time ------------------------------------------------------------------------
@@ -460,6 +495,11 @@ async function start() {
     }
   }
   if (params.has('time')) setTime(Number(params.get('time')));
+  // Follow is on for a character that walks away from its start.
+  if (!SCREENSHOT && !params.has('follow') && state.scenes.some(travels)) {
+    state.follow = true;
+    $('follow').checked = true;
+  }
   refreshUi();
   performance.mark('osteon:built');
   renderNow();
@@ -469,6 +509,7 @@ async function start() {
   fetch('/api/drawn', { method: 'POST' }).catch(() => {});
   if (SCREENSHOT) {
     await Promise.allSettled(fullClips);
+    layout(); // framed on the frame shown, now that whole clips are in
     renderNow();
     const png = await new Promise((r) => renderer.domElement.toBlob(r, 'image/png'));
     await fetch('/api/screenshot', { method: 'POST', body: png });

@@ -201,5 +201,6 @@ export function skinnedGeometry(mesh) {
     g.setAttribute('osteonWeights1', split(mesh.weights, false));
   }
   g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
+  if (mesh.uvs) g.setAttribute('uv', new THREE.BufferAttribute(mesh.uvs, 2));
   return g;
 }

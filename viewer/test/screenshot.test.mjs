@@ -5,7 +5,7 @@ import { existsSync, readFileSync } from 'node:fs';
 import path from 'node:path';
 import { execFileSync, spawn } from 'node:child_process';
 import { inflateSync } from 'node:zlib';
-import { missing, tempDir, osteon, BIN, CHROMIUM } from './harness.mjs';
+import { missing, data, tempDir, osteon, BIN, CHROMIUM } from './harness.mjs';
 
 const skip = missing();
 
@@ -35,8 +35,12 @@ function png(file) {
     }
   }
   const colours = new Set();
-  for (let i = 0; i < img.length; i += bpp) colours.add(img.readUIntBE(i, 3));
-  return { w, h, colours: colours.size };
+  let warm = 0; // pixels of the clay body: red well above blue (the floor and sky are grey-blue)
+  for (let i = 0; i < img.length; i += bpp) {
+    colours.add(img.readUIntBE(i, 3));
+    if (img[i] > img[i + 2] + 20 && img[i] > 60) warm++;
+  }
+  return { w, h, colours: colours.size, warm };
 }
 
 it('osteon view --screenshot renders a frame into a PNG', { skip: skip || false }, () => {
@@ -55,6 +59,25 @@ it('osteon view --screenshot renders a frame into a PNG', { skip: skip || false 
     return readFileSync(f);
   };
   assert.ok(!shotAt(0).equals(shotAt(1)), 'the screenshots at 0 s and 1 s are the same');
+});
+
+it('a screenshot late in a walk shows the walker where it is then', { skip: skip || !data('bvh', 'cmu_01_03.bvh') }, () => {
+  const dir = tempDir();
+  const cmu = data('bvh', 'cmu_01_03.bvh');
+  for (const t of ['0', '8', '37']) {
+    const out = path.join(dir, `walk${t}.png`);
+    execFileSync(BIN, ['view', cmu, '--screenshot', out, '--time', t, '--size', '320x200'], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+    const p = png(out);
+    assert.ok(p.warm > 300, `t = ${t} s: ${p.warm} pixels of the body in the picture`);
+  }
+  // Past the end of the clip: an error, as fk and skin say, and no picture.
+  const late = path.join(dir, 'late.png');
+  let err = '';
+  try {
+    execFileSync(BIN, ['view', cmu, '--screenshot', late, '--time', '99'], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+  } catch (e) { err = String(e.stderr); }
+  assert.match(err, /outside the clip/);
+  assert.ok(!existsSync(late));
 });
 
 it('osteon view --screenshot without Chromium says so and writes nothing', { skip: skip || false }, () => {

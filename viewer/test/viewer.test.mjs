@@ -251,4 +251,32 @@ describe('viewer', { skip: skip || false }, () => {
       assert.ok(!before.equals(await shot(page)));
     });
   });
+  it('draws a glTF material\'s base colour texture', { skip: !meshes }, async () => {
+    await withPage(browser, [path.join(meshes, 'Fox.glb')], async ({ page }) => {
+      assert.ok(await page.evaluate(() => !!window.osteon.state.scenes[0].map), 'no texture on the Fox');
+      await page.evaluate(() => { window.osteon.state.skeleton = false; });
+      await page.selectOption('#display', 'shaded');
+      const { width, height } = await page.evaluate(() => window.osteon.camera());
+      const grid = [];
+      for (let y = 3; y < height; y += 6) for (let x = 3; x < width; x += 6) grid.push([x, y]);
+      const px = await page.evaluate((g) => window.osteon.pixels(g), grid);
+      // The Fox's fur is orange: far redder than the viewer's clay (201, 180, 159).
+      const orange = px.filter(([r, g, b]) => r > 1.35 * g && r > 2 * b && r > 60).length;
+      assert.ok(orange > 30, `${orange} orange samples of ${px.length}`);
+    });
+  });
+
+  it('follows a character that walks away, and lays walkers side by side by their paths', { skip: !cmu }, async () => {
+    await withPage(browser, [cmu, cmu], async ({ v, page }) => {
+      assert.equal(await page.evaluate(() => window.osteon.state.follow), true);
+      assert.equal(await page.locator('#follow').isChecked(), true);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      const [a, b] = await page.evaluate(() => [window.osteon.offset(0), window.osteon.offset(1)]);
+      // The second walker starts past the whole path of the first along x.
+      assert.ok(b[0] - a[0] >= meta.bounds.max[0] - meta.bounds.min[0], `offsets ${a} ${b}`);
+    });
+    await withPage(browser, [twist], async ({ page }) => {
+      assert.equal(await page.evaluate(() => window.osteon.state.follow), false);
+    });
+  });
 });

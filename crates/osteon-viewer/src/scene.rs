@@ -66,6 +66,32 @@ pub struct Scene {
     pub notes: Vec<String>,
     /// Weights by distance for now, by bone heat to come (see [`Scene::refined`]).
     pub refining: bool,
+    /// The base colour of the mesh's material: its texture (drawn with the mesh's
+    /// texture coordinates) and factor. `None`: the viewer's own clay.
+    pub look: Option<Arc<BaseColor>>,
+}
+
+/// A glTF material's base colour, as the page draws it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BaseColor {
+    pub factor: [f32; 4],
+    /// The image's bytes and media type, when the material has a texture and the mesh
+    /// texture coordinates.
+    pub texture: Option<(String, Vec<u8>)>,
+}
+
+/// The base colour of `mesh`'s first primitive's material.
+fn base_color(g: &Gltf, mesh: &osteon::io::gltf::MeshAsset) -> Option<Arc<BaseColor>> {
+    let m = mesh.primitives.iter().find_map(|p| p.material)?;
+    let texture = g
+        .materials
+        .base_color_image(m)
+        .filter(|im| !im.bytes.is_empty() && mesh.mesh.uvs.len() == mesh.mesh.num_vertices())
+        .map(|im| (im.mime.clone(), im.bytes.clone()));
+    Some(Arc::new(BaseColor {
+        factor: g.materials.base_color_factor(m),
+        texture,
+    }))
 }
 
 /// The most palette data a scene serves; longer clips are resampled to fit.
@@ -144,7 +170,8 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
             .iter()
             .map(|a| (a.name.clone(), a.clip.clone()))
             .collect();
-        return Scene::new(
+        let look = base_color(&g, &mesh);
+        let mut scene = Scene::new(
             name,
             skin.skeleton,
             Some((mesh.mesh, weights)),
@@ -152,7 +179,9 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
             skin.root_transform,
             clips,
             notes,
-        );
+        )?;
+        scene.look = look;
+        return Ok(scene);
     }
     if g.skins.is_empty() {
         let mesh = g
@@ -330,6 +359,7 @@ impl Scene {
             clips: self.clips.clone(),
             notes,
             refining: false,
+            look: self.look.clone(),
         }
     }
 
@@ -366,6 +396,7 @@ impl Scene {
             clips: Arc::new(vec![]),
             notes,
             refining: false,
+            look: None,
         };
         let served = clips
             .into_iter()

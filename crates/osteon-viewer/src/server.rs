@@ -130,6 +130,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scenes", get(scenes))
         .route("/api/scene/{id}", get(scene_meta))
         .route("/api/scene/{id}/mesh", get(mesh))
+        .route("/api/scene/{id}/texture", get(texture))
         .route("/api/scene/{id}/clip/{clip}", get(clip))
         .route("/api/scene/{id}/clip/{clip}/joint/{joint}", get(joint))
         .route("/api/scene/{id}/clip/{clip}/skinned/{frame}", get(skinned))
@@ -261,6 +262,9 @@ fn meta(id: usize, sc: &Scene) -> Value {
             "vertices": m.num_vertices(),
             "triangles": m.num_triangles(),
             "influences": influences(w.k()),
+            "uvs": m.uvs.len() == m.num_vertices(),
+            "color": sc.look.as_ref().map(|l| l.factor),
+            "texture": sc.look.as_ref().is_some_and(|l| l.texture.is_some()),
         }),
         _ => Value::Null,
     };
@@ -317,6 +321,28 @@ async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response
     cached(&s, (id, mesh_key(&sc)), || encode_mesh(m, w))
 }
 
+/// The base colour texture of a scene's mesh, as its file gave it (PNG, JPEG ...).
+async fn texture(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    match sc.look.as_ref().and_then(|l| l.texture.as_ref()) {
+        Some((mime, bytes)) => {
+            let plain = mime.bytes().all(|c| c.is_ascii_alphanumeric() || b"/+.-".contains(&c));
+            let mime = if plain && mime.starts_with("image/") && mime.len() < 64 {
+                mime.clone()
+            } else {
+                "application/octet-stream".into()
+            };
+            ([(header::CONTENT_TYPE, mime)], Bytes::from(bytes.clone())).into_response()
+        }
+        None => refuse(StatusCode::NOT_FOUND, "no texture"),
+    }
+}
+
+/// positions, normals (3V f32), joints, weights (KV f32), indices (3T u32), then
+/// texture coordinates (2V f32) when the mesh has them.
 fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
     let v = m.num_vertices();
     let k = influences(w.k());
@@ -333,6 +359,9 @@ fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
     push_f32(&mut out, w.weights().chunks_exact(w.k()).flat_map(pad));
     for i in &m.indices {
         out.extend_from_slice(&i.to_le_bytes());
+    }
+    if m.uvs.len() == v {
+        push_f32(&mut out, m.uvs.iter().flat_map(|t| t.to_array()));
     }
     out
 }
