@@ -35,12 +35,18 @@ function png(file) {
     }
   }
   const colours = new Set();
-  let warm = 0; // pixels of the clay body: red well above blue (the floor and sky are grey-blue)
+  // Pixels of the clay body and the skeleton: red well above blue (the floor and the
+  // background are grey-blue), and where their centre is.
+  let warm = 0, cx = 0, cy = 0;
   for (let i = 0; i < img.length; i += bpp) {
     colours.add(img.readUIntBE(i, 3));
-    if (img[i] > img[i + 2] + 20 && img[i] > 60) warm++;
+    if (img[i] > img[i + 2] + 20 && img[i] > 60) {
+      warm++;
+      cx += (i / bpp) % w;
+      cy += Math.floor(i / bpp / w);
+    }
   }
-  return { w, h, colours: colours.size, warm };
+  return { w, h, colours: colours.size, warm, centre: warm ? [cx / warm / w, cy / warm / h] : null };
 }
 
 it('osteon view --screenshot renders a frame into a PNG', { skip: skip || false }, () => {
@@ -69,6 +75,9 @@ it('a screenshot late in a walk shows the walker where it is then', { skip: skip
     execFileSync(BIN, ['view', cmu, '--screenshot', out, '--time', t, '--size', '320x200'], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
     const p = png(out);
     assert.ok(p.warm > 300, `t = ${t} s: ${p.warm} pixels of the body in the picture`);
+    // Framed where it is at that time: in the middle of the picture, not at an edge.
+    const [x, y] = p.centre;
+    assert.ok(x > 0.3 && x < 0.7 && y > 0.3 && y < 0.7, `t = ${t} s: the body's centre at ${p.centre}`);
   }
   // Past the end of the clip: an error, as fk and skin say, and no picture.
   const late = path.join(dir, 'late.png');

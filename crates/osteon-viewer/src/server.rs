@@ -329,7 +329,9 @@ async fn texture(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Respo
     };
     match sc.look.as_ref().and_then(|l| l.texture.as_ref()) {
         Some((mime, bytes)) => {
-            let plain = mime.bytes().all(|c| c.is_ascii_alphanumeric() || b"/+.-".contains(&c));
+            let plain = mime
+                .bytes()
+                .all(|c| c.is_ascii_alphanumeric() || b"/+.-".contains(&c));
             let mime = if plain && mime.starts_with("image/") && mime.len() < 64 {
                 mime.clone()
             } else {

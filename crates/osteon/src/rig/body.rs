@@ -8,6 +8,14 @@
 //! `r = H (0.012 + 0.010 ln(1 + n))` with H the skeleton's size and n the descendants of
 //! its child joint: thick at the torso, thin at the fingers.
 //!
+//! So that the body reads as a person, three parts get shapes of their own, found by
+//! the joints' names (`Head`, `…Hand`/`…Wrist`, `…Foot`/`…Ankle`, in any case and with
+//! any prefix): the head a head-sized pill (`0.052 H` in radius, `0.135 H` tall) from
+//! the head joint along its bone, the hands and feet flattened capsules (paddles) whose
+//! distance is measured in a space stretched across the flat axis `t`,
+//! `d(p) = d_capsule(p + (s - 1)((p - a)·t) t) / √s`, so that the zero set is
+//! `s` times thinner along `t` (hands palm down, feet sole down).
+//!
 //! Meshing: each grid cube is cut into six tetrahedra around its main diagonal (the
 //! Kuhn triangulation, the same on both sides of every face), and each tetrahedron
 //! crossed by the surface gives one or two triangles on its edges, vertices shared
@@ -51,14 +59,116 @@ struct Capsule {
     a: Vec3,
     b: Vec3,
     r: f32,
+    /// A paddle: the unit axis across which it is flat (perpendicular to `b - a`) and
+    /// how many times thinner it is that way than `r`.
+    flat: Option<(Vec3, f32)>,
 }
 
 impl Capsule {
     fn distance(&self, p: Vec3) -> f32 {
+        let (p, norm) = match self.flat {
+            Some((t, s)) => (p + (s - 1.0) * (p - self.a).dot(t) * t, s.sqrt()),
+            None => (p, 1.0),
+        };
         let ab = self.b - self.a;
-        let t = ((p - self.a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
-        (p - (self.a + ab * t)).length() - self.r
+        let u = ((p - self.a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+        ((p - (self.a + ab * u)).length() - self.r) / norm
     }
+}
+
+/// What a joint is for the body's shapes, by its name.
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Part {
+    Head,
+    Hand,
+    Foot,
+}
+
+fn part_of(name: &str) -> Option<Part> {
+    let n = name.to_ascii_lowercase();
+    let n = n.rsplit([':', '|']).next().unwrap_or(&n);
+    if n == "head" || n.ends_with("_head") || n.ends_with(".head") {
+        Some(Part::Head)
+    } else if n.ends_with("hand") || n.ends_with("wrist") {
+        Some(Part::Hand)
+    } else if n.ends_with("foot") || n.ends_with("ankle") {
+        Some(Part::Foot)
+    } else {
+        None
+    }
+}
+
+/// `v` without its component along unit `d`, unit length; `None` when too small.
+fn across(v: Vec3, d: Vec3) -> Option<Vec3> {
+    let w = v - d * v.dot(d);
+    (w.length() > 0.3).then(|| w.normalize())
+}
+
+/// The shapes of head, hands and feet (see the module comment), in model space.
+fn part_shapes(skeleton: &Skeleton, pos: &[Vec3], size: f32, thickness: f32) -> Vec<Capsule> {
+    let root = pos[0];
+    let mut out = Vec::new();
+    for j in 0..skeleton.len() {
+        if skeleton.is_end_site(j) {
+            continue;
+        }
+        let Some(part) = part_of(skeleton.name(j)) else {
+            continue;
+        };
+        let kids: Vec<usize> = skeleton.children(j).collect();
+        // Along the bone to the children, or on from the parent for a leaf.
+        let towards = if kids.is_empty() {
+            skeleton.parent(j).map_or(Vec3::Y, |p| pos[j] - pos[p])
+        } else {
+            kids.iter().map(|&c| pos[c]).sum::<Vec3>() / kids.len() as f32 - pos[j]
+        };
+        let Some(dir) = towards.try_normalize() else {
+            continue;
+        };
+        let h = size * thickness;
+        match part {
+            Part::Head => {
+                let r = 0.052 * h;
+                out.push(Capsule {
+                    a: pos[j] + dir * 0.8 * r,
+                    b: pos[j] + dir * 1.4 * r,
+                    r,
+                    flat: None,
+                });
+            }
+            Part::Hand => {
+                let r = 0.028 * h;
+                // Palm down when the arm is out; facing the body when it hangs.
+                let side = (pos[j] - root) * Vec3::new(1.0, 0.0, 1.0);
+                let t = if dir.y.abs() < 0.7 {
+                    across(Vec3::Y, dir)
+                } else {
+                    side.try_normalize().and_then(|s| across(s, dir))
+                };
+                out.push(Capsule {
+                    a: pos[j] + dir * 0.2 * r,
+                    b: pos[j] + dir * (0.09 * h - r),
+                    r,
+                    flat: t.map(|t| (t, 2.4)),
+                });
+            }
+            Part::Foot => {
+                // Feet lie flat: forward along the ground, sole below the ankle.
+                let Some(fwd) = (towards * Vec3::new(1.0, 0.0, 1.0)).try_normalize() else {
+                    continue;
+                };
+                let r = 0.035 * h;
+                let sole = pos[j] - Vec3::Y * 0.02 * h;
+                out.push(Capsule {
+                    a: sole - fwd * 0.02 * h,
+                    b: sole + fwd * (0.14 * h - r),
+                    r,
+                    flat: Some((Vec3::Y, 1.6)),
+                });
+            }
+        }
+    }
+    out
 }
 
 fn smin(a: f32, b: f32, k: f32) -> f32 {
@@ -84,15 +194,17 @@ fn capsules(skeleton: &Skeleton, thickness: f32) -> Result<Vec<Capsule>, BodyErr
             desc[p] += desc[j] + 1;
         }
     }
-    let caps: Vec<Capsule> = skeleton
+    let mut caps: Vec<Capsule> = skeleton
         .bones()
         .filter(|&(p, c)| (pos[c] - pos[p]).length() > 1e-4 * size)
         .map(|(p, c)| Capsule {
             a: pos[p],
             b: pos[c],
             r: thickness * size * (0.012 + 0.010 * (1.0 + desc[c] as f32).ln()),
+            flat: None,
         })
         .collect();
+    caps.extend(part_shapes(skeleton, &pos, size, thickness));
     if caps.is_empty() {
         return Err(BodyError::NoBones);
     }
@@ -207,39 +319,48 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
                         tet.iter().copied().filter(|&g| sdf[g] < 0.0).collect();
                     let outside: Vec<usize> =
                         tet.iter().copied().filter(|&g| sdf[g] >= 0.0).collect();
-                    let tris: Vec<[u32; 3]> = match (inside.len(), outside.len()) {
-                        (1, 3) => vec![[
-                            vertex(inside[0], outside[0], &mut positions),
-                            vertex(inside[0], outside[1], &mut positions),
-                            vertex(inside[0], outside[2], &mut positions),
-                        ]],
-                        (3, 1) => vec![[
-                            vertex(outside[0], inside[0], &mut positions),
-                            vertex(outside[0], inside[1], &mut positions),
-                            vertex(outside[0], inside[2], &mut positions),
-                        ]],
+                    // Each triangle is oriented by the grid's corners, not by the
+                    // interpolated vertices (which may all but coincide where the field
+                    // is near zero at a corner): a vertex on edge (i, o) lies strictly
+                    // between them, so the triangle of cut edges turns the way the same
+                    // triangle of the edges' midpoints does, and that one never
+                    // degenerates. Facing out: towards the outside corners.
+                    let mid = |a: usize, b: usize| 0.5 * (point(a) + point(b));
+                    let tris: Vec<([u32; 3], Vec3)> = match (inside.len(), outside.len()) {
+                        (1, 3) | (3, 1) => {
+                            let (one, three) = if inside.len() == 1 {
+                                (inside[0], &outside)
+                            } else {
+                                (outside[0], &inside)
+                            };
+                            let (e0, e1, e2) =
+                                (mid(one, three[0]), mid(one, three[1]), mid(one, three[2]));
+                            let v = [
+                                vertex(one, three[0], &mut positions),
+                                vertex(one, three[1], &mut positions),
+                                vertex(one, three[2], &mut positions),
+                            ];
+                            vec![(v, (e1 - e0).cross(e2 - e0))]
+                        }
                         (2, 2) => {
+                            let (i0, i1, o0, o1) = (inside[0], inside[1], outside[0], outside[1]);
                             let (p, q, r, t) = (
-                                vertex(inside[0], outside[0], &mut positions),
-                                vertex(inside[0], outside[1], &mut positions),
-                                vertex(inside[1], outside[1], &mut positions),
-                                vertex(inside[1], outside[0], &mut positions),
+                                vertex(i0, o0, &mut positions),
+                                vertex(i0, o1, &mut positions),
+                                vertex(i1, o1, &mut positions),
+                                vertex(i1, o0, &mut positions),
                             );
-                            vec![[p, q, r], [p, r, t]]
+                            // The midpoints of the four cut edges: a parallelogram.
+                            let n = (mid(i1, o1) - mid(i0, o0)).cross(mid(i1, o0) - mid(i0, o1));
+                            vec![([p, q, r], n), ([p, r, t], n)]
                         }
                         _ => continue,
                     };
-                    // Facing out: towards the outside corners.
                     let out_dir = outside.iter().map(|&g| point(g)).sum::<Vec3>()
                         / outside.len() as f32
                         - inside.iter().map(|&g| point(g)).sum::<Vec3>() / inside.len() as f32;
-                    for [i, j, l] in tris {
-                        let (pi, pj, pl) = (
-                            positions[i as usize],
-                            positions[j as usize],
-                            positions[l as usize],
-                        );
-                        if (pj - pi).cross(pl - pi).dot(out_dir) >= 0.0 {
+                    for ([i, j, l], n) in tris {
+                        if n.dot(out_dir) >= 0.0 {
                             indices.extend_from_slice(&[i, j, l]);
                         } else {
                             indices.extend_from_slice(&[i, l, j]);
@@ -313,5 +434,69 @@ mod tests {
             caps.iter().find(|c| c.a == a && c.b == b).unwrap().r
         };
         assert!(radius_at("Chest") > 1.5 * radius_at("LeftHand"));
+    }
+
+    /// Vertices within `reach` of joint `name` of the walker's body, with the rest
+    /// positions and the skeleton's size.
+    fn near_joint(name: &str, reach: f32) -> (Vec<Vec3>, Vec3, f32) {
+        let clip = crate::builtin::walker();
+        let sk = clip.skeleton();
+        let m = body(sk, &BodyOptions::default()).unwrap();
+        let pos = crate::rig::rest_positions(sk);
+        let (lo, hi) = pos
+            .iter()
+            .fold((pos[0], pos[0]), |(a, b), &p| (a.min(p), b.max(p)));
+        let size = (hi - lo).length();
+        let at = pos[sk.find(name).unwrap()];
+        let v = m
+            .positions
+            .iter()
+            .copied()
+            .filter(|p| p.distance(at) < reach * size)
+            .collect();
+        (v, at, size)
+    }
+
+    #[test]
+    fn the_head_is_head_sized() {
+        // Above the head joint, the body is as wide as a head (a tenth of the height),
+        // where the bone's own capsule alone is a spike of a few hundredths.
+        let (v, at, size) = near_joint("Head", 0.2);
+        let above: Vec<Vec3> = v.into_iter().filter(|p| p.y > at.y + 0.04 * size).collect();
+        let width = above.iter().map(|p| p.x).fold(f32::MIN, f32::max)
+            - above.iter().map(|p| p.x).fold(f32::MAX, f32::min);
+        assert!(width > 0.085 * size, "head width {width} of {size}");
+    }
+
+    #[test]
+    fn hands_and_feet_are_flat() {
+        // The walker's hands hang at its sides: past the wrist, the body is thinner
+        // across (x, towards the thigh) than wide (z, front to back).
+        let (v, at, size) = near_joint("LeftHand", 0.2);
+        let palm: Vec<Vec3> = v
+            .into_iter()
+            .filter(|p| p.y < at.y - 0.03 * size && p.y > at.y - 0.06 * size)
+            .filter(|p| (p.x - at.x).abs() < 0.04 * size && (p.z - at.z).abs() < 0.06 * size)
+            .collect();
+        let ext = |v: &[Vec3], f: fn(&Vec3) -> f32| {
+            v.iter().map(f).fold(f32::MIN, f32::max) - v.iter().map(f).fold(f32::MAX, f32::min)
+        };
+        let (x, z) = (ext(&palm, |p| p.x), ext(&palm, |p| p.z));
+        assert!(
+            x < 0.75 * z && z > 0.04 * size,
+            "hand: across {x}, wide {z} ({size})"
+        );
+        // Feet: below the ankle and ahead of it, lower than wide.
+        let (v, at, size) = near_joint("RightFoot", 0.2);
+        let sole: Vec<Vec3> = v
+            .into_iter()
+            .filter(|p| p.y < at.y && p.z > at.z + 0.04 * size)
+            .filter(|p| (p.x - at.x).abs() < 0.06 * size)
+            .collect();
+        let (x, y) = (ext(&sole, |p| p.x), ext(&sole, |p| p.y));
+        assert!(
+            y < 0.75 * x && x > 0.05 * size,
+            "foot: high {y}, wide {x} ({size})"
+        );
     }
 }
