@@ -164,3 +164,32 @@ pub(crate) fn mat_array<'py>(py: Python<'py>, m: &[Mat4], lead: &[usize]) -> Bou
         &[4, 4],
     )
 }
+
+/// Quaternions (x, y, z, w) from flat values, normalised; a zero or non-finite one is
+/// a `ValueError` naming `name`.
+pub(crate) fn quats_from(flat: &[f32], name: &str) -> PyResult<Vec<Quat>> {
+    let q: Vec<Quat> = flat
+        .chunks_exact(4)
+        .map(|c| Quat::from_xyzw(c[0], c[1], c[2], c[3]).normalize())
+        .collect();
+    if q.iter().any(|q| !q.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name} holds a zero or non-finite quaternion"
+        )));
+    }
+    Ok(q)
+}
+
+/// Vectors from flat values; a non-finite one is a `ValueError` naming `name`.
+pub(crate) fn vec3s_from(flat: &[f32], name: &str) -> PyResult<Vec<Vec3>> {
+    let v: Vec<Vec3> = flat
+        .chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect();
+    if v.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name} holds a non-finite value"
+        )));
+    }
+    Ok(v)
+}

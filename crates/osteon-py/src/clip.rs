@@ -66,24 +66,8 @@ impl Clip {
                 rs[0], ts[0]
             )));
         }
-        let rot: Vec<Quat> = r
-            .chunks_exact(4)
-            .map(|c| Quat::from_xyzw(c[0], c[1], c[2], c[3]).normalize())
-            .collect();
-        if rot.iter().any(|q| !q.is_finite()) {
-            return Err(PyValueError::new_err(
-                "rotations holds a zero or non-finite quaternion",
-            ));
-        }
-        let tr: Vec<Vec3> = t
-            .chunks_exact(3)
-            .map(|c| Vec3::new(c[0], c[1], c[2]))
-            .collect();
-        if tr.iter().any(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(
-                "translations holds a non-finite value",
-            ));
-        }
+        let rot = quats_from(&r, "rotations")?;
+        let tr = vec3s_from(&t, "translations")?;
         let clip = osteon::Clip::new((*skeleton.inner).clone(), frame_time, rot, tr)
             .map_err(value_error)?;
         Ok(Clip::wrap(clip, Vec::new()))

@@ -256,21 +256,13 @@ impl Pose {
         let j = sk.len();
         let mut pose = osteon::Pose::rest(&sk);
         if let Some(r) = rotations {
-            let (v, _) = float_array(r, "rotations", &format!("({j}, 4)"), 2, &[j, 4])
-                .or_else(|_| float_array(r, "rotations", &format!("({j}, 4)"), 2, &[4]))?;
+            let (v, _) = float_array(r, "rotations", &format!("({j}, 4)"), 2, &[4])?;
             if v.len() != 4 * j {
                 return Err(PyValueError::new_err(format!(
                     "rotations must have shape ({j}, 4)"
                 )));
             }
-            for (q, c) in pose.rotations.iter_mut().zip(v.chunks_exact(4)) {
-                *q = Quat::from_xyzw(c[0], c[1], c[2], c[3]).normalize();
-                if !q.is_finite() {
-                    return Err(PyValueError::new_err(
-                        "rotations holds a zero or non-finite quaternion",
-                    ));
-                }
-            }
+            pose.rotations = quats_from(&v, "rotations")?;
         }
         if let Some(t) = translations {
             let (v, _) = float_array(t, "translations", &format!("({j}, 3)"), 2, &[3])?;
@@ -279,14 +271,7 @@ impl Pose {
                     "translations must have shape ({j}, 3)"
                 )));
             }
-            for (p, c) in pose.translations.iter_mut().zip(v.chunks_exact(3)) {
-                *p = Vec3::new(c[0], c[1], c[2]);
-                if !p.is_finite() {
-                    return Err(PyValueError::new_err(
-                        "translations holds a non-finite value",
-                    ));
-                }
-            }
+            pose.translations = vec3s_from(&v, "translations")?;
         }
         Ok(Pose { skeleton: sk, pose })
     }

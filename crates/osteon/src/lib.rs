@@ -1,8 +1,22 @@
 //! osteon: skeleton-based character animation.
 //!
-//! The layers, bottom up: [`math`] (transforms, Euler angles, slerp), [`skeleton`]
-//! (the joint tree as flat arrays), [`pose`] (forward kinematics), [`clip`] (frames and
-//! sampling), [`io`] (BVH), and [`builtin`] (clips made by code for demos and tests).
+//! The layers, bottom up:
+//! - [`math`]: transforms, Euler angles, slerp, dual quaternions, SIMD helpers
+//!   (batched sines and cosines, register transposes); [`cpu`] picks the kernels.
+//! - [`skeleton`] (the joint tree as flat arrays), [`channels`] (BVH channel layouts),
+//!   [`pose`] (forward kinematics, pose distance), [`clip`] (frames, sampling,
+//!   resampling, world positions of many frames), [`mesh`] (triangle meshes).
+//! - [`io`]: BVH in and out (`io::bvh`), glTF 2.0 in and out with its time, node
+//!   hierarchy, materials and images as the specification reads them (`io::gltf`),
+//!   OBJ (`io::obj`), atomic writes.
+//! - [`skin`]: skin weights, palettes, linear blend and dual quaternion skinning
+//!   (allocation-free kernels on caller-owned buffers, AVX2 when present).
+//! - [`rig`]: a body around any skeleton, weights by distance and by bone heat, fitting
+//!   a skeleton into a mesh.
+//! - [`builtin`]: clips, characters and pictures made by code for demos and tests.
+//!
+//! The front ends (the `osteon` command line, the viewer's server, the Python module)
+//! hold no animation math: they call these.
 //!
 //! Conventions: right-handed, Y up, the file's own units; BVH Euler angles are
 //! intrinsic, multiplied in the channel order the file gives, degrees in files and

@@ -380,8 +380,8 @@ pub(super) fn skin_clips(
     let sk = &skin.skeleton;
     let j = sk.len();
     let root_inv = skin.root_transform.inverse();
-    // The fixed part below which each joint's own transform goes: `P_j` of the module
-    // comment, at rest. `None` when it is the identity (the joint's node is its local).
+    // `P_j` of the module comment from the nodes' local transforms `local`: what goes
+    // above joint i's own transform. `None` when it is the identity.
     let rest_fold = |i: usize, local: &dyn Fn(usize) -> Transform| -> Option<Mat4> {
         let mut m = Mat4::IDENTITY;
         for &q in &paths[i] {
@@ -414,8 +414,20 @@ pub(super) fn skin_clips(
         }
         let path_moves: Vec<bool> = paths.iter().map(|p| p.iter().any(|&q| moved[q])).collect();
         let joint_moves: Vec<bool> = skin.joint_nodes.iter().map(|&n| moved[n]).collect();
+        // At rest, as the skeleton was built: a root under the skin's root transform
+        // itself folds nothing (inverse times itself is not the identity in floats).
         let rest_local = |q: usize| nodes.local[q];
-        let folds: Vec<Option<Mat4>> = (0..j).map(|i| rest_fold(i, &rest_local)).collect();
+        let folds: Vec<Option<Mat4>> = (0..j)
+            .map(|i| {
+                let n = skin.joint_nodes[i];
+                let above = nodes.parent[n].map_or(Mat4::IDENTITY, |p| nodes.world[p]);
+                if sk.parent(i).is_none() && above == skin.root_transform {
+                    None
+                } else {
+                    rest_fold(i, &rest_local)
+                }
+            })
+            .collect();
 
         let mut times: Vec<f64> = chans.iter().flat_map(|c| c.times.iter().copied()).collect();
         let first = times.iter().copied().fold(f64::INFINITY, f64::min);
