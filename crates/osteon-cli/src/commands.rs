@@ -470,6 +470,29 @@ fn convert_gltf_file(a: &ConvertArgs<'_>) -> Result<u8> {
     if let (Some(k), 0) = (a.clip, kept) {
         return Err(format!("{}: no animation {k:?}", a.input.display()).into());
     }
+    // Morph weight tracks go with the clips of their animation: kept, trimmed and
+    // resampled alike.
+    let names: Vec<String> = g
+        .skins
+        .iter()
+        .flat_map(|s| s.animations.iter().map(|a| a.name.clone()))
+        .collect();
+    let edited = a.start.is_some() || a.end.is_some() || a.fps.is_some();
+    g.morph_animations = std::mem::take(&mut g.morph_animations)
+        .into_iter()
+        .filter(|m| {
+            a.clip
+                .is_none_or(|k| m.name == k || names.contains(&m.name))
+        })
+        .map(|m| match edited {
+            true => m.edited(
+                a.start.unwrap_or(0.0),
+                a.end.unwrap_or(f64::INFINITY),
+                a.fps,
+            ),
+            false => m,
+        })
+        .collect();
     if let Some(s) = a.scale {
         g = g.scaled(s);
     }

@@ -824,6 +824,13 @@ fn conversions_keep_what_they_are_given() {
         .iter()
         .all(|c| (c.clip.fps() - 30.0).abs() < 1e-9));
     assert_eq!(a.materials.materials, b.materials.materials);
+    // The face's morph weight animations go along, resampled with the clips.
+    assert_eq!(a.morph_animations.len(), 14);
+    assert_eq!(b.morph_animations.len(), a.morph_animations.len());
+    for m in &b.morph_animations {
+        let t = &m.tracks[0].times;
+        assert!((t[1] - t[0] - 1.0 / 30.0).abs() < 1e-6, "{}", m.name);
+    }
     // rig keeps the mesh's name, materials, textures and images.
     let o = osteon(&[
         "rig",

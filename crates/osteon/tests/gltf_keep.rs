@@ -104,6 +104,12 @@ fn real_files_written_back_keep_meshes_skins_clips_and_materials() {
                 assert_eq!(p.clip.frame_time(), q.clip.frame_time(), "{name}");
             }
         }
+        // Morph weight animations: the same tracks on the same meshes.
+        assert_eq!(a.morph_animations, b.morph_animations, "{name}");
+        for (x, y) in a.meshes.iter().zip(&b.meshes) {
+            assert_eq!(x.morph_weights, y.morph_weights, "{name}");
+            assert_eq!(x.extras, y.extras, "{name}");
+        }
         assert_eq!(a.materials.materials, b.materials.materials, "{name}");
         assert_eq!(a.materials.textures, b.materials.textures, "{name}");
         assert_eq!(a.materials.images.len(), b.materials.images.len(), "{name}");
@@ -177,4 +183,50 @@ fn a_file_in_other_units_skins_to_the_original_times_the_scale() {
             }
         }
     }
+}
+
+#[test]
+fn morph_weight_tracks_sample_and_edit_as_their_curves_say() {
+    use osteon::io::gltf::{Interpolation, MorphAnimation, WeightsTrack};
+    // Two targets, keys at 0, 1, 3 s: linear between them, clamped outside.
+    let t = WeightsTrack {
+        mesh: 0,
+        interpolation: Interpolation::Linear,
+        times: vec![0.0, 1.0, 3.0],
+        values: vec![0.0, 1.0, 1.0, 0.0, 0.5, 0.5],
+        targets: 2,
+    };
+    let mut w = [0.0; 2];
+    for (time, want) in [
+        (-1.0, [0.0, 1.0]),
+        (0.5, [0.5, 0.5]),
+        (2.0, [0.75, 0.25]),
+        (9.0, [0.5, 0.5]),
+    ] {
+        t.sample(time, &mut w);
+        assert!(
+            (w[0] - want[0]).abs() < 1e-6 && (w[1] - want[1]).abs() < 1e-6,
+            "{time}: {w:?}"
+        );
+    }
+    let mut step = t.clone();
+    step.interpolation = Interpolation::Step;
+    step.sample(2.9, &mut w);
+    assert_eq!(w, [1.0, 0.0]);
+    // Trimmed to 0.5..2 s: starts at 0 with the weights of 0.5 s, keeps the key at 1 s.
+    let m = MorphAnimation {
+        name: "a".into(),
+        tracks: vec![t.clone()],
+    };
+    let e = m.edited(0.5, 2.0, None);
+    assert_eq!(e.tracks[0].times, vec![0.0, 0.5, 1.5]);
+    assert_eq!(e.tracks[0].values, vec![0.5, 0.5, 1.0, 0.0, 0.75, 0.25]);
+    // At 2 fps over the whole track: 0, 0.5, ... 3 s.
+    let r = m.edited(0.0, f64::INFINITY, Some(2.0));
+    assert_eq!(r.tracks[0].times.len(), 7);
+    assert!(
+        (r.tracks[0].values[2 * 5] - 0.625).abs() < 1e-6,
+        "{:?}",
+        r.tracks[0].values
+    );
 }

@@ -33,17 +33,101 @@ enum Path {
     Scale,
 }
 
-#[derive(Clone, Copy, PartialEq)]
-enum Interp {
+/// How a glTF sampler goes from key to key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpolation {
     Step,
     Linear,
+    /// Hermite, with an in-tangent, the value and an out-tangent per key.
     Cubic,
+}
+
+impl Interpolation {
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            Interpolation::Step => "STEP",
+            Interpolation::Linear => "LINEAR",
+            Interpolation::Cubic => "CUBICSPLINE",
+        }
+    }
+}
+
+/// A sampler of animation `at` (`animations[i]`): its interpolation, its key times
+/// (checked: at least one, finite, increasing) and its output accessor.
+pub(super) fn sampler(
+    doc: &Value,
+    buffers: &[Vec<u8>],
+    samplers: &[Value],
+    si: usize,
+    at: &str,
+    from: &str,
+) -> Result<(Interpolation, Vec<f64>, usize)> {
+    let Some(sampler) = samplers.get(si) else {
+        return err(
+            format!("{from}.sampler"),
+            format!(
+                "refers to samplers[{si}], the animation has {}",
+                samplers.len()
+            ),
+        );
+    };
+    let sat = format!("{at}.samplers[{si}]");
+    let interp = match sampler
+        .get("interpolation")
+        .and_then(Value::as_str)
+        .unwrap_or("LINEAR")
+    {
+        "LINEAR" => Interpolation::Linear,
+        "STEP" => Interpolation::Step,
+        "CUBICSPLINE" => Interpolation::Cubic,
+        other => {
+            return err(
+                format!("{sat}.interpolation"),
+                format!("expected LINEAR, STEP or CUBICSPLINE, found {other:?}"),
+            )
+        }
+    };
+    let ti = accessor::req_usize(sampler, &sat, "input")?;
+    let times = accessor::read(
+        doc,
+        buffers,
+        ti,
+        &format!("{sat}.input"),
+        &["SCALAR"],
+        &[Component::F32],
+    )?
+    .values;
+    if times.is_empty() {
+        return err(
+            format!("accessors[{ti}].count"),
+            "an animation input needs at least one key",
+        );
+    }
+    if let Some(k) = times.iter().position(|t| !t.is_finite()) {
+        return err(
+            format!("accessors[{ti}]"),
+            format!("key {k} has time {}", times[k]),
+        );
+    }
+    if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return err(
+            format!("accessors[{ti}]"),
+            format!(
+                "key times must increase: key {} at {} follows {}",
+                k + 1,
+                times[k + 1],
+                times[k]
+            ),
+        );
+    }
+    let oi = accessor::req_usize(sampler, &sat, "output")?;
+    Ok((interp, times, oi))
 }
 
 struct Channel {
     node: usize,
     path: Path,
-    interp: Interp,
+    interp: Interpolation,
     times: Vec<f64>,
     /// Per key: the value, or (in-tangent, value, out-tangent) for CUBICSPLINE.
     values: Vec<Vec4>,
@@ -52,7 +136,7 @@ struct Channel {
 impl Channel {
     fn value(&self, k: usize) -> Vec4 {
         match self.interp {
-            Interp::Cubic => self.values[3 * k + 1],
+            Interpolation::Cubic => self.values[3 * k + 1],
             _ => self.values[k],
         }
     }
@@ -71,12 +155,12 @@ impl Channel {
         let s = ((t - self.times[k]) / dt) as f32;
         let (a, b) = (self.value(k), self.value(k + 1));
         match self.interp {
-            Interp::Step => a,
-            Interp::Linear if self.path == Path::Rotation => {
+            Interpolation::Step => a,
+            Interpolation::Linear if self.path == Path::Rotation => {
                 Vec4::from(slerp(Quat::from_vec4(a), Quat::from_vec4(b), s))
             }
-            Interp::Linear => a.lerp(b, s),
-            Interp::Cubic => {
+            Interpolation::Linear => a.lerp(b, s),
+            Interpolation::Cubic => {
                 let (s2, s3) = (s * s, s * s * s);
                 let d = dt as f32;
                 let out_k = self.values[3 * k + 2];
@@ -153,65 +237,8 @@ fn channels(
             );
         }
         let si = accessor::req_usize(c, &cat, "sampler")?;
-        let Some(sampler) = samplers.get(si) else {
-            return err(
-                format!("{cat}.sampler"),
-                format!(
-                    "refers to samplers[{si}], the animation has {}",
-                    samplers.len()
-                ),
-            );
-        };
+        let (interp, times, oi) = sampler(doc, buffers, &samplers, si, &at, &cat)?;
         let sat = format!("{at}.samplers[{si}]");
-        let interp = match sampler
-            .get("interpolation")
-            .and_then(Value::as_str)
-            .unwrap_or("LINEAR")
-        {
-            "LINEAR" => Interp::Linear,
-            "STEP" => Interp::Step,
-            "CUBICSPLINE" => Interp::Cubic,
-            other => {
-                return err(
-                    format!("{sat}.interpolation"),
-                    format!("expected LINEAR, STEP or CUBICSPLINE, found {other:?}"),
-                )
-            }
-        };
-        let ti = accessor::req_usize(sampler, &sat, "input")?;
-        let times = accessor::read(
-            doc,
-            buffers,
-            ti,
-            &format!("{sat}.input"),
-            &["SCALAR"],
-            &[Component::F32],
-        )?
-        .values;
-        if times.is_empty() {
-            return err(
-                format!("accessors[{ti}].count"),
-                "an animation input needs at least one key",
-            );
-        }
-        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
-            return err(
-                format!("accessors[{ti}]"),
-                format!("key {k} has time {}", times[k]),
-            );
-        }
-        if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
-            return err(
-                format!("accessors[{ti}]"),
-                format!(
-                    "key times must increase: key {} at {} follows {}",
-                    k + 1,
-                    times[k + 1],
-                    times[k]
-                ),
-            );
-        }
-        let oi = accessor::req_usize(sampler, &sat, "output")?;
         let (ty, comps): (&[&str], &[Component]) = match path {
             Path::Rotation => (
                 &["VEC4"],
@@ -226,7 +253,7 @@ fn channels(
             _ => (&["VEC3"], &[Component::F32]),
         };
         let d = accessor::read(doc, buffers, oi, &format!("{sat}.output"), ty, comps)?;
-        let per_key = if interp == Interp::Cubic { 3 } else { 1 };
+        let per_key = if interp == Interpolation::Cubic { 3 } else { 1 };
         if d.count() != times.len() * per_key {
             return err(
                 format!("accessors[{oi}].count"),

@@ -12,10 +12,13 @@
 mod accessor;
 mod animation;
 mod materials;
+mod morph;
 mod read;
 mod write;
 
+pub use animation::Interpolation;
 pub use materials::{Image, Materials};
+pub use morph::{MorphAnimation, WeightsTrack};
 pub use read::{parse_gltf, read_gltf, ReadError};
 pub use write::{write_gltf, write_gltf_document, GltfOutput, MeshLook};
 
@@ -32,6 +35,8 @@ pub struct Gltf {
     pub meshes: Vec<MeshAsset>,
     /// Materials, textures and images, as the file gave them (for writing back).
     pub materials: Materials,
+    /// Each animation's morph target weight tracks (by the animation's name).
+    pub morph_animations: Vec<MorphAnimation>,
     /// Things skipped or repaired while reading, as text.
     pub warnings: Vec<String>,
 }
@@ -72,6 +77,10 @@ pub struct MeshAsset {
     /// Weights with joints numbered as that skin's skeleton.
     pub weights: Option<SkinWeights>,
     pub morph_targets: Vec<MorphTarget>,
+    /// The mesh's default morph weights (`weights`), one per target, or empty.
+    pub morph_weights: Vec<f32>,
+    /// The mesh's `extras` as read (target names live there), for writing back.
+    pub extras: Option<serde_json::Value>,
     /// World transform of the mesh's node (glTF ignores it for skinned meshes).
     pub transform: Mat4,
     /// The glTF primitives the mesh was merged from, in order: each one's triangles

@@ -4,6 +4,7 @@
 use super::accessor::{self, err, item, opt_floats, opt_usize, Component, JsonError, Result};
 use super::animation::skin_clips;
 use super::materials::read_materials;
+use super::morph::morph_animations;
 use super::{Gltf, MeshAsset, MorphTarget, ParentJoint, Primitive, Skin};
 use crate::io::Error;
 use crate::math::Transform;
@@ -804,6 +805,17 @@ fn mesh_asset(
         transform: node.map_or(Mat4::IDENTITY, |(n, nodes)| nodes.world[n]),
         primitives,
         parent_joint: None,
+        morph_weights: m
+            .get("weights")
+            .and_then(Value::as_array)
+            .map(|w| {
+                w.iter()
+                    .filter_map(Value::as_f64)
+                    .map(|x| x as f32)
+                    .collect()
+            })
+            .unwrap_or_default(),
+        extras: m.get("extras").cloned(),
     })
 }
 
@@ -865,6 +877,7 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
         .map_or(0, Vec::len);
     let mut meshes = Vec::new();
     let mut placed = vec![false; mesh_count];
+    let mut mesh_of_node = vec![None; nodes.local.len()];
     let node_list = doc
         .get("nodes")
         .and_then(Value::as_array)
@@ -896,6 +909,7 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
             asset.parent_joint = parent_joint(&nodes, &layouts, ni);
         }
         meshes.push(asset);
+        mesh_of_node[ni] = Some(meshes.len() - 1);
         placed[mi] = true;
     }
     for mi in (0..mesh_count).filter(|&m| !placed[m]) {
@@ -906,6 +920,8 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
         s.animations = skin_clips(&doc, &buffers, &nodes, s, &mut warnings)?;
     }
     let materials = read_materials(&doc, &buffers, dir, &mut warnings)?;
+    let targets: Vec<usize> = meshes.iter().map(|m| m.morph_targets.len()).collect();
+    let morph_animations = morph_animations(&doc, &buffers, &mesh_of_node, &targets)?;
     if let Some((mi, k)) = meshes.iter().enumerate().find_map(|(mi, m)| {
         m.primitives
             .iter()
@@ -925,6 +941,7 @@ pub fn parse_gltf(bytes: &[u8], dir: Option<&Path>) -> std::result::Result<Gltf,
         skins,
         meshes,
         materials,
+        morph_animations,
         warnings,
     })
 }

@@ -11,7 +11,7 @@
 //! material and clip), after its clips were edited.
 
 use super::materials::Materials;
-use super::{Gltf, MorphTarget, ParentJoint, Primitive};
+use super::{Gltf, MorphAnimation, MorphTarget, ParentJoint, Primitive};
 use crate::clip::Clip;
 use crate::io::atomic::write_atomic;
 use crate::io::Error;
@@ -73,6 +73,8 @@ pub fn write_gltf(path: impl AsRef<Path>, out: &GltfOutput<'_>) -> Result<(), Er
         transform: Mat4::IDENTITY,
         primitives: out.look.map_or(&[], |l| l.primitives),
         morph_targets: &[],
+        morph_weights: &[],
+        extras: None,
         parent: None,
     });
     let doc = Document {
@@ -88,6 +90,7 @@ pub fn write_gltf(path: impl AsRef<Path>, out: &GltfOutput<'_>) -> Result<(), Er
         }],
         meshes: mesh.into_iter().collect(),
         materials: out.look.map(|l| l.materials),
+        morph: &[],
     };
     write_document(path.as_ref(), &doc)
 }
@@ -135,6 +138,8 @@ pub fn write_gltf_document(path: impl AsRef<Path>, g: &Gltf) -> Result<(), Error
             transform: m.transform,
             primitives: &m.primitives,
             morph_targets: &m.morph_targets,
+            morph_weights: &m.morph_weights,
+            extras: m.extras.as_ref(),
             // The joint's skeleton part: skins over the same joints share one.
             parent: m.parent_joint.map(|p| ParentJoint {
                 skin: skins[p.skin].skeleton,
@@ -147,6 +152,7 @@ pub fn write_gltf_document(path: impl AsRef<Path>, g: &Gltf) -> Result<(), Error
         skins,
         meshes,
         materials: Some(&g.materials),
+        morph: &g.morph_animations,
     };
     write_document(path.as_ref(), &doc)
 }
@@ -174,6 +180,8 @@ struct MeshPart<'a> {
     transform: Mat4,
     primitives: &'a [Primitive],
     morph_targets: &'a [MorphTarget],
+    morph_weights: &'a [f32],
+    extras: Option<&'a Value>,
     /// For a rigid mesh under a joint: that skeleton part (in `skin`), joint, and the
     /// transform relative to it (`transform` is then unused).
     parent: Option<ParentJoint>,
@@ -184,6 +192,8 @@ struct Document<'a> {
     skins: Vec<SkinPart<'a>>,
     meshes: Vec<MeshPart<'a>>,
     materials: Option<&'a Materials>,
+    /// Morph weight tracks; each names its mesh by index into `meshes`.
+    morph: &'a [MorphAnimation],
 }
 
 fn write_document(path: &Path, doc: &Document<'_>) -> Result<(), Error> {
@@ -428,7 +438,53 @@ fn mesh_object(
         }
         prims.push(p);
     }
-    Ok(json!({ "name": part.name, "primitives": prims }))
+    let mut o = json!({ "name": part.name, "primitives": prims });
+    if !part.morph_weights.is_empty() && part.morph_weights.len() == part.morph_targets.len() {
+        o["weights"] = json!(part.morph_weights);
+    }
+    if let Some(e) = part.extras {
+        o["extras"] = e.clone();
+    }
+    Ok(o)
+}
+
+/// Adds the morph weight tracks of `anim` to the animation of the same name in
+/// `animations` (or to a new one): a sampler and a channel a track, on the node of its
+/// mesh.
+fn add_morph(
+    b: &mut Builder,
+    anim: &MorphAnimation,
+    mesh_nodes: &[usize],
+    animations: &mut Vec<Value>,
+) {
+    let at = match animations
+        .iter()
+        .position(|a| a["name"] == anim.name.as_str())
+    {
+        Some(i) => i,
+        None => {
+            animations.push(json!({ "name": anim.name, "samplers": [], "channels": [] }));
+            animations.len() - 1
+        }
+    };
+    for t in &anim.tracks {
+        let Some(&node) = mesh_nodes.get(t.mesh) else {
+            continue;
+        };
+        let times: Vec<f32> = t.times.iter().map(|&x| x as f32).collect();
+        let input = b.floats(&times, 1, "SCALAR", None, true);
+        let output = b.floats(&t.values, 1, "SCALAR", None, false);
+        let a = &mut animations[at];
+        let samplers = a["samplers"].as_array_mut().expect("an array");
+        samplers.push(
+            json!({ "input": input, "output": output, "interpolation": t.interpolation.name() }),
+        );
+        let s = samplers.len() - 1;
+        a["channels"]
+            .as_array_mut()
+            .expect("an array")
+            .push(json!({ "sampler": s, "target": { "node": node, "path": "weights" } }));
+    }
 }
 
 /// The vertex attributes of vertices `range` of a mesh: positions, normals, tangents,
@@ -613,6 +669,7 @@ fn encode(d: &Document<'_>, glb: bool) -> Result<Vec<u8>, String> {
     }
     let materials = d.materials.filter(|m| !m.is_empty());
     let mut meshes = Vec::new();
+    let mut mesh_nodes = Vec::with_capacity(d.meshes.len());
     for m in &d.meshes {
         let joints = match m.skin {
             Some((k, _)) => Some(
@@ -631,6 +688,7 @@ fn encode(d: &Document<'_>, glb: bool) -> Result<Vec<u8>, String> {
         )?);
         let mut node = json!({ "name": m.name, "mesh": meshes.len() - 1 });
         let index = nodes.len();
+        mesh_nodes.push(index);
         let parent = m.parent.filter(|p| {
             d.skeletons
                 .get(p.skin)
@@ -703,6 +761,9 @@ fn encode(d: &Document<'_>, glb: bool) -> Result<Vec<u8>, String> {
             }
             animations.extend(animation(&mut b, name, clip, part.skeleton, bases[k]));
         }
+    }
+    for m in d.morph {
+        add_morph(&mut b, m, &mesh_nodes, &mut animations);
     }
     if !skins.is_empty() {
         doc["skins"] = json!(skins);
