@@ -11,6 +11,7 @@
 //!   OBJ (`io::obj`), atomic writes.
 //! - [`skin`]: skin weights, palettes, linear blend and dual quaternion skinning
 //!   (allocation-free kernels on caller-owned buffers, AVX2 when present).
+//! - [`ik`]: inverse kinematics on chains (two-bone, FABRIK, CCD) with joint limits.
 //! - [`rig`]: a body around any skeleton, weights by distance and by bone heat, fitting
 //!   a skeleton into a mesh.
 //! - [`builtin`]: clips, characters and pictures made by code for demos and tests.
@@ -48,6 +49,7 @@ pub mod builtin;
 pub mod channels;
 pub mod clip;
 pub mod cpu;
+pub mod ik;
 pub mod io;
 pub mod math;
 pub mod mesh;

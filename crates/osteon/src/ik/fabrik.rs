@@ -1,0 +1,85 @@
+//! FABRIK (Aristidou and Lasenby 2011, "FABRIK: a fast, iterative solver for the
+//! inverse kinematics problem"): the chain's points are moved backward from the
+//! target (`p_n = t`, `p_k = p_k+1 + l_k (p_k - p_k+1)/|p_k - p_k+1|`) and forward
+//! from the fixed root (`p_0 = b`, `p_k+1 = p_k + l_k (p_k+1 - p_k)/|p_k+1 - p_k|`),
+//! each pass keeping every bone's length.
+//!
+//! The points are then turned into rotations, root first: each joint is turned by the
+//! shortest arc that points its bone at its new point, clamped to its limits, and
+//! forward kinematics places the next joint from the clamped rotation. So the output
+//! never breaks a limit, and with free joints it is FABRIK's points exactly.
+//!
+//! FABRIK slows to a crawl as a chain nears full extension (each pass then gains
+//! little: a captured arm at 99.7 % of its reach is still 4 tolerances short after a
+//! hundred passes). When a pass removes less than a fifth of the error, the rest of
+//! the iterations go to damped least squares ([`super::dls`]), which converges
+//! quadratically there.
+
+use super::{Base, ChainSolver, Solution, SolveOptions};
+use glam::{Quat, Vec3};
+
+pub(crate) fn solve(
+    s: &mut ChainSolver,
+    base: &Base,
+    local: &mut [Quat],
+    target: Vec3,
+    o: &SolveOptions,
+) -> Solution {
+    s.forward(base, local, 0);
+    let n = s.pos.len();
+    let root = s.pos[0];
+    let mut error = s.error(target);
+    if error <= o.tolerance {
+        return Solution {
+            error,
+            iterations: 0,
+            converged: true,
+        };
+    }
+    let mut it = 0;
+    while it < o.iterations && error > o.tolerance {
+        it += 1;
+        let before = error;
+        s.points.copy_from_slice(&s.pos);
+        let p = &mut s.points;
+        p[n - 1] = target;
+        for k in (0..n - 1).rev() {
+            let d = p[k] - p[k + 1];
+            p[k] = p[k + 1] + d.normalize_or(Vec3::Y) * s.lengths[k];
+        }
+        p[0] = root;
+        for k in 0..n - 1 {
+            let d = p[k + 1] - p[k];
+            p[k + 1] = p[k] + d.normalize_or(Vec3::Y) * s.lengths[k];
+        }
+        // Rotations from the points, root first, through the limits.
+        for k in 0..n - 1 {
+            if s.lengths[k] > 0.0 {
+                let bone = s.world[k] * s.offsets[k];
+                let want = s.points[k + 1] - s.pos[k];
+                if let (Some(a), Some(b)) = (bone.try_normalize(), want.try_normalize()) {
+                    let w = super::arc(a, b) * s.world[k];
+                    s.set_world(base, local, k, w);
+                }
+            }
+            s.forward_from(base, local, k);
+        }
+        error = s.error(target);
+        if error > 0.8 * before && error > o.tolerance {
+            let rest = SolveOptions {
+                iterations: o.iterations - it,
+                ..*o
+            };
+            let d = super::dls::solve(s, base, local, target, &rest);
+            return Solution {
+                iterations: it + d.iterations,
+                ..d
+            };
+        }
+    }
+    Solution {
+        error,
+        iterations: it,
+        converged: error <= o.tolerance,
+    }
+}

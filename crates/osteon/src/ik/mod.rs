@@ -1,0 +1,366 @@
+//! Inverse kinematics: given where an end effector must be, the joint rotations that
+//! put it there.
+//!
+//! Solvers: [`two_bone`] (analytic, law of cosines), [`fabrik`] (Aristidou and Lasenby
+//! 2011), [`ccd`] (cyclic coordinate descent) and [`dls`] (damped least squares) on a
+//! [`Chain`] of a skeleton, all
+//! honouring [`JointLimit`]s ([`limits`]). They follow the job shape of the runtime: a
+//! [`ChainSolver`] is made once for a chain (checked, scratch allocated), then each
+//! solve reads and writes the caller's local rotations without allocating. Bone
+//! lengths are kept by construction: only rotations change.
+
+pub mod ccd;
+pub mod dls;
+pub mod fabrik;
+pub mod limits;
+pub mod two_bone;
+
+pub use limits::{JointLimit, Limits};
+
+use crate::pose::Pose;
+use crate::skeleton::Skeleton;
+use glam::{Mat4, Quat, Vec3};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IkError {
+    #[error("joint {0} is not an ancestor of joint {1}: no chain between them")]
+    NotAChain(usize, usize),
+    #[error("a chain needs at least two joints (a bone), found {0}")]
+    TooShort(usize),
+    #[error("joint {0} does not exist: the skeleton has {1} joints")]
+    NoJoint(usize, usize),
+    #[error("the target must be a finite point, found {0}")]
+    Target(Vec3),
+    #[error("the chain has no length: every bone of it is of zero length")]
+    ZeroLength,
+    #[error("the pose has {found} joints, the skeleton {expected}")]
+    PoseSize { expected: usize, found: usize },
+    #[error("two-bone IK needs a chain of three joints (two bones), found {0}")]
+    NotTwoBones(usize),
+}
+
+/// Joints from a chain's first joint (which rotates too) down to its tip, each the
+/// parent of the next.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    joints: Vec<usize>,
+}
+
+impl Chain {
+    /// The chain from `root` down to `tip`; `root` must be an ancestor of `tip`.
+    pub fn new(skeleton: &Skeleton, root: usize, tip: usize) -> Result<Chain, IkError> {
+        let n = skeleton.len();
+        for j in [root, tip] {
+            if j >= n {
+                return Err(IkError::NoJoint(j, n));
+            }
+        }
+        let mut joints = vec![tip];
+        let mut j = tip;
+        while j != root {
+            j = skeleton.parent(j).ok_or(IkError::NotAChain(root, tip))?;
+            joints.push(j);
+        }
+        joints.reverse();
+        if joints.len() < 2 {
+            return Err(IkError::TooShort(joints.len()));
+        }
+        Ok(Chain { joints })
+    }
+
+    pub fn joints(&self) -> &[usize] {
+        &self.joints
+    }
+
+    pub fn tip(&self) -> usize {
+        self.joints[self.joints.len() - 1]
+    }
+}
+
+/// Which solver, and how hard it tries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveOptions {
+    pub method: Method,
+    /// Stop when the tip is this close to the target (skeleton units).
+    pub tolerance: f32,
+    pub iterations: usize,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            method: Method::Fabrik,
+            tolerance: 1e-4,
+            iterations: 100,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Fabrik,
+    Ccd,
+    /// Damped least squares.
+    Dls,
+    TwoBone,
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solution {
+    /// Distance from the tip to the target after the solve.
+    pub error: f32,
+    pub iterations: usize,
+    /// Whether the error is within the tolerance (an unreachable target never is).
+    pub converged: bool,
+}
+
+/// A chain made ready to solve: the bones' offsets and lengths from the skeleton's
+/// rest pose (the translations a solve keeps), the limits of its joints, and scratch
+/// for positions and rotations.
+#[derive(Debug, Clone)]
+pub struct ChainSolver {
+    pub(crate) chain: Chain,
+    /// Translation of chain joint k+1 in joint k's frame, and its length.
+    pub(crate) offsets: Vec<Vec3>,
+    pub(crate) lengths: Vec<f32>,
+    pub(crate) reach: f32,
+    pub(crate) limits: Vec<JointLimit>,
+    /// Rest rotations of the chain's joints (limits are relative to them).
+    pub(crate) rest: Vec<Quat>,
+    // Scratch: model positions, world rotations, FABRIK's points.
+    pub(crate) pos: Vec<Vec3>,
+    pub(crate) world: Vec<Quat>,
+    pub(crate) points: Vec<Vec3>,
+    pub(crate) local: Vec<Quat>,
+}
+
+/// The frame above a chain's first joint: its parent's model rotation and position
+/// (unit scale), and the first joint's own translation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Base {
+    pub rotation: Quat,
+    pub position: Vec3,
+    pub translation: Vec3,
+}
+
+impl ChainSolver {
+    /// A solver for `chain` of `skeleton`, with `limits` (one per skeleton joint, or
+    /// none: free joints).
+    pub fn new(
+        skeleton: &Skeleton,
+        chain: Chain,
+        limits: Option<&Limits>,
+    ) -> Result<ChainSolver, IkError> {
+        let j = &chain.joints;
+        let offsets: Vec<Vec3> = j[1..]
+            .iter()
+            .map(|&c| skeleton.rest()[c].translation)
+            .collect();
+        let lengths: Vec<f32> = offsets.iter().map(|o| o.length()).collect();
+        let reach: f32 = lengths.iter().sum();
+        if !(reach > 0.0 && reach.is_finite()) {
+            return Err(IkError::ZeroLength);
+        }
+        let limits = j
+            .iter()
+            .map(|&k| limits.map_or(JointLimit::Free, |l| l.joint(k)))
+            .collect();
+        let n = j.len();
+        Ok(ChainSolver {
+            rest: j.iter().map(|&k| skeleton.rest()[k].rotation).collect(),
+            chain,
+            offsets,
+            lengths,
+            reach,
+            limits,
+            pos: vec![Vec3::ZERO; n],
+            world: vec![Quat::IDENTITY; n],
+            points: vec![Vec3::ZERO; n],
+            local: vec![Quat::IDENTITY; n],
+        })
+    }
+
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The base of the chain in `pose` of `skeleton` (forward kinematics down to the
+    /// first joint's parent).
+    pub fn base(&self, skeleton: &Skeleton, pose: &Pose) -> Base {
+        let first = self.chain.joints[0];
+        // Composed bottom-up, `(q, t) = local(j) * (q, t)` from the parent to the root:
+        // no list of ancestors to allocate.
+        let (mut q, mut p) = (Quat::IDENTITY, Vec3::ZERO);
+        let mut k = skeleton.parent(first);
+        while let Some(j) = k {
+            p = pose.rotations[j] * p + pose.translations[j];
+            q = pose.rotations[j] * q;
+            k = skeleton.parent(j);
+        }
+        Base {
+            rotation: q.normalize(),
+            position: p,
+            translation: pose.translations[first],
+        }
+    }
+
+    /// Positions and world rotations of the chain's joints from `local` (one rotation a
+    /// chain joint), from chain joint `from` on.
+    pub(crate) fn forward(&mut self, base: &Base, local: &[Quat], from: usize) {
+        let n = self.chain.joints.len();
+        if from == 0 {
+            self.world[0] = (base.rotation * local[0]).normalize();
+            self.pos[0] = base.position + base.rotation * base.translation;
+        }
+        for k in from.max(1)..n {
+            self.pos[k] = self.pos[k - 1] + self.world[k - 1] * self.offsets[k - 1];
+            self.world[k] = (self.world[k - 1] * local[k]).normalize();
+        }
+    }
+
+    /// Sets chain joint `k`'s rotation so that its world rotation becomes `world`,
+    /// within its limits; returns the world rotation it got.
+    pub(crate) fn set_world(
+        &mut self,
+        base: &Base,
+        local: &mut [Quat],
+        k: usize,
+        world: Quat,
+    ) -> Quat {
+        let parent = if k == 0 {
+            base.rotation
+        } else {
+            self.world[k - 1]
+        };
+        let q = (parent.inverse() * world).normalize();
+        local[k] = self.limits[k].clamp(self.rest[k], q);
+        self.world[k] = (parent * local[k]).normalize();
+        self.world[k]
+    }
+
+    /// Solves for the tip at `target`, reading and writing `local` (the local rotations
+    /// of the chain's joints, in chain order).
+    pub fn solve_local(
+        &mut self,
+        base: &Base,
+        local: &mut [Quat],
+        target: Vec3,
+        options: &SolveOptions,
+    ) -> Result<Solution, IkError> {
+        if !target.is_finite() {
+            return Err(IkError::Target(target));
+        }
+        // Out of reach: the closed form, the chain straightened towards the target.
+        if options.method != Method::TwoBone {
+            self.forward(base, local, 0);
+            if self.pos[0].distance(target) >= self.reach {
+                self.reach_towards(base, local, target);
+                let error = self.error(target);
+                return Ok(Solution {
+                    error,
+                    iterations: 1,
+                    converged: error <= options.tolerance,
+                });
+            }
+        }
+        match options.method {
+            Method::Fabrik => Ok(fabrik::solve(self, base, local, target, options)),
+            Method::Ccd => Ok(ccd::solve(self, base, local, target, options)),
+            Method::Dls => Ok(dls::solve(self, base, local, target, options)),
+            Method::TwoBone => two_bone::solve(
+                self,
+                base,
+                local,
+                target,
+                &two_bone::TwoBoneOptions::default(),
+                options,
+            ),
+        }
+    }
+
+    /// Solves on a whole pose of `skeleton`: the chain's joints' rotations in `pose`
+    /// change, nothing else.
+    pub fn solve(
+        &mut self,
+        skeleton: &Skeleton,
+        pose: &mut Pose,
+        target: Vec3,
+        options: &SolveOptions,
+    ) -> Result<Solution, IkError> {
+        if pose.rotations.len() != skeleton.len() || pose.translations.len() != skeleton.len() {
+            return Err(IkError::PoseSize {
+                expected: skeleton.len(),
+                found: pose.rotations.len(),
+            });
+        }
+        let base = self.base(skeleton, pose);
+        let mut local = std::mem::take(&mut self.local);
+        for (q, &j) in local.iter_mut().zip(&self.chain.joints) {
+            *q = pose.rotations[j];
+        }
+        let s = self.solve_local(&base, &mut local, target, options);
+        for (&j, q) in self.chain.joints.iter().zip(&local) {
+            pose.rotations[j] = *q;
+        }
+        self.local = local;
+        s
+    }
+
+    /// The tip's position for `local`.
+    pub fn tip_position(&mut self, base: &Base, local: &[Quat]) -> Vec3 {
+        self.forward(base, local, 0);
+        self.pos[self.pos.len() - 1]
+    }
+
+    /// Straightens the chain towards `target` (what an unreachable target gets): each
+    /// bone in turn turned, by the shortest arc, to point at it.
+    pub(crate) fn reach_towards(&mut self, base: &Base, local: &mut [Quat], target: Vec3) {
+        self.forward(base, local, 0);
+        let n = self.chain.joints.len();
+        for k in 0..n - 1 {
+            let bone = self.world[k] * self.offsets[k];
+            let want = target - self.pos[k];
+            if let (Some(a), Some(b)) = (bone.try_normalize(), want.try_normalize()) {
+                let w = arc(a, b) * self.world[k];
+                self.set_world(base, local, k, w);
+            }
+            self.forward_from(base, local, k);
+        }
+    }
+
+    /// Forward kinematics from chain joint `k`'s (already set) world rotation on.
+    pub(crate) fn forward_from(&mut self, _base: &Base, local: &[Quat], k: usize) {
+        let n = self.chain.joints.len();
+        for i in k + 1..n {
+            self.pos[i] = self.pos[i - 1] + self.world[i - 1] * self.offsets[i - 1];
+            self.world[i] = (self.world[i - 1] * local[i]).normalize();
+        }
+    }
+
+    pub(crate) fn error(&self, target: Vec3) -> f32 {
+        self.pos[self.pos.len() - 1].distance(target)
+    }
+}
+
+/// The shortest rotation taking unit `a` to unit `b`, `q = (a × b, 1 + a·b)`
+/// normalised: exact down to the smallest angles (glam's `from_rotation_arc` returns
+/// the identity below 7e-4 rad, which stalls a solver 1e-4 of a metre-long chain
+/// short); half a turn about any axis across `a` when they are opposite.
+pub(crate) fn arc(a: Vec3, b: Vec3) -> Quat {
+    let w = 1.0 + a.dot(b);
+    if w < 1e-6 {
+        return Quat::from_axis_angle(a.any_orthonormal_vector(), std::f32::consts::PI);
+    }
+    let c = a.cross(b);
+    Quat::from_xyzw(c.x, c.y, c.z, w).normalize()
+}
+
+/// Model matrices are not needed by the solvers; this helper gives the tip's model
+/// position of a pose for tests and front ends.
+pub fn joint_position(skeleton: &Skeleton, pose: &Pose, joint: usize) -> Vec3 {
+    let mut m = vec![Mat4::IDENTITY; skeleton.len()];
+    crate::pose::forward_kinematics(skeleton, pose.as_ref(), &mut m)
+        .expect("a pose of this skeleton");
+    m[joint].w_axis.truncate()
+}

@@ -1,0 +1,381 @@
+//! Inverse kinematics against independent computations: the two-bone closed form
+//! checked by its own geometry (bone lengths, the target reached, the bend plane),
+//! targets taken from other frames of real captures (reachable by construction:
+//! FABRIK must reach 99.9 % of them, CCD 99 %), unreachable targets against the
+//! fully extended chain, limits never broken, and a million random degenerate chains
+//! that must give finite rotations or an error, never NaN or a panic.
+
+mod common;
+
+use osteon::glam::{Quat, Vec3};
+use osteon::ik::two_bone::{positions, TwoBoneOptions};
+use osteon::ik::{joint_position, Chain, ChainSolver, JointLimit, Limits, Method, SolveOptions};
+use osteon::{JointDef, Pose, Skeleton};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn vec(&mut self, s: f32) -> Vec3 {
+        Vec3::new(self.next() - 0.5, self.next() - 0.5, self.next() - 0.5) * 2.0 * s
+    }
+}
+
+#[test]
+fn two_bone_closed_form_keeps_lengths_reaches_and_bends_towards_the_pole() {
+    let mut r = Rng(7);
+    for _ in 0..10_000 {
+        let (a, b) = (r.vec(1.0), r.vec(1.0));
+        let (l1, l2) = (0.1 + r.next(), 0.1 + r.next());
+        let target = a + r.vec(1.5);
+        let pole = a + r.vec(2.0);
+        let o = TwoBoneOptions {
+            pole: Some(pole),
+            softness: 0.0,
+        };
+        let (mid, tip) = positions(a, b, l1, l2, target, &o).unwrap();
+        assert!((mid.distance(a) - l1).abs() < 1e-4 * (l1 + l2));
+        assert!((tip.distance(mid) - l2).abs() < 1e-4 * (l1 + l2));
+        let d = target.distance(a);
+        if d <= l1 + l2 && d >= (l1 - l2).abs() {
+            assert!(tip.distance(target) < 1e-4 * (l1 + l2), "{tip} {target}");
+            // The middle joint lies on the pole's side of the line a-target.
+            let u = (target - a).normalize();
+            let off = |p: Vec3| (p - a) - u * (p - a).dot(u);
+            assert!(off(mid).dot(off(pole)) >= -1e-5);
+        } else if d > l1 + l2 {
+            // Fully extended, pointing at the target.
+            let u = (target - a).normalize();
+            assert!(tip.distance(a + u * (l1 + l2)) < 1e-4 * (l1 + l2));
+        }
+    }
+    // Softness: short of a target at full reach, and smooth in d.
+    let o = TwoBoneOptions {
+        pole: None,
+        softness: 0.2,
+    };
+    let (_, tip) = positions(
+        Vec3::ZERO,
+        Vec3::new(0.0, 1.0, 0.5),
+        1.0,
+        1.0,
+        Vec3::new(0.0, 2.0, 0.0),
+        &o,
+    )
+    .unwrap();
+    assert!(tip.y < 2.0 && tip.y > 1.8, "{tip}");
+}
+
+/// The walker's left leg: hip, knee, ankle.
+fn walker_leg() -> (Skeleton, Pose, Chain) {
+    let clip = osteon::builtin::walker();
+    let sk = clip.skeleton().clone();
+    let hip = sk.find("LeftUpLeg").unwrap();
+    let ankle = sk.find("LeftFoot").unwrap();
+    let chain = Chain::new(&sk, hip, ankle).unwrap();
+    let mut pose = Pose::rest(&sk);
+    pose.rotations.copy_from_slice(clip.frame(10).rotations);
+    pose.translations
+        .copy_from_slice(clip.frame(10).translations);
+    (sk, pose, chain)
+}
+
+#[test]
+fn every_solver_puts_the_walkers_foot_on_a_reachable_target() {
+    let (sk, pose, chain) = walker_leg();
+    let tip = chain.tip();
+    let start = joint_position(&sk, &pose, tip);
+    for method in [Method::TwoBone, Method::Fabrik, Method::Ccd, Method::Dls] {
+        let mut solver = ChainSolver::new(&sk, chain.clone(), None).unwrap();
+        let mut p = pose.clone();
+        let target = start + Vec3::new(5.0, 8.0, -4.0);
+        let s = solver
+            .solve(
+                &sk,
+                &mut p,
+                target,
+                &SolveOptions {
+                    method,
+                    tolerance: 1e-3,
+                    iterations: 200,
+                },
+            )
+            .unwrap();
+        let got = joint_position(&sk, &p, tip);
+        assert!(
+            got.distance(target) < 2e-3,
+            "{method:?}: {got} for {target} ({s:?})"
+        );
+        // Only the chain's joints changed.
+        for j in 0..sk.len() {
+            if !chain.joints()[..2].contains(&j) {
+                assert_eq!(
+                    p.rotations[j], pose.rotations[j],
+                    "{method:?} moved joint {j}"
+                );
+            }
+        }
+    }
+}
+
+/// Chains of the real captures: three bones up from each end site whose joints carry
+/// no position channels (so that their bones keep the rest lengths in every frame).
+fn real_chains(sk: &Skeleton) -> Vec<Chain> {
+    let mut out = Vec::new();
+    for tip in 0..sk.len() {
+        if !sk.is_end_site(tip) {
+            continue;
+        }
+        let mut root = tip;
+        for _ in 0..3 {
+            root = match sk.parent(root) {
+                Some(p) => p,
+                None => break,
+            };
+        }
+        let Ok(c) = Chain::new(sk, root, tip) else {
+            continue;
+        };
+        if c.joints().len() == 4 && c.joints()[1..].iter().all(|&j| sk.dof(j).1 == 0) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[test]
+fn targets_from_other_frames_of_real_captures_are_reached() {
+    let files = common::real_bvh_files();
+    let (mut tried, mut fabrik_ok, mut ccd_ok, mut dls_ok) = (0usize, 0usize, 0usize, 0usize);
+    for path in &files {
+        let clip = osteon::io::bvh::read_bvh(path).unwrap().clip;
+        let sk = clip.skeleton();
+        let frame = |f: usize| Pose {
+            rotations: clip.frame(f).rotations.to_vec(),
+            translations: clip.frame(f).translations.to_vec(),
+            scales: Vec::new(),
+        };
+        let start = frame(0);
+        for chain in real_chains(sk) {
+            let mut solver = ChainSolver::new(sk, chain.clone(), None).unwrap();
+            let reach: f32 = chain.joints()[1..]
+                .iter()
+                .map(|&j| sk.rest()[j].translation.length())
+                .sum();
+            let base0 = solver.base(sk, &start);
+            for f in (1..clip.num_frames()).step_by(7) {
+                // The tip of frame f, in frame f's base, put in frame 0's base.
+                let pf = frame(f);
+                let bf = solver.base(sk, &pf);
+                let tip_f = joint_position(sk, &pf, chain.tip());
+                let rel = bf.rotation.inverse() * (tip_f - bf.position);
+                let target = base0.position
+                    + base0.rotation * rel
+                    + base0.rotation
+                        * (start.translations[chain.joints()[0]]
+                            - pf.translations[chain.joints()[0]]);
+                tried += 1;
+                for (method, ok) in [
+                    (Method::Fabrik, &mut fabrik_ok),
+                    (Method::Ccd, &mut ccd_ok),
+                    (Method::Dls, &mut dls_ok),
+                ] {
+                    let mut p = start.clone();
+                    let o = SolveOptions {
+                        method,
+                        tolerance: 1e-4 * reach,
+                        iterations: 100,
+                    };
+                    let s = solver.solve(sk, &mut p, target, &o).unwrap();
+                    let got = joint_position(sk, &p, chain.tip());
+                    assert!(s.error.is_finite());
+                    if got.distance(target) <= 1e-4 * reach * 1.01 {
+                        *ok += 1;
+                    } else if std::env::var("IK_DEBUG").is_ok() {
+                        let root = joint_position(sk, &start, chain.joints()[0]);
+                        eprintln!("{method:?} {} f{f}: err {} (tol {}) its {} solver err {} dist/reach {}", path.display(), got.distance(target), 1e-4*reach, s.iterations, s.error, root.distance(target)/reach);
+                    }
+                }
+            }
+        }
+    }
+    assert!(tried > 1000, "{tried} targets");
+    eprintln!("{tried} targets: FABRIK reached {fabrik_ok}, CCD {ccd_ok}, DLS {dls_ok}");
+    assert!(
+        fabrik_ok as f64 >= 0.999 * tried as f64,
+        "FABRIK {fabrik_ok} of {tried}"
+    );
+    assert!(
+        dls_ok as f64 >= 0.999 * tried as f64,
+        "DLS {dls_ok} of {tried}"
+    );
+    assert!(
+        ccd_ok as f64 >= 0.99 * tried as f64,
+        "CCD {ccd_ok} of {tried}"
+    );
+}
+
+/// A straight chain of `n` unit bones along X from the origin.
+fn unit_chain(n: usize) -> Skeleton {
+    let mut defs = vec![JointDef::new("j0", None, Vec3::ZERO)];
+    for k in 1..=n {
+        defs.push(JointDef::new(format!("j{k}"), Some(k - 1), Vec3::X));
+    }
+    Skeleton::new(defs).unwrap()
+}
+
+#[test]
+fn unreachable_targets_get_the_fully_extended_chain_pointing_at_them() {
+    let sk = unit_chain(10);
+    let chain = Chain::new(&sk, 0, 10).unwrap();
+    let mut r = Rng(3);
+    for method in [Method::Fabrik, Method::Ccd, Method::Dls] {
+        let mut solver = ChainSolver::new(&sk, chain.clone(), None).unwrap();
+        for _ in 0..200 {
+            let dir = r.vec(1.0).normalize();
+            let target = dir * (10.5 + 5.0 * r.next());
+            let mut p = Pose::rest(&sk);
+            solver
+                .solve(
+                    &sk,
+                    &mut p,
+                    target,
+                    &SolveOptions {
+                        method,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+            for k in 1..=10 {
+                let at = joint_position(&sk, &p, k);
+                let want = dir * k as f32;
+                let tol = 1e-3 * k as f32;
+                assert!(
+                    at.distance(want) < tol,
+                    "{method:?} joint {k}: {at} vs {want}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn limits_are_never_broken() {
+    // The lecture's arm: one Z rotation channel a joint, hinges about Z; ranges from
+    // its clip.
+    let b = osteon::io::bvh::read_bvh(common::test_file("lecture_arm.bvh")).unwrap();
+    let sk = b.clip.skeleton().clone();
+    let hinges = Limits::from_skeleton(&sk);
+    let learned = Limits::from_clip(&b.clip);
+    let tip = (0..sk.len()).rev().find(|&j| sk.is_end_site(j)).unwrap();
+    let root = sk.roots().next().unwrap();
+    let chain = Chain::new(&sk, root, tip).unwrap();
+    let mut r = Rng(11);
+    for limits in [&hinges, &learned] {
+        for method in [Method::Fabrik, Method::Ccd, Method::Dls] {
+            let mut solver = ChainSolver::new(&sk, chain.clone(), Some(limits)).unwrap();
+            for _ in 0..300 {
+                let mut p = Pose::rest(&sk);
+                let target = r.vec(120.0);
+                solver
+                    .solve(
+                        &sk,
+                        &mut p,
+                        target,
+                        &SolveOptions {
+                            method,
+                            ..Default::default()
+                        },
+                    )
+                    .unwrap();
+                for &j in chain.joints() {
+                    let q = sk.rest()[j].rotation.inverse() * p.rotations[j];
+                    assert!(
+                        q.x.abs() < 1e-5 && q.y.abs() < 1e-5,
+                        "{method:?}: joint {j} turned off its hinge: {q}"
+                    );
+                    if let JointLimit::Hinge { min, max, .. } = limits.joint(j) {
+                        let a = 2.0 * q.z.atan2(q.w);
+                        let a = if a > std::f32::consts::PI {
+                            a - 2.0 * std::f32::consts::PI
+                        } else {
+                            a
+                        };
+                        assert!(
+                            a >= min - 1e-4 && a <= max + 1e-4,
+                            "joint {j} at {a} outside {min}..{max}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // A cone: the swing stays inside it whatever is asked.
+    let cone = JointLimit::Cone {
+        axis: Vec3::X,
+        swing: 0.5,
+        twist_min: -0.2,
+        twist_max: 0.3,
+    };
+    for _ in 0..10_000 {
+        let q = Quat::from_axis_angle(r.vec(1.0).normalize_or(Vec3::Y), 6.0 * r.next());
+        let c = cone.clamp(Quat::IDENTITY, q);
+        let swung = c * Vec3::X;
+        assert!(swung.angle_between(Vec3::X) <= 0.5 + 1e-4);
+        assert!(cone.holds(Quat::IDENTITY, c, 1e-3));
+    }
+}
+
+#[test]
+fn a_million_random_degenerate_chains_never_give_nan() {
+    let mut r = Rng(99);
+    let mut solved = 0;
+    for case in 0..1_000_000 {
+        // Chains of 2 to 5 joints whose bones may be of zero length or collinear, and
+        // targets anywhere: at the root, far, on the chain, NaN now and then.
+        let n = 2 + (r.next() * 4.0) as usize;
+        let mut defs = vec![JointDef::new("j0", None, Vec3::ZERO)];
+        for k in 1..n {
+            let off = match (r.next() * 4.0) as u32 {
+                0 => Vec3::ZERO,
+                1 => Vec3::X,
+                _ => r.vec(1.0),
+            };
+            defs.push(JointDef::new(format!("j{k}"), Some(k - 1), off));
+        }
+        let sk = Skeleton::new(defs).unwrap();
+        let chain = Chain::new(&sk, 0, n - 1).unwrap();
+        let Ok(mut solver) = ChainSolver::new(&sk, chain, None) else {
+            continue;
+        };
+        let target = match case % 7 {
+            0 => Vec3::ZERO,
+            1 => Vec3::new(f32::NAN, 0.0, 0.0),
+            2 => Vec3::X * 1e6,
+            _ => r.vec(3.0),
+        };
+        let method = [Method::Fabrik, Method::Ccd, Method::TwoBone, Method::Dls][case % 4];
+        let mut p = Pose::rest(&sk);
+        let o = SolveOptions {
+            method,
+            tolerance: 1e-3,
+            iterations: 8,
+        };
+        if let Ok(s) = solver.solve(&sk, &mut p, target, &o) {
+            solved += 1;
+            assert!(s.error.is_finite() || !target.is_finite());
+            assert!(
+                p.rotations
+                    .iter()
+                    .all(|q| q.is_finite() && (q.length() - 1.0).abs() < 1e-3),
+                "case {case}: {:?}",
+                p.rotations
+            );
+        }
+    }
+    assert!(solved > 500_000, "{solved}");
+}
