@@ -93,6 +93,7 @@ bench-viewer: build
 
 bench-peers: build python
 	bash bench/peers/run.sh
+	bash bench/peers/ik.sh
 	$(PY) bench/peers/python_read.py
 	$(PY) bench/peers/skin_numpy.py
 

@@ -18,6 +18,37 @@
 use super::{Base, ChainSolver, Solution, SolveOptions};
 use glam::{Quat, Vec3};
 
+/// The points' backward and forward passes, from the root `s.points[0]` kept fixed.
+fn passes(p: &mut [Vec3], lengths: &[f32], root: Vec3, target: Vec3) {
+    let n = p.len();
+    p[n - 1] = target;
+    for k in (0..n - 1).rev() {
+        let d = p[k] - p[k + 1];
+        p[k] = p[k + 1] + d.normalize_or(Vec3::Y) * lengths[k];
+    }
+    p[0] = root;
+    for k in 0..n - 1 {
+        let d = p[k + 1] - p[k];
+        p[k + 1] = p[k] + d.normalize_or(Vec3::Y) * lengths[k];
+    }
+}
+
+/// Turns the joints, root first, to point each bone at its point (through the limits).
+fn rotations(s: &mut ChainSolver, base: &Base, local: &mut [Quat]) {
+    let n = s.pos.len();
+    for k in 0..n - 1 {
+        if s.lengths[k] > 0.0 {
+            let bone = s.world[k] * s.offsets[k];
+            let want = s.points[k + 1] - s.pos[k];
+            if let (Some(a), Some(b)) = (bone.try_normalize(), want.try_normalize()) {
+                let w = super::arc(a, b) * s.world[k];
+                s.set_world(base, local, k, w);
+            }
+        }
+        s.forward_from(base, local, k);
+    }
+}
+
 pub(crate) fn solve(
     s: &mut ChainSolver,
     base: &Base,
@@ -26,7 +57,6 @@ pub(crate) fn solve(
     o: &SolveOptions,
 ) -> Solution {
     s.forward(base, local, 0);
-    let n = s.pos.len();
     let root = s.pos[0];
     let mut error = s.error(target);
     if error <= o.tolerance {
@@ -36,46 +66,45 @@ pub(crate) fn solve(
             converged: true,
         };
     }
+    // With free joints the passes run on the points alone, and the rotations are made
+    // once at the end (the points are FABRIK's either way); with limits each pass's
+    // points go through the rotations, so that the next pass starts within them.
+    let limited = s.limits.iter().any(|l| *l != super::JointLimit::Free);
+    s.points.copy_from_slice(&s.pos);
     let mut it = 0;
+    let mut stalled = false;
     while it < o.iterations && error > o.tolerance {
         it += 1;
         let before = error;
-        s.points.copy_from_slice(&s.pos);
-        let p = &mut s.points;
-        p[n - 1] = target;
-        for k in (0..n - 1).rev() {
-            let d = p[k] - p[k + 1];
-            p[k] = p[k + 1] + d.normalize_or(Vec3::Y) * s.lengths[k];
+        if limited {
+            s.points.copy_from_slice(&s.pos);
         }
-        p[0] = root;
-        for k in 0..n - 1 {
-            let d = p[k + 1] - p[k];
-            p[k + 1] = p[k] + d.normalize_or(Vec3::Y) * s.lengths[k];
+        passes(&mut s.points, &s.lengths, root, target);
+        if limited {
+            rotations(s, base, local);
+            error = s.error(target);
+        } else {
+            error = s.points[s.points.len() - 1].distance(target);
         }
-        // Rotations from the points, root first, through the limits.
-        for k in 0..n - 1 {
-            if s.lengths[k] > 0.0 {
-                let bone = s.world[k] * s.offsets[k];
-                let want = s.points[k + 1] - s.pos[k];
-                if let (Some(a), Some(b)) = (bone.try_normalize(), want.try_normalize()) {
-                    let w = super::arc(a, b) * s.world[k];
-                    s.set_world(base, local, k, w);
-                }
-            }
-            s.forward_from(base, local, k);
-        }
-        error = s.error(target);
         if error > 0.8 * before && error > o.tolerance {
-            let rest = SolveOptions {
-                iterations: o.iterations - it,
-                ..*o
-            };
-            let d = super::dls::solve(s, base, local, target, &rest);
-            return Solution {
-                iterations: it + d.iterations,
-                ..d
-            };
+            stalled = true;
+            break;
         }
+    }
+    if !limited {
+        rotations(s, base, local);
+        error = s.error(target);
+    }
+    if stalled && error > o.tolerance {
+        let rest = SolveOptions {
+            iterations: o.iterations - it,
+            ..*o
+        };
+        let d = super::dls::solve(s, base, local, target, &rest);
+        return Solution {
+            iterations: it + d.iterations,
+            ..d
+        };
     }
     Solution {
         error,
