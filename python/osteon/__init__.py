@@ -33,7 +33,7 @@ from ._osteon import (
     read_obj,
     write_gltf,
 )
-from . import rig, skin
+from . import ik, rig, skin
 
 
 def view(
@@ -82,6 +82,7 @@ __all__ = [
     "SkinWeights",
     "read_gltf",
     "read_obj",
+    "ik",
     "rig",
     "skin",
     "ParseError",

@@ -1,6 +1,6 @@
 //! One function per subcommand: read, call the core, print.
 
-use crate::{Example, Format, Positions, ReadArgs, RigMethod, SkinMethod};
+use crate::{Example, Format, IkLimits, IkMethod, Positions, ReadArgs, RigMethod, SkinMethod};
 use osteon::glam::{Mat4, Vec3};
 use osteon::io::bvh::{
     read_bvh_with, validate_bvh, with_bvh_channels, write_bvh, Bvh, ReadOptions,
@@ -1023,4 +1023,125 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
         named.len()
     );
     Ok(0)
+}
+
+pub struct IkArgs<'a> {
+    pub input: &'a Path,
+    pub targets: &'a [String],
+    pub frame: usize,
+    pub all_frames: bool,
+    pub method: IkMethod,
+    pub roots: &'a [String],
+    pub limits: IkLimits,
+    pub output: &'a Path,
+}
+
+/// `JOINT=...`: the joint (by name) and the rest.
+fn joint_and<'s>(sk: &osteon::Skeleton, s: &'s str, flag: &str) -> Result<(usize, &'s str)> {
+    let Some((name, rest)) = s.split_once('=') else {
+        return usage(format!("{flag} {s:?}: expected JOINT=..."));
+    };
+    match sk.find(name) {
+        Some(j) => Ok((j, rest)),
+        None => usage(format!(
+            "{flag} {s:?}: the skeleton has no joint named {name:?}"
+        )),
+    }
+}
+
+pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
+    use osteon::ik::{solve_frames, Limits, Method, SolveOptions, Target};
+    let clip = read(a.input, r)?.clip;
+    let sk = clip.skeleton();
+    if !is_bvh(a.output) {
+        return usage(format!("{}: ik writes BVH (-o x.bvh)", a.output.display()));
+    }
+    let mut targets = Vec::new();
+    for t in a.targets {
+        let (tip, xyz) = joint_and(sk, t, "--target")?;
+        let v: Vec<f32> = xyz
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect();
+        if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+            return usage(format!("--target {t:?}: expected JOINT=X,Y,Z"));
+        }
+        targets.push(Target {
+            tip,
+            root: None,
+            position: Vec3::new(v[0], v[1], v[2]),
+        });
+    }
+    for s in a.roots {
+        let (tip, root) = joint_and(sk, s, "--root")?;
+        let Some(root) = sk.find(root) else {
+            return usage(format!("--root {s:?}: no joint named {root:?}"));
+        };
+        match targets.iter_mut().find(|t| t.tip == tip) {
+            Some(t) => t.root = Some(root),
+            None => return usage(format!("--root {s:?}: that joint has no --target")),
+        }
+    }
+    if !a.all_frames && a.frame >= clip.num_frames() {
+        return Err(format!(
+            "frame {} does not exist: the clip has {} frames",
+            a.frame,
+            clip.num_frames()
+        )
+        .into());
+    }
+    let method = match a.method {
+        IkMethod::Fabrik => Method::Fabrik,
+        IkMethod::Ccd => Method::Ccd,
+        IkMethod::Dls => Method::Dls,
+        IkMethod::TwoBone => Method::TwoBone,
+    };
+    let limits = match a.limits {
+        IkLimits::Dof => Some(Limits::from_skeleton(sk)),
+        IkLimits::Clip => Some(Limits::from_clip(&clip)),
+        IkLimits::None => None,
+    };
+    let frames = if a.all_frames {
+        0..clip.num_frames()
+    } else {
+        a.frame..a.frame + 1
+    };
+    let options = SolveOptions {
+        method,
+        tolerance: 1e-4 * sk_size(sk),
+        iterations: 100,
+    };
+    let (out, sols) = solve_frames(&clip, frames, &targets, &options, limits.as_ref())?;
+    write_bvh(a.output, &out)?;
+    for (k, t) in targets.iter().enumerate() {
+        let errs: Vec<f32> = sols
+            .iter()
+            .skip(k)
+            .step_by(targets.len())
+            .map(|s| s.error)
+            .collect();
+        let worst = errs.iter().copied().fold(0.0f32, f32::max);
+        let reached = sols
+            .iter()
+            .skip(k)
+            .step_by(targets.len())
+            .filter(|s| s.converged)
+            .count();
+        eprintln!(
+            "{}: {reached} of {} frames on target, farthest {worst:.4} (file units)",
+            sk.name(t.tip),
+            errs.len()
+        );
+    }
+    eprintln!("wrote {}", a.output.display());
+    Ok(0)
+}
+
+/// The skeleton's rest size (the diagonal of its joints' box), for tolerances.
+fn sk_size(sk: &osteon::Skeleton) -> f32 {
+    let p = osteon::rig::rest_positions(sk);
+    let (lo, hi) = p
+        .iter()
+        .fold((p[0], p[0]), |(a, b), &q| (a.min(q), b.max(q)));
+    (hi - lo).length().max(1e-6)
 }

@@ -79,6 +79,23 @@ pub enum Example {
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IkMethod {
+    Fabrik,
+    Ccd,
+    /// Damped least squares.
+    Dls,
+    /// Analytic, for a chain of two bones.
+    TwoBone,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IkLimits {
+    Dof,
+    Clip,
+    None,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ViewMethod {
     /// Linear blend skinning.
     Lbs,
@@ -269,6 +286,35 @@ enum Command {
         #[command(flatten)]
         serve: ServeArgs,
     },
+    /// Pose a frame (or every frame) by inverse kinematics: each --target joint put at
+    /// its point, the chain above it turned (bone lengths kept), BVH out.
+    Ik {
+        input: PathBuf,
+        /// JOINT=X,Y,Z in the file's model space; repeat for several.
+        #[arg(long = "target", required = true)]
+        targets: Vec<String>,
+        /// The frame to pose (the default is frame 0).
+        #[arg(long, default_value_t = 0, conflicts_with = "all_frames")]
+        frame: usize,
+        /// Every frame: the joints held on their targets through the clip (a hand on a
+        /// table).
+        #[arg(long)]
+        all_frames: bool,
+        #[arg(long, value_enum, default_value_t = IkMethod::Fabrik)]
+        method: IkMethod,
+        /// The chain's first joint for each target, JOINT=ROOT (default: from just below
+        /// the nearest branching ancestor).
+        #[arg(long = "root")]
+        roots: Vec<String>,
+        /// Joint limits: the skeleton's degrees of freedom (one-channel joints are
+        /// hinges, so that the BVH can hold the result), the ranges the clip uses, or none.
+        #[arg(long, value_enum, default_value_t = IkLimits::Dof)]
+        limits: IkLimits,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Write a built-in clip made by code.
     Example {
         #[arg(value_enum)]
@@ -368,6 +414,29 @@ where
             output,
             read,
         } => commands::body(&skeleton, resolution, thickness, &output, &read),
+        Command::Ik {
+            input,
+            targets,
+            frame,
+            all_frames,
+            method,
+            roots,
+            limits,
+            output,
+            read,
+        } => commands::ik(
+            &commands::IkArgs {
+                input: &input,
+                targets: &targets,
+                frame,
+                all_frames,
+                method,
+                roots: &roots,
+                limits,
+                output: &output,
+            },
+            &read,
+        ),
         Command::Example { name, output, png } => commands::example(name, &output, png.as_deref()),
         Command::View {
             files,

@@ -886,3 +886,117 @@ fn conversions_keep_what_they_are_given() {
     ]);
     assert!(o.status.success(), "{}", text(&o).1);
 }
+
+#[test]
+fn ik_puts_a_joint_on_its_target_and_keeps_the_other_frames() {
+    let Some(cmu) = shared("bvh/cmu_01_03.bvh") else {
+        return;
+    };
+    let d = scratch("ik");
+    let out = d.join("ik.bvh");
+    let (names, before) = fk_json(&["fk", &cmu, "--frame", "0", "--format", "json"]);
+    let hand = names.iter().position(|n| n == "LeftHand").unwrap();
+    let want = [
+        before[hand][0] - 3.0,
+        before[hand][1] + 2.0,
+        before[hand][2] + 1.0,
+    ];
+    let target = format!("LeftHand={},{},{}", want[0], want[1], want[2]);
+    for method in ["fabrik", "ccd", "dls"] {
+        let o = osteon(&[
+            "ik",
+            &cmu,
+            "--frame",
+            "0",
+            "--target",
+            &target,
+            "--method",
+            method,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o).1);
+        let (_, after) = fk_json(&[
+            "fk",
+            out.to_str().unwrap(),
+            "--frame",
+            "0",
+            "--format",
+            "json",
+        ]);
+        let e = (0..3)
+            .map(|c| (after[hand][c] - want[c]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(e < 0.01, "{method}: the hand is {e} from its target");
+        // Other frames as they were.
+        let a = fk_json(&["fk", &cmu, "--frame", "7", "--format", "json"]).1;
+        let b = fk_json(&[
+            "fk",
+            out.to_str().unwrap(),
+            "--frame",
+            "7",
+            "--format",
+            "json",
+        ])
+        .1;
+        for (p, q) in a.iter().zip(&b) {
+            for c in 0..3 {
+                assert!((p[c] - q[c]).abs() < 1e-3, "{method}: frame 7 moved");
+            }
+        }
+    }
+    // Two-bone on an explicit chain, and usage errors.
+    let o = osteon(&[
+        "ik",
+        &cmu,
+        "--target",
+        &target,
+        "--method",
+        "two-bone",
+        "--root",
+        "LeftHand=LeftArm",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert_eq!(
+        osteon(&[
+            "ik",
+            &cmu,
+            "--target",
+            "Tail=1,2,3",
+            "-o",
+            out.to_str().unwrap()
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    assert_eq!(
+        osteon(&[
+            "ik",
+            &cmu,
+            "--target",
+            "LeftHand=1,2",
+            "-o",
+            out.to_str().unwrap()
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    assert_eq!(
+        osteon(&[
+            "ik",
+            &cmu,
+            "--target",
+            &target,
+            "-o",
+            d.join("x.glb").to_str().unwrap()
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+}

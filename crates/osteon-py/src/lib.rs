@@ -6,11 +6,12 @@
 //!
 //! One module a part of the core: `arrays` (numpy in and out, errors), `skeleton`
 //! (skeletons, poses), `clip` (clips, BVH), `gltf` (glTF, meshes, weights, skins),
-//! `skinning` (osteon.skin), `rigging` (osteon.rig).
+//! `skinning` (osteon.skin), `rigging` (osteon.rig), `ik` (osteon.ik).
 
 mod arrays;
 mod clip;
 mod gltf;
+mod ik;
 mod rigging;
 mod skeleton;
 mod skinning;
@@ -38,7 +39,7 @@ pub(crate) use osteon::glam::{Mat4, Quat, Vec3};
 pub(crate) use osteon::io::bvh::{self, ReadOptions};
 pub(crate) use osteon::{Channel, ChannelLayout, JointDef, PositionMode, Wrap};
 pub(crate) use pyo3::exceptions::{
-    PyFileNotFoundError, PyIndexError, PyOSError, PyTypeError, PyValueError,
+    PyFileNotFoundError, PyIndexError, PyKeyError, PyOSError, PyTypeError, PyValueError,
 };
 pub(crate) use pyo3::prelude::*;
 pub(crate) use pyo3::types::PyBytes;
@@ -81,5 +82,10 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     rig.add_function(wrap_pyfunction!(heat_weights, &rig)?)?;
     rig.add_function(wrap_pyfunction!(distance_weights, &rig)?)?;
     m.add_submodule(&rig)?;
+    // osteon.ik: inverse kinematics.
+    let ik = PyModule::new(m.py(), "ik")?;
+    ik.add_function(wrap_pyfunction!(ik::solve, &ik)?)?;
+    ik.add_function(wrap_pyfunction!(ik::solve_chains, &ik)?)?;
+    m.add_submodule(&ik)?;
     Ok(())
 }

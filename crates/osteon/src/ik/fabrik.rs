@@ -72,8 +72,15 @@ pub(crate) fn solve(
     let limited = s.limits.iter().any(|l| *l != super::JointLimit::Free);
     s.points.copy_from_slice(&s.pos);
     let mut it = 0;
-    let mut stalled = false;
-    while it < o.iterations && error > o.tolerance {
+    // The points aim at half the tolerance: the rotations made from them at the end
+    // round a little (f32) on the way back to positions. A stall, or a tip rounded past
+    // the tolerance, goes on with damped least squares.
+    let aim = if limited {
+        o.tolerance
+    } else {
+        0.5 * o.tolerance
+    };
+    while it < o.iterations && error > aim {
         it += 1;
         let before = error;
         if limited {
@@ -86,8 +93,7 @@ pub(crate) fn solve(
         } else {
             error = s.points[s.points.len() - 1].distance(target);
         }
-        if error > 0.8 * before && error > o.tolerance {
-            stalled = true;
+        if error > 0.8 * before && error > aim {
             break;
         }
     }
@@ -95,7 +101,7 @@ pub(crate) fn solve(
         rotations(s, base, local);
         error = s.error(target);
     }
-    if stalled && error > o.tolerance {
+    if error > o.tolerance && it < o.iterations {
         let rest = SolveOptions {
             iterations: o.iterations - it,
             ..*o

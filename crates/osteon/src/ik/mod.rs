@@ -364,3 +364,120 @@ pub fn joint_position(skeleton: &Skeleton, pose: &Pose, joint: usize) -> Vec3 {
         .expect("a pose of this skeleton");
     m[joint].w_axis.truncate()
 }
+
+/// The chain a target on `tip` moves when no root is named: up from `tip` to just
+/// below the nearest ancestor where the tree branches (a hand's chain starts at the
+/// clavicle, below the chest; a foot's at the thigh, below the hips), at most
+/// `max_bones` bones.
+pub fn default_chain(skeleton: &Skeleton, tip: usize, max_bones: usize) -> Result<Chain, IkError> {
+    if tip >= skeleton.len() {
+        return Err(IkError::NoJoint(tip, skeleton.len()));
+    }
+    let mut root = tip;
+    let mut bones = 0;
+    while let Some(p) = skeleton.parent(root) {
+        if bones >= max_bones || (skeleton.children(p).len() > 1 && bones >= 1) {
+            break;
+        }
+        root = p;
+        bones += 1;
+    }
+    Chain::new(skeleton, root, tip)
+}
+
+/// Many targets for one chain from one starting pose: `out` gets, target by target,
+/// the chain's local rotations (`chain length` a target), `solutions` how each solve
+/// ended. On all cores with the feature `parallel` (each worker with its own copy of
+/// the solver's scratch); the same results either way.
+pub fn solve_many(
+    solver: &ChainSolver,
+    base: &Base,
+    start: &[Quat],
+    targets: &[Vec3],
+    options: &SolveOptions,
+    out: &mut [Quat],
+    solutions: &mut [Solution],
+) -> Result<(), IkError> {
+    let n = solver.chain.joints.len();
+    if start.len() != n || out.len() != n * targets.len() || solutions.len() != targets.len() {
+        return Err(IkError::PoseSize {
+            expected: n * targets.len(),
+            found: out.len(),
+        });
+    }
+    if let Some(t) = targets.iter().find(|t| !t.is_finite()) {
+        return Err(IkError::Target(*t));
+    }
+    if options.method == Method::TwoBone && n != 3 {
+        return Err(IkError::NotTwoBones(n));
+    }
+    const BLOCK: usize = 256;
+    let blocks = out
+        .chunks_mut(n * BLOCK)
+        .zip(solutions.chunks_mut(BLOCK))
+        .zip(targets.chunks(BLOCK));
+    crate::parallel::for_each_with(
+        blocks,
+        targets.len() >= 2 * BLOCK,
+        || solver.clone(),
+        |s, ((out, sols), ts)| {
+            for ((local, sol), &t) in out.chunks_mut(n).zip(sols.iter_mut()).zip(ts) {
+                local.copy_from_slice(start);
+                *sol = s.solve_local(base, local, t, options).unwrap_or(Solution {
+                    error: f32::NAN,
+                    iterations: 0,
+                    converged: false,
+                });
+            }
+        },
+    );
+    Ok(())
+}
+
+/// A target of [`solve_frames`]: the tip joint, the chain's first joint (`None`: as
+/// [`default_chain`] finds it) and the model-space point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    pub tip: usize,
+    pub root: Option<usize>,
+    pub position: Vec3,
+}
+
+/// A copy of `clip` with frames `frames` solved so that each target's tip is at its
+/// point (one target after the other, each frame from its own pose); what `osteon ik`
+/// does. Returns the clip and, per frame and target, how the solve ended.
+pub fn solve_frames(
+    clip: &crate::clip::Clip,
+    frames: std::ops::Range<usize>,
+    targets: &[Target],
+    options: &SolveOptions,
+    limits: Option<&Limits>,
+) -> Result<(crate::clip::Clip, Vec<Solution>), IkError> {
+    let sk = clip.skeleton();
+    let j = sk.len();
+    let mut solvers = targets
+        .iter()
+        .map(|t| {
+            let chain = match t.root {
+                Some(r) => Chain::new(sk, r, t.tip)?,
+                None => default_chain(sk, t.tip, 4)?,
+            };
+            ChainSolver::new(sk, chain, limits)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut out = clip.clone();
+    let mut solutions = Vec::with_capacity(frames.len() * targets.len());
+    let frames = frames.start.min(clip.num_frames())..frames.end.min(clip.num_frames());
+    for f in frames {
+        let mut pose = Pose {
+            rotations: out.frame(f).rotations.to_vec(),
+            translations: out.frame(f).translations.to_vec(),
+            scales: Vec::new(),
+        };
+        for (s, t) in solvers.iter_mut().zip(targets) {
+            solutions.push(s.solve(sk, &mut pose, t.position, options)?);
+        }
+        out.rotations_mut()[f * j..(f + 1) * j].copy_from_slice(&pose.rotations);
+    }
+    Ok((out, solutions))
+}

@@ -1,0 +1,74 @@
+"""osteon.ik from Python: targets reached (checked by the module's own forward
+kinematics and an independent numpy one), limits held, many targets on all cores."""
+
+import numpy as np
+import pytest
+
+import osteon
+
+
+def numpy_fk(skeleton, rotations):
+    """World joint positions from local quaternions (x, y, z, w) and the rest offsets."""
+    def rot(q):
+        x, y, z, w = q.astype(np.float64)
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
+    parents, offsets = skeleton.parents, skeleton.offsets.astype(np.float64)
+    world_r, world_p = [None] * len(parents), np.zeros((len(parents), 3))
+    for j, p in enumerate(parents):
+        r = rot(rotations[j])
+        if p < 0:
+            world_r[j], world_p[j] = r, offsets[j]
+        else:
+            world_r[j], world_p[j] = world_r[p] @ r, world_p[p] + world_r[p] @ offsets[j]
+    return world_p
+
+
+def test_solve_puts_a_hand_on_a_target():
+    clip = osteon.example("walker")
+    sk = clip.skeleton
+    start = osteon.Pose(sk, rotations=clip.frame(0).rotations)  # rest offsets, frame 0's turns
+    hand = sk.find("LeftHand")
+    target = start.world_positions()[hand] + np.array([5.0, 10.0, 8.0])
+    for method in ["fabrik", "ccd", "dls"]:
+        pose, info = osteon.ik.solve(sk, start, {"LeftHand": tuple(target)}, method=method, tolerance=1e-3)
+        assert info["LeftHand"]["converged"], (method, info)
+        np.testing.assert_allclose(pose.world_positions()[hand], target, atol=2e-3)
+        np.testing.assert_allclose(numpy_fk(sk, pose.rotations)[hand], target, atol=5e-3)
+    with pytest.raises(KeyError):
+        osteon.ik.solve(sk, start, {"Tail": (0, 0, 0)})
+    with pytest.raises(ValueError, match="method"):
+        osteon.ik.solve(sk, start, {"LeftHand": (0, 0, 0)}, method="magic")
+
+
+def test_solve_chains_many_targets_on_all_cores():
+    sk = osteon.Skeleton(["j%d" % k for k in range(11)], [-1] + list(range(10)),
+                         np.array([[0, 0, 0]] + [[1, 0, 0]] * 10, np.float32))
+    rest = osteon.Pose.rest(sk)
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(2000, 3))
+    targets = d / np.linalg.norm(d, axis=1, keepdims=True) * rng.uniform(1, 9, (2000, 1))
+    for dtype in (np.float32, np.float64):
+        rot, err, its = osteon.ik.solve_chains(sk, rest, "j0", "j10", targets.astype(dtype), tolerance=1e-3)
+        assert rot.shape == (2000, 11, 4) and err.shape == (2000,) and its.shape == (2000,)
+        assert (err < 1e-3).all(), err.max()
+        for i in range(0, 2000, 97):
+            np.testing.assert_allclose(numpy_fk(sk, rot[i])[10], targets[i], atol=3e-3)
+    # Beyond reach: the chain straight towards the target.
+    rot, err, _ = osteon.ik.solve_chains(sk, rest, 0, 10, np.array([[0, 20.0, 0]]))
+    np.testing.assert_allclose(numpy_fk(sk, rot[0])[10], [0, 10, 0], atol=1e-3)
+    assert err[0] == pytest.approx(10, abs=1e-3)
+
+
+def test_limits_hold_the_lecture_arm_to_its_hinges(test_file):
+    clip = osteon.read_bvh(test_file("lecture_arm.bvh"))
+    sk = clip.skeleton
+    tip = len(sk) - 1
+    targets = np.random.default_rng(1).uniform(-100, 100, (200, 3))
+    rot, _, _ = osteon.ik.solve_chains(sk, osteon.Pose.rest(sk), 0, tip, targets, limits="dof")
+    assert np.abs(rot[:, :, :2]).max() < 1e-5  # turns about Z only
+    rot, _, _ = osteon.ik.solve_chains(sk, osteon.Pose.rest(sk), 0, tip, targets, method="ccd", limits=clip)
+    assert np.abs(rot[:, :, :2]).max() < 1e-5
