@@ -8,11 +8,14 @@
 Methods: "fabrik" (default), "ccd", "dls" (damped least squares), "two-bone" (a chain
 of three joints, analytic). limits: None, "dof" (one-channel BVH joints are hinges),
 or a Clip (the ranges its frames use). Bone lengths never change.
+
+    locked, report = osteon.ik.footlock(clip)   # feet pinned during their contacts
 """
 
 from ._osteon import ik as _ik
 
 solve = _ik.solve
 solve_chains = _ik.solve_chains
+footlock = _ik.footlock
 
-__all__ = ["solve", "solve_chains"]
+__all__ = ["solve", "solve_chains", "footlock"]

@@ -31,3 +31,6 @@ def solve_chains(
     tolerance: float = 1e-4,
 ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.int64]]:
     """(N, J, 4) rotations, (N,) errors, (N,) iterations: one solve a target, on all cores."""
+
+def footlock(clip: Clip, joints: Optional[Sequence[Joint]] = None) -> Tuple[Clip, list]:
+    """Feet pinned where they landed during each contact; report: one dict a contact."""

@@ -72,3 +72,16 @@ def test_limits_hold_the_lecture_arm_to_its_hinges(test_file):
     assert np.abs(rot[:, :, :2]).max() < 1e-5  # turns about Z only
     rot, _, _ = osteon.ik.solve_chains(sk, osteon.Pose.rest(sk), 0, tip, targets, method="ccd", limits=clip)
     assert np.abs(rot[:, :, :2]).max() < 1e-5
+
+
+def test_footlock_removes_the_skating_of_a_root_moving_too_far(data_dir):
+    clip = osteon.read_bvh(data_dir / "bvh" / "games105_walk_forward.bvh")
+    t = clip.translations.copy()
+    t[:, 0, [0, 2]] = t[0, 0, [0, 2]] + 1.15 * (t[:, 0, [0, 2]] - t[0, 0, [0, 2]])
+    skating = osteon.Clip.from_arrays(clip.skeleton, clip.frame_time, clip.rotations, t)
+    locked, report = osteon.ik.footlock(skating)
+    assert len(report) >= 2 and {r["foot"] for r in report} == {"lAnkle", "rAnkle"}
+    before = sum(r["sliding_before"] for r in report)
+    after = sum(r["sliding_after"] for r in report)
+    assert after < 0.2 * before, (before, after)
+    assert locked.num_frames == clip.num_frames

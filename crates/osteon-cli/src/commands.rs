@@ -1145,3 +1145,64 @@ fn sk_size(sk: &osteon::Skeleton) -> f32 {
         .fold((p[0], p[0]), |(a, b), &q| (a.min(q), b.max(q)));
     (hi - lo).length().max(1e-6)
 }
+
+pub fn footlock(input: &Path, joints: &[String], output: &Path, r: &ReadArgs) -> Result<u8> {
+    let clip = read(input, r)?.clip;
+    let sk = clip.skeleton();
+    if !is_bvh(output) {
+        return usage(format!(
+            "{}: footlock writes BVH (-o x.bvh)",
+            output.display()
+        ));
+    }
+    let mut feet = Vec::new();
+    for name in joints {
+        match sk.find(name) {
+            Some(j) => feet.push(j),
+            None => {
+                return usage(format!(
+                    "--joints: the skeleton has no joint named {name:?}"
+                ))
+            }
+        }
+    }
+    let feet = if feet.is_empty() {
+        osteon::ik::footlock::find_feet(sk)
+    } else {
+        feet
+    };
+    if feet.is_empty() {
+        return Err(format!(
+            "{}: no feet found: name them with --joints",
+            input.display()
+        )
+        .into());
+    }
+    let (out, contacts) = osteon::ik::footlock::footlock(&clip, Some(&feet), &Default::default())?;
+    write_bvh(output, &out)?;
+    let mut err = std::io::stderr().lock();
+    for c in &contacts {
+        writeln!(
+            err,
+            "{} frames {}-{}: sliding {:.4} -> {:.4}",
+            sk.name(c.foot),
+            c.start,
+            c.end,
+            c.sliding_before,
+            c.sliding_after
+        )?;
+    }
+    let before: f32 = contacts.iter().map(|c| c.sliding_before).sum();
+    let after: f32 = contacts.iter().map(|c| c.sliding_after).sum();
+    writeln!(
+        err,
+        "feet {}: {} contacts, sliding {before:.4} -> {after:.4} (file units); wrote {}",
+        feet.iter()
+            .map(|&f| sk.name(f))
+            .collect::<Vec<_>>()
+            .join(", "),
+        contacts.len(),
+        output.display()
+    )?;
+    Ok(0)
+}

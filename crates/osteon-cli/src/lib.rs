@@ -315,6 +315,18 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// Feet that stay planted: contacts found from height and speed, each foot pinned
+    /// where it landed by two-bone IK on its leg; prints the sliding before and after.
+    Footlock {
+        input: PathBuf,
+        /// The foot joints, A,B (default: found by name, else by shape).
+        #[arg(long, value_delimiter = ',')]
+        joints: Vec<String>,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Write a built-in clip made by code.
     Example {
         #[arg(value_enum)]
@@ -437,6 +449,12 @@ where
             },
             &read,
         ),
+        Command::Footlock {
+            input,
+            joints,
+            output,
+            read,
+        } => commands::footlock(&input, &joints, &output, &read),
         Command::Example { name, output, png } => commands::example(name, &output, png.as_deref()),
         Command::View {
             files,

@@ -194,3 +194,42 @@ pub(crate) fn solve_chains<'py>(
         .into_any();
     Ok((shaped(py, rot, &[n, j], &[4]), errors, its))
 }
+
+/// footlock(clip, joints=None) -> (Clip, report)
+///
+/// The clip with its feet pinned where they landed during each contact (found from
+/// height and speed), by two-bone IK on each leg; joints: the foot joints (names or
+/// indices; default found by name, else by shape). report: a list of dicts, one a
+/// contact: foot, start, end (frames), sliding_before, sliding_after.
+#[pyfunction]
+#[pyo3(signature = (clip, joints=None))]
+pub(crate) fn footlock<'py>(
+    py: Python<'py>,
+    clip: &Clip,
+    joints: Option<Vec<Bound<'py, PyAny>>>,
+) -> PyResult<(Clip, Bound<'py, pyo3::types::PyList>)> {
+    let sk = clip.inner.skeleton();
+    let feet = match joints {
+        Some(j) => Some(
+            j.iter()
+                .map(|x| joint_of(sk, x))
+                .collect::<PyResult<Vec<_>>>()?,
+        ),
+        None => None,
+    };
+    let c = clip.inner.clone();
+    let (out, contacts) = py
+        .detach(|| osteon::ik::footlock::footlock(&c, feet.as_deref(), &Default::default()))
+        .map_err(value_error)?;
+    let report = pyo3::types::PyList::empty(py);
+    for k in &contacts {
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("foot", sk.name(k.foot))?;
+        d.set_item("start", k.start)?;
+        d.set_item("end", k.end)?;
+        d.set_item("sliding_before", k.sliding_before)?;
+        d.set_item("sliding_after", k.sliding_after)?;
+        report.append(d)?;
+    }
+    Ok((Clip::wrap(out, Vec::new()), report))
+}

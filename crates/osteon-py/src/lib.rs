@@ -86,6 +86,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let ik = PyModule::new(m.py(), "ik")?;
     ik.add_function(wrap_pyfunction!(ik::solve, &ik)?)?;
     ik.add_function(wrap_pyfunction!(ik::solve_chains, &ik)?)?;
+    ik.add_function(wrap_pyfunction!(ik::footlock, &ik)?)?;
     m.add_submodule(&ik)?;
     Ok(())
 }

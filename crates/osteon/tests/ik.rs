@@ -379,3 +379,69 @@ fn a_million_random_degenerate_chains_never_give_nan() {
     }
     assert!(solved > 500_000, "{solved}");
 }
+
+/// A real walk whose root goes 15 % too far each step (as a retargeted clip does):
+/// the feet skate.
+fn skating(path: &std::path::Path) -> osteon::Clip {
+    let clip = osteon::io::bvh::read_bvh(path).unwrap().clip;
+    let j = clip.num_joints();
+    let root = clip.skeleton().roots().next().unwrap();
+    let mut c = clip.clone();
+    let t0 = clip.frame(0).translations[root];
+    let frames = c.num_frames();
+    let t = c.translations_mut();
+    for f in 0..frames {
+        let p = &mut t[f * j + root];
+        p.x = t0.x + 1.15 * (p.x - t0.x);
+        p.z = t0.z + 1.15 * (p.z - t0.z);
+    }
+    c
+}
+
+#[test]
+fn footlock_pins_the_feet_of_a_skating_walk() {
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    for (file, min_contacts) in [("games105_walk_forward.bvh", 2), ("cmu_01_03.bvh", 20)] {
+        let clip = skating(&dir.join("bvh").join(file));
+        let sk = clip.skeleton();
+        let feet = osteon::ik::footlock::find_feet(sk);
+        assert_eq!(feet.len(), 2, "{file}: feet {feet:?}");
+        let (out, contacts) =
+            osteon::ik::footlock::footlock(&clip, None, &Default::default()).unwrap();
+        assert!(
+            contacts.len() >= min_contacts,
+            "{file}: {} contacts",
+            contacts.len()
+        );
+        let before: f32 = contacts.iter().map(|c| c.sliding_before).sum();
+        let after: f32 = contacts.iter().map(|c| c.sliding_after).sum();
+        eprintln!(
+            "{file}: {} contacts, sliding {before:.4} -> {after:.4}",
+            contacts.len()
+        );
+        assert!(after < 0.2 * before, "{file}: sliding {before} -> {after}");
+        // Only the legs' joints changed (hip, knee, foot of each).
+        let legs: Vec<usize> = feet
+            .iter()
+            .flat_map(|&f| {
+                let k = sk.parent(f).unwrap();
+                [f, k, sk.parent(k).unwrap()]
+            })
+            .collect();
+        for f in 0..clip.num_frames() {
+            for jj in 0..sk.len() {
+                if !legs.contains(&jj) {
+                    assert_eq!(
+                        out.frame(f).rotations[jj],
+                        clip.frame(f).rotations[jj],
+                        "{file}: joint {jj} changed"
+                    );
+                }
+            }
+        }
+        // The clip still reads the same way (lengths kept: translations untouched).
+        assert_eq!(out.translations(), clip.translations());
+    }
+}

@@ -12,6 +12,7 @@
 pub mod ccd;
 pub mod dls;
 pub mod fabrik;
+pub mod footlock;
 pub mod limits;
 pub mod two_bone;
 
