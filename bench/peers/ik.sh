@@ -6,7 +6,11 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 n=${1:-20000}
 (cd "$root" && cargo build --release --locked -q -p osteon --example ik_timing)
-ours=$("$root/target/release/examples/ik_timing" "$n")
+data="${OSTEON_DATA:-../shared/data}"
+case "$data" in /*) ;; *) data="$root/$data" ;; esac
+cmu="$data/bvh/cmu_01_03.bvh"
+[ -f "$cmu" ] || cmu=""
+ours=$("$root/target/release/examples/ik_timing" "$n" $cmu)
 three=$(node "$root/viewer/bench/ik_three.mjs" "$n")
 echo "$ours"
 echo "$three"

@@ -85,3 +85,29 @@ def test_footlock_removes_the_skating_of_a_root_moving_too_far(data_dir):
     after = sum(r["sliding_after"] for r in report)
     assert after < 0.2 * before, (before, after)
     assert locked.num_frames == clip.num_frames
+
+
+def test_dls_moves_both_hands_and_the_head_at_once(data_dir):
+    clip = osteon.read_bvh(data_dir / "bvh" / "cmu_01_03.bvh")
+    sk = clip.skeleton
+    start, later = clip.frame(0), clip.frame(900)
+    names = ["LeftHand", "RightHand", "Head"]
+    tips = [sk.find(n) for n in names]
+    # Their lowest common ancestor: the sub-tree that moves them starts there.
+    def up(j):
+        out = [j]
+        while sk.parents[out[-1]] >= 0:
+            out.append(int(sk.parents[out[-1]]))
+        return out
+    common = [j for j in up(tips[0]) if all(j in up(t) for t in tips[1:])][0]
+    # Frame 900's hands and head relative to that joint, put on frame 0's.
+    a, b = start.world_matrices().astype(np.float64), later.world_matrices().astype(np.float64)
+    move = a[common] @ np.linalg.inv(b[common])
+    targets = {}
+    for n, t in zip(names, tips):
+        p = move @ np.append(b[t][:3, 3], 1.0)
+        targets[n] = tuple(p[:3])
+    pose, info = osteon.ik.solve(sk, start, targets, method="dls", tolerance=0.05, iterations=200)
+    for n, t in zip(names, tips):
+        assert info[n]["converged"], info
+        np.testing.assert_allclose(pose.world_positions()[t], targets[n], atol=0.06)

@@ -1011,10 +1011,20 @@ fn footlock_reports_the_sliding_it_removes() {
     let o = osteon(&["footlock", &walk, "-o", out.to_str().unwrap()]);
     let err = text(&o).1;
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("feet lAnkle, rAnkle") && err.contains("sliding"), "{err}");
+    assert!(
+        err.contains("feet lAnkle, rAnkle") && err.contains("sliding"),
+        "{err}"
+    );
     let a = osteon::io::bvh::read_bvh(&walk).unwrap().clip;
     let b = osteon::io::bvh::read_bvh(&out).unwrap().clip;
     assert_eq!(a.num_frames(), b.num_frames());
-    let o = osteon(&["footlock", &walk, "--joints", "lAnkle,nose", "-o", out.to_str().unwrap()]);
+    let o = osteon(&[
+        "footlock",
+        &walk,
+        "--joints",
+        "lAnkle,nose",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
 }

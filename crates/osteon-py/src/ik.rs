@@ -63,7 +63,9 @@ fn limits_of(sk: &osteon::Skeleton, limits: Option<&Bound<'_, PyAny>>) -> PyResu
 /// targets: dict joint name (or index) -> (x, y, z) in the model's space; each moves
 /// the chain from just below the nearest branching ancestor (a hand: from the
 /// clavicle) to that joint, or from roots[name] when given. Solved one target after
-/// the other. info: dict name -> {"error", "iterations", "converged"}.
+/// the other, except with method="dls" and no roots: all targets at once, by damped
+/// least squares over the sub-tree from their lowest common ancestor.
+/// info: dict name -> {"error", "iterations", "converged"}.
 #[pyfunction]
 #[pyo3(signature = (skeleton, pose, targets, method="fabrik", limits=None, iterations=100, tolerance=1e-4, roots=None))]
 #[allow(clippy::too_many_arguments)]
@@ -92,6 +94,50 @@ pub(crate) fn solve<'py>(
     let limits = limits_of(&sk, limits)?;
     let mut out = pose.pose.clone();
     let info = pyo3::types::PyDict::new(py);
+    // DLS with several targets and no roots named: all at once, over the sub-tree
+    // from their lowest common ancestor.
+    if options.method == Method::Dls && targets.len() > 1 && roots.is_none() {
+        let mut tips = Vec::new();
+        let mut goals = Vec::new();
+        for (k, v) in targets.iter() {
+            tips.push(joint_of(&sk, &k)?);
+            let t: (f32, f32, f32) = v
+                .extract()
+                .map_err(|_| PyTypeError::new_err("each target must be a point (x, y, z)"))?;
+            goals.push(core_ik::multi::EffectorTarget {
+                position: Vec3::new(t.0, t.1, t.2),
+                weight: 1.0,
+            });
+        }
+        let root = core_ik::multi::common_root(&sk, &tips)
+            .ok_or_else(|| PyValueError::new_err("the targets' joints lie in different trees"))?;
+        let mut solver = core_ik::multi::MultiSolver::new(&sk, root, &tips, limits.as_ref())
+            .map_err(value_error)?;
+        let mut sols = vec![
+            core_ik::Solution {
+                error: 0.0,
+                iterations: 0,
+                converged: false
+            };
+            tips.len()
+        ];
+        py.detach(|| solver.solve(&sk, &mut out, &goals, &options, &mut sols))
+            .map_err(value_error)?;
+        for (&t, s) in tips.iter().zip(&sols) {
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("error", s.error)?;
+            d.set_item("iterations", s.iterations)?;
+            d.set_item("converged", s.converged)?;
+            info.set_item(sk.name(t), d)?;
+        }
+        return Ok((
+            Pose {
+                skeleton: sk,
+                pose: out,
+            },
+            info,
+        ));
+    }
     for (k, v) in targets.iter() {
         let tip = joint_of(&sk, &k)?;
         let t: (f32, f32, f32) = v

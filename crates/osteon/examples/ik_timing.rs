@@ -5,7 +5,13 @@
 //! three.js side. Also two-bone IK on random two-bone chains. One line a measurement:
 //! `RESULT name solves_per_s success_percent`.
 //!
-//!     cargo run --release -p osteon --example ik_timing [SOLVES]
+//!     cargo run --release -p osteon --example ik_timing [SOLVES] [BVH]
+//!
+//! With a BVH file (a humanoid with LeftHand, RightHand and Head), also damped least
+//! squares with those three effectors, targets from the file's other frames. [BVH]
+//!
+//! With a BVH file (a humanoid with LeftHand, RightHand and Head), also damped least
+//! squares with those three effectors, targets from the file's other frames.
 
 use osteon::glam::{Quat, Vec3};
 use osteon::ik::two_bone::{positions, TwoBoneOptions};
@@ -147,6 +153,72 @@ fn main() {
     }
     println!(
         "RESULT two_bone_chain {:.0} {:.2}",
+        n as f64 / best,
+        100.0 * ok as f64 / n as f64
+    );
+    if let Some(path) = std::env::args().nth(2) {
+        three_effectors(&path, n / 20);
+    }
+}
+
+/// Damped least squares with three effectors (both hands and the head) on a captured
+/// skeleton, targets from its other frames: the humanoid case.
+fn three_effectors(path: &str, n: usize) {
+    use osteon::ik::multi::{EffectorTarget, MultiSolver};
+    use osteon::ik::Solution;
+    let clip = osteon::io::bvh::read_bvh(path).expect("a BVH file").clip;
+    let sk = clip.skeleton();
+    let names = ["LeftHand", "RightHand", "Head"];
+    let Some(tips) = names.iter().map(|n| sk.find(n)).collect::<Option<Vec<_>>>() else {
+        eprintln!("{path}: no LeftHand, RightHand and Head");
+        return;
+    };
+    let root = sk.roots().next().unwrap();
+    let mut solver = MultiSolver::new(sk, root, &tips, None).unwrap();
+    let pose_of = |f: usize| osteon::Pose {
+        rotations: clip.frame(f).rotations.to_vec(),
+        translations: clip.frame(f).translations.to_vec(),
+        scales: Vec::new(),
+    };
+    let start = pose_of(0);
+    let targets: Vec<Vec<EffectorTarget>> = (0..n)
+        .map(|k| {
+            let f = 1 + (k * 7919) % (clip.num_frames() - 1);
+            let p = pose_of(f);
+            let shift = start.translations[root] - p.translations[root];
+            tips.iter()
+                .map(|&t| EffectorTarget {
+                    position: osteon::ik::joint_position(sk, &p, t) + shift,
+                    weight: 1.0,
+                })
+                .collect()
+        })
+        .collect();
+    let o = SolveOptions {
+        method: Method::Dls,
+        tolerance: 0.01,
+        iterations: 100,
+    };
+    let mut sols = [Solution {
+        error: 0.0,
+        iterations: 0,
+        converged: false,
+    }; 3];
+    let (mut best, mut ok) = (f64::INFINITY, 0);
+    for _ in 0..3 {
+        ok = 0;
+        let t = Instant::now();
+        for ts in &targets {
+            let mut p = start.clone();
+            solver.solve(sk, &mut p, ts, &o, &mut sols).unwrap();
+            ok += usize::from(sols.iter().all(|s| s.converged));
+            black_box(&p);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "RESULT dls_three_effectors_{}_joints {:.0} {:.2}",
+        sk.len(),
         n as f64 / best,
         100.0 * ok as f64 / n as f64
     );

@@ -445,3 +445,63 @@ fn footlock_pins_the_feet_of_a_skating_walk() {
         assert_eq!(out.translations(), clip.translations());
     }
 }
+
+#[test]
+fn several_effectors_reach_hands_and_head_from_other_frames() {
+    use osteon::ik::multi::{EffectorTarget, MultiSolver};
+    use osteon::ik::Solution;
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let clip = osteon::io::bvh::read_bvh(dir.join("bvh/cmu_01_03.bvh"))
+        .unwrap()
+        .clip;
+    let sk = clip.skeleton();
+    let tips: Vec<usize> = ["LeftHand", "RightHand", "Head"]
+        .iter()
+        .map(|n| sk.find(n).unwrap())
+        .collect();
+    let root = sk.roots().next().unwrap();
+    let mut solver = MultiSolver::new(sk, root, &tips, None).unwrap();
+    let frame = |f: usize| Pose {
+        rotations: clip.frame(f).rotations.to_vec(),
+        translations: clip.frame(f).translations.to_vec(),
+        scales: Vec::new(),
+    };
+    let start = frame(0);
+    let size = 60.0f32;
+    let (mut tried, mut ok) = (0, 0);
+    let mut sols = [Solution {
+        error: 0.0,
+        iterations: 0,
+        converged: false,
+    }; 3];
+    for f in (1..clip.num_frames()).step_by(45) {
+        let pf = frame(f);
+        // Frame f's hands and head, moved with its root to frame 0's root position.
+        let shift = start.translations[root] - pf.translations[root];
+        let targets: Vec<EffectorTarget> = tips
+            .iter()
+            .map(|&t| EffectorTarget {
+                position: joint_position(sk, &pf, t) + shift,
+                weight: 1.0,
+            })
+            .collect();
+        let mut p = start.clone();
+        let o = SolveOptions {
+            tolerance: 1e-3 * size,
+            iterations: 200,
+            ..Default::default()
+        };
+        solver.solve(sk, &mut p, &targets, &o, &mut sols).unwrap();
+        tried += 1;
+        let reached = tips
+            .iter()
+            .zip(&targets)
+            .all(|(&t, g)| joint_position(sk, &p, t).distance(g.position) <= 1.01e-3 * size);
+        ok += usize::from(reached);
+        assert!(p.rotations.iter().all(|q| q.is_finite()));
+    }
+    eprintln!("{ok} of {tried} frames: both hands and the head on their targets");
+    assert!(ok as f64 >= 0.95 * tried as f64, "{ok} of {tried}");
+}

@@ -14,6 +14,7 @@ pub mod dls;
 pub mod fabrik;
 pub mod footlock;
 pub mod limits;
+pub mod multi;
 pub mod two_bone;
 
 pub use limits::{JointLimit, Limits};
