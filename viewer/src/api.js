@@ -91,3 +91,35 @@ export async function upload(file) {
   }
   return body.id;
 }
+
+/**
+ * Frame `frame` of clip `c` posed by dragging `drags` ([{joint, at: [x, y, z]}], scene
+ * coordinates) with the chain up to the nearest of `pins`: the core's local rotations
+ * (4J), joint positions (3J) and palette (4 texels J).
+ */
+export async function pose(m, c, frame, drags, pins, method) {
+  const res = await fetch(`/api/scene/${m.id}/clip/${c}/pose`, {
+    method: 'POST',
+    headers: { 'content-type': 'application/json' },
+    body: JSON.stringify({ frame, drags, pins, method }),
+  });
+  const buf = await (await ok(res, `${m.name}: pose`)).arrayBuffer();
+  const j = m.joints.length;
+  return {
+    rotations: new Float32Array(buf, 0, 4 * j),
+    positions: new Float32Array(buf, 16 * j, 3 * j),
+    palette: new Float32Array(buf, 28 * j),
+  };
+}
+
+/** Sets `rotations` (4J) as a key of clip `c` at `frame`, blended over `span` frames. */
+export async function key(m, c, frame, rotations, span) {
+  const rows = [];
+  for (let i = 0; i < rotations.length; i += 4) rows.push(Array.from(rotations.subarray(i, i + 4)));
+  const res = await fetch(`/api/scene/${m.id}/clip/${c}/key`, {
+    method: 'POST',
+    headers: { 'content-type': 'application/json' },
+    body: JSON.stringify({ frame, rotations: rows, span }),
+  });
+  await ok(res, `${m.name}: key`);
+}

@@ -9,6 +9,7 @@ import { SkeletonView } from './skeleton.js';
 import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
 import { Stage } from './stage.js';
+import { Posing } from './posing.js';
 
 const params = new URLSearchParams(location.search);
 const SCREENSHOT = params.get('screenshot') === '1';
@@ -39,6 +40,8 @@ const state = {
   heat: false,
   follow: false,
   sameSize: false,
+  ikMethod: 'fabrik',
+  pins: [], // joints of the selected scene the dragged chains stop at
 };
 
 function showError(message) {
@@ -325,6 +328,47 @@ function rootPosition(sc, f) {
   return new THREE.Vector3(p[3 * j * f], p[3 * j * f + 1], p[3 * j * f + 2]);
 }
 
+// ---- posing by dragging ------------------------------------------------------------
+/** The pose the core solved for a scene's current frame: drawn instead of the clip's. */
+function showPose(sc, f, posed) {
+  const j = sc.meta.joints.length, n = 4 * sc.clip.texels * j;
+  sc.clip.positions.set(posed.positions, 3 * j * f);
+  sc.clip.palette.set(posed.palette.subarray(0, n), n * f);
+  sc.edit = { frame: f, rotations: posed.rotations };
+  sc.frame = -1;
+  $('set-key').disabled = false;
+  redraw();
+}
+
+const posing = SCREENSHOT ? null : new Posing(
+  stage,
+  () => state.scenes.filter((sc) => sc.clip && state.skeleton).map((sc) => {
+    const j = sc.meta.joints.length, f = Math.max(0, sc.frame);
+    return { sc, f, positions: sc.clip.positions.subarray(3 * j * f, 3 * j * (f + 1)) };
+  }),
+  async (sc, joint, at, f) => {
+    state.playing = false;
+    const pins = sc === current() ? state.pins : [];
+    const posed = await api.pose(sc.meta, sc.clipIndex, f, [{ joint, at }], pins, state.ikMethod);
+    showPose(sc, f, posed);
+  },
+);
+
+/** Sets the selected scene's posed frame as a key, blended into its neighbours. */
+async function setKey() {
+  const sc = current();
+  if (!sc?.edit) return;
+  const span = Math.max(0, Math.round(Number($('key-span').value) || 0));
+  await api.key(sc.meta, sc.clipIndex, sc.edit.frame, sc.edit.rotations, span);
+  sc.clips[sc.clipIndex] = await api.clip(sc.meta, sc.clipIndex);
+  sc.clip = sc.clips[sc.clipIndex];
+  sc.edit = null;
+  sc.frame = -1;
+  $('set-key').disabled = true;
+  refreshUi();
+  redraw();
+}
+
 // ---- joint selection -------------------------------------------------------------
 async function selectJoint(j) {
   const sc = current();
@@ -370,6 +414,8 @@ function refreshUi() {
   });
   const sc = current();
   if (sc) jointTree($('tree'), sc.meta, state.joint, (i) => selectJoint(i));
+  $('download').href = sc ? `/api/scene/${sc.id}/clip/${sc.clipIndex}/bvh` : '#';
+  $('pin').checked = state.pins.includes(state.joint);
   const len = timelineLength();
   const slider = $('time');
   slider.max = String(len);
@@ -404,6 +450,13 @@ function bindUi() {
     redraw();
   };
   $('follow').onchange = (e) => { state.follow = e.target.checked; };
+  $('ik-method').onchange = (e) => { state.ikMethod = e.target.value; };
+  $('pin').onchange = (e) => {
+    const j = state.joint;
+    state.pins = state.pins.filter((p) => p !== j);
+    if (e.target.checked && j >= 0) state.pins.push(j);
+  };
+  $('set-key').onclick = () => { setKey().catch((err) => showError(err.message)); };
   $('same-size').onchange = (e) => { state.sameSize = e.target.checked; layout(); };
   $('open').onchange = (e) => { for (const f of e.target.files) uploadFile(f); e.target.value = ''; };
   window.addEventListener('resize', () => redraw());
@@ -535,6 +588,13 @@ window.osteon = {
   offset: (i) => state.scenes[i].group.position.toArray(),
   scale: (i) => state.scenes[i].group.scale.x,
   frameOf: (i) => state.scenes[i].frame,
+  /** Posing requests not yet answered. */
+  posing: () => posing?.busy() ?? 0,
+  /** Scene i's joint positions (scene coordinates) at its current frame. */
+  joints: (i) => {
+    const sc = state.scenes[i], j = sc.meta.joints.length, f = Math.max(0, sc.frame);
+    return Array.from(sc.clip.positions.subarray(3 * j * f, 3 * j * (f + 1)));
+  },
   /** The skinned positions of scene i's current frame, computed by the GPU. */
   readback: (i, method) => {
     const sc = state.scenes[i];

@@ -4,7 +4,7 @@
 // skinning against the core's CPU kernels.
 import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { readFileSync } from 'node:fs';
+import { readFileSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
 import { missing, data, tempDir, osteon, launch, withPage, shot, scrub } from './harness.mjs';
 
@@ -277,6 +277,46 @@ describe('viewer', { skip: skip || false }, () => {
     });
     await withPage(browser, [twist], async ({ page }) => {
       assert.equal(await page.evaluate(() => window.osteon.state.follow), false);
+    });
+  });
+  it('drags a hand to a pixel by IK, keys the pose and downloads the clip as BVH', async () => {
+    const dir2 = tempDir();
+    const walker = path.join(dir2, 'walker.bvh');
+    osteon('example', 'walker', walker);
+    await withPage(browser, [walker], async ({ v, page }) => {
+      await page.selectOption('#display', 'none');
+      await scrub(page, 0.5);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      const hand = meta.joints.findIndex((j) => j.name === 'LeftHand');
+      const project = async () => page.evaluate((h) => {
+        const o = window.osteon, c = o.camera(), p = o.joints(0), off = o.offset(0), k = o.scale(0);
+        const m = c.viewProjection, x = p[3 * h] * k + off[0], y = p[3 * h + 1] * k + off[1], z = p[3 * h + 2] * k + off[2];
+        const w = m[3] * x + m[7] * y + m[11] * z + m[15];
+        return [((m[0] * x + m[4] * y + m[8] * z + m[12]) / w + 1) / 2 * c.width, (1 - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w) / 2 * c.height];
+      }, hand);
+      const box = await page.locator('#view canvas').boundingBox();
+      const [x0, y0] = await project();
+      const goal = [x0 + 35, y0 - 25];
+      await page.mouse.move(box.x + x0, box.y + y0);
+      await page.mouse.down();
+      await page.mouse.move(box.x + goal[0], box.y + goal[1], { steps: 6 });
+      await page.mouse.up();
+      await page.waitForFunction(() => window.osteon.posing() === 0);
+      await page.evaluate(() => window.osteon.render());
+      const [x1, y1] = await project();
+      assert.ok(Math.hypot(x1 - goal[0], y1 - goal[1]) < 3, `the hand is at ${[x1, y1]}, the pointer at ${goal}`);
+      // Set as a key, download the clip, read it back with the core.
+      const f = await page.evaluate(() => window.osteon.frameOf(0));
+      const shown = await page.evaluate((h) => window.osteon.joints(0).slice(3 * h, 3 * h + 3), hand);
+      await page.fill('#key-span', '5');
+      await page.click('#set-key');
+      await page.waitForFunction(() => document.getElementById('set-key').disabled);
+      const bvh = await (await fetch(`${v.url}api/scene/0/clip/0/bvh`)).text();
+      const file = path.join(dir2, 'edited.bvh');
+      writeFileSync(file, bvh);
+      const rows = osteon('fk', file, '--frame', String(f), '--format', 'json');
+      const got = JSON.parse(rows).positions[hand];
+      for (let c = 0; c < 3; c++) assert.ok(Math.abs(got[c] - shown[c]) < 0.05, `frame ${f}: ${got} vs ${shown}`);
     });
   });
 });

@@ -29,6 +29,7 @@ pub static ASSETS: &[Asset] = &[
     asset!("/panel.js", JS, "src/panel.js"),
     asset!("/readback.js", JS, "src/readback.js"),
     asset!("/stage.js", JS, "src/stage.js"),
+    asset!("/posing.js", JS, "src/posing.js"),
     asset!("/favicon.svg", "image/svg+xml", "src/favicon.svg"),
     asset!(
         "/vendor/three.module.min.js",

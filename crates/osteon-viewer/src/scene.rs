@@ -406,6 +406,165 @@ impl Scene {
         Ok(scene)
     }
 
+    /// One pose's world joint positions (pushed to `positions`) and palette (`pal`, and
+    /// split into its dual quaternion and scale parts in `dq`).
+    fn pose_palette(
+        &self,
+        pose: osteon::PoseRef<'_>,
+        model: &mut [Mat4],
+        pal: &mut [Mat4],
+        dq: &mut DqsPalette,
+        positions: &mut Vec<f32>,
+    ) -> Result<(), String> {
+        forward_kinematics(&self.skeleton, pose, model).map_err(|e| e.to_string())?;
+        for m in model.iter() {
+            positions
+                .extend_from_slice(&self.root.transform_point3(m.w_axis.truncate()).to_array());
+        }
+        palette(&self.root, model, &self.inverse_bind, pal).map_err(|e| e.to_string())?;
+        dq.update(pal);
+        Ok(())
+    }
+
+    /// Frame `frame` of clip `clip` posed by inverse kinematics: each of `drags`
+    /// (a joint and a point in the page's world, above the skeleton's root transform)
+    /// moves the chain from the joint up to its nearest ancestor in `pins` (which turns
+    /// but stays where it is) or, with none, [`osteon::ik::default_chain`]'s. Returns
+    /// the pose's local rotations, its joint positions (3J) and palette (in the clip's
+    /// texel layout), what the page draws while dragging.
+    pub fn posed(
+        &self,
+        clip: usize,
+        frame: usize,
+        drags: &[(usize, Vec3)],
+        pins: &[usize],
+        method: osteon::ik::Method,
+    ) -> Result<(Vec<osteon::glam::Quat>, Vec<f32>, Vec<f32>), String> {
+        let served = self.clips.get(clip).ok_or("no such clip")?;
+        let c = &served.clip;
+        if frame >= c.num_frames() {
+            return Err(format!(
+                "frame {frame}: the clip has {} frames",
+                c.num_frames()
+            ));
+        }
+        let sk = &self.skeleton;
+        let mut pose = Pose {
+            rotations: c.frame(frame).rotations.to_vec(),
+            translations: c.frame(frame).translations.to_vec(),
+            scales: c.frame(frame).scales.to_vec(),
+        };
+        let to_model = self.root.inverse();
+        let limits = osteon::ik::Limits::from_skeleton(sk);
+        let options = osteon::ik::SolveOptions {
+            method,
+            tolerance: 1e-5 * self.size(),
+            iterations: 100,
+        };
+        for &(joint, at) in drags {
+            if joint >= sk.len() || !at.is_finite() {
+                return Err(format!(
+                    "joint {joint} or its point {at} is not one to drag"
+                ));
+            }
+            let mut root = None;
+            let mut k = sk.parent(joint);
+            while let Some(p) = k {
+                if pins.contains(&p) {
+                    root = Some(p);
+                    break;
+                }
+                k = sk.parent(p);
+            }
+            let chain = match root {
+                Some(r) => osteon::ik::Chain::new(sk, r, joint),
+                None => osteon::ik::default_chain(sk, joint, 4),
+            }
+            .map_err(|e| e.to_string())?;
+            // The skeleton's own degrees of freedom (a one-channel BVH joint is a
+            // hinge), so that the pose can be written back as the file has it.
+            let mut solver = osteon::ik::ChainSolver::new(sk, chain, Some(&limits))
+                .map_err(|e| e.to_string())?;
+            solver
+                .solve(sk, &mut pose, to_model.transform_point3(at), &options)
+                .map_err(|e| e.to_string())?;
+        }
+        let j = sk.len();
+        let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
+        let mut dq = DqsPalette::default();
+        let mut positions = Vec::with_capacity(3 * j);
+        self.pose_palette(pose.as_ref(), &mut model, &mut pal, &mut dq, &mut positions)?;
+        let rigid = served.texels == RIGID_TEXELS;
+        let mut texels = Vec::with_capacity(j * served.texels * 4);
+        for ((m, q), s) in pal.iter().zip(dq.rigid()).zip(dq.scale()) {
+            push_texels(m, q, s, rigid, &mut texels);
+        }
+        Ok((pose.rotations, positions, texels))
+    }
+
+    /// The scene with `rotations` set as a key of clip `clip` at `frame`, blended into
+    /// the `span` frames on each side (the weight eases from 1 at the key to 0, by
+    /// smoothstep and slerp), the clip served again.
+    pub fn keyed(
+        &self,
+        clip: usize,
+        frame: usize,
+        rotations: &[osteon::glam::Quat],
+        span: usize,
+    ) -> Result<Scene, String> {
+        let served = self.clips.get(clip).ok_or("no such clip")?;
+        let j = self.skeleton.len();
+        let mut c = served.clip.clone();
+        let n = c.num_frames();
+        if frame >= n || rotations.len() != j || rotations.iter().any(|q| !q.is_finite()) {
+            return Err(format!(
+                "a key needs a frame below {n} and {j} finite rotations"
+            ));
+        }
+        let r = c.rotations_mut();
+        for f in frame.saturating_sub(span)..(frame + span + 1).min(n) {
+            let d = f.abs_diff(frame) as f32 / (span + 1) as f32;
+            let w = 1.0 - d * d * (3.0 - 2.0 * d);
+            for k in 0..j {
+                r[f * j + k] = osteon::math::slerp(r[f * j + k], rotations[k].normalize(), w);
+            }
+        }
+        let mut clips: Vec<ServedClip> = Vec::with_capacity(self.clips.len());
+        for (i, s) in self.clips.iter().enumerate() {
+            clips.push(if i == clip {
+                self.serve(s.name.clone(), c.clone())?
+            } else {
+                ServedClip {
+                    name: s.name.clone(),
+                    clip: s.clip.clone(),
+                    positions: s.positions.clone(),
+                    palette: s.palette.clone(),
+                    texels: s.texels,
+                }
+            });
+        }
+        let mut scene = self.settled(self.weights.clone(), self.notes.clone());
+        scene.refining = self.refining;
+        scene.clips = Arc::new(clips);
+        Ok(scene)
+    }
+
+    /// Clip `clip` as BVH text (as served: at the viewer's frame rate; a glTF clip gets
+    /// position channels on its roots and three rotation channels a joint).
+    pub fn clip_bvh(&self, clip: usize) -> Option<Vec<u8>> {
+        let c = &self.clips.get(clip)?.clip;
+        let c = osteon::io::bvh::with_bvh_channels(c, [Axis::Z, Axis::X, Axis::Y]);
+        let mut out = Vec::new();
+        osteon::io::bvh::write_bvh_to(&mut out, &c).ok()?;
+        Some(out)
+    }
+
+    /// The diagonal of the joints' box over the clips (at least a millionth).
+    fn size(&self) -> f32 {
+        let (lo, hi) = self.bounds();
+        (hi - lo).length().max(1e-6)
+    }
+
     /// Model matrices of every joint in frame `frame` of `clip`, with the root transform.
     fn world(&self, clip: &Clip, frame: usize, out: &mut [Mat4]) {
         forward_kinematics(&self.skeleton, clip.frame(frame), out)
@@ -445,15 +604,8 @@ impl Scene {
         let mut dq = DqsPalette::default();
         let mut rigid = true;
         for f in 0..frames {
-            forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
-                .expect("a clip matches its skeleton");
-            for m in &model {
-                positions
-                    .extend_from_slice(&self.root.transform_point3(m.w_axis.truncate()).to_array());
-            }
-            palette(&self.root, &model, &self.inverse_bind, &mut pal)
+            self.pose_palette(clip.frame(f), &mut model, &mut pal, &mut dq, &mut positions)
                 .map_err(|e| format!("{name}: {e}"))?;
-            dq.update(&pal);
             rigid &= dq.is_rigid();
             mats.extend_from_slice(&pal);
             dqs.extend_from_slice(dq.rigid());
@@ -462,18 +614,7 @@ impl Scene {
         let texels = if rigid { RIGID_TEXELS } else { SCALED_TEXELS };
         let mut palette_data = Vec::with_capacity(frames * j * texels * 4);
         for ((m, q), s) in mats.iter().zip(&dqs).zip(&scales) {
-            let t = m.transpose();
-            for row in [t.x_axis, t.y_axis, t.z_axis] {
-                palette_data.extend_from_slice(&row.to_array());
-            }
-            palette_data.extend_from_slice(&q.real.to_array());
-            palette_data.extend_from_slice(&q.dual.to_array());
-            if !rigid {
-                let s = s.transpose();
-                for row in [s.x_axis, s.y_axis, s.z_axis] {
-                    palette_data.extend_from_slice(&row.to_array());
-                }
-            }
+            push_texels(m, q, s, rigid, &mut palette_data);
         }
         Ok(ServedClip {
             name,
@@ -554,6 +695,23 @@ impl Scene {
             return (Vec3::ZERO, Vec3::ZERO);
         }
         (lo, hi)
+    }
+}
+
+/// A joint's palette entry as the page's texture holds it: the LBS matrix's three rows,
+/// the dual quaternion, and the scale part's rows when the clip is not rigid.
+fn push_texels(m: &Mat4, q: &osteon::math::DualQuat, s: &Mat4, rigid: bool, out: &mut Vec<f32>) {
+    let t = m.transpose();
+    for row in [t.x_axis, t.y_axis, t.z_axis] {
+        out.extend_from_slice(&row.to_array());
+    }
+    out.extend_from_slice(&q.real.to_array());
+    out.extend_from_slice(&q.dual.to_array());
+    if !rigid {
+        let s = s.transpose();
+        for row in [s.x_axis, s.y_axis, s.z_axis] {
+            out.extend_from_slice(&row.to_array());
+        }
     }
 }
 

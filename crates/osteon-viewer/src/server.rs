@@ -134,6 +134,9 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}/clip/{clip}", get(clip))
         .route("/api/scene/{id}/clip/{clip}/joint/{joint}", get(joint))
         .route("/api/scene/{id}/clip/{clip}/skinned/{frame}", get(skinned))
+        .route("/api/scene/{id}/clip/{clip}/pose", post(pose))
+        .route("/api/scene/{id}/clip/{clip}/key", post(key))
+        .route("/api/scene/{id}/clip/{clip}/bvh", get(clip_bvh))
         .route(
             "/api/upload",
             post(upload).layer(DefaultBodyLimit::max(max_upload)),
@@ -566,5 +569,117 @@ mod tests {
         ] {
             assert!(!climbs(p), "{p}");
         }
+    }
+}
+
+#[derive(Deserialize)]
+struct Drag {
+    joint: usize,
+    at: [f32; 3],
+}
+
+#[derive(Deserialize)]
+struct PoseRequest {
+    frame: usize,
+    drags: Vec<Drag>,
+    #[serde(default)]
+    pins: Vec<usize>,
+    #[serde(default)]
+    method: Option<String>,
+}
+
+/// A frame posed by dragging joints (inverse kinematics in the core): f32 local
+/// rotations (4J), joint positions (3J), palette (4 texels J).
+async fn pose(
+    State(s): State<Arc<AppState>>,
+    Path((id, c)): Path<(usize, usize)>,
+    Json(q): Json<PoseRequest>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let method = match q.method.as_deref().unwrap_or("fabrik") {
+        "fabrik" => osteon::ik::Method::Fabrik,
+        "ccd" => osteon::ik::Method::Ccd,
+        "dls" => osteon::ik::Method::Dls,
+        _ => return refuse(StatusCode::BAD_REQUEST, "method: fabrik, ccd or dls"),
+    };
+    let drags: Vec<(usize, osteon::glam::Vec3)> = q
+        .drags
+        .iter()
+        .map(|d| (d.joint, osteon::glam::Vec3::from(d.at)))
+        .collect();
+    match sc.posed(c, q.frame, &drags, &q.pins, method) {
+        Ok((rot, positions, palette)) => {
+            let mut out = Vec::with_capacity((rot.len() * 4 + positions.len() + palette.len()) * 4);
+            push_f32(&mut out, rot.iter().flat_map(|r| r.to_array()));
+            push_f32(&mut out, positions.iter().copied());
+            push_f32(&mut out, palette.iter().copied());
+            binary(out)
+        }
+        Err(e) => refuse(StatusCode::UNPROCESSABLE_ENTITY, &e),
+    }
+}
+
+#[derive(Deserialize)]
+struct KeyRequest {
+    frame: usize,
+    rotations: Vec<[f32; 4]>,
+    #[serde(default)]
+    span: usize,
+}
+
+/// Sets a posed frame as a key of the clip, blended into `span` frames on each side;
+/// the page then takes the clip again.
+async fn key(
+    State(s): State<Arc<AppState>>,
+    Path((id, c)): Path<(usize, usize)>,
+    Json(q): Json<KeyRequest>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let rot: Vec<osteon::glam::Quat> = q
+        .rotations
+        .iter()
+        .map(|r| osteon::glam::Quat::from_array(*r))
+        .collect();
+    match sc.keyed(c, q.frame, &rot, q.span.min(10_000)) {
+        Ok(scene) => {
+            s.slots.write().expect("no panic holds the lock")[id] = Slot::Ready(Arc::new(scene));
+            s.wire
+                .lock()
+                .expect("no panic holds the lock")
+                .remove(&(id, c));
+            Json(json!({"ok": true})).into_response()
+        }
+        Err(e) => refuse(StatusCode::UNPROCESSABLE_ENTITY, &e),
+    }
+}
+
+/// The clip as BVH text, to download (edits included).
+async fn clip_bvh(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, usize)>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    match sc.clip_bvh(c) {
+        Some(text) => (
+            [
+                (
+                    header::CONTENT_TYPE,
+                    HeaderValue::from_static("text/plain; charset=utf-8"),
+                ),
+                (
+                    header::CONTENT_DISPOSITION,
+                    HeaderValue::from_static("attachment; filename=\"clip.bvh\""),
+                ),
+            ],
+            Bytes::from(text),
+        )
+            .into_response(),
+        None => refuse(StatusCode::NOT_FOUND, "no such clip"),
     }
 }
