@@ -38,20 +38,8 @@ pub(crate) fn solve(
         }
         error = s.error(target);
         if error > 0.8 * before && error > o.tolerance {
-            let rest = SolveOptions {
-                iterations: o.iterations - it,
-                ..*o
-            };
-            let d = super::dls::solve(s, base, local, target, &rest);
-            return Solution {
-                iterations: it + d.iterations,
-                ..d
-            };
+            break;
         }
     }
-    Solution {
-        error,
-        iterations: it,
-        converged: error <= o.tolerance,
-    }
+    super::dls::finish(s, base, local, target, o, it)
 }

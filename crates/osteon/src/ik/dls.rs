@@ -76,3 +76,33 @@ pub(crate) fn solve(
         converged: error <= o.tolerance,
     }
 }
+
+/// How a solver that ran `done` of `o.iterations` iterations ends: with the remaining
+/// iterations given to damped least squares when it is still short of the tolerance
+/// (FABRIK and CCD stall near full extension), as it is otherwise.
+pub(crate) fn finish(
+    s: &mut ChainSolver,
+    base: &Base,
+    local: &mut [Quat],
+    target: Vec3,
+    o: &SolveOptions,
+    done: usize,
+) -> Solution {
+    let error = s.error(target);
+    if error > o.tolerance && done < o.iterations {
+        let rest = SolveOptions {
+            iterations: o.iterations - done,
+            ..*o
+        };
+        let d = solve(s, base, local, target, &rest);
+        return Solution {
+            iterations: done + d.iterations,
+            ..d
+        };
+    }
+    Solution {
+        error,
+        iterations: done,
+        converged: error <= o.tolerance,
+    }
+}

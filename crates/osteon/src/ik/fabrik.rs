@@ -99,22 +99,6 @@ pub(crate) fn solve(
     }
     if !limited {
         rotations(s, base, local);
-        error = s.error(target);
     }
-    if error > o.tolerance && it < o.iterations {
-        let rest = SolveOptions {
-            iterations: o.iterations - it,
-            ..*o
-        };
-        let d = super::dls::solve(s, base, local, target, &rest);
-        return Solution {
-            iterations: it + d.iterations,
-            ..d
-        };
-    }
-    Solution {
-        error,
-        iterations: it,
-        converged: error <= o.tolerance,
-    }
+    super::dls::finish(s, base, local, target, o, it)
 }

@@ -189,6 +189,22 @@ impl Channel {
     }
 }
 
+/// Animation `ai`'s JSON path, samplers and channels.
+pub(super) fn parts(doc: &Value, ai: usize) -> Result<(String, Vec<Value>, Vec<Value>)> {
+    let a = item(doc, "animations", ai, "animations")?;
+    let array = |key: &str| {
+        a.get(key)
+            .and_then(Value::as_array)
+            .cloned()
+            .unwrap_or_default()
+    };
+    Ok((
+        format!("animations[{ai}]"),
+        array("samplers"),
+        array("channels"),
+    ))
+}
+
 /// Every transform channel of animation `ai` (morph weights are not clip data).
 fn channels(
     doc: &Value,
@@ -196,22 +212,9 @@ fn channels(
     ai: usize,
     node_count: usize,
 ) -> Result<Vec<Channel>> {
-    let at = format!("animations[{ai}]");
-    let a = item(doc, "animations", ai, "animations")?;
-    let samplers = a
-        .get("samplers")
-        .and_then(Value::as_array)
-        .cloned()
-        .unwrap_or_default();
+    let (at, samplers, list) = parts(doc, ai)?;
     let mut out = Vec::new();
-    for (ci, c) in a
-        .get("channels")
-        .and_then(Value::as_array)
-        .cloned()
-        .unwrap_or_default()
-        .iter()
-        .enumerate()
-    {
+    for (ci, c) in list.iter().enumerate() {
         let cat = format!("{at}.channels[{ci}]");
         let target = c.get("target").cloned().unwrap_or(Value::Null);
         let path = match target.get("path").and_then(Value::as_str) {

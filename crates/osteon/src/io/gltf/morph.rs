@@ -7,7 +7,7 @@
 //! the sampler's output.
 
 use super::accessor::{self, err, item, opt_usize, Component, Result};
-use super::animation::{sampler, Interpolation};
+use super::animation::{parts, sampler, Interpolation};
 use serde_json::Value;
 
 /// One mesh's morph weights over time.
@@ -107,22 +107,9 @@ pub(super) fn morph_animations(
         .map_or(0, Vec::len);
     let mut out = Vec::new();
     for ai in 0..count {
-        let at = format!("animations[{ai}]");
-        let a = item(doc, "animations", ai, "animations")?;
-        let samplers = a
-            .get("samplers")
-            .and_then(Value::as_array)
-            .cloned()
-            .unwrap_or_default();
+        let (at, samplers, list) = parts(doc, ai)?;
         let mut tracks = Vec::new();
-        for (ci, c) in a
-            .get("channels")
-            .and_then(Value::as_array)
-            .cloned()
-            .unwrap_or_default()
-            .iter()
-            .enumerate()
-        {
+        for (ci, c) in list.iter().enumerate() {
             let cat = format!("{at}.channels[{ci}]");
             let target = c.get("target").cloned().unwrap_or(Value::Null);
             if target.get("path").and_then(Value::as_str) != Some("weights") {
@@ -183,7 +170,7 @@ pub(super) fn morph_animations(
             });
         }
         if !tracks.is_empty() {
-            let name = a
+            let name = item(doc, "animations", ai, "animations")?
                 .get("name")
                 .and_then(Value::as_str)
                 .map_or_else(|| format!("animation{ai}"), str::to_string);
