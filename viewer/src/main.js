@@ -415,6 +415,7 @@ function refreshUi() {
   const sc = current();
   if (sc) jointTree($('tree'), sc.meta, state.joint, (i) => selectJoint(i));
   $('download').href = sc ? `/api/scene/${sc.id}/clip/${sc.clipIndex}/bvh` : '#';
+  $('download-glb').href = sc ? `/api/scene/${sc.id}/clip/${sc.clipIndex}/glb` : '#';
   $('pin').checked = state.pins.includes(state.joint);
   const len = timelineLength();
   const slider = $('time');

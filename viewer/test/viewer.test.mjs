@@ -317,6 +317,13 @@ describe('viewer', { skip: skip || false }, () => {
       const rows = osteon('fk', file, '--frame', String(f), '--format', 'json');
       const got = JSON.parse(rows).positions[hand];
       for (let c = 0; c < 3; c++) assert.ok(Math.abs(got[c] - shown[c]) < 0.05, `frame ${f}: ${got} vs ${shown}`);
+      // The character with the edited clip as GLB: the same hand, through glTF.
+      const glb = Buffer.from(await (await fetch(`${v.url}api/scene/0/clip/0/glb`)).arrayBuffer());
+      assert.equal(glb.subarray(0, 4).toString(), 'glTF');
+      const gfile = path.join(dir2, 'edited.glb');
+      writeFileSync(gfile, glb);
+      const gpos = JSON.parse(osteon('fk', gfile, '--frame', String(f), '--format', 'json')).positions[hand];
+      for (let c = 0; c < 3; c++) assert.ok(Math.abs(gpos[c] - shown[c]) < 0.05, `glTF frame ${f}: ${gpos} vs ${shown}`);
     });
   });
 });

@@ -559,6 +559,20 @@ impl Scene {
         Some(out)
     }
 
+    /// Clip `clip` with the character (its mesh and weights, when it has them) as GLB:
+    /// the edited clip out to Blender or an engine.
+    pub fn clip_glb(&self, clip: usize) -> Option<Vec<u8>> {
+        let c = self.clips.get(clip)?;
+        let clips = [(c.name.as_str(), &c.clip)];
+        let out = osteon::io::gltf::GltfOutput {
+            mesh: self.mesh.as_ref().zip(self.weights.as_ref()),
+            inverse_bind: Some(&self.inverse_bind),
+            root_transform: self.root,
+            ..osteon::io::gltf::GltfOutput::skeleton(&self.skeleton, &clips)
+        };
+        osteon::io::gltf::gltf_bytes(&out, true).ok()
+    }
+
     /// The diagonal of the joints' box over the clips (at least a millionth).
     fn size(&self) -> f32 {
         let (lo, hi) = self.bounds();

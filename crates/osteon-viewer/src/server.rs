@@ -137,6 +137,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}/clip/{clip}/pose", post(pose))
         .route("/api/scene/{id}/clip/{clip}/key", post(key))
         .route("/api/scene/{id}/clip/{clip}/bvh", get(clip_bvh))
+        .route("/api/scene/{id}/clip/{clip}/glb", get(clip_glb))
         .route(
             "/api/upload",
             post(upload).layer(DefaultBodyLimit::max(max_upload)),
@@ -678,6 +679,31 @@ async fn clip_bvh(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, us
                 ),
             ],
             Bytes::from(text),
+        )
+            .into_response(),
+        None => refuse(StatusCode::NOT_FOUND, "no such clip"),
+    }
+}
+
+/// The clip with the character as GLB, to download (edits included).
+async fn clip_glb(State(s): State<Arc<AppState>>, Path((id, c)): Path<(usize, usize)>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    match sc.clip_glb(c) {
+        Some(bytes) => (
+            [
+                (
+                    header::CONTENT_TYPE,
+                    HeaderValue::from_static("model/gltf-binary"),
+                ),
+                (
+                    header::CONTENT_DISPOSITION,
+                    HeaderValue::from_static("attachment; filename=\"clip.glb\""),
+                ),
+            ],
+            Bytes::from(bytes),
         )
             .into_response(),
         None => refuse(StatusCode::NOT_FOUND, "no such clip"),

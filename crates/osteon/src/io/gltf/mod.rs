@@ -20,7 +20,7 @@ pub use animation::Interpolation;
 pub use materials::{Image, Materials};
 pub use morph::{MorphAnimation, WeightsTrack};
 pub use read::{parse_gltf, read_gltf, ReadError};
-pub use write::{write_gltf, write_gltf_document, GltfOutput, MeshLook};
+pub use write::{gltf_bytes, write_gltf, write_gltf_document, GltfOutput, MeshLook};
 
 use crate::clip::Clip;
 use crate::mesh::Mesh;

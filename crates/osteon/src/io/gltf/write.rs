@@ -66,6 +66,18 @@ impl<'a> GltfOutput<'a> {
 
 /// Writes `.glb` or `.gltf` (by the extension) through a temporary file.
 pub fn write_gltf(path: impl AsRef<Path>, out: &GltfOutput<'_>) -> Result<(), Error> {
+    write_document(path.as_ref(), &output_document(out))
+}
+
+/// The bytes [`write_gltf`] would write: a GLB, or with `glb` false the JSON of a
+/// `.gltf` with its buffer embedded (a download, a network reply). `Err` says what is
+/// inconsistent in `out`.
+pub fn gltf_bytes(out: &GltfOutput<'_>, glb: bool) -> Result<Vec<u8>, String> {
+    encode(&output_document(out), glb)
+}
+
+/// One skeleton, its skin and clips, and its mesh as a [`Document`].
+fn output_document<'a>(out: &GltfOutput<'a>) -> Document<'a> {
     let mesh = out.mesh.map(|(mesh, weights)| MeshPart {
         mesh,
         name: out.look.map_or("mesh", |l| l.name),
@@ -77,7 +89,7 @@ pub fn write_gltf(path: impl AsRef<Path>, out: &GltfOutput<'_>) -> Result<(), Er
         extras: None,
         parent: None,
     });
-    let doc = Document {
+    Document {
         skeletons: vec![SkeletonPart {
             skeleton: out.skeleton,
             root_transform: out.root_transform,
@@ -91,8 +103,7 @@ pub fn write_gltf(path: impl AsRef<Path>, out: &GltfOutput<'_>) -> Result<(), Er
         meshes: mesh.into_iter().collect(),
         materials: out.look.map(|l| l.materials),
         morph: &[],
-    };
-    write_document(path.as_ref(), &doc)
+    }
 }
 
 /// Writes a whole file osteon read: every skin (skins over the very same joints share
