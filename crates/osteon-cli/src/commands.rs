@@ -428,18 +428,6 @@ fn read_mesh(path: &Path) -> Result<MeshFile> {
     ))
 }
 
-/// A clip trimmed and resampled as `convert` was asked.
-fn edit_clip(clip: Clip, a: &ConvertArgs<'_>) -> Result<Clip> {
-    let mut clip = clip;
-    if a.start.is_some() || a.end.is_some() {
-        clip = clip.trim(a.start.unwrap_or(0.0), a.end.unwrap_or(clip.duration()))?;
-    }
-    if let Some(f) = a.fps {
-        clip = clip.resample(f)?;
-    }
-    Ok(clip)
-}
-
 fn check_scale(s: Option<f32>) -> Result<()> {
     match s {
         Some(s) if !(s.is_finite() && s != 0.0) => usage(format!(
@@ -452,47 +440,14 @@ fn check_scale(s: Option<f32>) -> Result<()> {
 /// glTF to glTF: the whole file kept (every mesh, skin, material and clip), its clips
 /// edited, or only the clip `--clip` names.
 fn convert_gltf_file(a: &ConvertArgs<'_>) -> Result<u8> {
-    let mut g = read_gltf(a.input)?;
-    let mut kept = 0;
-    for skin in &mut g.skins {
-        let animations = std::mem::take(&mut skin.animations);
-        for (i, mut anim) in animations.into_iter().enumerate() {
-            let chosen = a
-                .clip
-                .is_none_or(|k| anim.name == k || k.parse::<usize>() == Ok(i));
-            if chosen {
-                anim.clip = edit_clip(anim.clip, a)?;
-                skin.animations.push(anim);
-                kept += 1;
-            }
-        }
-    }
-    if let (Some(k), 0) = (a.clip, kept) {
-        return Err(format!("{}: no animation {k:?}", a.input.display()).into());
-    }
-    // Morph weight tracks go with the clips of their animation: kept, trimmed and
-    // resampled alike.
-    let names: Vec<String> = g
-        .skins
-        .iter()
-        .flat_map(|s| s.animations.iter().map(|a| a.name.clone()))
-        .collect();
-    let edited = a.start.is_some() || a.end.is_some() || a.fps.is_some();
-    g.morph_animations = std::mem::take(&mut g.morph_animations)
-        .into_iter()
-        .filter(|m| {
-            a.clip
-                .is_none_or(|k| m.name == k || names.contains(&m.name))
-        })
-        .map(|m| match edited {
-            true => m.edited(
-                a.start.unwrap_or(0.0),
-                a.end.unwrap_or(f64::INFINITY),
-                a.fps,
-            ),
-            false => m,
-        })
-        .collect();
+    let Some(mut g) = read_gltf(a.input)?.retimed(a.clip, a.start, a.end, a.fps)? else {
+        return Err(format!(
+            "{}: no animation {:?}",
+            a.input.display(),
+            a.clip.unwrap_or("")
+        )
+        .into());
+    };
     if let Some(s) = a.scale {
         g = g.scaled(s);
     }
@@ -523,7 +478,7 @@ pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
             .map_or("clip".into(), |s| s.to_string_lossy().into_owned());
         (name, read(a.input, r)?.clip)
     };
-    let mut clip = edit_clip(clip, a)?;
+    let mut clip = clip.retimed(a.start, a.end, a.fps)?;
     if let Some(s) = a.scale {
         clip = clip.scaled(s);
     }
@@ -1108,7 +1063,7 @@ pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
     };
     let options = SolveOptions {
         method,
-        tolerance: 1e-4 * sk_size(sk),
+        tolerance: 1e-4 * osteon::rig::rest_size(sk),
         iterations: 100,
     };
     let (out, sols) = solve_frames(&clip, frames, &targets, &options, limits.as_ref())?;
@@ -1135,15 +1090,6 @@ pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
     }
     eprintln!("wrote {}", a.output.display());
     Ok(0)
-}
-
-/// The skeleton's rest size (the diagonal of its joints' box), for tolerances.
-fn sk_size(sk: &osteon::Skeleton) -> f32 {
-    let p = osteon::rig::rest_positions(sk);
-    let (lo, hi) = p
-        .iter()
-        .fold((p[0], p[0]), |(a, b), &q| (a.min(q), b.max(q)));
-    (hi - lo).length().max(1e-6)
 }
 
 pub fn footlock(input: &Path, joints: &[String], output: &Path, r: &ReadArgs) -> Result<u8> {

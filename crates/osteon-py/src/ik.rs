@@ -57,6 +57,18 @@ fn limits_of(sk: &osteon::Skeleton, limits: Option<&Bound<'_, PyAny>>) -> PyResu
     }
 }
 
+/// How a solve ended, as `info` reports it: error, iterations, converged.
+fn solution_dict<'py>(
+    py: Python<'py>,
+    s: &core_ik::Solution,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("error", s.error)?;
+    d.set_item("iterations", s.iterations)?;
+    d.set_item("converged", s.converged)?;
+    Ok(d)
+}
+
 /// solve(skeleton, pose, targets, method="fabrik", limits=None, iterations=100,
 /// tolerance=1e-4, roots=None) -> (Pose, info)
 ///
@@ -124,11 +136,7 @@ pub(crate) fn solve<'py>(
         py.detach(|| solver.solve(&sk, &mut out, &goals, &options, &mut sols))
             .map_err(value_error)?;
         for (&t, s) in tips.iter().zip(&sols) {
-            let d = pyo3::types::PyDict::new(py);
-            d.set_item("error", s.error)?;
-            d.set_item("iterations", s.iterations)?;
-            d.set_item("converged", s.converged)?;
-            info.set_item(sk.name(t), d)?;
+            info.set_item(sk.name(t), solution_dict(py, s)?)?;
         }
         return Ok((
             Pose {
@@ -153,11 +161,7 @@ pub(crate) fn solve<'py>(
         let s = py
             .detach(|| solver.solve(&sk, &mut out, target, &options))
             .map_err(value_error)?;
-        let d = pyo3::types::PyDict::new(py);
-        d.set_item("error", s.error)?;
-        d.set_item("iterations", s.iterations)?;
-        d.set_item("converged", s.converged)?;
-        info.set_item(sk.name(tip), d)?;
+        info.set_item(sk.name(tip), solution_dict(py, &s)?)?;
     }
     Ok((
         Pose {

@@ -41,6 +41,7 @@ pub const SCALED_TEXELS: usize = 8;
 
 /// A clip as served: resampled to at least 60 fps so that playback never steps, and
 /// every frame's data computed once.
+#[derive(Clone)]
 pub struct ServedClip {
     pub name: String,
     pub clip: Clip,
@@ -458,7 +459,7 @@ impl Scene {
         let limits = osteon::ik::Limits::from_skeleton(sk);
         let options = osteon::ik::SolveOptions {
             method,
-            tolerance: 1e-5 * self.size(),
+            tolerance: 1e-5 * osteon::rig::rest_size(sk),
             iterations: 100,
         };
         for &(joint, at) in drags {
@@ -467,20 +468,7 @@ impl Scene {
                     "joint {joint} or its point {at} is not one to drag"
                 ));
             }
-            let mut root = None;
-            let mut k = sk.parent(joint);
-            while let Some(p) = k {
-                if pins.contains(&p) {
-                    root = Some(p);
-                    break;
-                }
-                k = sk.parent(p);
-            }
-            let chain = match root {
-                Some(r) => osteon::ik::Chain::new(sk, r, joint),
-                None => osteon::ik::default_chain(sk, joint, 4),
-            }
-            .map_err(|e| e.to_string())?;
+            let chain = osteon::ik::chain_to_pins(sk, joint, pins).map_err(|e| e.to_string())?;
             // The skeleton's own degrees of freedom (a one-channel BVH joint is a
             // hinge), so that the pose can be written back as the file has it.
             let mut solver = osteon::ik::ChainSolver::new(sk, chain, Some(&limits))
@@ -513,36 +501,25 @@ impl Scene {
         span: usize,
     ) -> Result<Scene, String> {
         let served = self.clips.get(clip).ok_or("no such clip")?;
-        let j = self.skeleton.len();
-        let mut c = served.clip.clone();
-        let n = c.num_frames();
-        if frame >= n || rotations.len() != j || rotations.iter().any(|q| !q.is_finite()) {
-            return Err(format!(
-                "a key needs a frame below {n} and {j} finite rotations"
-            ));
+        if rotations.iter().any(|q| !q.is_finite()) {
+            return Err("a key needs finite rotations".into());
         }
-        let r = c.rotations_mut();
-        for f in frame.saturating_sub(span)..(frame + span + 1).min(n) {
-            let d = f.abs_diff(frame) as f32 / (span + 1) as f32;
-            let w = 1.0 - d * d * (3.0 - 2.0 * d);
-            for k in 0..j {
-                r[f * j + k] = osteon::math::slerp(r[f * j + k], rotations[k].normalize(), w);
-            }
-        }
-        let mut clips: Vec<ServedClip> = Vec::with_capacity(self.clips.len());
-        for (i, s) in self.clips.iter().enumerate() {
-            clips.push(if i == clip {
-                self.serve(s.name.clone(), c.clone())?
-            } else {
-                ServedClip {
-                    name: s.name.clone(),
-                    clip: s.clip.clone(),
-                    positions: s.positions.clone(),
-                    palette: s.palette.clone(),
-                    texels: s.texels,
-                }
-            });
-        }
+        let c = served
+            .clip
+            .with_key(frame, rotations, span)
+            .map_err(|e| e.to_string())?;
+        let mut edited = Some(c);
+        let clips = self
+            .clips
+            .iter()
+            .enumerate()
+            .map(
+                |(i, s)| match if i == clip { edited.take() } else { None } {
+                    Some(c) => self.serve(s.name.clone(), c),
+                    None => Ok(s.clone()),
+                },
+            )
+            .collect::<Result<Vec<_>, _>>()?;
         let mut scene = self.settled(self.weights.clone(), self.notes.clone());
         scene.refining = self.refining;
         scene.clips = Arc::new(clips);
@@ -571,12 +548,6 @@ impl Scene {
             ..osteon::io::gltf::GltfOutput::skeleton(&self.skeleton, &clips)
         };
         osteon::io::gltf::gltf_bytes(&out, true).ok()
-    }
-
-    /// The diagonal of the joints' box over the clips (at least a millionth).
-    fn size(&self) -> f32 {
-        let (lo, hi) = self.bounds();
-        (hi - lo).length().max(1e-6)
     }
 
     /// Model matrices of every joint in frame `frame` of `clip`, with the root transform.

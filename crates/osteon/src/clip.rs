@@ -777,6 +777,24 @@ impl Clip {
         ((span / step - 1e-3).ceil().max(0.0) as usize).saturating_add(1)
     }
 
+    /// The clip trimmed to `start..end` seconds (each bound optional) and then, with
+    /// `fps`, resampled: what `osteon convert --start --end --fps` does.
+    pub fn retimed(
+        &self,
+        start: Option<f64>,
+        end: Option<f64>,
+        fps: Option<f64>,
+    ) -> Result<Clip, ClipError> {
+        let mut clip = match (start, end) {
+            (None, None) => self.clone(),
+            _ => self.trim(start.unwrap_or(0.0), end.unwrap_or(self.duration()))?,
+        };
+        if let Some(f) = fps {
+            clip = clip.resample(f)?;
+        }
+        Ok(clip)
+    }
+
     /// The part of the clip from `start` to `end` seconds (clamped to the clip), at the
     /// same frame rate. When `start` and `end` fall on frames, the frames are kept as
     /// they are (channel values included); otherwise they are sampled.
@@ -854,6 +872,36 @@ impl Clip {
         clip.scales = scales;
         clip.positions = self.positions;
         Ok(clip)
+    }
+
+    /// The clip with `rotations` (one per joint) set as a key at `frame`, blended into
+    /// the `span` frames on each side: frame `frame ± d` gets `slerp(q, key, w)` with
+    /// `w = 1 - smoothstep(d / (span + 1))`, so the key holds at its frame and fades
+    /// out towards its neighbours (what posing a frame of a clip by hand wants).
+    pub fn with_key(
+        &self,
+        frame: usize,
+        rotations: &[Quat],
+        span: usize,
+    ) -> Result<Clip, ClipError> {
+        let j = self.skeleton.len();
+        if frame >= self.frames {
+            return Err(ClipError::Frames {
+                start: frame,
+                end: frame + 1,
+                frames: self.frames,
+            });
+        }
+        check_length("key rotations", 1, j, rotations.len())?;
+        let mut out = self.clone();
+        let r = out.rotations_mut();
+        for f in frame.saturating_sub(span)..(frame + span + 1).min(self.frames) {
+            let w = 1.0 - crate::math::smoothstep(f.abs_diff(frame) as f32 / (span + 1) as f32);
+            for k in 0..j {
+                r[f * j + k] = crate::math::slerp(r[f * j + k], rotations[k].normalize(), w);
+            }
+        }
+        Ok(out)
     }
 
     /// Moves the roots by `delta` at every frame. Channel values read from BVH follow:

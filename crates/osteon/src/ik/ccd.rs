@@ -10,6 +10,8 @@
 use super::{Base, ChainSolver, Solution, SolveOptions};
 use glam::{Quat, Vec3};
 
+/// Starts from `s.pos` and `s.world` holding `local`'s forward kinematics, as
+/// [`ChainSolver::solve_local`](super::ChainSolver::solve_local) leaves them.
 pub(crate) fn solve(
     s: &mut ChainSolver,
     base: &Base,
@@ -17,7 +19,6 @@ pub(crate) fn solve(
     target: Vec3,
     o: &SolveOptions,
 ) -> Solution {
-    s.forward(base, local, 0);
     let n = s.pos.len();
     let mut error = s.error(target);
     let mut it = 0;
@@ -30,7 +31,7 @@ pub(crate) fn solve(
             if let (Some(a), Some(b)) = (a.try_normalize(), b.try_normalize()) {
                 let w = super::arc(a, b) * s.world[k];
                 s.set_world(base, local, k, w);
-                s.forward_from(base, local, k);
+                s.forward_from(local, k);
             }
             if s.error(target) <= o.tolerance {
                 break;

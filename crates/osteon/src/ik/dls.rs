@@ -50,10 +50,11 @@ pub(crate) fn step(
         let q = (parent.inverse() * dq * parent * local[k]).normalize();
         local[k] = s.limits[k].clamp(s.rest[k], q);
     }
-    s.forward(base, local, 0);
+    s.forward(base, local);
 }
 
-/// Damped least squares until the tolerance or `options.iterations` steps.
+/// Damped least squares until the tolerance or `options.iterations` steps, from
+/// `s.pos` and `s.world` holding `local`'s forward kinematics.
 pub(crate) fn solve(
     s: &mut ChainSolver,
     base: &Base,
@@ -61,7 +62,6 @@ pub(crate) fn solve(
     target: Vec3,
     o: &SolveOptions,
 ) -> Solution {
-    s.forward(base, local, 0);
     let mut error = s.error(target);
     let mut it = 0;
     while it < o.iterations && error > o.tolerance {

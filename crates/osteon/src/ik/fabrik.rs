@@ -45,10 +45,12 @@ fn rotations(s: &mut ChainSolver, base: &Base, local: &mut [Quat]) {
                 s.set_world(base, local, k, w);
             }
         }
-        s.forward_from(base, local, k);
+        s.forward_from(local, k);
     }
 }
 
+/// Starts from `s.pos` and `s.world` holding `local`'s forward kinematics, as
+/// [`ChainSolver::solve_local`](super::ChainSolver::solve_local) leaves them.
 pub(crate) fn solve(
     s: &mut ChainSolver,
     base: &Base,
@@ -56,7 +58,6 @@ pub(crate) fn solve(
     target: Vec3,
     o: &SolveOptions,
 ) -> Solution {
-    s.forward(base, local, 0);
     let root = s.pos[0];
     let mut error = s.error(target);
     if error <= o.tolerance {

@@ -21,6 +21,7 @@
 use super::two_bone::TwoBoneOptions;
 use super::{Base, Chain, ChainSolver, IkError, SolveOptions};
 use crate::clip::Clip;
+use crate::math::smoothstep;
 use crate::skeleton::Skeleton;
 use glam::Vec3;
 
@@ -97,11 +98,6 @@ pub fn find_feet(skeleton: &Skeleton) -> Vec<usize> {
         }
     }
     feet
-}
-
-fn smoothstep(x: f64) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    (x * x * (3.0 - 2.0 * x)) as f32
 }
 
 /// The contacts of a foot over its path `p` (one position a frame).
@@ -188,9 +184,9 @@ pub fn footlock(
             let to = (e + blend).min(frames - 1);
             for f in from..=to {
                 let w = if f < s {
-                    smoothstep((f + blend - s) as f64 / blend.max(1) as f64)
+                    smoothstep((f + blend - s) as f32 / blend.max(1) as f32)
                 } else if f > e {
-                    smoothstep((e + blend - f) as f64 / blend.max(1) as f64)
+                    smoothstep((e + blend - f) as f32 / blend.max(1) as f32)
                 } else {
                     1.0
                 };

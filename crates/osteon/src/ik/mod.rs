@@ -208,17 +208,11 @@ impl ChainSolver {
     }
 
     /// Positions and world rotations of the chain's joints from `local` (one rotation a
-    /// chain joint), from chain joint `from` on.
-    pub(crate) fn forward(&mut self, base: &Base, local: &[Quat], from: usize) {
-        let n = self.chain.joints.len();
-        if from == 0 {
-            self.world[0] = (base.rotation * local[0]).normalize();
-            self.pos[0] = base.position + base.rotation * base.translation;
-        }
-        for k in from.max(1)..n {
-            self.pos[k] = self.pos[k - 1] + self.world[k - 1] * self.offsets[k - 1];
-            self.world[k] = (self.world[k - 1] * local[k]).normalize();
-        }
+    /// chain joint).
+    pub(crate) fn forward(&mut self, base: &Base, local: &[Quat]) {
+        self.world[0] = (base.rotation * local[0]).normalize();
+        self.pos[0] = base.position + base.rotation * base.translation;
+        self.forward_from(local, 0);
     }
 
     /// Sets chain joint `k`'s rotation so that its world rotation becomes `world`,
@@ -254,8 +248,9 @@ impl ChainSolver {
             return Err(IkError::Target(target));
         }
         // Out of reach: the closed form, the chain straightened towards the target.
+        // The forward kinematics done here is where the iterative solvers start.
         if options.method != Method::TwoBone {
-            self.forward(base, local, 0);
+            self.forward(base, local);
             if self.pos[0].distance(target) >= self.reach {
                 self.reach_towards(base, local, target);
                 let error = self.error(target);
@@ -311,14 +306,14 @@ impl ChainSolver {
 
     /// The tip's position for `local`.
     pub fn tip_position(&mut self, base: &Base, local: &[Quat]) -> Vec3 {
-        self.forward(base, local, 0);
+        self.forward(base, local);
         self.pos[self.pos.len() - 1]
     }
 
     /// Straightens the chain towards `target` (what an unreachable target gets): each
-    /// bone in turn turned, by the shortest arc, to point at it.
+    /// bone in turn turned, by the shortest arc, to point at it. Like the iterative
+    /// solvers, it starts from `pos` and `world` holding `local`'s forward kinematics.
     pub(crate) fn reach_towards(&mut self, base: &Base, local: &mut [Quat], target: Vec3) {
-        self.forward(base, local, 0);
         let n = self.chain.joints.len();
         for k in 0..n - 1 {
             let bone = self.world[k] * self.offsets[k];
@@ -327,12 +322,12 @@ impl ChainSolver {
                 let w = arc(a, b) * self.world[k];
                 self.set_world(base, local, k, w);
             }
-            self.forward_from(base, local, k);
+            self.forward_from(local, k);
         }
     }
 
     /// Forward kinematics from chain joint `k`'s (already set) world rotation on.
-    pub(crate) fn forward_from(&mut self, _base: &Base, local: &[Quat], k: usize) {
+    pub(crate) fn forward_from(&mut self, local: &[Quat], k: usize) {
         let n = self.chain.joints.len();
         for i in k + 1..n {
             self.pos[i] = self.pos[i - 1] + self.world[i - 1] * self.offsets[i - 1];
@@ -385,6 +380,22 @@ pub fn default_chain(skeleton: &Skeleton, tip: usize, max_bones: usize) -> Resul
         bones += 1;
     }
     Chain::new(skeleton, root, tip)
+}
+
+/// The chain a drag of `tip` moves: up to its nearest ancestor among `pins` (which
+/// turns but stays where it is), or [`default_chain`]'s when none is above it.
+pub fn chain_to_pins(skeleton: &Skeleton, tip: usize, pins: &[usize]) -> Result<Chain, IkError> {
+    if tip >= skeleton.len() {
+        return Err(IkError::NoJoint(tip, skeleton.len()));
+    }
+    let mut k = skeleton.parent(tip);
+    while let Some(p) = k {
+        if pins.contains(&p) {
+            return Chain::new(skeleton, p, tip);
+        }
+        k = skeleton.parent(p);
+    }
+    default_chain(skeleton, tip, 4)
 }
 
 /// Many targets for one chain from one starting pose: `out` gets, target by target,

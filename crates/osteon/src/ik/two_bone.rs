@@ -72,7 +72,7 @@ pub(crate) fn solve(
     if s.pos.len() != 3 {
         return Err(IkError::NotTwoBones(s.pos.len()));
     }
-    s.forward(base, local, 0);
+    s.forward(base, local);
     let (a, b) = (s.pos[0], s.pos[1]);
     let (mid, tip) =
         positions(a, b, s.lengths[0], s.lengths[1], target, t).ok_or(IkError::ZeroLength)?;
@@ -82,7 +82,7 @@ pub(crate) fn solve(
             let w = super::arc(x, y) * s.world[k];
             s.set_world(base, local, k, w);
         }
-        s.forward_from(base, local, k);
+        s.forward_from(local, k);
     }
     let error = s.error(target);
     Ok(Solution {

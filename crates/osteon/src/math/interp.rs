@@ -88,6 +88,13 @@ impl SlerpWeights {
     }
 }
 
+/// `3x² - 2x³` on `x` clamped to [0, 1]: a weight that eases in and out (blends of
+/// keys and of foot pins).
+pub fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
 /// Spherical linear interpolation on the shortest arc; `t = 0` gives `a`, `t = 1`
 /// gives `b` (or `-b`, the same rotation).
 pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {

@@ -10,5 +10,5 @@ pub mod transpose;
 
 pub use dual_quat::DualQuat;
 pub use euler::{euler_to_quat, quat_to_euler, quat_to_euler_near, Axis};
-pub use interp::{nlerp, slerp, SlerpWeights};
+pub use interp::{nlerp, slerp, smoothstep, SlerpWeights};
 pub use transform::Transform;

@@ -49,6 +49,17 @@ pub fn rest_positions(skeleton: &Skeleton) -> Vec<Vec3> {
     m.iter().map(|m| m.w_axis.truncate()).collect()
 }
 
+/// The size of a skeleton: the diagonal of its rest joints' box (at least 1e-6), the
+/// scale tolerances and thresholds are taken relative to.
+pub fn rest_size(skeleton: &Skeleton) -> f32 {
+    let p = rest_positions(skeleton);
+    let Some(&first) = p.first() else { return 1e-6 };
+    let (lo, hi) = p
+        .iter()
+        .fold((first, first), |(a, b), &q| (a.min(q), b.max(q)));
+    (hi - lo).length().max(1e-6)
+}
+
 /// Joint positions in the mesh's space from inverse bind matrices: `B_j^-1` maps the
 /// joint's frame to the mesh, so its translation is where the joint was at binding.
 pub fn bind_positions(inverse_bind: &[Mat4]) -> Vec<Vec3> {

@@ -10,7 +10,7 @@ pub mod heat;
 pub use body::{body, rigged_body, BodyError, BodyOptions, RiggedBodyError};
 pub use distance::{
     bind_positions, bones_at, bones_in_pose, distance_weights, distance_weights_at, rest_positions,
-    Bone,
+    rest_size, Bone,
 };
 pub use fit::{check_overlap, fit, fitted_clip, fitted_skeleton};
 pub use heat::{

@@ -144,6 +144,50 @@ fn translation_scaled(m: Mat4, s: f32) -> Mat4 {
 }
 
 impl Gltf {
+    /// The file with only the animation `keep` names (by name, or by index within a
+    /// skin; `None`: every animation), each of its clips and morph weight tracks
+    /// trimmed to `start..end` and resampled at `fps` alike
+    /// ([`Clip::retimed`], [`MorphAnimation::edited`]). `None` when `keep` names no
+    /// animation.
+    pub fn retimed(
+        &self,
+        keep: Option<&str>,
+        start: Option<f64>,
+        end: Option<f64>,
+        fps: Option<f64>,
+    ) -> Result<Option<Gltf>, crate::clip::ClipError> {
+        let mut g = self.clone();
+        let chosen =
+            |name: &str, i: usize| keep.is_none_or(|k| name == k || k.parse::<usize>() == Ok(i));
+        let mut kept = Vec::new();
+        for skin in &mut g.skins {
+            let animations = std::mem::take(&mut skin.animations);
+            for (i, mut a) in animations.into_iter().enumerate() {
+                if chosen(&a.name, i) {
+                    a.clip = a.clip.retimed(start, end, fps)?;
+                    kept.push(a.name.clone());
+                    skin.animations.push(a);
+                }
+            }
+        }
+        if let Some(k) = keep {
+            kept.push(k.to_string());
+            if kept.len() == 1 && !g.morph_animations.iter().any(|m| m.name == k) {
+                return Ok(None);
+            }
+        }
+        let edited = start.is_some() || end.is_some() || fps.is_some();
+        g.morph_animations = std::mem::take(&mut g.morph_animations)
+            .into_iter()
+            .filter(|m| keep.is_none() || kept.contains(&m.name))
+            .map(|m| match edited {
+                true => m.edited(start.unwrap_or(0.0), end.unwrap_or(f64::INFINITY), fps),
+                false => m,
+            })
+            .collect();
+        Ok(Some(g))
+    }
+
     /// The same file in other units: every length times `s` (mesh positions and morph
     /// offsets, joint offsets, clip translations, the translations of inverse bind
     /// matrices and of the transforms above skeletons and meshes). Skinned and placed
