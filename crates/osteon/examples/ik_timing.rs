@@ -8,9 +8,6 @@
 //!     cargo run --release -p osteon --example ik_timing [SOLVES] [BVH]
 //!
 //! With a BVH file (a humanoid with LeftHand, RightHand and Head), also damped least
-//! squares with those three effectors, targets from the file's other frames. [BVH]
-//!
-//! With a BVH file (a humanoid with LeftHand, RightHand and Head), also damped least
 //! squares with those three effectors, targets from the file's other frames.
 
 use osteon::glam::{Quat, Vec3};

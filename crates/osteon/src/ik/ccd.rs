@@ -25,18 +25,23 @@ pub(crate) fn solve(
     while it < o.iterations && error > o.tolerance {
         it += 1;
         let before = error;
+        // Turning joint k moves only the joints below it, and the next joint up needs
+        // only the tip: the tip is carried along by each turn, `tip' = p_k + Δ (tip -
+        // p_k)`, and the chain placed once a sweep.
+        let mut tip = s.pos[n - 1];
         for k in (0..n - 1).rev() {
-            let tip = s.pos[n - 1];
             let (a, b) = (tip - s.pos[k], target - s.pos[k]);
             if let (Some(a), Some(b)) = (a.try_normalize(), b.try_normalize()) {
-                let w = super::arc(a, b) * s.world[k];
-                s.set_world(base, local, k, w);
-                s.forward_from(local, k);
+                let was = s.world[k];
+                let w = super::arc(a, b) * was;
+                let got = s.set_world(base, local, k, w);
+                tip = s.pos[k] + (got * was.inverse()) * (tip - s.pos[k]);
             }
-            if s.error(target) <= o.tolerance {
+            if tip.distance(target) <= o.tolerance {
                 break;
             }
         }
+        s.forward(base, local);
         error = s.error(target);
         if error > 0.8 * before && error > o.tolerance {
             break;

@@ -18,18 +18,29 @@
 use super::{Base, ChainSolver, Solution, SolveOptions};
 use glam::{Quat, Vec3};
 
-/// The points' backward and forward passes, from the root `s.points[0]` kept fixed.
+/// `b + l (a - b)/|a - b|`: the point at distance `l` from `b` towards `a` (straight
+/// up from `b` when they coincide).
+#[inline(always)]
+fn towards(a: Vec3, b: Vec3, l: f32) -> Vec3 {
+    let d = a - b;
+    let d2 = d.length_squared();
+    if d2 > 1e-30 {
+        b + d * (l * crate::math::inv_sqrt(d2))
+    } else {
+        b + Vec3::Y * l
+    }
+}
+
+/// The points' backward and forward passes, from the root `root` kept fixed.
 fn passes(p: &mut [Vec3], lengths: &[f32], root: Vec3, target: Vec3) {
     let n = p.len();
     p[n - 1] = target;
     for k in (0..n - 1).rev() {
-        let d = p[k] - p[k + 1];
-        p[k] = p[k + 1] + d.normalize_or(Vec3::Y) * lengths[k];
+        p[k] = towards(p[k], p[k + 1], lengths[k]);
     }
     p[0] = root;
     for k in 0..n - 1 {
-        let d = p[k + 1] - p[k];
-        p[k + 1] = p[k] + d.normalize_or(Vec3::Y) * lengths[k];
+        p[k + 1] = towards(p[k + 1], p[k], lengths[k]);
     }
 }
 
@@ -45,8 +56,49 @@ fn rotations(s: &mut ChainSolver, base: &Base, local: &mut [Quat]) {
                 s.set_world(base, local, k, w);
             }
         }
-        s.forward_from(local, k);
+        s.forward_next(local, k);
     }
+}
+
+/// [`rotations`] for free joints: each joint turned by the shortest arc from its bone
+/// `b` to its point's direction `w`, `q = (b × w, |b||w| + b·w)` (`|b|` is the bone's
+/// length: one square root for `|w|`), its world rotation `q · world` normalised, its
+/// local rotation `parent⁻¹ · world` (a unit's inverse is its conjugate; no clamp).
+fn rotations_free(s: &mut ChainSolver, base: &Base, local: &mut [Quat]) {
+    let n = s.pos.len();
+    let mut parent = base.rotation;
+    for k in 0..n - 1 {
+        let bone = s.world[k] * s.offsets[k];
+        let want = s.points[k + 1] - s.pos[k];
+        let ww = want.length_squared();
+        let c = bone.cross(want);
+        let w = s.lengths[k] * ww.sqrt() + bone.dot(want);
+        // Opposite or degenerate (a zero bone, a point on the joint): the general arc,
+        // or the joint kept.
+        let q = if w > 1e-6 * s.lengths[k] * ww.sqrt() && ww > 1e-30 {
+            Some(Quat::from_xyzw(c.x, c.y, c.z, w))
+        } else if ww > 1e-30 && s.lengths[k] > 0.0 {
+            Some(super::arc(bone / s.lengths[k], want * (1.0 / ww.sqrt())))
+        } else {
+            None
+        };
+        if let Some(q) = q {
+            // Normalised once, as a product: q need not be a unit first.
+            let world = super::unit(q * s.world[k]);
+            local[k] = parent.conjugate() * world;
+            s.world[k] = world;
+            // The bone now points along `want`: the next joint without a rotation.
+            s.pos[k + 1] = s.pos[k] + want * (s.lengths[k] * crate::math::inv_sqrt(ww));
+        } else {
+            s.world[k] = super::unit(s.world[k]);
+            s.pos[k + 1] = s.pos[k] + s.world[k] * s.offsets[k];
+        }
+        parent = s.world[k];
+        // Renormalised as part of the next joint's product.
+        s.world[k + 1] = parent * local[k + 1];
+    }
+    let last = n - 1;
+    s.world[last] = super::unit(s.world[last]);
 }
 
 /// Starts from `s.pos` and `s.world` holding `local`'s forward kinematics, as
@@ -70,16 +122,16 @@ pub(crate) fn solve(
     // With free joints the passes run on the points alone, and the rotations are made
     // once at the end (the points are FABRIK's either way); with limits each pass's
     // points go through the rotations, so that the next pass starts within them.
-    let limited = s.limits.iter().any(|l| *l != super::JointLimit::Free);
+    let limited = s.limited;
     s.points.copy_from_slice(&s.pos);
     let mut it = 0;
-    // The points aim at half the tolerance: the rotations made from them at the end
-    // round a little (f32) on the way back to positions. A stall, or a tip rounded past
-    // the tolerance, goes on with damped least squares.
+    // The points aim a little inside the tolerance: the rotations made from them at
+    // the end round (f32, about 1e-6 of the reach) on the way back to positions. A
+    // stall, or a tip rounded past the tolerance, goes on with damped least squares.
     let aim = if limited {
         o.tolerance
     } else {
-        0.5 * o.tolerance
+        (o.tolerance - 4e-6 * s.reach).max(0.5 * o.tolerance)
     };
     while it < o.iterations && error > aim {
         it += 1;
@@ -99,7 +151,7 @@ pub(crate) fn solve(
         }
     }
     if !limited {
-        rotations(s, base, local);
+        rotations_free(s, base, local);
     }
     super::dls::finish(s, base, local, target, o, it)
 }

@@ -128,6 +128,8 @@ pub struct ChainSolver {
     pub(crate) lengths: Vec<f32>,
     pub(crate) reach: f32,
     pub(crate) limits: Vec<JointLimit>,
+    /// Whether any of them is not free.
+    pub(crate) limited: bool,
     /// Rest rotations of the chain's joints (limits are relative to them).
     pub(crate) rest: Vec<Quat>,
     // Scratch: model positions, world rotations, FABRIK's points.
@@ -164,7 +166,7 @@ impl ChainSolver {
         if !(reach > 0.0 && reach.is_finite()) {
             return Err(IkError::ZeroLength);
         }
-        let limits = j
+        let limits: Vec<JointLimit> = j
             .iter()
             .map(|&k| limits.map_or(JointLimit::Free, |l| l.joint(k)))
             .collect();
@@ -175,6 +177,7 @@ impl ChainSolver {
             offsets,
             lengths,
             reach,
+            limited: limits.iter().any(|l| *l != JointLimit::Free),
             limits,
             pos: vec![Vec3::ZERO; n],
             world: vec![Quat::IDENTITY; n],
@@ -212,7 +215,9 @@ impl ChainSolver {
     pub(crate) fn forward(&mut self, base: &Base, local: &[Quat]) {
         self.world[0] = (base.rotation * local[0]).normalize();
         self.pos[0] = base.position + base.rotation * base.translation;
-        self.forward_from(local, 0);
+        for k in 0..self.chain.joints.len() - 1 {
+            self.forward_next(local, k);
+        }
     }
 
     /// Sets chain joint `k`'s rotation so that its world rotation becomes `world`,
@@ -322,22 +327,29 @@ impl ChainSolver {
                 let w = arc(a, b) * self.world[k];
                 self.set_world(base, local, k, w);
             }
-            self.forward_from(local, k);
+            self.forward_next(local, k);
         }
     }
 
-    /// Forward kinematics from chain joint `k`'s (already set) world rotation on.
-    pub(crate) fn forward_from(&mut self, local: &[Quat], k: usize) {
-        let n = self.chain.joints.len();
-        for i in k + 1..n {
-            self.pos[i] = self.pos[i - 1] + self.world[i - 1] * self.offsets[i - 1];
-            self.world[i] = (self.world[i - 1] * local[i]).normalize();
-        }
+    /// Places chain joint `k + 1` from joint `k`'s world rotation: what a pass that sets
+    /// the joints root first needs before the next joint (the ones further down are
+    /// placed in their turn, so the pass stays linear in the chain's length).
+    #[inline]
+    pub(crate) fn forward_next(&mut self, local: &[Quat], k: usize) {
+        self.pos[k + 1] = self.pos[k] + self.world[k] * self.offsets[k];
+        self.world[k + 1] = unit(self.world[k] * local[k + 1]);
     }
 
     pub(crate) fn error(&self, target: Vec3) -> f32 {
         self.pos[self.pos.len() - 1].distance(target)
     }
+}
+
+/// `q / |q|` by [`crate::math::inv_sqrt`]: the solvers renormalise a quaternion at
+/// every joint of every pass, one after the other, and wait on it.
+#[inline(always)]
+pub(crate) fn unit(q: Quat) -> Quat {
+    q * crate::math::inv_sqrt(q.length_squared())
 }
 
 /// The shortest rotation taking unit `a` to unit `b`, `q = (a × b, 1 + a·b)`

@@ -82,7 +82,7 @@ pub(crate) fn solve(
             let w = super::arc(x, y) * s.world[k];
             s.set_world(base, local, k, w);
         }
-        s.forward_from(local, k);
+        s.forward_next(local, k);
     }
     let error = s.error(target);
     Ok(Solution {
