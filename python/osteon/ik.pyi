@@ -16,8 +16,10 @@ def solve(
     iterations: int = 100,
     tolerance: float = 1e-4,
     roots: Optional[Mapping[Joint, Joint]] = None,
+    orientations: Optional[Mapping[Joint, Sequence[float]]] = None,
+    translate_root: bool = False,
 ) -> Tuple[Pose, Dict[str, Dict[str, Any]]]:
-    """Each target's chain solved in turn; info: error, iterations, converged by joint."""
+    """Targets together (fabrik, dls) or chain by chain; info: error, iterations, converged by joint."""
 
 def solve_chains(
     skeleton: Skeleton,

@@ -111,3 +111,52 @@ def test_dls_moves_both_hands_and_the_head_at_once(data_dir):
     for n, t in zip(names, tips):
         assert info[n]["converged"], info
         np.testing.assert_allclose(pose.world_positions()[t], targets[n], atol=0.06)
+
+
+def quat_of(m):
+    """A unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    t = np.trace(m)
+    if t > 0:
+        s = 2.0 * np.sqrt(1.0 + t)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = [0.0] * 4
+        q[i], q[j], q[k] = s / 4, (m[j, i] + m[i, j]) / s, (m[k, i] + m[i, k]) / s
+        q[3] = (m[k, j] - m[j, k]) / s
+    return np.array(q) / np.linalg.norm(q)
+
+
+def test_fabrik_together_with_an_orientation_and_a_root_that_moves(data_dir):
+    clip = osteon.read_bvh(data_dir / "bvh" / "cmu_01_03.bvh")
+    sk = clip.skeleton
+    start, later = clip.frame(0), clip.frame(600)
+    a, b = start.world_matrices().astype(np.float64), later.world_matrices().astype(np.float64)
+    move = a[0] @ np.linalg.inv(b[0])  # frame 600 carried onto frame 0's root
+    names = ["LeftHand", "RightHand"]
+    targets = {n: tuple((move @ b[sk.find(n)])[:3, 3]) for n in names}
+    hand = move @ b[sk.find("LeftHand")]
+    turn = quat_of(hand[:3, :3] / np.linalg.norm(hand[:3, 0]))
+    pose, info = osteon.ik.solve(sk, start, targets, method="fabrik", tolerance=0.05,
+                                 iterations=200, orientations={"LeftHand": tuple(turn)})
+    assert all(info[n]["converged"] for n in names), info
+    got = pose.world_matrices().astype(np.float64)
+    for n in names:
+        np.testing.assert_allclose(got[sk.find(n)][:3, 3], targets[n], atol=0.051)
+    r = got[sk.find("LeftHand")][:3, :3]
+    cos = (np.trace(hand[:3, :3].T @ r) - 1) / 2
+    assert np.arccos(min(1.0, cos)) < 0.01, np.degrees(np.arccos(min(1.0, cos)))
+    # Pulled 30 units forward: out of the arms' reach unless the root may move.
+    far = {n: tuple(np.array(p) + [0.0, 0.0, 30.0]) for n, p in targets.items()}
+    roots = {n: "Hips" for n in names}
+    _, info = osteon.ik.solve(sk, start, far, method="dls", tolerance=0.05, roots=roots)
+    assert not any(i["converged"] for i in info.values())
+    moved, info = osteon.ik.solve(sk, start, far, method="dls", tolerance=0.05, roots=roots,
+                                  translate_root=True)
+    assert all(i["converged"] for i in info.values()), info
+    shift = moved.world_positions()[0] - start.world_positions()[0]
+    assert shift[2] > 10.0, shift
+    with pytest.raises(ValueError, match="orientation but no target"):
+        osteon.ik.solve(sk, start, targets, orientations={"Head": (0, 0, 0, 1)})

@@ -987,6 +987,8 @@ pub struct IkArgs<'a> {
     pub all_frames: bool,
     pub method: IkMethod,
     pub roots: &'a [String],
+    pub orientations: &'a [String],
+    pub translate_root: bool,
     pub limits: IkLimits,
     pub output: &'a Path,
 }
@@ -1021,11 +1023,28 @@ pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
         if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
             return usage(format!("--target {t:?}: expected JOINT=X,Y,Z"));
         }
-        targets.push(Target {
-            tip,
-            root: None,
-            position: Vec3::new(v[0], v[1], v[2]),
-        });
+        targets.push(Target::at(tip, Vec3::new(v[0], v[1], v[2])));
+    }
+    for o in a.orientations {
+        let (tip, xyzw) = joint_and(sk, o, "--orientation")?;
+        let v: Vec<f32> = xyzw
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect();
+        let q = match v[..] {
+            [x, y, z, w] => osteon::glam::Quat::from_xyzw(x, y, z, w),
+            _ => return usage(format!("--orientation {o:?}: expected JOINT=X,Y,Z,W")),
+        };
+        if !q.is_finite() || (q.length() - 1.0).abs() > 1e-3 {
+            return usage(format!(
+                "--orientation {o:?}: expected a unit quaternion X,Y,Z,W, found length {}",
+                q.length()
+            ));
+        }
+        match targets.iter_mut().find(|t| t.tip == tip) {
+            Some(t) => t.orientation = Some(q.normalize()),
+            None => return usage(format!("--orientation {o:?}: that joint has no --target")),
+        }
     }
     for s in a.roots {
         let (tip, root) = joint_and(sk, s, "--root")?;
@@ -1035,6 +1054,28 @@ pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
         match targets.iter_mut().find(|t| t.tip == tip) {
             Some(t) => t.root = Some(root),
             None => return usage(format!("--root {s:?}: that joint has no --target")),
+        }
+    }
+    // A BVH file moves only its root: a solve that may translate starts there (the
+    // body pulled along by its hands).
+    if a.translate_root {
+        for t in targets.iter_mut() {
+            let mut top = t.tip;
+            while let Some(p) = sk.parent(top) {
+                top = p;
+            }
+            match t.root {
+                None => t.root = Some(top),
+                Some(r) if r != top => {
+                    return usage(format!(
+                        "--translate-root moves the skeleton's root {:?} (a BVH file moves no \
+                         other joint): --root {} must name it or be left out",
+                        sk.name(top),
+                        sk.name(t.tip)
+                    ))
+                }
+                Some(_) => {}
+            }
         }
     }
     if !a.all_frames && a.frame >= clip.num_frames() {
@@ -1065,6 +1106,7 @@ pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
         method,
         tolerance: 1e-4 * osteon::rig::rest_size(sk),
         iterations: 100,
+        translate_root: a.translate_root,
     };
     let (out, sols) = solve_frames(&clip, frames, &targets, &options, limits.as_ref())?;
     write_bvh(a.output, &out)?;

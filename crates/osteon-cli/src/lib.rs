@@ -303,9 +303,18 @@ enum Command {
         #[arg(long, value_enum, default_value_t = IkMethod::Fabrik)]
         method: IkMethod,
         /// The chain's first joint for each target, JOINT=ROOT (default: from just below
-        /// the nearest branching ancestor).
+        /// the nearest branching ancestor; several targets with fabrik or dls are solved
+        /// together, from the lowest joint above them all).
         #[arg(long = "root")]
         roots: Vec<String>,
+        /// JOINT=X,Y,Z,W: the model rotation (a unit quaternion) the joint of a --target
+        /// must also take (fabrik or dls; reached by damped least squares).
+        #[arg(long = "orientation")]
+        orientations: Vec<String>,
+        /// The skeleton's root may translate when the rotations alone cannot reach the
+        /// targets (a body pulled by its hands); the chains then start at the root.
+        #[arg(long)]
+        translate_root: bool,
         /// Joint limits: the skeleton's degrees of freedom (one-channel joints are
         /// hinges, so that the BVH can hold the result), the ranges the clip uses, or none.
         #[arg(long, value_enum, default_value_t = IkLimits::Dof)]
@@ -433,6 +442,8 @@ where
             all_frames,
             method,
             roots,
+            orientations,
+            translate_root,
             limits,
             output,
             read,
@@ -444,6 +455,8 @@ where
                 all_frames,
                 method,
                 roots: &roots,
+                orientations: &orientations,
+                translate_root,
                 limits,
                 output: &output,
             },

@@ -887,6 +887,110 @@ fn conversions_keep_what_they_are_given() {
     assert!(o.status.success(), "{}", text(&o).1);
 }
 
+/// Model position and rotation of `joint` at frame `f` of a BVH file, by the core's
+/// forward kinematics.
+fn joint_at(path: &str, joint: &str, f: usize) -> (osteon::glam::Vec3, osteon::glam::Quat) {
+    let clip = osteon::io::bvh::read_bvh(path).unwrap().clip;
+    let sk = clip.skeleton();
+    let pose = osteon::Pose {
+        rotations: clip.frame(f).rotations.to_vec(),
+        translations: clip.frame(f).translations.to_vec(),
+        scales: Vec::new(),
+    };
+    let mut m = vec![osteon::glam::Mat4::IDENTITY; sk.len()];
+    osteon::forward_kinematics(sk, pose.as_ref(), &mut m).unwrap();
+    let (_, q, t) = m[sk.find(joint).unwrap()].to_scale_rotation_translation();
+    (t, q)
+}
+
+/// Both hands together (FABRIK on the tree), a hand's orientation, and the body
+/// pulled by its hands beyond their reach with --translate-root.
+#[test]
+fn ik_solves_several_targets_together_with_orientations_and_a_moving_root() {
+    use osteon::glam::{Quat, Vec3};
+    let Some(cmu) = shared("bvh/cmu_01_03.bvh") else {
+        return;
+    };
+    let d = scratch("ik-together");
+    let out = d.join("ik.bvh");
+    let outs = out.to_str().unwrap();
+    let (lh, lq) = joint_at(&cmu, "LeftHand", 0);
+    let (rh, _) = joint_at(&cmu, "RightHand", 0);
+    let (hips, _) = joint_at(&cmu, "Hips", 0);
+    let arg = |name: &str, p: Vec3| format!("{name}={},{},{}", p.x, p.y, p.z);
+    // Hands 4 units up and towards each other, the left hand turned 40 degrees.
+    let (l, r) = (
+        lh + Vec3::new(-2.0, 4.0, 0.0),
+        rh + Vec3::new(2.0, 4.0, 0.0),
+    );
+    let turned = (Quat::from_rotation_y(0.7) * lq).normalize();
+    for method in ["fabrik", "dls"] {
+        let orient = format!(
+            "LeftHand={},{},{},{}",
+            turned.x, turned.y, turned.z, turned.w
+        );
+        let o = osteon(&[
+            "ik",
+            &cmu,
+            "--target",
+            &arg("LeftHand", l),
+            "--target",
+            &arg("RightHand", r),
+            "--orientation",
+            &orient,
+            "--method",
+            method,
+            "-o",
+            outs,
+        ]);
+        assert!(o.status.success(), "{method}: {}", text(&o).1);
+        let (pl, ql) = joint_at(outs, "LeftHand", 0);
+        let (pr, _) = joint_at(outs, "RightHand", 0);
+        assert!(
+            pl.distance(l) < 0.02 && pr.distance(r) < 0.02,
+            "{method}: {pl} {pr}"
+        );
+        assert!(
+            ql.angle_between(turned) < 1e-3,
+            "{method}: {}",
+            ql.angle_between(turned)
+        );
+        assert!(
+            joint_at(outs, "Hips", 0).0.distance(hips) < 1e-4,
+            "{method}: the hips moved"
+        );
+    }
+    // Pulled 25 units along x: out of reach unless the root moves.
+    let pull = Vec3::new(25.0, 0.0, 0.0);
+    let targets = [arg("LeftHand", lh + pull), arg("RightHand", rh + pull)];
+    let base = [
+        "ik",
+        &cmu,
+        "--target",
+        &targets[0],
+        "--target",
+        &targets[1],
+        "-o",
+        outs,
+    ];
+    let o = osteon(&base);
+    assert!(o.status.success());
+    assert!(joint_at(outs, "LeftHand", 0).0.distance(lh + pull) > 1.0);
+    let o = osteon(&[&base[..], &["--translate-root"]].concat());
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(joint_at(outs, "LeftHand", 0).0.distance(lh + pull) < 0.02);
+    assert!(joint_at(outs, "RightHand", 0).0.distance(rh + pull) < 0.02);
+    assert!(
+        joint_at(outs, "Hips", 0).0.x > hips.x + 5.0,
+        "the hips stayed"
+    );
+    // An orientation needs a target on its joint, and a unit quaternion.
+    for bad in ["Head=0,0,0,1", "LeftHand=0,0,0,2", "LeftHand=0,0,1"] {
+        let o = osteon(&[&base[..], &["--orientation", bad]].concat());
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+    }
+}
+
 #[test]
 fn ik_puts_a_joint_on_its_target_and_keeps_the_other_frames() {
     let Some(cmu) = shared("bvh/cmu_01_03.bvh") else {

@@ -70,16 +70,19 @@ fn solution_dict<'py>(
 }
 
 /// solve(skeleton, pose, targets, method="fabrik", limits=None, iterations=100,
-/// tolerance=1e-4, roots=None) -> (Pose, info)
+/// tolerance=1e-4, roots=None, orientations=None, translate_root=False) -> (Pose, info)
 ///
-/// targets: dict joint name (or index) -> (x, y, z) in the model's space; each moves
-/// the chain from just below the nearest branching ancestor (a hand: from the
-/// clavicle) to that joint, or from roots[name] when given. Solved one target after
-/// the other, except with method="dls" and no roots: all targets at once, by damped
-/// least squares over the sub-tree from their lowest common ancestor.
-/// info: dict name -> {"error", "iterations", "converged"}.
+/// targets: dict joint name (or index) -> (x, y, z) in the model's space. With
+/// "fabrik" or "dls", several targets (or any orientation) are solved together over
+/// the sub-tree from their lowest common ancestor (or the one root all of them name);
+/// otherwise each moves its own chain, from just below the nearest branching ancestor
+/// (a hand: from the clavicle) or from roots[name], one after the other.
+/// orientations: dict joint -> (x, y, z, w), the model rotation that target's joint
+/// must also take. translate_root: the chain's (sub-tree's) first joint may also move
+/// when the rotations alone cannot reach. info: dict name -> {"error", "iterations",
+/// "converged"}.
 #[pyfunction]
-#[pyo3(signature = (skeleton, pose, targets, method="fabrik", limits=None, iterations=100, tolerance=1e-4, roots=None))]
+#[pyo3(signature = (skeleton, pose, targets, method="fabrik", limits=None, iterations=100, tolerance=1e-4, roots=None, orientations=None, translate_root=false))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<'py>(
     py: Python<'py>,
@@ -91,6 +94,8 @@ pub(crate) fn solve<'py>(
     iterations: usize,
     tolerance: f32,
     roots: Option<&Bound<'py, pyo3::types::PyDict>>,
+    orientations: Option<&Bound<'py, pyo3::types::PyDict>>,
+    translate_root: bool,
 ) -> PyResult<(Pose, Bound<'py, pyo3::types::PyDict>)> {
     let sk = skeleton.inner.clone();
     if !pose.skeleton.same_hierarchy(&sk) {
@@ -102,66 +107,51 @@ pub(crate) fn solve<'py>(
         method: method_of(method)?,
         tolerance,
         iterations,
+        translate_root,
     };
     let limits = limits_of(&sk, limits)?;
-    let mut out = pose.pose.clone();
-    let info = pyo3::types::PyDict::new(py);
-    // DLS with several targets and no roots named: all at once, over the sub-tree
-    // from their lowest common ancestor.
-    if options.method == Method::Dls && targets.len() > 1 && roots.is_none() {
-        let mut tips = Vec::new();
-        let mut goals = Vec::new();
-        for (k, v) in targets.iter() {
-            tips.push(joint_of(&sk, &k)?);
-            let t: (f32, f32, f32) = v
-                .extract()
-                .map_err(|_| PyTypeError::new_err("each target must be a point (x, y, z)"))?;
-            goals.push(core_ik::multi::EffectorTarget {
-                position: Vec3::new(t.0, t.1, t.2),
-                weight: 1.0,
-            });
-        }
-        let root = core_ik::multi::common_root(&sk, &tips)
-            .ok_or_else(|| PyValueError::new_err("the targets' joints lie in different trees"))?;
-        let mut solver = core_ik::multi::MultiSolver::new(&sk, root, &tips, limits.as_ref())
-            .map_err(value_error)?;
-        let mut sols = vec![
-            core_ik::Solution {
-                error: 0.0,
-                iterations: 0,
-                converged: false
-            };
-            tips.len()
-        ];
-        py.detach(|| solver.solve(&sk, &mut out, &goals, &options, &mut sols))
-            .map_err(value_error)?;
-        for (&t, s) in tips.iter().zip(&sols) {
-            info.set_item(sk.name(t), solution_dict(py, s)?)?;
-        }
-        return Ok((
-            Pose {
-                skeleton: sk,
-                pose: out,
-            },
-            info,
-        ));
-    }
+    let mut goals = Vec::new();
     for (k, v) in targets.iter() {
-        let tip = joint_of(&sk, &k)?;
         let t: (f32, f32, f32) = v
             .extract()
             .map_err(|_| PyTypeError::new_err("each target must be a point (x, y, z)"))?;
-        let chain = match roots.and_then(|r| r.get_item(&k).ok().flatten()) {
-            Some(root) => core_ik::Chain::new(&sk, joint_of(&sk, &root)?, tip),
-            None => core_ik::default_chain(&sk, tip, 4),
+        let mut g = core_ik::Target::at(joint_of(&sk, &k)?, Vec3::new(t.0, t.1, t.2));
+        if let Some(root) = roots.and_then(|r| r.get_item(&k).ok().flatten()) {
+            g.root = Some(joint_of(&sk, &root)?);
         }
+        goals.push(g);
+    }
+    for (k, v) in orientations.into_iter().flat_map(|o| o.iter()) {
+        let tip = joint_of(&sk, &k)?;
+        let q: (f32, f32, f32, f32) = v.extract().map_err(|_| {
+            PyTypeError::new_err("each orientation must be a quaternion (x, y, z, w)")
+        })?;
+        let q = Quat::from_xyzw(q.0, q.1, q.2, q.3);
+        if !(q.is_finite() && q.length() > 1e-6) {
+            return Err(PyValueError::new_err(format!(
+                "the orientation of {} is not a rotation: {q}",
+                sk.name(tip)
+            )));
+        }
+        let g = goals.iter_mut().find(|g| g.tip == tip).ok_or_else(|| {
+            PyValueError::new_err(format!("{} has an orientation but no target", sk.name(tip)))
+        })?;
+        g.orientation = Some(q.normalize());
+    }
+    let mut solver = core_ik::PoseSolver::new(&sk, &goals, options.method, limits.as_ref())
         .map_err(value_error)?;
-        let mut solver = ChainSolver::new(&sk, chain, limits.as_ref()).map_err(value_error)?;
-        let target = Vec3::new(t.0, t.1, t.2);
-        let s = py
-            .detach(|| solver.solve(&sk, &mut out, target, &options))
-            .map_err(value_error)?;
-        info.set_item(sk.name(tip), solution_dict(py, &s)?)?;
+    let mut out = pose.pose.clone();
+    let none = core_ik::Solution {
+        error: 0.0,
+        iterations: 0,
+        converged: false,
+    };
+    let mut sols = vec![none; goals.len()];
+    py.detach(|| solver.solve(&sk, &mut out, &goals, &options, &mut sols))
+        .map_err(value_error)?;
+    let info = pyo3::types::PyDict::new(py);
+    for (g, s) in goals.iter().zip(&sols) {
+        info.set_item(sk.name(g.tip), solution_dict(py, s)?)?;
     }
     Ok((
         Pose {
@@ -207,6 +197,7 @@ pub(crate) fn solve_chains<'py>(
         method: method_of(method)?,
         tolerance,
         iterations,
+        ..Default::default()
     };
     let limits = limits_of(&sk, limits)?;
     let chain =

@@ -461,6 +461,7 @@ impl Scene {
             method,
             tolerance: 1e-5 * osteon::rig::rest_size(sk),
             iterations: 100,
+            ..Default::default()
         };
         for &(joint, at) in drags {
             if joint >= sk.len() || !at.is_finite() {

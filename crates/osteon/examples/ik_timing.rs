@@ -8,7 +8,8 @@
 //!     cargo run --release -p osteon --example ik_timing [SOLVES] [BVH]
 //!
 //! With a BVH file (a humanoid with LeftHand, RightHand and Head), also damped least
-//! squares with those three effectors, targets from the file's other frames.
+//! squares and FABRIK on the tree with those three effectors, targets from the file's
+//! other frames.
 
 use osteon::glam::{Quat, Vec3};
 use osteon::ik::two_bone::{positions, TwoBoneOptions};
@@ -68,6 +69,7 @@ fn main() {
                 method,
                 tolerance: 0.01,
                 iterations: 100,
+                ..Default::default()
             };
             let mut ok = 0usize;
             // Best of three passes over the targets.
@@ -131,6 +133,7 @@ fn main() {
         method: Method::TwoBone,
         tolerance: 1e-4,
         iterations: 1,
+        ..Default::default()
     };
     let mut local = vec![Quat::IDENTITY; 3];
     let (mut best, mut ok) = (f64::INFINITY, 0);
@@ -184,39 +187,40 @@ fn three_effectors(path: &str, n: usize) {
             let p = pose_of(f);
             let shift = start.translations[root] - p.translations[root];
             tips.iter()
-                .map(|&t| EffectorTarget {
-                    position: osteon::ik::joint_position(sk, &p, t) + shift,
-                    weight: 1.0,
-                })
+                .map(|&t| EffectorTarget::at(osteon::ik::joint_position(sk, &p, t) + shift))
                 .collect()
         })
         .collect();
-    let o = SolveOptions {
-        method: Method::Dls,
-        tolerance: 0.01,
-        iterations: 100,
-    };
     let mut sols = [Solution {
         error: 0.0,
         iterations: 0,
         converged: false,
     }; 3];
-    let (mut best, mut ok) = (f64::INFINITY, 0);
-    for _ in 0..3 {
-        ok = 0;
-        let t = Instant::now();
-        for ts in &targets {
-            let mut p = start.clone();
-            solver.solve(sk, &mut p, ts, &o, &mut sols).unwrap();
-            ok += usize::from(sols.iter().all(|s| s.converged));
-            black_box(&p);
+    for method in [Method::Dls, Method::Fabrik] {
+        let o = SolveOptions {
+            method,
+            tolerance: 0.01,
+            iterations: 100,
+            ..Default::default()
+        };
+        let (mut best, mut ok) = (f64::INFINITY, 0);
+        for _ in 0..3 {
+            ok = 0;
+            let t = Instant::now();
+            for ts in &targets {
+                let mut p = start.clone();
+                solver.solve(sk, &mut p, ts, &o, &mut sols).unwrap();
+                ok += usize::from(sols.iter().all(|s| s.converged));
+                black_box(&p);
+            }
+            best = best.min(t.elapsed().as_secs_f64());
         }
-        best = best.min(t.elapsed().as_secs_f64());
+        println!(
+            "RESULT {}_three_effectors_{}_joints {:.0} {:.2}",
+            format!("{method:?}").to_lowercase(),
+            sk.len(),
+            n as f64 / best,
+            100.0 * ok as f64 / n as f64
+        );
     }
-    println!(
-        "RESULT dls_three_effectors_{}_joints {:.0} {:.2}",
-        sk.len(),
-        n as f64 / best,
-        100.0 * ok as f64 / n as f64
-    );
 }

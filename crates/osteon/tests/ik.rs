@@ -102,6 +102,7 @@ fn every_solver_puts_the_walkers_foot_on_a_reachable_target() {
                     method,
                     tolerance: 1e-3,
                     iterations: 200,
+                    ..Default::default()
                 },
             )
             .unwrap();
@@ -189,6 +190,7 @@ fn targets_from_other_frames_of_real_captures_are_reached() {
                         method,
                         tolerance: 1e-4 * reach,
                         iterations: 100,
+                        ..Default::default()
                     };
                     let s = solver.solve(sk, &mut p, target, &o).unwrap();
                     let got = joint_position(sk, &p, chain.tip());
@@ -364,6 +366,7 @@ fn a_million_random_degenerate_chains_never_give_nan() {
             method,
             tolerance: 1e-3,
             iterations: 8,
+            ..Default::default()
         };
         if let Ok(s) = solver.solve(&sk, &mut p, target, &o) {
             solved += 1;
@@ -446,6 +449,19 @@ fn footlock_pins_the_feet_of_a_skating_walk() {
     }
 }
 
+/// The model rotation of joint `j` in `pose` (an f64-free walk up its ancestors).
+fn joint_rotation(sk: &Skeleton, pose: &Pose, mut j: usize) -> Quat {
+    let mut q = pose.rotations[j];
+    while let Some(p) = sk.parent(j) {
+        q = pose.rotations[p] * q;
+        j = p;
+    }
+    q.normalize()
+}
+
+/// Both hands and the head of CMU 01_03 put where another frame has them: by damped
+/// least squares, by FABRIK on the tree, and by damped least squares with the hands'
+/// orientations too.
 #[test]
 fn several_effectors_reach_hands_and_head_from_other_frames() {
     use osteon::ik::multi::{EffectorTarget, MultiSolver};
@@ -470,38 +486,159 @@ fn several_effectors_reach_hands_and_head_from_other_frames() {
     };
     let start = frame(0);
     let size = 60.0f32;
-    let (mut tried, mut ok) = (0, 0);
+    let tol = 1e-3 * size;
+    for (method, oriented) in [
+        (Method::Dls, false),
+        (Method::Fabrik, false),
+        (Method::Dls, true),
+    ] {
+        let (mut tried, mut ok) = (0, 0);
+        let mut sols = [Solution {
+            error: 0.0,
+            iterations: 0,
+            converged: false,
+        }; 3];
+        for f in (1..clip.num_frames()).step_by(45) {
+            let pf = frame(f);
+            // Frame f's hands and head, moved with its root to frame 0's root position.
+            let shift = start.translations[root] - pf.translations[root];
+            let targets: Vec<EffectorTarget> = tips
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| EffectorTarget {
+                    position: joint_position(sk, &pf, t) + shift,
+                    orientation: (oriented && i < 2).then(|| joint_rotation(sk, &pf, t)),
+                    weight: 1.0,
+                })
+                .collect();
+            let mut p = start.clone();
+            let o = SolveOptions {
+                method,
+                tolerance: tol,
+                iterations: 200,
+                ..Default::default()
+            };
+            solver.solve(sk, &mut p, &targets, &o, &mut sols).unwrap();
+            tried += 1;
+            // Checked by the test's own forward kinematics: positions within the
+            // tolerance, orientations within tolerance / size radians.
+            let reached = tips.iter().zip(&targets).all(|(&t, g)| {
+                joint_position(sk, &p, t).distance(g.position) <= 1.01 * tol
+                    && g.orientation.is_none_or(|q| {
+                        let d = (q * joint_rotation(sk, &p, t).inverse()).normalize();
+                        2.0 * d.w.abs().min(1.0).acos() <= 1.01 * tol / solver.reach()
+                    })
+            });
+            ok += usize::from(reached);
+            assert_eq!(reached, sols.iter().all(|s| s.converged), "frame {f}");
+            assert!(p.rotations.iter().all(|q| q.is_finite()));
+            assert_eq!(p.translations, start.translations, "the root stays");
+        }
+        eprintln!(
+            "{method:?}{}: {ok} of {tried} frames with both hands and the head on their targets",
+            if oriented {
+                " with the hands' orientations"
+            } else {
+                ""
+            }
+        );
+        assert!(
+            ok as f64 >= 0.95 * tried as f64,
+            "{method:?}: {ok} of {tried}"
+        );
+    }
+}
+
+/// With `translate_root`, a target beyond the chain's reach is reached by moving the
+/// chain's first joint by the shortfall, and a reachable one moves nothing; the same
+/// for several effectors, pulled a third of the body's height away.
+#[test]
+fn the_root_translates_only_when_asked_and_needed() {
+    use osteon::ik::multi::{EffectorTarget, MultiSolver};
+    use osteon::ik::Solution;
+    let sk = unit_chain(5);
+    let chain = Chain::new(&sk, 0, 5).unwrap();
+    let mut solver = ChainSolver::new(&sk, chain, None).unwrap();
+    for method in [Method::Fabrik, Method::Ccd, Method::Dls] {
+        for (target, far) in [
+            (Vec3::new(2.0, 2.0, 1.0), false),
+            (Vec3::new(7.0, 3.0, 1.0), true),
+        ] {
+            let o = SolveOptions {
+                method,
+                tolerance: 1e-4,
+                iterations: 100,
+                translate_root: true,
+            };
+            let mut p = Pose::rest(&sk);
+            let s = solver.solve(&sk, &mut p, target, &o).unwrap();
+            assert!(s.converged, "{method:?} {target}: {s:?}");
+            assert!(joint_position(&sk, &p, 5).distance(target) <= 1.01e-4);
+            let moved = p.translations[0].length();
+            if far {
+                // Straight at the target, the root a chain's length short of it.
+                let shortfall = target.length() - 5.0;
+                assert!(
+                    (moved - shortfall).abs() < 1e-3,
+                    "{method:?}: moved {moved}"
+                );
+            } else {
+                assert_eq!(moved, 0.0, "{method:?}: a reachable target moved the root");
+            }
+            // Without the option the far target stays out of reach.
+            let mut q = Pose::rest(&sk);
+            let o = SolveOptions {
+                translate_root: false,
+                ..o
+            };
+            assert_eq!(
+                !solver.solve(&sk, &mut q, target, &o).unwrap().converged,
+                far
+            );
+        }
+    }
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let clip = osteon::io::bvh::read_bvh(dir.join("bvh/cmu_01_03.bvh"))
+        .unwrap()
+        .clip;
+    let sk = clip.skeleton();
+    let tips: Vec<usize> = ["LeftHand", "RightHand", "Head"]
+        .iter()
+        .map(|n| sk.find(n).unwrap())
+        .collect();
+    let root = sk.roots().next().unwrap();
+    let pose = Pose {
+        rotations: clip.frame(0).rotations.to_vec(),
+        translations: clip.frame(0).translations.to_vec(),
+        scales: Vec::new(),
+    };
+    let pull = Vec3::new(20.0, 0.0, 0.0);
+    let targets: Vec<EffectorTarget> = tips
+        .iter()
+        .map(|&t| EffectorTarget::at(joint_position(sk, &pose, t) + pull))
+        .collect();
+    let mut solver = MultiSolver::new(sk, root, &tips, None).unwrap();
     let mut sols = [Solution {
         error: 0.0,
         iterations: 0,
         converged: false,
     }; 3];
-    for f in (1..clip.num_frames()).step_by(45) {
-        let pf = frame(f);
-        // Frame f's hands and head, moved with its root to frame 0's root position.
-        let shift = start.translations[root] - pf.translations[root];
-        let targets: Vec<EffectorTarget> = tips
-            .iter()
-            .map(|&t| EffectorTarget {
-                position: joint_position(sk, &pf, t) + shift,
-                weight: 1.0,
-            })
-            .collect();
-        let mut p = start.clone();
+    for method in [Method::Dls, Method::Fabrik] {
+        let mut p = pose.clone();
         let o = SolveOptions {
-            tolerance: 1e-3 * size,
+            method,
+            tolerance: 0.06,
             iterations: 200,
-            ..Default::default()
+            translate_root: true,
         };
         solver.solve(sk, &mut p, &targets, &o, &mut sols).unwrap();
-        tried += 1;
-        let reached = tips
-            .iter()
-            .zip(&targets)
-            .all(|(&t, g)| joint_position(sk, &p, t).distance(g.position) <= 1.01e-3 * size);
-        ok += usize::from(reached);
-        assert!(p.rotations.iter().all(|q| q.is_finite()));
+        assert!(sols.iter().all(|s| s.converged), "{method:?}: {sols:?}");
+        for (&t, g) in tips.iter().zip(&targets) {
+            assert!(joint_position(sk, &p, t).distance(g.position) <= 0.0601);
+        }
+        let moved = p.translations[root] - pose.translations[root];
+        assert!(moved.x > 1.0, "{method:?}: the root moved {moved}");
     }
-    eprintln!("{ok} of {tried} frames: both hands and the head on their targets");
-    assert!(ok as f64 >= 0.95 * tried as f64, "{ok} of {tried}");
 }

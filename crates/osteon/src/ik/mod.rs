@@ -12,6 +12,7 @@
 pub mod ccd;
 pub mod dls;
 pub mod fabrik;
+pub mod fabrik_tree;
 pub mod footlock;
 pub mod limits;
 pub mod multi;
@@ -39,6 +40,14 @@ pub enum IkError {
     PoseSize { expected: usize, found: usize },
     #[error("two-bone IK needs a chain of three joints (two bones), found {0}")]
     NotTwoBones(usize),
+    #[error("several effectors take 1 to {max} effectors, found {0}", max = multi::MAX_EFFECTORS)]
+    Effectors(usize),
+    #[error("several effectors are solved by fabrik or dls, not {0:?}")]
+    MultiMethod(Method),
+    #[error("orientation targets are solved with the others over one sub-tree: by fabrik or dls, with one root (or none) named for all")]
+    Orientation,
+    #[error("the targets' joints lie in different trees of the skeleton")]
+    Disjoint,
 }
 
 /// Joints from a chain's first joint (which rotates too) down to its tip, each the
@@ -79,6 +88,9 @@ impl Chain {
     }
 }
 
+/// How many times a solve that may translate its root solves again after moving it.
+pub const TRANSLATE_ROUNDS: usize = 4;
+
 /// Which solver, and how hard it tries.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveOptions {
@@ -86,6 +98,10 @@ pub struct SolveOptions {
     /// Stop when the tip is this close to the target (skeleton units).
     pub tolerance: f32,
     pub iterations: usize,
+    /// Whether the chain's first joint may also translate (in its parent's frame), as
+    /// little as needed: only when the rotations leave the target unreached, by what
+    /// they left (see [`ChainSolver::solve`] and [`multi`]).
+    pub translate_root: bool,
 }
 
 impl Default for SolveOptions {
@@ -94,6 +110,7 @@ impl Default for SolveOptions {
             method: Method::Fabrik,
             tolerance: 1e-4,
             iterations: 100,
+            translate_root: false,
         }
     }
 }
@@ -282,7 +299,10 @@ impl ChainSolver {
     }
 
     /// Solves on a whole pose of `skeleton`: the chain's joints' rotations in `pose`
-    /// change, nothing else.
+    /// change, nothing else; with `translate_root`, also the first joint's translation
+    /// when the rotations alone leave the target unreached: it moves by what they left
+    /// (in its parent's frame) and the chain is solved again, up to
+    /// [`TRANSLATE_ROUNDS`] times.
     pub fn solve(
         &mut self,
         skeleton: &Skeleton,
@@ -296,12 +316,32 @@ impl ChainSolver {
                 found: pose.rotations.len(),
             });
         }
-        let base = self.base(skeleton, pose);
+        let mut base = self.base(skeleton, pose);
         let mut local = std::mem::take(&mut self.local);
         for (q, &j) in local.iter_mut().zip(&self.chain.joints) {
             *q = pose.rotations[j];
         }
-        let s = self.solve_local(&base, &mut local, target, options);
+        let rounds = if options.translate_root {
+            TRANSLATE_ROUNDS
+        } else {
+            1
+        };
+        let mut s = self.solve_local(&base, &mut local, target, options);
+        let mut done = 0;
+        for _ in 1..rounds {
+            let Ok(sol) = s else { break };
+            done += sol.iterations;
+            if sol.converged {
+                break;
+            }
+            let shift = target - self.pos[self.pos.len() - 1];
+            base.translation += base.rotation.inverse() * shift;
+            s = self.solve_local(&base, &mut local, target, options);
+        }
+        if let Ok(sol) = &mut s {
+            sol.iterations += done;
+        }
+        pose.translations[self.chain.joints[0]] = base.translation;
         for (&j, q) in self.chain.joints.iter().zip(&local) {
             pose.rotations[j] = *q;
         }
@@ -459,18 +499,132 @@ pub fn solve_many(
     Ok(())
 }
 
-/// A target of [`solve_frames`]: the tip joint, the chain's first joint (`None`: as
-/// [`default_chain`] finds it) and the model-space point.
+/// A target of a pose: the tip joint, the chain's first joint (`None`: as
+/// [`default_chain`] finds it, or the lowest joint above all the targets when they are
+/// solved together), the model-space point and optionally the tip's model rotation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {
     pub tip: usize,
     pub root: Option<usize>,
     pub position: Vec3,
+    pub orientation: Option<Quat>,
+}
+
+impl Target {
+    /// A position for `tip`, its chain found by [`default_chain`].
+    pub fn at(tip: usize, position: Vec3) -> Target {
+        Target {
+            tip,
+            root: None,
+            position,
+            orientation: None,
+        }
+    }
+}
+
+/// The solvers for a set of targets on one skeleton, made once, solved on many poses:
+/// the targets together over the sub-tree that joins them ([`multi::MultiSolver`],
+/// from the root they all name, or the lowest joint above them all) when the method
+/// is FABRIK or damped least squares, they name one root or none, and there are
+/// several of them or an orientation; otherwise chain by chain, one target after the
+/// other, each on its own chain.
+#[derive(Debug, Clone)]
+pub enum PoseSolver {
+    Together(Box<multi::MultiSolver>),
+    Chains(Vec<ChainSolver>),
+}
+
+impl PoseSolver {
+    pub fn new(
+        skeleton: &Skeleton,
+        targets: &[Target],
+        method: Method,
+        limits: Option<&Limits>,
+    ) -> Result<PoseSolver, IkError> {
+        let oriented = targets.iter().any(|t| t.orientation.is_some());
+        // Together when they share a root (none named, or the same for all).
+        let named = targets.first().and_then(|t| t.root);
+        let together = matches!(method, Method::Fabrik | Method::Dls)
+            && targets.iter().all(|t| t.root == named)
+            && (targets.len() > 1 || oriented);
+        if together {
+            let tips: Vec<usize> = targets.iter().map(|t| t.tip).collect();
+            if let Some(&t) = tips.iter().find(|&&t| t >= skeleton.len()) {
+                return Err(IkError::NoJoint(t, skeleton.len()));
+            }
+            let root = match (named, tips.as_slice()) {
+                (Some(r), _) => r,
+                // A lone oriented target: its default chain's first joint.
+                (None, [t]) => default_chain(skeleton, *t, 4)?.joints()[0],
+                (None, _) => multi::common_root(skeleton, &tips).ok_or(IkError::Disjoint)?,
+            };
+            return Ok(PoseSolver::Together(Box::new(multi::MultiSolver::new(
+                skeleton, root, &tips, limits,
+            )?)));
+        }
+        if oriented {
+            return Err(IkError::Orientation);
+        }
+        targets
+            .iter()
+            .map(|t| {
+                let chain = match t.root {
+                    Some(r) => Chain::new(skeleton, r, t.tip)?,
+                    None => default_chain(skeleton, t.tip, 4)?,
+                };
+                ChainSolver::new(skeleton, chain, limits)
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(PoseSolver::Chains)
+    }
+
+    /// Solves `pose` for `targets` (the same joints, in the order given to
+    /// [`PoseSolver::new`]); one [`Solution`] a target in `out`.
+    pub fn solve(
+        &mut self,
+        skeleton: &Skeleton,
+        pose: &mut Pose,
+        targets: &[Target],
+        options: &SolveOptions,
+        out: &mut [Solution],
+    ) -> Result<(), IkError> {
+        if out.len() != targets.len() {
+            return Err(IkError::PoseSize {
+                expected: targets.len(),
+                found: out.len(),
+            });
+        }
+        match self {
+            PoseSolver::Together(m) => {
+                let mut goals = [multi::EffectorTarget::at(Vec3::ZERO); multi::MAX_EFFECTORS];
+                for (g, t) in goals.iter_mut().zip(targets) {
+                    *g = multi::EffectorTarget {
+                        position: t.position,
+                        orientation: t.orientation,
+                        weight: 1.0,
+                    };
+                }
+                m.solve(skeleton, pose, &goals[..targets.len()], options, out)
+            }
+            PoseSolver::Chains(solvers) => {
+                if solvers.len() != targets.len() {
+                    return Err(IkError::PoseSize {
+                        expected: solvers.len(),
+                        found: targets.len(),
+                    });
+                }
+                for ((s, t), o) in solvers.iter_mut().zip(targets).zip(out.iter_mut()) {
+                    *o = s.solve(skeleton, pose, t.position, options)?;
+                }
+                Ok(())
+            }
+        }
+    }
 }
 
 /// A copy of `clip` with frames `frames` solved so that each target's tip is at its
-/// point (one target after the other, each frame from its own pose); what `osteon ik`
-/// does. Returns the clip and, per frame and target, how the solve ended.
+/// point (each frame from its own pose, by a [`PoseSolver`]); what `osteon ik` does.
+/// Returns the clip and, per frame and target, how the solve ended.
 pub fn solve_frames(
     clip: &crate::clip::Clip,
     frames: std::ops::Range<usize>,
@@ -480,29 +634,27 @@ pub fn solve_frames(
 ) -> Result<(crate::clip::Clip, Vec<Solution>), IkError> {
     let sk = clip.skeleton();
     let j = sk.len();
-    let mut solvers = targets
-        .iter()
-        .map(|t| {
-            let chain = match t.root {
-                Some(r) => Chain::new(sk, r, t.tip)?,
-                None => default_chain(sk, t.tip, 4)?,
-            };
-            ChainSolver::new(sk, chain, limits)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut solver = PoseSolver::new(sk, targets, options.method, limits)?;
     let mut out = clip.clone();
-    let mut solutions = Vec::with_capacity(frames.len() * targets.len());
     let frames = frames.start.min(clip.num_frames())..frames.end.min(clip.num_frames());
-    for f in frames {
+    let none = Solution {
+        error: f32::NAN,
+        iterations: 0,
+        converged: false,
+    };
+    let mut solutions = vec![none; frames.len() * targets.len()];
+    for (k, f) in frames.enumerate() {
         let mut pose = Pose {
             rotations: out.frame(f).rotations.to_vec(),
             translations: out.frame(f).translations.to_vec(),
             scales: Vec::new(),
         };
-        for (s, t) in solvers.iter_mut().zip(targets) {
-            solutions.push(s.solve(sk, &mut pose, t.position, options)?);
-        }
+        let sols = &mut solutions[k * targets.len()..(k + 1) * targets.len()];
+        solver.solve(sk, &mut pose, targets, options, sols)?;
         out.rotations_mut()[f * j..(f + 1) * j].copy_from_slice(&pose.rotations);
+        if options.translate_root {
+            out.translations_mut()[f * j..(f + 1) * j].copy_from_slice(&pose.translations);
+        }
     }
     Ok((out, solutions))
 }
