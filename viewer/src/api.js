@@ -93,15 +93,20 @@ export async function upload(file) {
 }
 
 /**
- * Frame `frame` of clip `c` posed by dragging `drags` ([{joint, at: [x, y, z]}], scene
- * coordinates) with the chain up to the nearest of `pins`: the core's local rotations
- * (4J), joint positions (3J) and palette (4 texels J).
+ * Frame `frame` of clip `c` edited (scene coordinates): `edit.turns` ([{joint, by:
+ * [x, y, z, w]}]) turn joints about themselves, then `edit.drags` ([{joint, at: [x, y,
+ * z]}]) pull joints with the chain up to the nearest of `edit.pins`, by `edit.method`;
+ * from `edit.start` (4J local rotations of an edit in progress) or the clip's frame.
+ * Returns the core's local rotations (4J), joint positions (3J) and palette (4 texels J).
  */
-export async function pose(m, c, frame, drags, pins, method) {
+export async function pose(m, c, frame, edit) {
+  const { drags = [], turns = [], start = null, pins = [], method } = edit;
+  const body = { frame, drags, turns, pins, method };
+  if (start) body.start = rows4(start);
   const res = await fetch(`/api/scene/${m.id}/clip/${c}/pose`, {
     method: 'POST',
     headers: { 'content-type': 'application/json' },
-    body: JSON.stringify({ frame, drags, pins, method }),
+    body: JSON.stringify(body),
   });
   const buf = await (await ok(res, `${m.name}: pose`)).arrayBuffer();
   const j = m.joints.length;
@@ -112,10 +117,21 @@ export async function pose(m, c, frame, drags, pins, method) {
   };
 }
 
+/** Rows of four of a flat array (quaternions as JSON). */
+function rows4(flat) {
+  const rows = [];
+  for (let i = 0; i < flat.length; i += 4) rows.push(Array.from(flat.subarray(i, i + 4)));
+  return rows;
+}
+
+/** Takes back the last key set on scene `m` (the server keeps the versions). */
+export async function undoKey(m) {
+  await ok(await fetch(`/api/scene/${m.id}/undo`, { method: 'POST' }), `${m.name}: undo`);
+}
+
 /** Sets `rotations` (4J) as a key of clip `c` at `frame`, blended over `span` frames. */
 export async function key(m, c, frame, rotations, span) {
-  const rows = [];
-  for (let i = 0; i < rotations.length; i += 4) rows.push(Array.from(rotations.subarray(i, i + 4)));
+  const rows = rows4(rotations);
   const res = await fetch(`/api/scene/${m.id}/clip/${c}/key`, {
     method: 'POST',
     headers: { 'content-type': 'application/json' },

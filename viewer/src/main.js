@@ -10,6 +10,7 @@ import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
 import { Stage } from './stage.js';
 import { Posing } from './posing.js';
+import { Gizmo } from './gizmo.js';
 
 const params = new URLSearchParams(location.search);
 const SCREENSHOT = params.get('screenshot') === '1';
@@ -340,6 +341,20 @@ function showPose(sc, f, posed) {
   redraw();
 }
 
+/** The local rotations of an edit in progress at frame f of sc, or null (the clip's). */
+function editAt(sc, f) {
+  return sc.edit?.frame === f ? sc.edit.rotations : null;
+}
+
+/** An edit starts (a drag or a turn): what to go back to is kept for undo. */
+function beginEdit(sc, joint, f) {
+  state.playing = false;
+  (sc.undo ??= []).push({ frame: f, rotations: editAt(sc, f)?.slice() ?? null });
+  sc.base = editAt(sc, f)?.slice() ?? null;
+  $('undo').disabled = false;
+  if (sc === current() && joint !== state.joint) selectJoint(joint);
+}
+
 const posing = SCREENSHOT ? null : new Posing(
   stage,
   () => state.scenes.filter((sc) => sc.clip && state.skeleton).map((sc) => {
@@ -347,12 +362,62 @@ const posing = SCREENSHOT ? null : new Posing(
     return { sc, f, positions: sc.clip.positions.subarray(3 * j * f, 3 * j * (f + 1)) };
   }),
   async (sc, joint, at, f) => {
-    state.playing = false;
     const pins = sc === current() ? state.pins : [];
-    const posed = await api.pose(sc.meta, sc.clipIndex, f, [{ joint, at }], pins, state.ikMethod);
+    // From the edit so far: the drag goes on from the pose it left.
+    const posed = await api.pose(sc.meta, sc.clipIndex, f, {
+      drags: [{ joint, at }], pins, method: state.ikMethod, start: editAt(sc, f),
+    });
     showPose(sc, f, posed);
   },
+  { begin: beginEdit, busyElsewhere: () => gizmo?.hovered() ?? false },
 );
+
+/** Scene sc's joint turned by `by` (scene frame) from the pose the turn started at. */
+function turnJoint(sc, joint, f, by) {
+  return new Promise((resolve) => posing.queue(async () => {
+    try {
+      const posed = await api.pose(sc.meta, sc.clipIndex, f, { turns: [{ joint, by }], start: sc.base });
+      showPose(sc, f, posed);
+    } finally {
+      resolve();
+    }
+  }));
+}
+
+const gizmo = SCREENSHOT ? null : new Gizmo(
+  stage,
+  () => {
+    const sc = current();
+    if (!sc?.clip || state.joint < 0) return null;
+    const j = sc.meta.joints.length, f = Math.max(0, sc.frame);
+    return { sc, joint: state.joint, f, position: Array.from(sc.clip.positions.subarray(3 * (j * f + state.joint), 3 * (j * f + state.joint) + 3)) };
+  },
+  beginEdit,
+  (sc, joint, f, by) => { turnJoint(sc, joint, f, by); },
+  () => redraw(),
+);
+
+/** Takes back the last edit of the selected scene: a drag, a turn, or a key. */
+async function undo() {
+  const sc = current();
+  const last = sc?.undo?.pop();
+  if (!last) return;
+  if (last.key) {
+    await api.undoKey(sc.meta);
+    sc.clips[sc.clipIndex] = await api.clip(sc.meta, sc.clipIndex);
+    sc.clip = sc.clips[sc.clipIndex];
+    sc.edit = last.edit;
+    sc.frame = -1;
+  } else {
+    const posed = await api.pose(sc.meta, sc.clipIndex, last.frame, { start: last.rotations });
+    showPose(sc, last.frame, posed);
+    if (!last.rotations) sc.edit = null;
+  }
+  $('set-key').disabled = !sc.edit;
+  $('undo').disabled = sc.undo.length === 0;
+  refreshUi();
+  redraw();
+}
 
 /** Sets the selected scene's posed frame as a key, blended into its neighbours. */
 async function setKey() {
@@ -360,6 +425,8 @@ async function setKey() {
   if (!sc?.edit) return;
   const span = Math.max(0, Math.round(Number($('key-span').value) || 0));
   await api.key(sc.meta, sc.clipIndex, sc.edit.frame, sc.edit.rotations, span);
+  (sc.undo ??= []).push({ key: true, edit: sc.edit });
+  $('undo').disabled = false;
   sc.clips[sc.clipIndex] = await api.clip(sc.meta, sc.clipIndex);
   sc.clip = sc.clips[sc.clipIndex];
   sc.edit = null;
@@ -458,6 +525,8 @@ function bindUi() {
     if (e.target.checked && j >= 0) state.pins.push(j);
   };
   $('set-key').onclick = () => { setKey().catch((err) => showError(err.message)); };
+  $('rotate').onchange = (e) => { gizmo?.setEnabled(e.target.checked); redraw(); };
+  $('undo').onclick = () => { undo().catch((err) => showError(err.message)); };
   $('same-size').onchange = (e) => { state.sameSize = e.target.checked; layout(); };
   $('open').onchange = (e) => { for (const f of e.target.files) uploadFile(f); e.target.value = ''; };
   window.addEventListener('resize', () => redraw());
@@ -467,7 +536,8 @@ function bindUi() {
     const sc = current();
     const ft = sc?.clip ? sc.clip.frameTime : 1 / 60;
     const step = (n) => { state.playing = false; setTime(((sc?.frame ?? 0) + n) * ft + 1e-9); };
-    if (e.code === 'Space') { state.playing = !state.playing; redraw(); e.preventDefault(); }
+    if ((e.ctrlKey || e.metaKey) && e.code === 'KeyZ') { undo().catch((err) => showError(err.message)); e.preventDefault(); }
+    else if (e.code === 'Space') { state.playing = !state.playing; redraw(); e.preventDefault(); }
     else if (e.code === 'ArrowRight') { step(e.shiftKey ? 10 : 1); e.preventDefault(); }
     else if (e.code === 'ArrowLeft') { step(e.shiftKey ? -10 : -1); e.preventDefault(); }
     else if (e.code === 'Home') { setTime(0); e.preventDefault(); }
@@ -505,6 +575,7 @@ function renderNow() {
     updateScene(sc, state.follow && sc === sel);
     if (sc === sel && before !== sc.frame) refreshPanel();
   }
+  gizmo?.place();
   stage.render();
   refreshTimeline();
 }
@@ -591,6 +662,16 @@ window.osteon = {
   frameOf: (i) => state.scenes[i].frame,
   /** Posing requests not yet answered. */
   posing: () => posing?.busy() ?? 0,
+  /** Turns joint `joint` of the selected scene by `by` ([x, y, z, w], scene frame), as
+   * the gizmo does at the end of a turn; resolves once drawn. */
+  turn: (joint, by) => {
+    const sc = current(), f = Math.max(0, sc.frame);
+    beginEdit(sc, joint, f);
+    return turnJoint(sc, joint, f, by).then(() => renderNow());
+  },
+  undo: () => undo().then(() => renderNow()),
+  /** Where the gizmo is (scene 0's coordinates), null when hidden. */
+  gizmo: () => (gizmo?.controls.object ? gizmo.handle.position.toArray() : null),
   /** Scene i's joint positions (scene coordinates) at its current frame. */
   joints: (i) => {
     const sc = state.scenes[i], j = sc.meta.joints.length, f = Math.max(0, sc.frame);

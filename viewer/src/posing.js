@@ -10,10 +10,12 @@ export class Posing {
    * `pickable()` lists [{sc, positions, f}] (a scene, its joint positions, the frame);
    * `solve(sc, joint, at, f)` asks the server for frame f and draws the answer.
    */
-  constructor(stage, pickable, solve) {
+  constructor(stage, pickable, solve, { begin = () => {}, busyElsewhere = () => false } = {}) {
     this.stage = stage;
     this.pickable = pickable;
     this.solve = solve;
+    this.begin = begin; // called with (sc, joint, f) as a drag starts (undo, selection)
+    this.busyElsewhere = busyElsewhere; // true while the pointer is on the gizmo
     this.drag = null;
     this.inFlight = 0;
     this.pending = null;
@@ -44,10 +46,12 @@ export class Posing {
   }
 
   down(e) {
+    if (this.busyElsewhere()) return;
     const r = this.stage.renderer.domElement.getBoundingClientRect();
     const hit = this.pick(e.clientX - r.left, e.clientY - r.top);
     if (!hit) return;
     e.stopImmediatePropagation();
+    this.begin(hit.sc, hit.joint, hit.f);
     this.stage.controls.enabled = false;
     const { sc, joint } = hit;
     const p = new THREE.Vector3().fromArray(this.pickable().find((x) => x.sc === sc).positions, 3 * joint);
@@ -79,14 +83,24 @@ export class Posing {
 
   /** One request in flight; the last point asked while it runs goes next. */
   request(sc, joint, at, f) {
-    if (this.inFlight) { this.pending = [sc, joint, at, f]; return; }
+    this.queue(() => this.solve(sc, joint, at, f));
+  }
+
+  /** Runs `job` (returns a promise) now, or after the one in flight if the last asked. */
+  queue(job) {
+    if (this.inFlight) { this.pending = job; return; }
     this.inFlight++;
-    this.solve(sc, joint, at, f)
+    job()
       .catch((err) => console.warn(err))
       .finally(() => {
         this.inFlight--;
-        if (this.pending) { const p = this.pending; this.pending = null; this.request(...p); }
+        if (this.pending) { const p = this.pending; this.pending = null; this.queue(p); }
       });
+  }
+
+  /** Whether a drag is under way (the gizmo leaves the pointer alone then). */
+  dragging() {
+    return this.drag !== null;
   }
 
   /** Requests still to answer (tests wait for none). */

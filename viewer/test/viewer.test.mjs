@@ -326,4 +326,65 @@ describe('viewer', { skip: skip || false }, () => {
       for (let c = 0; c < 3; c++) assert.ok(Math.abs(gpos[c] - shown[c]) < 0.05, `glTF frame ${f}: ${gpos} vs ${shown}`);
     });
   });
+
+  it('turns a joint with the gizmo, and undoes turns, drags and keys', async () => {
+    const dir2 = tempDir();
+    const walker = path.join(dir2, 'walker.bvh');
+    osteon('example', 'walker', walker);
+    await withPage(browser, [walker], async ({ v, page }) => {
+      await page.selectOption('#display', 'none');
+      await scrub(page, 0.5);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      const arm = meta.joints.findIndex((j) => j.name === 'LeftArm');
+      const hand = meta.joints.findIndex((j) => j.name === 'LeftHand');
+      const joints = () => page.evaluate(() => window.osteon.joints(0));
+      const at = (p, j) => [p[3 * j], p[3 * j + 1], p[3 * j + 2]];
+      const near = (a, b, tol, what) => {
+        for (let c = 0; c < 3; c++) assert.ok(Math.abs(a[c] - b[c]) < tol, `${what}: ${a} vs ${b}`);
+      };
+      const p0 = await joints();
+      // 60 degrees about the scene's Z axis at the shoulder: the hand swings about it.
+      const s = Math.sin(Math.PI / 6), c = Math.cos(Math.PI / 6);
+      await page.evaluate(([j, q]) => window.osteon.turn(j, q), [arm, [0, 0, s, c]]);
+      const p1 = await joints();
+      const [sx, sy, sz] = at(p0, arm), [hx, hy, hz] = at(p0, hand);
+      const d = [hx - sx, hy - sy, hz - sz];
+      const want = [sx + (c * c - s * s) * d[0] - 2 * s * c * d[1], sy + 2 * s * c * d[0] + (c * c - s * s) * d[1], sz + d[2]];
+      near(at(p1, hand), want, 1e-3, 'the turned hand');
+      near(at(p1, arm), at(p0, arm), 1e-5, 'the shoulder stays');
+      // The gizmo sits on the selected joint (the turn selected it).
+      await page.check('#rotate');
+      await page.evaluate(() => window.osteon.render());
+      const g = await page.evaluate(() => window.osteon.gizmo());
+      const off = await page.evaluate(() => window.osteon.offset(0)), k = await page.evaluate(() => window.osteon.scale(0));
+      near(g, at(p1, arm).map((x, i) => x * k + off[i]), 1e-3, 'the gizmo');
+      // A second turn goes on from the first: twice 60 degrees.
+      await page.evaluate(([j, q]) => window.osteon.turn(j, q), [arm, [0, 0, s, c]]);
+      const p2 = await joints();
+      const want2 = [sx + Math.cos(2 * Math.PI / 3) * d[0] - Math.sin(2 * Math.PI / 3) * d[1], sy + Math.sin(2 * Math.PI / 3) * d[0] + Math.cos(2 * Math.PI / 3) * d[1], sz + d[2]];
+      near(at(p2, hand), want2, 2e-3, 'two turns');
+      // Undo, undo: the first turn, then the clip's own frame.
+      await page.evaluate(() => window.osteon.undo());
+      near(at(await joints(), hand), at(p1, hand), 1e-4, 'one undo');
+      await page.evaluate(() => window.osteon.undo());
+      const back = await joints();
+      for (let j = 0; j < p0.length / 3; j++) near(at(back, j), at(p0, j), 1e-4, `joint ${j} after two undos`);
+      assert.ok(await page.locator('#set-key').isDisabled());
+      // A key set, then taken back: the served clip is the file's again.
+      await page.evaluate(([j, q]) => window.osteon.turn(j, q), [arm, [0, 0, s, c]]);
+      const f = await page.evaluate(() => window.osteon.frameOf(0));
+      assert.ok(f >= 0);
+      await page.click('#set-key');
+      await page.waitForFunction(() => document.getElementById('set-key').disabled);
+      const served = async () => {
+        const file = path.join(dir2, `served-${Math.random()}.bvh`);
+        writeFileSync(file, await (await fetch(`${v.url}api/scene/0/clip/0/bvh`)).text());
+        return JSON.parse(osteon('fk', file, '--frame', String(f), '--format', 'json')).positions[hand];
+      };
+      near(await served(), at(p1, hand), 0.05, 'the key');
+      await page.keyboard.press('Control+KeyZ');
+      await page.waitForFunction(() => !document.getElementById('set-key').disabled);
+      near(await served(), at(p0, hand), 0.05, 'the key taken back');
+    });
+  });
 });

@@ -30,6 +30,7 @@ pub static ASSETS: &[Asset] = &[
     asset!("/readback.js", JS, "src/readback.js"),
     asset!("/stage.js", JS, "src/stage.js"),
     asset!("/posing.js", JS, "src/posing.js"),
+    asset!("/gizmo.js", JS, "src/gizmo.js"),
     asset!("/favicon.svg", "image/svg+xml", "src/favicon.svg"),
     asset!(
         "/vendor/three.module.min.js",
@@ -40,6 +41,11 @@ pub static ASSETS: &[Asset] = &[
         "/vendor/OrbitControls.js",
         JS,
         "node_modules/three/examples/jsm/controls/OrbitControls.js"
+    ),
+    asset!(
+        "/vendor/TransformControls.js",
+        JS,
+        "node_modules/three/examples/jsm/controls/TransformControls.js"
     ),
 ];
 

@@ -97,6 +97,7 @@ impl Viewer {
             screenshot: Mutex::new(None),
             wire: Mutex::new(Default::default()),
             drawn: Default::default(),
+            history: Default::default(),
         });
         for (i, f) in files.iter().enumerate() {
             let (state, f, load) = (state.clone(), f.clone(), options.load.clone());

@@ -295,6 +295,24 @@ fn still_mesh(name: String, mesh: Mesh, notes: Vec<String>) -> Result<Scene, Str
     Scene::at_rest(name, skeleton, mesh, weights, vec![], notes)
 }
 
+/// An edit of one frame the page asks for (see [`Scene::posed`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Edit<'a> {
+    pub start: Option<&'a [osteon::glam::Quat]>,
+    pub turns: &'a [(usize, osteon::glam::Quat)],
+    pub drags: &'a [(usize, Vec3)],
+    pub pins: &'a [usize],
+    pub method: osteon::ik::Method,
+}
+
+/// An edited frame as the page draws it.
+#[derive(Debug, Clone)]
+pub struct Posed {
+    pub rotations: Vec<osteon::glam::Quat>,
+    pub positions: Vec<f32>,
+    pub palette: Vec<f32>,
+}
+
 impl Scene {
     /// A mesh modelled around the skeleton's rest pose: bind matrices from it, nothing
     /// above the skeleton.
@@ -427,20 +445,23 @@ impl Scene {
         Ok(())
     }
 
-    /// Frame `frame` of clip `clip` posed by inverse kinematics: each of `drags`
-    /// (a joint and a point in the page's world, above the skeleton's root transform)
-    /// moves the chain from the joint up to its nearest ancestor in `pins` (which turns
-    /// but stays where it is) or, with none, [`osteon::ik::default_chain`]'s. Returns
-    /// the pose's local rotations, its joint positions (3J) and palette (in the clip's
-    /// texel layout), what the page draws while dragging.
-    pub fn posed(
-        &self,
-        clip: usize,
-        frame: usize,
-        drags: &[(usize, Vec3)],
-        pins: &[usize],
-        method: osteon::ik::Method,
-    ) -> Result<(Vec<osteon::glam::Quat>, Vec<f32>, Vec<f32>), String> {
+    /// Frame `frame` of clip `clip` (or `edit.start`, local rotations of an edit in
+    /// progress) edited: each of `edit.turns` (a joint and a rotation in the page's
+    /// world) turns a joint about itself (forward kinematics editing, a gizmo), then
+    /// each of `edit.drags` (a joint and a point in the page's world, above the
+    /// skeleton's root transform) moves the chain from the joint up to its nearest
+    /// ancestor in `edit.pins` (which turns but stays where it is) or, with none,
+    /// [`osteon::ik::default_chain`]'s. The skeleton's degrees of freedom hold (a
+    /// one-channel BVH joint is a hinge). Returns what the page draws: the pose's local
+    /// rotations, its joint positions (3J) and palette (in the clip's texel layout).
+    pub fn posed(&self, clip: usize, frame: usize, edit: &Edit<'_>) -> Result<Posed, String> {
+        let Edit {
+            start,
+            turns,
+            drags,
+            pins,
+            method,
+        } = *edit;
         let served = self.clips.get(clip).ok_or("no such clip")?;
         let c = &served.clip;
         if frame >= c.num_frames() {
@@ -455,8 +476,25 @@ impl Scene {
             translations: c.frame(frame).translations.to_vec(),
             scales: c.frame(frame).scales.to_vec(),
         };
+        if let Some(start) = start {
+            if start.len() != sk.len() || start.iter().any(|q| !q.is_finite()) {
+                return Err(format!(
+                    "an edit starts from {} finite rotations, found {}",
+                    sk.len(),
+                    start.len()
+                ));
+            }
+            pose.rotations.copy_from_slice(start);
+        }
         let to_model = self.root.inverse();
         let limits = osteon::ik::Limits::from_skeleton(sk);
+        // A rotation in the page's world, in the skeleton's model space.
+        let (_, root_turn, _) = self.root.to_scale_rotation_translation();
+        for &(joint, by) in turns {
+            let by = root_turn.inverse() * by * root_turn;
+            let limit = limits.joint(joint.min(sk.len().saturating_sub(1)));
+            osteon::ik::turn_joint(sk, &mut pose, joint, by, limit).map_err(|e| e.to_string())?;
+        }
         let options = osteon::ik::SolveOptions {
             method,
             tolerance: 1e-5 * osteon::rig::rest_size(sk),
@@ -488,7 +526,11 @@ impl Scene {
         for ((m, q), s) in pal.iter().zip(dq.rigid()).zip(dq.scale()) {
             push_texels(m, q, s, rigid, &mut texels);
         }
-        Ok((pose.rotations, positions, texels))
+        Ok(Posed {
+            rotations: pose.rotations,
+            positions,
+            palette: texels,
+        })
     }
 
     /// The scene with `rotations` set as a key of clip `clip` at `frame`, blended into

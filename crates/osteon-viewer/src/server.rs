@@ -37,6 +37,9 @@ pub struct AppState {
     pub wire: Mutex<HashMap<(usize, usize), Bytes>>,
     /// Raised when a page has drawn its first frame (`POST /api/drawn`).
     pub drawn: Signal,
+    /// Each scene's versions before its keys were set, newest last (`POST
+    /// /api/scene/N/undo` takes one back).
+    pub history: Mutex<HashMap<usize, Vec<Arc<Scene>>>>,
 }
 
 /// How long refining waits for a page to draw before it starts anyway.
@@ -136,6 +139,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}/clip/{clip}/skinned/{frame}", get(skinned))
         .route("/api/scene/{id}/clip/{clip}/pose", post(pose))
         .route("/api/scene/{id}/clip/{clip}/key", post(key))
+        .route("/api/scene/{id}/undo", post(undo_key))
         .route("/api/scene/{id}/clip/{clip}/bvh", get(clip_bvh))
         .route("/api/scene/{id}/clip/{clip}/glb", get(clip_glb))
         .route(
@@ -580,17 +584,29 @@ struct Drag {
 }
 
 #[derive(Deserialize)]
+struct Turn {
+    joint: usize,
+    by: [f32; 4],
+}
+
+#[derive(Deserialize)]
 struct PoseRequest {
     frame: usize,
+    #[serde(default)]
     drags: Vec<Drag>,
+    #[serde(default)]
+    turns: Vec<Turn>,
+    /// Local rotations (x, y, z, w a joint) of an edit in progress to start from.
+    #[serde(default)]
+    start: Option<Vec<[f32; 4]>>,
     #[serde(default)]
     pins: Vec<usize>,
     #[serde(default)]
     method: Option<String>,
 }
 
-/// A frame posed by dragging joints (inverse kinematics in the core): f32 local
-/// rotations (4J), joint positions (3J), palette (4 texels J).
+/// A frame edited by turning joints and dragging them (forward and inverse kinematics
+/// in the core): f32 local rotations (4J), joint positions (3J), palette (4 texels J).
 async fn pose(
     State(s): State<Arc<AppState>>,
     Path((id, c)): Path<(usize, usize)>,
@@ -611,8 +627,29 @@ async fn pose(
         .iter()
         .map(|d| (d.joint, osteon::glam::Vec3::from(d.at)))
         .collect();
-    match sc.posed(c, q.frame, &drags, &q.pins, method) {
-        Ok((rot, positions, palette)) => {
+    let turns: Vec<(usize, osteon::glam::Quat)> = q
+        .turns
+        .iter()
+        .map(|t| (t.joint, osteon::glam::Quat::from_array(t.by)))
+        .collect();
+    let start: Option<Vec<osteon::glam::Quat>> = q.start.as_ref().map(|s| {
+        s.iter()
+            .map(|r| osteon::glam::Quat::from_array(*r))
+            .collect()
+    });
+    let edit = crate::scene::Edit {
+        start: start.as_deref(),
+        turns: &turns,
+        drags: &drags,
+        pins: &q.pins,
+        method,
+    };
+    match sc.posed(c, q.frame, &edit) {
+        Ok(crate::scene::Posed {
+            rotations: rot,
+            positions,
+            palette,
+        }) => {
             let mut out = Vec::with_capacity((rot.len() * 4 + positions.len() + palette.len()) * 4);
             push_f32(&mut out, rot.iter().flat_map(|r| r.to_array()));
             push_f32(&mut out, positions.iter().copied());
@@ -649,6 +686,12 @@ async fn key(
         .collect();
     match sc.keyed(c, q.frame, &rot, q.span.min(10_000)) {
         Ok(scene) => {
+            s.history
+                .lock()
+                .expect("no panic holds the lock")
+                .entry(id)
+                .or_default()
+                .push(sc.clone());
             s.slots.write().expect("no panic holds the lock")[id] = Slot::Ready(Arc::new(scene));
             s.wire
                 .lock()
@@ -658,6 +701,29 @@ async fn key(
         }
         Err(e) => refuse(StatusCode::UNPROCESSABLE_ENTITY, &e),
     }
+}
+
+/// Takes back the last key set on scene `id` (its clips as they were before it); 409
+/// when there is none.
+async fn undo_key(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
+    if let Err(r) = ready(&s, id) {
+        return r;
+    }
+    let Some(before) = s
+        .history
+        .lock()
+        .expect("no panic holds the lock")
+        .get_mut(&id)
+        .and_then(|h| h.pop())
+    else {
+        return refuse(StatusCode::CONFLICT, "no key to take back");
+    };
+    s.slots.write().expect("no panic holds the lock")[id] = Slot::Ready(before);
+    s.wire
+        .lock()
+        .expect("no panic holds the lock")
+        .retain(|&(scene, _), _| scene != id);
+    Json(json!({"ok": true})).into_response()
 }
 
 /// The clip as BVH text, to download (edits included).

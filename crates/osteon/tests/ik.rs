@@ -642,3 +642,55 @@ fn the_root_translates_only_when_asked_and_needed() {
         assert!(moved.x > 1.0, "{method:?}: the root moved {moved}");
     }
 }
+
+/// A joint turned in model space by the gizmo's rotation: its model rotation becomes
+/// `by · before` (checked by the test's own composition), its position and everything
+/// above stay, its children swing about it; a hinge keeps only the turn about its axis.
+#[test]
+fn turning_a_joint_in_model_space() {
+    let sk = unit_chain(4);
+    let mut pose = Pose::rest(&sk);
+    for (k, q) in pose.rotations.iter_mut().enumerate() {
+        *q = Quat::from_rotation_z(0.2 * k as f32) * Quat::from_rotation_x(0.1);
+    }
+    let before = pose.clone();
+    let by = Quat::from_axis_angle(Vec3::new(1.0, 2.0, 0.5).normalize(), 0.8);
+    osteon::ik::turn_joint(&sk, &mut pose, 2, by, JointLimit::Free).unwrap();
+    let r0 = joint_rotation(&sk, &before, 2);
+    let r1 = joint_rotation(&sk, &pose, 2);
+    assert!(r1.angle_between(by * r0) < 1e-5);
+    for j in 0..=2 {
+        assert!(joint_position(&sk, &pose, j).distance(joint_position(&sk, &before, j)) < 1e-5);
+    }
+    // The child swings about the joint: its offset from the joint turned by `by`.
+    let p2 = joint_position(&sk, &before, 2);
+    let (a, b) = (
+        joint_position(&sk, &before, 3) - p2,
+        joint_position(&sk, &pose, 3) - p2,
+    );
+    assert!((by * a).distance(b) < 1e-5);
+    // A hinge about its rest X keeps the X part only.
+    let hinge = JointLimit::Hinge {
+        axis: Vec3::X,
+        min: -1.0,
+        max: 1.0,
+    };
+    let mut p = Pose::rest(&sk);
+    osteon::ik::turn_joint(
+        &sk,
+        &mut p,
+        1,
+        Quat::from_euler(osteon::glam::EulerRot::XYZ, 0.5, 0.3, 0.0),
+        hinge,
+    )
+    .unwrap();
+    let (axis, angle) = p.rotations[1].to_axis_angle();
+    assert!(
+        axis.abs().distance(Vec3::X) < 1e-4 && angle > 0.1,
+        "{axis} {angle}"
+    );
+    assert!(osteon::ik::turn_joint(&sk, &mut p, 9, Quat::IDENTITY, hinge).is_err());
+    assert!(
+        osteon::ik::turn_joint(&sk, &mut p, 1, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), hinge).is_err()
+    );
+}

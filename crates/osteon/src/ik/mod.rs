@@ -48,6 +48,8 @@ pub enum IkError {
     Orientation,
     #[error("the targets' joints lie in different trees of the skeleton")]
     Disjoint,
+    #[error("a turn must be a finite, non-zero quaternion, found {0}")]
+    Rotation(Quat),
 }
 
 /// Joints from a chain's first joint (which rotates too) down to its tip, each the
@@ -412,6 +414,36 @@ pub fn joint_position(skeleton: &Skeleton, pose: &Pose, joint: usize) -> Vec3 {
     crate::pose::forward_kinematics(skeleton, pose.as_ref(), &mut m)
         .expect("a pose of this skeleton");
     m[joint].w_axis.truncate()
+}
+
+/// Forward kinematics editing (a rotation gizmo): `joint` of `pose` turned by `by`, a
+/// rotation in model space about the joint's own position, `L' = P⁻¹ · by · P · L`
+/// (`P` the parent's model rotation), then brought within `limit` (relative to
+/// `rest`: a hinge keeps only the part of the turn about its axis). Everything below
+/// the joint follows; nothing else changes.
+pub fn turn_joint(
+    skeleton: &Skeleton,
+    pose: &mut Pose,
+    joint: usize,
+    by: Quat,
+    limit: JointLimit,
+) -> Result<(), IkError> {
+    if joint >= skeleton.len() || pose.rotations.len() != skeleton.len() {
+        return Err(IkError::NoJoint(joint, skeleton.len()));
+    }
+    if !(by.is_finite() && by.length() > 1e-6) {
+        return Err(IkError::Rotation(by));
+    }
+    let mut parent = Quat::IDENTITY;
+    let mut k = skeleton.parent(joint);
+    while let Some(j) = k {
+        parent = pose.rotations[j] * parent;
+        k = skeleton.parent(j);
+    }
+    let parent = parent.normalize();
+    let q = (parent.inverse() * by.normalize() * parent * pose.rotations[joint]).normalize();
+    pose.rotations[joint] = limit.clamp(skeleton.rest()[joint].rotation, q);
+    Ok(())
 }
 
 /// The chain a target on `tip` moves when no root is named: up from `tip` to just
