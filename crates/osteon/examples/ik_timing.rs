@@ -93,6 +93,53 @@ fn main() {
             );
         }
     }
+    // FABRIK in batches (solve_many: eight targets at a time in lanes), one core:
+    // batches of 256 targets, below solve_many's threshold for going parallel.
+    for (set, seed, lo, hi) in [("near", 1u32, 0.5f32, 5.0f32), ("far", 2, 5.0, 9.5)] {
+        let ts = targets(seed, n, lo, hi);
+        let o = SolveOptions {
+            method: Method::Fabrik,
+            tolerance: 0.01,
+            iterations: 100,
+            ..Default::default()
+        };
+        let start = vec![Quat::IDENTITY; 11];
+        let mut out = vec![Quat::IDENTITY; 11 * 256];
+        let mut sols = vec![
+            osteon::ik::Solution {
+                error: 0.0,
+                iterations: 0,
+                converged: false
+            };
+            256
+        ];
+        let (mut best, mut ok) = (f64::INFINITY, 0);
+        for _ in 0..3 {
+            ok = 0;
+            let t = Instant::now();
+            for chunk in ts.chunks(256) {
+                let m = chunk.len();
+                osteon::ik::solve_many(
+                    &solver,
+                    &base,
+                    &start,
+                    chunk,
+                    &o,
+                    &mut out[..11 * m],
+                    &mut sols[..m],
+                )
+                .unwrap();
+                ok += sols[..m].iter().filter(|s| s.converged).count();
+                black_box(&out);
+            }
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!(
+            "RESULT Fabrik_batch_{set} {:.0} {:.2}",
+            n as f64 / best,
+            100.0 * ok as f64 / n as f64
+        );
+    }
     // Two-bone: the closed form on random chains and targets.
     let mut r = Mulberry(3);
     let cases: Vec<(Vec3, Vec3, f32, f32, Vec3)> = (0..n)

@@ -694,3 +694,75 @@ fn turning_a_joint_in_model_space() {
         osteon::ik::turn_joint(&sk, &mut p, 1, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), hinge).is_err()
     );
 }
+
+/// `solve_many` (FABRIK on free joints goes eight targets at a time in lanes) against
+/// one solve at a time: every target reached in both, each output's tip where the
+/// test's own forward kinematics puts it, the reported error that distance.
+#[test]
+fn batched_fabrik_reaches_what_single_solves_reach() {
+    use osteon::ik::{solve_many, Base, Solution};
+    let sk = unit_chain(10);
+    let chain = Chain::new(&sk, 0, 10).unwrap();
+    let mut solver = ChainSolver::new(&sk, chain, None).unwrap();
+    let base = Base {
+        rotation: Quat::from_rotation_y(0.3),
+        position: Vec3::new(0.5, 1.0, 0.0),
+        translation: Vec3::ZERO,
+    };
+    let mut rng = Rng(7);
+    // Near, far, beyond reach, and on the first joint.
+    let mut targets: Vec<Vec3> = (0..999)
+        .map(|k| {
+            let d = [2.0, 8.0, 12.0][k % 3];
+            base.position + rng.vec(1.0).normalize_or(Vec3::X) * d * rng.next().max(0.05)
+        })
+        .collect();
+    targets.push(base.position);
+    let start: Vec<Quat> = (0..11)
+        .map(|k| Quat::from_rotation_z(0.05 * k as f32))
+        .collect();
+    let o = SolveOptions {
+        method: Method::Fabrik,
+        tolerance: 1e-3,
+        iterations: 100,
+        ..Default::default()
+    };
+    let none = Solution {
+        error: 0.0,
+        iterations: 0,
+        converged: false,
+    };
+    let mut out = vec![Quat::IDENTITY; 11 * targets.len()];
+    let mut sols = vec![none; targets.len()];
+    solve_many(&solver, &base, &start, &targets, &o, &mut out, &mut sols).unwrap();
+    for (i, &t) in targets.iter().enumerate() {
+        let mut one = start.clone();
+        let single = solver.solve_local(&base, &mut one, t, &o).unwrap();
+        assert_eq!(
+            sols[i].converged, single.converged,
+            "target {i} {t}: {:?} vs {single:?}",
+            sols[i]
+        );
+        // The tip by a plain composition of the batch's rotations.
+        let (mut q, mut p) = (base.rotation, base.position);
+        for k in 0..10 {
+            q = (q * out[11 * i + k]).normalize();
+            p += q * Vec3::X;
+        }
+        assert!(
+            (p.distance(t) - sols[i].error).abs() < 1e-4,
+            "target {i}: error {:?}, tip {p}",
+            sols[i]
+        );
+        if t.distance(base.position) < 9.99 {
+            assert!(
+                sols[i].converged && p.distance(t) <= 1.01e-3,
+                "target {i} {t}: {:?}",
+                sols[i]
+            );
+        }
+        assert!(out[11 * i..11 * i + 11]
+            .iter()
+            .all(|q| (q.length() - 1.0).abs() < 1e-5));
+    }
+}

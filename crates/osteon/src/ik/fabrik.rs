@@ -125,14 +125,7 @@ pub(crate) fn solve(
     let limited = s.limited;
     s.points.copy_from_slice(&s.pos);
     let mut it = 0;
-    // The points aim a little inside the tolerance: the rotations made from them at
-    // the end round (f32, about 1e-6 of the reach) on the way back to positions. A
-    // stall, or a tip rounded past the tolerance, goes on with damped least squares.
-    let aim = if limited {
-        o.tolerance
-    } else {
-        (o.tolerance - 4e-6 * s.reach).max(0.5 * o.tolerance)
-    };
+    let aim = aim(s, o);
     while it < o.iterations && error > aim {
         it += 1;
         let before = error;
@@ -151,7 +144,35 @@ pub(crate) fn solve(
         }
     }
     if !limited {
-        rotations_free(s, base, local);
+        return finish_points(s, base, local, target, o, it);
     }
     super::dls::finish(s, base, local, target, o, it)
+}
+
+/// What FABRIK's points aim at: with limits the tolerance; free, a little inside it,
+/// since the rotations made from the points at the end round (f32, about 1e-6 of the
+/// reach) on the way back to positions. A tip rounded past the tolerance goes on with
+/// damped least squares.
+pub(crate) fn aim(s: &ChainSolver, o: &SolveOptions) -> f32 {
+    if s.limited {
+        o.tolerance
+    } else {
+        (o.tolerance - 4e-6 * s.reach).max(0.5 * o.tolerance)
+    }
+}
+
+/// The end of a solve of free joints after `done` passes: the rotations from the points
+/// in `s.points`, then damped least squares for what the points left. Of `local`'s
+/// forward kinematics only the first joint's (`s.pos[0]`, `s.world[0]`) is needed: the
+/// rotations place the rest as they go.
+pub(crate) fn finish_points(
+    s: &mut ChainSolver,
+    base: &Base,
+    local: &mut [Quat],
+    target: Vec3,
+    o: &SolveOptions,
+    done: usize,
+) -> Solution {
+    rotations_free(s, base, local);
+    super::dls::finish(s, base, local, target, o, done)
 }

@@ -12,6 +12,7 @@
 pub mod ccd;
 pub mod dls;
 pub mod fabrik;
+mod fabrik_lanes;
 pub mod fabrik_tree;
 pub mod footlock;
 pub mod limits;
@@ -376,7 +377,7 @@ impl ChainSolver {
     /// Places chain joint `k + 1` from joint `k`'s world rotation: what a pass that sets
     /// the joints root first needs before the next joint (the ones further down are
     /// placed in their turn, so the pass stays linear in the chain's length).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn forward_next(&mut self, local: &[Quat], k: usize) {
         self.pos[k + 1] = self.pos[k] + self.world[k] * self.offsets[k];
         self.world[k + 1] = unit(self.world[k] * local[k + 1]);
@@ -513,12 +514,20 @@ pub fn solve_many(
         .chunks_mut(n * BLOCK)
         .zip(solutions.chunks_mut(BLOCK))
         .zip(targets.chunks(BLOCK));
+    // FABRIK on free joints: eight targets at a time in lanes.
+    let lanes = options.method == Method::Fabrik && !solver.limited;
     crate::parallel::for_each_with(
         blocks,
         targets.len() >= 2 * BLOCK,
-        || solver.clone(),
-        |s, ((out, sols), ts)| {
+        || (solver.clone(), Batch::new(n, lanes)),
+        |(s, batch), ((out, sols), ts)| {
+            s.forward(base, start);
+            let root = s.pos[0];
             for ((local, sol), &t) in out.chunks_mut(n).zip(sols.iter_mut()).zip(ts) {
+                if lanes && root.distance(t) < s.reach {
+                    // Within reach: to the lanes, eight at a time, after this loop.
+                    continue;
+                }
                 local.copy_from_slice(start);
                 *sol = s.solve_local(base, local, t, options).unwrap_or(Solution {
                     error: f32::NAN,
@@ -526,9 +535,89 @@ pub fn solve_many(
                     converged: false,
                 });
             }
+            if lanes {
+                batch.run(s, base, start, root, ts, options, out, sols);
+            }
         },
     );
     Ok(())
+}
+
+/// Scratch of [`solve_many`]'s lane solves: the lanes, and the targets waiting for them.
+struct Batch {
+    lanes: Option<fabrik_lanes::Lanes>,
+    waiting: Vec<usize>,
+    goals: Vec<Vec3>,
+    out: Vec<Quat>,
+    sols: Vec<Solution>,
+}
+
+impl Batch {
+    fn new(n: usize, lanes: bool) -> Batch {
+        let none = Solution {
+            error: f32::NAN,
+            iterations: 0,
+            converged: false,
+        };
+        Batch {
+            lanes: lanes.then(|| fabrik_lanes::Lanes::new(n)),
+            waiting: Vec::with_capacity(fabrik_lanes::LANES),
+            goals: Vec::with_capacity(fabrik_lanes::LANES),
+            out: vec![Quat::IDENTITY; n * fabrik_lanes::LANES],
+            sols: vec![none; fabrik_lanes::LANES],
+        }
+    }
+
+    /// Solves, eight at a time, the targets of `ts` within reach of `root` (the chain's
+    /// first joint; the others are solved already), writing into their places of `out`
+    /// and `sols`.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        s: &mut ChainSolver,
+        base: &Base,
+        start: &[Quat],
+        root: Vec3,
+        ts: &[Vec3],
+        o: &SolveOptions,
+        out: &mut [Quat],
+        sols: &mut [Solution],
+    ) {
+        let Some(lanes) = self.lanes.as_mut() else {
+            return;
+        };
+        let n = start.len();
+        let mut k = 0;
+        while k < ts.len() {
+            self.waiting.clear();
+            self.goals.clear();
+            while k < ts.len() && self.waiting.len() < fabrik_lanes::LANES {
+                if root.distance(ts[k]) < s.reach {
+                    self.waiting.push(k);
+                    self.goals.push(ts[k]);
+                }
+                k += 1;
+            }
+            if self.waiting.is_empty() {
+                break;
+            }
+            let m = self.waiting.len();
+            fabrik_lanes::solve(
+                s,
+                lanes,
+                base,
+                start,
+                &self.goals,
+                o,
+                &mut self.out[..m * n],
+                &mut self.sols[..m],
+            );
+            for (l, &i) in self.waiting.iter().enumerate() {
+                out[i * n..(i + 1) * n].copy_from_slice(&self.out[l * n..(l + 1) * n]);
+                sols[i] = self.sols[l];
+            }
+        }
+    }
 }
 
 /// A target of a pose: the tip joint, the chain's first joint (`None`: as
