@@ -23,7 +23,7 @@ for line in (sys.argv[1] + "\n" + sys.argv[2]).splitlines():
         rows[name] = (float(rate), float(ok))
 for s in ("near", "far"):
     t = rows[f"threejs_ccd_{s}"]
-    for m in ("Fabrik", "Ccd", "Dls"):
+    for m in ("Fabrik", "Fabrik_batch", "Ccd", "Dls"):
         o = rows[f"{m}_{s}"]
-        print(f"{m:7} {s:5} {o[0]:>10.0f} solves/s ({o[1]:.1f} % reached)  three.js CCD {t[0]:>8.0f}/s ({t[1]:.1f} %)  ratio {o[0] / t[0]:.1f}x")
+        print(f"{m:12} {s:5} {o[0]:>10.0f} solves/s ({o[1]:.1f} % reached)  three.js CCD {t[0]:>8.0f}/s ({t[1]:.1f} %)  ratio {o[0] / t[0]:.1f}x")
 PY
