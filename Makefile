@@ -7,7 +7,7 @@ export OSTEON_DATA
 BIN := target/release/osteon
 OUT := out
 
-.PHONY: all build install demo test test-rust test-python test-viewer python bench bench-peers bench-viewer fuzz fmt lint clean
+.PHONY: all build install demo test test-rust test-python test-viewer python bench bench-peers bench-ozz bench-viewer fuzz fmt lint clean
 
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -96,6 +96,11 @@ bench-peers: build python
 	bash bench/peers/ik.sh
 	$(PY) bench/peers/python_read.py
 	$(PY) bench/peers/skin_numpy.py
+
+# The runtime (forward kinematics, skinning) beside ozz-animation, built from
+# ../shared/peers/ozz (needs cmake, ninja, g++): interleaved rounds, one table.
+bench-ozz:
+	bash bench/peers/ozz.sh
 
 # Coverage-guided fuzzing of the BVH reader (needs cargo-fuzz; see fuzz/README.md).
 fuzz:
