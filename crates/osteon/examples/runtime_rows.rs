@@ -119,12 +119,18 @@ fn main() {
     ltm_pose("ltm_pose_clip", clip.skeleton(), &mut r);
     let (frames, joints) = (clip.num_frames(), clip.num_joints());
     let mut model = vec![Mat4::IDENTITY; joints];
-    measure("ltm_clip", "Mjoints/s", (frames * joints) as f64, 1e6, || {
-        for f in 0..frames {
-            forward_kinematics(clip.skeleton(), clip.frame(f), &mut model).unwrap();
-        }
-        black_box(&model);
-    });
+    measure(
+        "ltm_clip",
+        "Mjoints/s",
+        (frames * joints) as f64,
+        1e6,
+        || {
+            for f in 0..frames {
+                forward_kinematics(clip.skeleton(), clip.frame(f), &mut model).unwrap();
+            }
+            black_box(&model);
+        },
+    );
 
     let palette: Vec<Mat4> = (0..32)
         .map(|_| Mat4::from_rotation_translation(r.quat(), Vec3::new(r.next(), r.next(), r.next())))
@@ -134,7 +140,9 @@ fn main() {
             .map(|_| Vec3::new(r.next(), r.next(), r.next()))
             .collect();
         let normals: Vec<Vec3> = (0..v)
-            .map(|_| Vec3::new(r.next() - 0.5, r.next() - 0.5, r.next() - 0.5).normalize_or(Vec3::Y))
+            .map(|_| {
+                Vec3::new(r.next() - 0.5, r.next() - 0.5, r.next() - 0.5).normalize_or(Vec3::Y)
+            })
             .collect();
         let weights = SkinWeights::from_influences(
             4,
@@ -150,8 +158,16 @@ fn main() {
         let name = format!("skin_{v}_t{threads}");
         measure(&name, "Mvertices/s", v as f64, 1e6, || {
             if threads == 1 {
-                lbs(&palette, &weights, &positions, &normals, &mut op, &mut on, NormalMode::Rigid)
-                    .unwrap();
+                lbs(
+                    &palette,
+                    &weights,
+                    &positions,
+                    &normals,
+                    &mut op,
+                    &mut on,
+                    NormalMode::Rigid,
+                )
+                .unwrap();
             } else {
                 #[cfg(feature = "parallel")]
                 osteon::skin::lbs::lbs_parallel(

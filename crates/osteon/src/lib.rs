@@ -53,6 +53,7 @@ pub mod ik;
 pub mod io;
 pub mod math;
 pub mod mesh;
+mod model_matrices;
 mod parallel;
 pub mod pose;
 pub mod rig;

@@ -101,22 +101,17 @@ pub fn forward_kinematics(
     }
     check_len("model output", n, model.len())?;
     let parents = skeleton.parents();
+    #[cfg(target_arch = "x86_64")]
+    if pose.scales.is_empty() && crate::cpu::has_avx2() {
+        // SAFETY: the processor has AVX2 and FMA (checked just above); every slice has
+        // the skeleton's length (checked above) and parents come before children.
+        unsafe {
+            crate::model_matrices::rigid_avx2(parents, pose.rotations, pose.translations, model)
+        };
+        return Ok(());
+    }
     if pose.scales.is_empty() {
-        // Most joints follow their parent directly (chains): keeping the last result
-        // in registers spares the store-then-reload on the dependency chain.
-        let mut prev = Mat4::IDENTITY;
-        for i in 0..n {
-            let (q, t) = (pose.rotations[i], pose.translations[i]);
-            let p = parents[i];
-            prev = if p < 0 {
-                Mat4::from_rotation_translation(q, t)
-            } else if p as usize == i.wrapping_sub(1) {
-                compose_rigid(&prev, q, t)
-            } else {
-                compose_rigid(&model[p as usize], q, t)
-            };
-            model[i] = prev;
-        }
+        rigid_portable(parents, pose.rotations, pose.translations, model);
     } else {
         for i in 0..n {
             let local = Mat4::from_scale_rotation_translation(
@@ -131,6 +126,30 @@ pub fn forward_kinematics(
         }
     }
     Ok(())
+}
+
+/// Model matrices of a rigid pose, joint by joint (the path without AVX2). Most joints
+/// follow their parent directly (chains): keeping the last result in registers spares
+/// the store-then-reload on the dependency chain.
+pub(crate) fn rigid_portable(
+    parents: &[i32],
+    rotations: &[Quat],
+    translations: &[Vec3],
+    model: &mut [Mat4],
+) {
+    let mut prev = Mat4::IDENTITY;
+    for i in 0..parents.len() {
+        let (q, t) = (rotations[i], translations[i]);
+        let p = parents[i];
+        prev = if p < 0 {
+            Mat4::from_rotation_translation(q, t)
+        } else if p as usize == i.wrapping_sub(1) {
+            compose_rigid(&prev, q, t)
+        } else {
+            compose_rigid(&model[p as usize], q, t)
+        };
+        model[i] = prev;
+    }
 }
 
 /// `parent * [R(q) t; 0 1]` for an affine `parent`: the product of the 3x3 parts and
