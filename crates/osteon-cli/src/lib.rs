@@ -7,6 +7,7 @@
 //! range, an output format the command does not write, a missing input).
 
 mod commands;
+mod graph;
 mod view;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -336,6 +337,44 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// A motion graph (Kovar et al. 2002): the clips cut where two stretches of
+    /// motion are close (windowed point-cloud distance after the best floor
+    /// alignment), connected, pruned to the largest strongly connected component.
+    Graph {
+        /// BVH files of one rig (joint names and parents agree; any order).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// The frame rate the clips are resampled to.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// The window in frames: the length of a transition's blend.
+        #[arg(long, default_value_t = 10)]
+        window: usize,
+        /// The largest distance of a transition (root mean square, file units);
+        /// default: the lowest quarter of the local minima, printed.
+        #[arg(long)]
+        threshold: Option<f32>,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// New motion from a motion graph: a random walk, transitions blended.
+    Synth {
+        /// A graph written by `osteon graph` (its source files are read again).
+        graph: PathBuf,
+        #[arg(long)]
+        seconds: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A JSON report: the stretches of the sources played and the transitions.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Write a built-in clip made by code.
     Example {
         #[arg(value_enum)]
@@ -468,6 +507,40 @@ where
             output,
             read,
         } => commands::footlock(&input, &joints, &output, &read),
+        Command::Graph {
+            inputs,
+            fps,
+            window,
+            threshold,
+            output,
+            read,
+        } => graph::graph(
+            &graph::GraphArgs {
+                inputs: &inputs,
+                fps,
+                window,
+                threshold,
+                output: &output,
+            },
+            &read,
+        ),
+        Command::Synth {
+            graph: path,
+            seconds,
+            seed,
+            report,
+            output,
+            read,
+        } => graph::synth(
+            &graph::SynthArgs {
+                graph: &path,
+                seconds,
+                seed,
+                output: &output,
+                report: report.as_deref(),
+            },
+            &read,
+        ),
         Command::Example { name, output, png } => commands::example(name, &output, png.as_deref()),
         Command::View {
             files,

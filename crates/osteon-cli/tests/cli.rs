@@ -1132,3 +1132,115 @@ fn footlock_reports_the_sliding_it_removes() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `osteon graph` on the games105 clips (listed in two joint orders), `osteon synth`
+/// from it: a BVH of the asked length, a report whose stretches are frames of the
+/// sources and whose transitions start where the graph allows; clear errors.
+#[test]
+fn graph_and_synth_make_new_motion_from_captured_clips() {
+    let names = ["walk_forward", "walk_and_turn_left", "run_forward", "idle"];
+    let Some(files) = names
+        .iter()
+        .map(|n| shared(&format!("bvh/games105_{n}.bvh")))
+        .collect::<Option<Vec<_>>>()
+    else {
+        return;
+    };
+    let d = scratch("graph");
+    let (g, out, rep) = (d.join("g.json"), d.join("s.bvh"), d.join("r.json"));
+    let mut args = vec!["graph"];
+    args.extend(files.iter().map(|s| s.as_str()));
+    args.extend(["-o", g.to_str().unwrap()]);
+    let o = osteon(&args);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(text(&o).1.contains("strongly connected"), "{}", text(&o).1);
+    let graph: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&g).unwrap()).unwrap();
+    assert!(!graph["transitions"].as_array().unwrap().is_empty());
+    let o = osteon(&[
+        "synth",
+        g.to_str().unwrap(),
+        "--seconds",
+        "12",
+        "--seed",
+        "5",
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        rep.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let clip = osteon::io::bvh::read_bvh(&out).unwrap().clip;
+    assert_eq!(clip.num_frames(), 360);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    let frames: Vec<u64> = graph["sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["frames"].as_u64().unwrap())
+        .collect();
+    for s in report["segments"].as_array().unwrap() {
+        let (src, a, b) = (
+            s["source"].as_u64().unwrap(),
+            s["start"].as_u64().unwrap(),
+            s["end"].as_u64().unwrap(),
+        );
+        assert!(a <= b && b < frames[src as usize], "{s}");
+    }
+    let allowed: Vec<(&serde_json::Value, &serde_json::Value)> = graph["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| (&t["from"], &t["to"]))
+        .collect();
+    let used = report["transitions"].as_array().unwrap();
+    assert!(!used.is_empty());
+    for t in used {
+        assert!(
+            allowed.contains(&(&t["from"], &t["to"])),
+            "{t} is not a transition of the graph"
+        );
+    }
+    // The same seed, the same motion.
+    let again = d.join("s2.bvh");
+    assert!(osteon(&[
+        "synth",
+        g.to_str().unwrap(),
+        "--seconds",
+        "12",
+        "--seed",
+        "5",
+        "-o",
+        again.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
+    // Errors: another skeleton, a wrong output, a file that is not a graph.
+    let Some(cmu) = shared("bvh/cmu_01_03.bvh") else {
+        return;
+    };
+    let o = osteon(&["graph", &files[0], &cmu, "-o", g.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("not the skeleton of"), "{}", text(&o).1);
+    assert_eq!(
+        osteon(&["graph", &files[0], "-o", d.join("g.bvh").to_str().unwrap()])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
+        osteon(&[
+            "synth",
+            rep.to_str().unwrap(),
+            "--seconds",
+            "1",
+            "-o",
+            out.to_str().unwrap()
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+}

@@ -54,6 +54,7 @@ pub mod io;
 pub mod math;
 pub mod mesh;
 mod model_matrices;
+pub mod motion;
 mod parallel;
 pub mod pose;
 pub mod rig;

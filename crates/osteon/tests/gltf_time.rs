@@ -87,7 +87,7 @@ fn eval(c: &Curve, t: f64) -> [f64; 3] {
 /// Global matrices of every node at time `t` (`None`: the rest pose).
 fn globals(t: Option<f64>) -> Vec<DMat4> {
     let mut tr: Vec<DVec3> = REST_T.iter().map(|&v| DVec3::from(v)).collect();
-    let mut rot = vec![DQuat::IDENTITY; NODES];
+    let mut rot = [DQuat::IDENTITY; NODES];
     if let Some(t) = t {
         for c in curves() {
             let v = eval(&c, t);

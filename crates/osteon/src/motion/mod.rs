@@ -1,0 +1,43 @@
+//! Motion graphs (Kovar, Gleicher and Pighin 2002): captured clips cut where two
+//! stretches of motion are close, connected, and walked to make motion nobody
+//! captured.
+//!
+//! - [`align`]: the rigid motion in the floor plane (a turn about the vertical and a
+//!   floor translation) that best lays one point cloud on another, in closed form;
+//! - [`distance`]: the windowed point-cloud distance between every pair of frames of
+//!   a set of clips, after that alignment;
+//! - [`graph`]: transitions at the distance matrix's local minima below a threshold,
+//!   the graph pruned to its largest strongly connected component;
+//! - [`synth`]: a random walk through the graph, transitions blended over the window.
+
+pub mod align;
+pub mod distance;
+pub mod graph;
+pub mod synth;
+
+pub use align::FloorAlign;
+pub use distance::DistanceMatrix;
+pub use graph::{GraphOptions, MotionGraph, Transition};
+pub use synth::{Report, Segment, UsedTransition};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotionError {
+    #[error("a motion graph needs at least one clip")]
+    NoClips,
+    #[error("clip {0} has another skeleton than clip 0 (joint names and parents must agree)")]
+    Skeleton(usize),
+    #[error("the window must be at least 2 frames, found {0}")]
+    Window(usize),
+    #[error("clip {clip} has {frames} frames: fewer than the window ({window}) needs")]
+    Short {
+        clip: usize,
+        frames: usize,
+        window: usize,
+    },
+    #[error("{0}")]
+    Clip(#[from] crate::clip::ClipError),
+    #[error("the graph has no cycle: no transition below the threshold {0} connects its clips into a loop (try a larger --threshold)")]
+    NoCycle(f32),
+    #[error("the graph was built from {expected} clips, found {found}")]
+    Sources { expected: usize, found: usize },
+}

@@ -1,0 +1,186 @@
+//! New motion from a motion graph (Kovar et al. 2002, §4): a random walk. At each
+//! frame the walk either goes on in its clip or takes one of the transitions that
+//! leave that frame (going on at least as likely as all of them together); a
+//! transition plays its window blended,
+//!
+//! `q_m = slerp(a_m, G b_m, α_m)`, `p_m = lerp(a_m, G b_m, α_m)`,
+//! `α_m = smoothstep((m + 1) / (k + 1))`, `m = 0 .. k`,
+//!
+//! `a` the frames leaving, `b` the frames arriving laid on them by the transition's
+//! floor alignment `G` (roots only: every other joint is local), and the walk goes on
+//! in the arriving clip, every later frame carried by `G` too. So the root's path is
+//! continuous and every frame outside a blend is a frame of a source clip, turned and
+//! shifted in the floor.
+
+use super::align::FloorAlign;
+use super::graph::MotionGraph;
+use super::MotionError;
+use crate::clip::Clip;
+use crate::math::{slerp, smoothstep};
+use glam::{Quat, Vec3};
+
+/// A stretch of one source clip played as it is: frames `start ..= end`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Segment {
+    pub source: usize,
+    pub start: usize,
+    pub end: usize,
+}
+
+/// A transition taken: from `(clip, frame)` (the blend's first leaving frame) to
+/// `(clip, frame)` (its last arriving frame), starting at output frame `frame`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UsedTransition {
+    pub from: (usize, usize),
+    pub to: (usize, usize),
+    pub frame: usize,
+}
+
+/// What a walk was made of.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    pub segments: Vec<Segment>,
+    pub transitions: Vec<UsedTransition>,
+}
+
+struct Rng(u64);
+impl Rng {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) % n as u64) as usize
+    }
+}
+
+/// One output frame under construction.
+struct Writer<'a> {
+    clips: &'a [Clip],
+    roots: Vec<bool>,
+    rotations: Vec<Quat>,
+    translations: Vec<Vec3>,
+}
+
+impl Writer<'_> {
+    /// Frame `f` of clip `c`, its roots carried by `g`: rotations and translations.
+    fn frame(&self, c: usize, f: usize, g: &FloorAlign) -> (Vec<Quat>, Vec<Vec3>) {
+        let p = self.clips[c].frame(f);
+        let turn = g.rotation();
+        let mut r = p.rotations.to_vec();
+        let mut t = p.translations.to_vec();
+        for (j, &root) in self.roots.iter().enumerate() {
+            if root {
+                r[j] = (turn * r[j]).normalize();
+                t[j] = g.apply(t[j]);
+            }
+        }
+        (r, t)
+    }
+
+    fn push(&mut self, (r, t): (Vec<Quat>, Vec<Vec3>)) {
+        self.rotations.extend(r);
+        self.translations.extend(t);
+    }
+}
+
+/// A random walk of `seconds` through `graph` over `clips` (the clips it was built
+/// from, at its frame rate: [`MotionGraph::prepare`]), from a seeded generator.
+pub fn walk(
+    graph: &MotionGraph,
+    clips: &[Clip],
+    seconds: f64,
+    seed: u64,
+) -> Result<(Clip, Report), MotionError> {
+    if clips.len() + 1 != graph.starts.len() {
+        return Err(MotionError::Sources {
+            expected: graph.starts.len() - 1,
+            found: clips.len(),
+        });
+    }
+    let sk = clips[0].skeleton();
+    let k = graph.window;
+    let total = ((seconds / graph.frame_time).round() as usize).max(1);
+    let n = graph.kept.len();
+    let mut leaving: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (t, tr) in graph.transitions.iter().enumerate() {
+        leaving[tr.from].push(t);
+    }
+    let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let kept: Vec<usize> = (0..n).filter(|&f| graph.kept[f]).collect();
+    if kept.is_empty() {
+        return Err(MotionError::NoCycle(graph.threshold));
+    }
+    let mut node = kept[rng.below(kept.len())];
+    let mut g = FloorAlign::IDENTITY;
+    let mut w = Writer {
+        clips,
+        roots: (0..sk.len()).map(|j| sk.parent(j).is_none()).collect(),
+        rotations: Vec::with_capacity(total * sk.len()),
+        translations: Vec::with_capacity(total * sk.len()),
+    };
+    let mut report = Report::default();
+    let mut out = 0usize;
+    while out < total {
+        let go_on = graph.continues(node);
+        let options = leaving[node].len() + usize::from(go_on);
+        if options == 0 {
+            // Not in the graph's component: the graph was edited or is not this one's.
+            return Err(MotionError::NoCycle(graph.threshold));
+        }
+        // Going on is as likely as all the transitions together: stretches of the
+        // clips stay long enough to read as motion.
+        let take = leaving[node].len();
+        let pick = if go_on && take > 0 && rng.below(2) == 0 {
+            take
+        } else {
+            rng.below(options)
+        };
+        if pick < take {
+            let tr = &graph.transitions[leaving[node][pick]];
+            let (ca, fa) = graph.locate(tr.from);
+            let (cb, fb) = graph.locate(tr.to);
+            report.transitions.push(UsedTransition {
+                from: (ca, fa),
+                to: (cb, fb),
+                frame: out,
+            });
+            let arriving = g.then_after(&tr.align);
+            for m in 0..k {
+                let (ra, ta) = w.frame(ca, fa + m, &g);
+                let (rb, tb) = w.frame(cb, fb + 1 + m - k, &arriving);
+                let a = smoothstep((m + 1) as f32 / (k + 1) as f32);
+                let r = ra.iter().zip(&rb).map(|(&x, &y)| slerp(x, y, a)).collect();
+                let t = ta.iter().zip(&tb).map(|(&x, &y)| x.lerp(y, a)).collect();
+                w.push((r, t));
+            }
+            out += k;
+            g = arriving;
+            node = tr.to + 1;
+        } else {
+            let (c, f) = graph.locate(node);
+            match report.segments.last_mut() {
+                Some(s)
+                    if s.source == c
+                        && s.end + 1 == f
+                        && report.transitions.last().is_none_or(|t| t.frame + k < out) =>
+                {
+                    s.end = f
+                }
+                _ => report.segments.push(super::Segment {
+                    source: c,
+                    start: f,
+                    end: f,
+                }),
+            }
+            let frame = w.frame(c, f, &g);
+            w.push(frame);
+            out += 1;
+            node += 1;
+        }
+    }
+    let j = sk.len();
+    w.rotations.truncate(total * j);
+    w.translations.truncate(total * j);
+    let clip = Clip::new(sk.clone(), graph.frame_time, w.rotations, w.translations)?;
+    Ok((clip, report))
+}

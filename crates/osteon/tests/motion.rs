@@ -1,0 +1,298 @@
+//! Motion graphs: the floor alignment against a brute-force search over angles, the
+//! distance matrix against window sums taken point by point, the strongly connected
+//! component against plain reachability, and a synthesized minute of the games105
+//! clips that never jumps and is made of their frames.
+
+mod common;
+
+use osteon::glam::{Quat, Vec3};
+use osteon::motion::align::{align, FloorAlign};
+use osteon::motion::graph::largest_component;
+use osteon::motion::{distance, synth, DistanceMatrix, GraphOptions, MotionGraph};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// Σ |a - (R b + t)|² for a turn `angle`, with the best floor shift for it (the means'
+/// difference), in f64.
+fn cost(a: &[Vec3], b: &[Vec3], angle: f64) -> f64 {
+    let r = osteon::glam::DQuat::from_rotation_y(angle);
+    let n = a.len() as f64;
+    let rb: Vec<_> = b.iter().map(|p| r * p.as_dvec3()).collect();
+    let (ma, mb) = (
+        a.iter().map(|p| p.as_dvec3()).sum::<osteon::glam::DVec3>() / n,
+        rb.iter().copied().sum::<osteon::glam::DVec3>() / n,
+    );
+    let t = osteon::glam::DVec3::new(ma.x - mb.x, 0.0, ma.z - mb.z);
+    a.iter()
+        .zip(&rb)
+        .map(|(p, q)| (p.as_dvec3() - (*q + t)).length_squared())
+        .sum()
+}
+
+#[test]
+fn floor_alignment_matches_a_search_over_angles() {
+    let mut rng = Rng(0x2545F4914F6CDD1D);
+    for case in 0..50 {
+        let a: Vec<Vec3> = (0..40)
+            .map(|_| {
+                Vec3::new(
+                    rng.next() * 2.0 - 1.0,
+                    rng.next() * 2.0,
+                    rng.next() * 2.0 - 1.0,
+                )
+            })
+            .collect();
+        let truth = FloorAlign {
+            angle: (rng.next() * 2.0 - 1.0) * 3.1,
+            x: rng.next() * 10.0 - 5.0,
+            z: rng.next() * 10.0 - 5.0,
+        };
+        // b laid on a by `truth`: b = truth⁻¹(a), with some noise.
+        let inv = truth.rotation().inverse();
+        let b: Vec<Vec3> = a
+            .iter()
+            .map(|&p| {
+                let noise = Vec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.05;
+                inv * (p - Vec3::new(truth.x, 0.0, truth.z)) + noise
+            })
+            .collect();
+        let (found, rms) = align(&a, &b);
+        // The search: every tenth of a degree, then a finer look around the best.
+        let mut best = (f64::INFINITY, 0.0);
+        for s in 0..3600 {
+            let ang = (s as f64 / 10.0 - 180.0).to_radians();
+            best = best.min_by_cost(cost(&a, &b, ang), ang);
+        }
+        for s in -100..=100 {
+            let ang = best.1 + s as f64 * 1e-5;
+            best = best.min_by_cost(cost(&a, &b, ang), ang);
+        }
+        let closed = cost(&a, &b, found.angle as f64);
+        assert!(
+            closed <= best.0 * (1.0 + 1e-6) + 1e-9,
+            "case {case}: {closed} > {}",
+            best.0
+        );
+        let d = (found.angle as f64 - best.1).rem_euclid(std::f64::consts::TAU);
+        assert!(
+            d.min(std::f64::consts::TAU - d) < 1e-3,
+            "case {case}: angle {} vs {}",
+            found.angle,
+            best.1
+        );
+        assert!(((closed / a.len() as f64).sqrt() - rms as f64).abs() < 1e-4);
+        // The shift lays b's mean on a's.
+        let moved: Vec<Vec3> = b.iter().map(|&p| found.apply(p)).collect();
+        let (ma, mb) = (
+            a.iter().sum::<Vec3>() / 40.0,
+            moved.iter().sum::<Vec3>() / 40.0,
+        );
+        assert!((ma.x - mb.x).abs() < 1e-4 && (ma.z - mb.z).abs() < 1e-4);
+    }
+}
+
+trait MinByCost {
+    fn min_by_cost(self, c: f64, a: f64) -> Self;
+}
+impl MinByCost for (f64, f64) {
+    fn min_by_cost(self, c: f64, a: f64) -> Self {
+        if c < self.0 {
+            (c, a)
+        } else {
+            self
+        }
+    }
+}
+
+fn games105() -> Option<Vec<osteon::Clip>> {
+    let dir = common::shared_data()?;
+    let names = ["walk_forward", "walk_and_turn_left", "run_forward", "idle"];
+    Some(
+        names
+            .iter()
+            .map(|n| {
+                osteon::io::bvh::read_bvh(dir.join(format!("bvh/games105_{n}.bvh")))
+                    .unwrap()
+                    .clip
+            })
+            .collect(),
+    )
+}
+
+#[test]
+fn distance_matrix_matches_window_sums_point_by_point() {
+    let Some(clips) = games105() else { return };
+    let clips = MotionGraph::prepare(&clips[..2], &GraphOptions::default()).unwrap();
+    let k = 10;
+    let m = DistanceMatrix::new(&clips, k).unwrap();
+    let pos = distance::positions(&clips).unwrap();
+    let j = clips[0].num_joints();
+    let mut rng = Rng(7);
+    let mut checked = 0;
+    for _ in 0..3000 {
+        let (i, jj) = (
+            (rng.next() * m.frames as f32) as usize,
+            (rng.next() * m.frames as f32) as usize,
+        );
+        let (ci, fi) = m.locate(i);
+        let (cj, fj) = m.locate(jj);
+        let valid = fi + k <= clips[ci].num_frames() && fj + 1 >= k;
+        assert_eq!(valid, m.get(i, jj).is_finite(), "({i}, {jj})");
+        if !valid {
+            continue;
+        }
+        let _ = cj;
+        let b0 = jj + 1 - k;
+        let (_, rms) = align(&pos[i * j..(i + k) * j], &pos[b0 * j..(jj + 1) * j]);
+        let d = m.get(i, jj);
+        assert!(
+            (d - rms).abs() <= 1e-3 * (1.0 + rms),
+            "({i}, {jj}): {d} vs {rms}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 1000);
+}
+
+#[test]
+fn largest_component_against_reachability() {
+    let mut rng = Rng(99);
+    for case in 0..200 {
+        let n = 1 + (rng.next() * 40.0) as usize;
+        let out: Vec<Vec<usize>> = (0..n)
+            .map(|_| {
+                (0..(rng.next() * 3.0) as usize)
+                    .map(|_| (rng.next() * n as f32) as usize % n)
+                    .collect()
+            })
+            .collect();
+        // Reachability by search from each node.
+        let reach: Vec<Vec<bool>> = (0..n)
+            .map(|s| {
+                let mut seen = vec![false; n];
+                let mut todo = vec![s];
+                seen[s] = true;
+                while let Some(v) = todo.pop() {
+                    for &w in &out[v] {
+                        if !seen[w] {
+                            seen[w] = true;
+                            todo.push(w);
+                        }
+                    }
+                }
+                seen
+            })
+            .collect();
+        let size = |v: usize| (0..n).filter(|&w| reach[v][w] && reach[w][v]).count();
+        let largest = (0..n).map(size).max().unwrap();
+        let kept = largest_component(&out).unwrap();
+        let members: Vec<usize> = (0..n).filter(|&v| kept[v]).collect();
+        assert_eq!(members.len(), largest, "case {case}");
+        for &a in &members {
+            for &b in &members {
+                assert!(reach[a][b], "case {case}: {a} does not reach {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_synthesized_minute_never_jumps_and_is_made_of_source_frames() {
+    let Some(clips) = games105() else { return };
+    let options = GraphOptions::default();
+    let clips = MotionGraph::prepare(&clips, &options).unwrap();
+    let graph = MotionGraph::build(&clips, &options).unwrap();
+    eprintln!(
+        "{} frames, threshold {:.3}, {} candidates, {} transitions kept, {} nodes",
+        graph.kept.len(),
+        graph.threshold,
+        graph.candidates,
+        graph.transitions.len(),
+        graph.kept.iter().filter(|&&k| k).count()
+    );
+    assert!(!graph.transitions.is_empty());
+    let largest_step = |c: &osteon::Clip| {
+        let j = c.num_joints();
+        let mut p = vec![Vec3::ZERO; c.num_frames() * j];
+        c.world_positions(0..c.num_frames(), &mut p).unwrap();
+        (1..c.num_frames())
+            .flat_map(|f| (0..j).map(move |q| (f, q)))
+            .map(|(f, q)| p[f * j + q].distance(p[(f - 1) * j + q]))
+            .fold(0.0f32, f32::max)
+    };
+    let source_step = clips.iter().map(largest_step).fold(0.0f32, f32::max);
+    for seed in 0..3 {
+        let (out, report) = synth::walk(&graph, &clips, 60.0, seed).unwrap();
+        assert_eq!(out.num_frames(), (60.0 / graph.frame_time).round() as usize);
+        assert!(
+            !report.transitions.is_empty(),
+            "seed {seed}: no transition taken in a minute"
+        );
+        let step = largest_step(&out);
+        assert!(
+            step <= 1.5 * source_step,
+            "seed {seed}: a step of {step}, sources at most {source_step}"
+        );
+        // Every frame outside a blend is its segment's source frame: every joint but
+        // the root exactly, the root turned about the vertical.
+        let k = graph.window;
+        let in_blend = |f: usize| {
+            report
+                .transitions
+                .iter()
+                .any(|t| f >= t.frame && f < t.frame + k)
+        };
+        let mut f = 0;
+        let mut seg = report.segments.iter();
+        let mut checked = 0;
+        while f < out.num_frames() {
+            if in_blend(f) {
+                f += 1;
+                continue;
+            }
+            let s = seg
+                .next()
+                .expect("a segment for each stretch outside blends");
+            for src in s.start..=s.end {
+                if f >= out.num_frames() {
+                    break;
+                }
+                let (a, b) = (out.frame(f), clips[s.source].frame(src));
+                for q in 1..out.num_joints() {
+                    assert_eq!(
+                        a.rotations[q], b.rotations[q],
+                        "seed {seed}, frame {f}, joint {q}"
+                    );
+                }
+                // The root's rotation differs by a turn about Y only.
+                let d = (a.rotations[0] * b.rotations[0].inverse()).normalize();
+                let (axis, angle) = d.to_axis_angle();
+                assert!(
+                    angle < 1e-4 || axis.abs().distance(Vec3::Y) < 1e-3,
+                    "seed {seed}, frame {f}"
+                );
+                assert!((a.translations[0].y - b.translations[0].y).abs() < 1e-3);
+                f += 1;
+                checked += 1;
+            }
+        }
+        eprintln!(
+            "seed {seed}: {} transitions, {checked} of {} frames outside blends",
+            report.transitions.len(),
+            out.num_frames()
+        );
+        assert!(
+            checked > out.num_frames() / 3,
+            "seed {seed}: {checked} frames checked"
+        );
+        let _ = Quat::IDENTITY;
+    }
+}
