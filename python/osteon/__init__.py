@@ -33,7 +33,7 @@ from ._osteon import (
     read_obj,
     write_gltf,
 )
-from . import ik, rig, skin
+from . import ik, motion, rig, skin
 
 
 def view(
@@ -83,6 +83,7 @@ __all__ = [
     "read_gltf",
     "read_obj",
     "ik",
+    "motion",
     "rig",
     "skin",
     "ParseError",

@@ -6,12 +6,14 @@
 //!
 //! One module a part of the core: `arrays` (numpy in and out, errors), `skeleton`
 //! (skeletons, poses), `clip` (clips, BVH), `gltf` (glTF, meshes, weights, skins),
-//! `skinning` (osteon.skin), `rigging` (osteon.rig), `ik` (osteon.ik).
+//! `skinning` (osteon.skin), `rigging` (osteon.rig), `ik` (osteon.ik), `motion`
+//! (osteon.motion).
 
 mod arrays;
 mod clip;
 mod gltf;
 mod ik;
+mod motion;
 mod rigging;
 mod skeleton;
 mod skinning;
@@ -88,5 +90,10 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     ik.add_function(wrap_pyfunction!(ik::solve_chains, &ik)?)?;
     ik.add_function(wrap_pyfunction!(ik::footlock, &ik)?)?;
     m.add_submodule(&ik)?;
+    // osteon.motion: motion graphs.
+    let motion = PyModule::new(m.py(), "motion")?;
+    motion.add_class::<motion::Graph>()?;
+    motion.add_function(wrap_pyfunction!(motion::distance_matrix, &motion)?)?;
+    m.add_submodule(&motion)?;
     Ok(())
 }

@@ -1,0 +1,69 @@
+"""osteon.motion from Python: the distance matrix against a numpy search over angles,
+a graph of the games105 clips, and a walk through it."""
+
+import numpy as np
+import pytest
+
+import osteon
+
+
+def clips(data_dir):
+    names = ["walk_forward", "walk_and_turn_left", "run_forward", "idle"]
+    return [osteon.read_bvh(data_dir / "bvh" / f"games105_{n}.bvh").resample(30.0) for n in names]
+
+
+def rms_after_best_turn(a, b):
+    """The smallest root mean square distance between clouds a and b (n, 3) over turns
+    about Y (every 0.2 degree) and the best floor shift for each, in numpy."""
+    ang = np.radians(np.arange(-180.0, 180.0, 0.2))
+    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+    bx = c * b[None, :, 0] + s * b[None, :, 2]
+    bz = -s * b[None, :, 0] + c * b[None, :, 2]
+    dx = a[None, :, 0] - bx
+    dz = a[None, :, 2] - bz
+    dx -= dx.mean(axis=1, keepdims=True)
+    dz -= dz.mean(axis=1, keepdims=True)
+    dy = a[None, :, 1] - b[None, :, 1]
+    return np.sqrt(((dx * dx + dz * dz + dy * dy).mean(axis=1)).min())
+
+
+def test_distance_matrix_against_numpy(data_dir):
+    cs = clips(data_dir)[:2]
+    k = 10
+    d = osteon.motion.distance_matrix(cs, window=k)
+    pos = np.concatenate([c.world_positions().astype(np.float64) for c in cs])
+    n = pos.shape[0]
+    assert d.shape == (n, n) and d.dtype == np.float32
+    starts = np.cumsum([0] + [c.num_frames for c in cs])
+    rng = np.random.default_rng(3)
+    checked = 0
+    for i, j in rng.integers(0, n, size=(150, 2)):
+        ci = np.searchsorted(starts, i, side="right") - 1
+        cj = np.searchsorted(starts, j, side="right") - 1
+        valid = i + k <= starts[ci + 1] and j + 1 - k >= starts[cj]
+        assert np.isfinite(d[i, j]) == valid, (i, j)
+        if not valid:
+            continue
+        a = pos[i:i + k].reshape(-1, 3)
+        b = pos[j + 1 - k:j + 1].reshape(-1, 3)
+        assert abs(d[i, j] - rms_after_best_turn(a, b)) < 2e-3 * (1 + d[i, j]), (i, j)
+        checked += 1
+    assert checked > 40
+
+
+def test_graph_and_walk(data_dir):
+    g = osteon.motion.Graph.build(clips(data_dir), fps=30, window=10)
+    t = g.transitions
+    assert t.dtype == np.int64 and t.ndim == 2 and t.shape[1] == 4 and len(t) > 0
+    clip, report = g.walk(20.0, seed=4)
+    assert clip.num_frames == round(20.0 / g.frame_time)
+    assert len(report["transitions"]) > 0
+    rows = {tuple(r) for r in t.tolist()}
+    for u in report["transitions"]:
+        assert (*u["from"], *u["to"]) in rows
+    again, _ = g.walk(20.0, seed=4)
+    np.testing.assert_array_equal(clip.world_positions(), again.world_positions())
+    with pytest.raises(ValueError, match="skeleton"):
+        osteon.motion.Graph.build([clips(data_dir)[0], osteon.example("walker")])
+    with pytest.raises(ValueError, match="seconds"):
+        g.walk(-1.0)
