@@ -1006,6 +1006,13 @@ fn joint_and<'s>(sk: &osteon::Skeleton, s: &'s str, flag: &str) -> Result<(usize
     }
 }
 
+/// `X,Y,...`: finite numbers separated by commas; `None` when any piece is not one.
+fn floats(s: &str) -> Option<Vec<f32>> {
+    s.split(',')
+        .map(|x| x.trim().parse::<f32>().ok().filter(|v| v.is_finite()))
+        .collect()
+}
+
 pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
     use osteon::ik::{solve_frames, Limits, Method, SolveOptions, Target};
     let clip = read(a.input, r)?.clip;
@@ -1016,21 +1023,15 @@ pub fn ik(a: &IkArgs<'_>, r: &ReadArgs) -> Result<u8> {
     let mut targets = Vec::new();
     for t in a.targets {
         let (tip, xyz) = joint_and(sk, t, "--target")?;
-        let v: Vec<f32> = xyz
-            .split(',')
-            .filter_map(|x| x.trim().parse().ok())
-            .collect();
-        if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        let v = floats(xyz).unwrap_or_default();
+        if v.len() != 3 {
             return usage(format!("--target {t:?}: expected JOINT=X,Y,Z"));
         }
         targets.push(Target::at(tip, Vec3::new(v[0], v[1], v[2])));
     }
     for o in a.orientations {
         let (tip, xyzw) = joint_and(sk, o, "--orientation")?;
-        let v: Vec<f32> = xyzw
-            .split(',')
-            .filter_map(|x| x.trim().parse().ok())
-            .collect();
+        let v = floats(xyzw).unwrap_or_default();
         let q = match v[..] {
             [x, y, z, w] => osteon::glam::Quat::from_xyzw(x, y, z, w),
             _ => return usage(format!("--orientation {o:?}: expected JOINT=X,Y,Z,W")),

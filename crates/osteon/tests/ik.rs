@@ -12,18 +12,7 @@ use osteon::ik::two_bone::{positions, TwoBoneOptions};
 use osteon::ik::{joint_position, Chain, ChainSolver, JointLimit, Limits, Method, SolveOptions};
 use osteon::{JointDef, Pose, Skeleton};
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn vec(&mut self, s: f32) -> Vec3 {
-        Vec3::new(self.next() - 0.5, self.next() - 0.5, self.next() - 0.5) * 2.0 * s
-    }
-}
+use common::Rng;
 
 #[test]
 fn two_bone_closed_form_keeps_lengths_reaches_and_bends_towards_the_pole() {

@@ -10,15 +10,7 @@ use osteon::motion::align::{align, FloorAlign};
 use osteon::motion::graph::largest_component;
 use osteon::motion::{distance, synth, DistanceMatrix, GraphOptions, MotionGraph};
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
+use common::Rng;
 
 /// Σ |a - (R b + t)|² for a turn `angle`, with the best floor shift for it (the means'
 /// difference), in f64.

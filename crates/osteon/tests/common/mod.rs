@@ -88,3 +88,20 @@ pub fn check_with_other_tools(files: &[PathBuf]) -> Option<Vec<serde_json::Value
     );
     Some(rows)
 }
+
+/// xorshift64 (13, 7, 17): draws in [0, 1) from the top 24 bits, and small vectors.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// A vector with components uniform in `[-s, s)`.
+    pub fn vec(&mut self, s: f32) -> osteon::glam::Vec3 {
+        osteon::glam::Vec3::new(self.next() - 0.5, self.next() - 0.5, self.next() - 0.5) * 2.0 * s
+    }
+}
