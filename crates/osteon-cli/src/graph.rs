@@ -32,6 +32,7 @@ pub struct GraphArgs<'a> {
     pub window: usize,
     pub threshold: Option<f32>,
     pub output: &'a Path,
+    pub matrix: Option<&'a Path>,
 }
 
 pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
@@ -63,9 +64,28 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
         .into(),
         e => Box::<dyn std::error::Error>::from(e.to_string()),
     })?;
+    if let Some(p) = a.matrix {
+        if p.extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.eq_ignore_ascii_case("png"))
+            != Some(true)
+        {
+            return usage(format!("--matrix {}: expected a .png file", p.display()));
+        }
+    }
     let t = std::time::Instant::now();
-    let g = MotionGraph::build(&clips, &o)?;
+    let m = osteon::motion::DistanceMatrix::new(&clips, o.window)?;
+    let g = MotionGraph::from_matrix(&clips, &m, o.threshold)?;
     let took = t.elapsed().as_secs_f64();
+    if let Some(p) = a.matrix {
+        let (side, rgb) = osteon::motion::picture::matrix_picture(&m, &g, 1024);
+        let bytes = osteon::io::png::encode_rgb(side, side, &rgb);
+        osteon::io::atomic::write_atomic(p, |w| w.write_all(&bytes))?;
+        eprintln!(
+            "wrote {} ({side} x {side}: light is close, red a transition)",
+            p.display()
+        );
+    }
     let at = |f: usize| {
         let (c, k) = g.locate(f);
         json!({"source": c, "frame": k})

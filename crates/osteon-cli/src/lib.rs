@@ -354,6 +354,10 @@ enum Command {
         /// default: the lowest quarter of the local minima, printed.
         #[arg(long)]
         threshold: Option<f32>,
+        /// Also the distance matrix as a picture (PNG, at most 1024 pixels a side),
+        /// transitions in red.
+        #[arg(long)]
+        matrix: Option<PathBuf>,
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
@@ -512,6 +516,7 @@ where
             fps,
             window,
             threshold,
+            matrix,
             output,
             read,
         } => graph::graph(
@@ -521,6 +526,7 @@ where
                 window,
                 threshold,
                 output: &output,
+                matrix: matrix.as_deref(),
             },
             &read,
         ),

@@ -1150,10 +1150,16 @@ fn graph_and_synth_make_new_motion_from_captured_clips() {
     let (g, out, rep) = (d.join("g.json"), d.join("s.bvh"), d.join("r.json"));
     let mut args = vec!["graph"];
     args.extend(files.iter().map(|s| s.as_str()));
-    args.extend(["-o", g.to_str().unwrap()]);
+    let png = d.join("m.png");
+    args.extend(["-o", g.to_str().unwrap(), "--matrix", png.to_str().unwrap()]);
     let o = osteon(&args);
     assert!(o.status.success(), "{}", text(&o).1);
     assert!(text(&o).1.contains("strongly connected"), "{}", text(&o).1);
+    // The matrix picture: a PNG as many pixels a side as frames (under 1024).
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let side = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    assert_eq!(side, u32::from_be_bytes(bytes[20..24].try_into().unwrap()));
     let graph: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&g).unwrap()).unwrap();
     assert!(!graph["transitions"].as_array().unwrap().is_empty());
@@ -1180,6 +1186,7 @@ fn graph_and_synth_make_new_motion_from_captured_clips() {
         .iter()
         .map(|s| s["frames"].as_u64().unwrap())
         .collect();
+    assert_eq!(side as u64, frames.iter().sum::<u64>());
     for s in report["segments"].as_array().unwrap() {
         let (src, a, b) = (
             s["source"].as_u64().unwrap(),

@@ -6,5 +6,6 @@ mod error;
 pub mod gltf;
 pub mod number;
 pub mod obj;
+pub mod png;
 
 pub use error::{Error, ParseError};

@@ -8,11 +8,13 @@
 //!   a set of clips, after that alignment;
 //! - [`graph`]: transitions at the distance matrix's local minima below a threshold,
 //!   the graph pruned to its largest strongly connected component;
-//! - [`synth`]: a random walk through the graph, transitions blended over the window.
+//! - [`synth`]: a random walk through the graph, transitions blended over the window;
+//! - [`picture`]: the distance matrix as a PNG, transitions marked.
 
 pub mod align;
 pub mod distance;
 pub mod graph;
+pub mod picture;
 pub mod synth;
 
 pub use align::FloorAlign;
