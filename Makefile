@@ -96,6 +96,7 @@ bench-peers: build python
 	bash bench/peers/ik.sh
 	$(PY) bench/peers/python_read.py
 	$(PY) bench/peers/skin_numpy.py
+	bash bench/peers/motion_graph.sh
 
 # The runtime (forward kinematics, skinning) beside ozz-animation, built from
 # ../shared/peers/ozz (needs cmake, ninja, g++): interleaved rounds, one table.
