@@ -3,7 +3,7 @@
 
 use crate::commands::{options, usage, Result};
 use crate::ReadArgs;
-use osteon::motion::{synth, FloorAlign, GraphOptions, MotionGraph, Transition};
+use osteon::motion::{synth, GraphOptions, MotionGraph};
 use osteon::Clip;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -86,49 +86,18 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
             p.display()
         );
     }
-    let at = |f: usize| {
-        let (c, k) = g.locate(f);
-        json!({"source": c, "frame": k})
-    };
-    // The nodes kept, as stretches of each source.
-    let mut kept = Vec::new();
-    let mut f = 0;
-    while f < g.kept.len() {
-        if g.kept[f] {
-            let s = f;
-            let (c, _) = g.locate(f);
-            while f + 1 < g.kept.len() && g.kept[f + 1] && g.locate(f + 1).0 == c {
-                f += 1;
-            }
-            kept.push(json!({"source": c, "start": g.locate(s).1, "end": g.locate(f).1}));
-        }
-        f += 1;
-    }
-    let sources: Vec<Value> = a
+    let paths: Vec<String> = a
         .inputs
         .iter()
-        .zip(&clips)
-        .map(|(p, c)| {
-            let full = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
-            json!({"path": full.to_string_lossy(), "frames": c.num_frames()})
+        .map(|p| {
+            std::fs::canonicalize(p)
+                .unwrap_or_else(|_| p.clone())
+                .to_string_lossy()
+                .into_owned()
         })
         .collect();
-    let transitions: Vec<Value> = g
-        .transitions
-        .iter()
-        .map(|t| {
-            json!({"from": at(t.from), "to": at(t.to), "distance": t.distance,
-                   "align": {"angle": t.align.angle, "x": t.align.x, "z": t.align.z}})
-        })
-        .collect();
-    write_json(
-        a.output,
-        &json!({
-            "osteon": "motion graph", "version": 1, "fps": a.fps, "window": g.window,
-            "threshold": g.threshold, "sources": sources, "kept": kept,
-            "transitions": transitions,
-        }),
-    )?;
+    let text = osteon::motion::file::to_json(&g, &paths, a.fps);
+    osteon::io::atomic::write_atomic(a.output, |w| w.write_all(text.as_bytes()))?;
     let nodes = g.kept.iter().filter(|&&k| k).count();
     eprintln!(
         "{} frames at {} fps, window {}: threshold {:.4} (file units, root mean square{}), {} local minima below it, {} transitions in the largest strongly connected component ({} frames, {:.1} s); built in {:.3} s",
@@ -145,95 +114,6 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
     );
     eprintln!("wrote {}", a.output.display());
     Ok(0)
-}
-
-/// The graph saved by [`graph`], with its clips read again and prepared as then.
-fn load(path: &Path, r: &ReadArgs) -> Result<(MotionGraph, Vec<Clip>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    if v["osteon"] != "motion graph" {
-        return usage(format!(
-            "{}: not a motion graph written by osteon graph",
-            path.display()
-        ));
-    }
-    let bad = |what: &str| format!("{}: {what}", path.display());
-    let num = |x: &Value, what: &str| x.as_f64().ok_or_else(|| bad(what));
-    let fps = num(&v["fps"], "no fps")?;
-    let window = num(&v["window"], "no window")? as usize;
-    let sources = v["sources"].as_array().ok_or_else(|| bad("no sources"))?;
-    let clips = sources
-        .iter()
-        .map(|s| read_clip(Path::new(s["path"].as_str().unwrap_or_default()), r))
-        .collect::<Result<Vec<_>>>()?;
-    let o = GraphOptions {
-        fps: Some(fps),
-        window,
-        threshold: None,
-    };
-    let clips = MotionGraph::prepare(&clips, &o)?;
-    let mut starts = vec![0usize];
-    for (c, s) in clips.iter().zip(sources) {
-        if s["frames"].as_u64() != Some(c.num_frames() as u64) {
-            return Err(bad(&format!(
-                "{} has changed since the graph was built ({} frames, the graph says {})",
-                s["path"],
-                c.num_frames(),
-                s["frames"]
-            ))
-            .into());
-        }
-        starts.push(starts.last().unwrap() + c.num_frames());
-    }
-    let n = *starts.last().unwrap();
-    let global = |x: &Value| -> Result<usize> {
-        let (c, f) = (x["source"].as_u64(), x["frame"].as_u64());
-        match (c, f) {
-            (Some(c), Some(f))
-                if (c as usize) < clips.len() && (f as usize) < clips[c as usize].num_frames() =>
-            {
-                Ok(starts[c as usize] + f as usize)
-            }
-            _ => Err(bad(&format!("a frame that is not in the sources: {x}")).into()),
-        }
-    };
-    let mut kept = vec![false; n];
-    for k in v["kept"].as_array().ok_or_else(|| bad("no kept frames"))? {
-        let (s, e) = (
-            global(&json!({"source": k["source"], "frame": k["start"]}))?,
-            global(&json!({"source": k["source"], "frame": k["end"]}))?,
-        );
-        kept[s..=e].iter_mut().for_each(|x| *x = true);
-    }
-    let mut transitions = Vec::new();
-    for t in v["transitions"]
-        .as_array()
-        .ok_or_else(|| bad("no transitions"))?
-    {
-        let (from, to) = (global(&t["from"])?, global(&t["to"])?);
-        let al = &t["align"];
-        transitions.push(Transition {
-            from,
-            to,
-            distance: num(&t["distance"], "a transition without distance")? as f32,
-            align: FloorAlign {
-                angle: num(&al["angle"], "a transition without alignment")? as f32,
-                x: num(&al["x"], "a transition without alignment")? as f32,
-                z: num(&al["z"], "a transition without alignment")? as f32,
-            },
-        });
-    }
-    let g = MotionGraph {
-        frame_time: clips[0].frame_time(),
-        window,
-        threshold: num(&v["threshold"], "no threshold")? as f32,
-        starts,
-        candidates: transitions.len(),
-        transitions,
-        kept,
-    };
-    g.check().map_err(|e| bad(&e))?;
-    Ok((g, clips))
 }
 
 pub struct SynthArgs<'a> {
@@ -259,7 +139,14 @@ pub fn synth(a: &SynthArgs<'_>, r: &ReadArgs) -> Result<u8> {
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
         return usage(format!("--seconds {}: expected 0 to 86400", a.seconds));
     }
-    let (g, clips) = load(a.graph, r)?;
+    let text =
+        std::fs::read_to_string(a.graph).map_err(|e| format!("{}: {e}", a.graph.display()))?;
+    let (g, clips) = match osteon::motion::file::from_json(&text, a.graph, &options(r)) {
+        Err(osteon::motion::MotionError::File(m)) if m.contains("not a motion graph") => {
+            return usage(m)
+        }
+        x => x?,
+    };
     let (clip, report) = synth::walk(&g, &clips, a.seconds, a.seed)?;
     osteon::io::bvh::write_bvh(a.output, &clip)?;
     if let Some(p) = a.report {

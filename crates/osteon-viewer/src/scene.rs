@@ -146,14 +146,44 @@ fn load(
             let mesh = parse_obj(bytes).map_err(in_file)?;
             obj_character(name, mesh, options)?
         }
+        "json" => graph_walk(name, path, bytes, options)?,
         _ => {
             return Err(format!(
-                "{}: not a file the viewer reads (.bvh, .glb, .gltf, .obj)",
+                "{}: not a file the viewer reads (.bvh, .glb, .gltf, .obj, a motion graph .json)",
                 path.display()
             ))
         }
     };
     Ok(character)
+}
+
+/// A motion graph written by `osteon graph`: a minute walked through it (seed 0) in
+/// a body generated around its skeleton.
+fn graph_walk(
+    name: String,
+    path: &Path,
+    bytes: &[u8],
+    options: &LoadOptions,
+) -> Result<Scene, String> {
+    let text =
+        std::str::from_utf8(bytes).map_err(|_| format!("{}: not UTF-8 text", path.display()))?;
+    let (graph, clips) =
+        osteon::motion::file::from_json(text, path, &options.bvh).map_err(|e| e.to_string())?;
+    let (walk, report) = osteon::motion::synth::walk(&graph, &clips, 60.0, 0)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let note = format!(
+        "a minute walked through the motion graph (seed 0): {} stretches of its {} clips, {} transitions",
+        report.segments.len(),
+        clips.len(),
+        report.transitions.len()
+    );
+    let skeleton = walk.skeleton().clone();
+    body_character(
+        name,
+        skeleton,
+        vec![("walk (seed 0)".into(), walk)],
+        vec![note],
+    )
 }
 
 fn first_skin(g: Gltf) -> Option<osteon::io::gltf::Skin> {
@@ -843,6 +873,53 @@ mod tests {
         assert!(served.fps() >= 60.0 - 1e-6 && served.fps() < 61.0);
         // The served clip ends on the last frame, not on the last whole 1/60 s.
         assert!((served.duration() - clip.duration()).abs() < 1e-9);
+    }
+
+    /// A motion graph file plays a minute walked through it.
+    #[test]
+    fn a_motion_graph_plays_a_walk() {
+        // OSTEON_DATA, relative to the repository's root (as the other tests read it).
+        let dir = std::env::var("OSTEON_DATA").unwrap_or_else(|_| "../shared/data".into());
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let dir = root.join(dir).join("bvh");
+        if !dir.is_dir() {
+            assert!(
+                std::env::var("CI").ok().as_deref() != Some("true"),
+                "no data in CI"
+            );
+            eprintln!("skipped: no {}", dir.display());
+            return;
+        }
+        let names = ["walk_forward", "walk_and_turn_left"];
+        let paths: Vec<std::path::PathBuf> = names
+            .iter()
+            .map(|n| dir.join(format!("games105_{n}.bvh")))
+            .collect();
+        let clips: Vec<Clip> = paths
+            .iter()
+            .map(|p| osteon::io::bvh::read_bvh(p).unwrap().clip)
+            .collect();
+        let o = osteon::motion::GraphOptions::default();
+        let prepared = osteon::motion::MotionGraph::prepare(&clips, &o).unwrap();
+        let g = osteon::motion::MotionGraph::build(&prepared, &o).unwrap();
+        let names: Vec<String> = paths
+            .iter()
+            .map(|p| p.to_string_lossy().into_owned())
+            .collect();
+        let text = osteon::motion::file::to_json(&g, &names, 30.0);
+        let s = load_bytes("g.json", text.as_bytes(), &LoadOptions::default()).unwrap();
+        assert_eq!(s.clips.len(), 1);
+        // A minute at 30 fps, served at the viewer's 60.
+        assert!(
+            (s.clips[0].clip.duration() - 60.0).abs() < 0.1,
+            "{}",
+            s.clips[0].clip.duration()
+        );
+        assert!(s.notes.iter().any(|n| n.contains("motion graph")));
+        let e = load_bytes("x.json", b"{}", &LoadOptions::default())
+            .err()
+            .unwrap();
+        assert!(e.contains("not a motion graph"), "{e}");
     }
 
     #[test]

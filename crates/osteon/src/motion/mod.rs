@@ -9,10 +9,12 @@
 //! - [`graph`]: transitions at the distance matrix's local minima below a threshold,
 //!   the graph pruned to its largest strongly connected component;
 //! - [`synth`]: a random walk through the graph, transitions blended over the window;
-//! - [`picture`]: the distance matrix as a PNG, transitions marked.
+//! - [`picture`]: the distance matrix as a PNG, transitions marked;
+//! - [`file`]: a graph saved as JSON and read back with its sources.
 
 pub mod align;
 pub mod distance;
+pub mod file;
 pub mod graph;
 pub mod picture;
 pub mod synth;
@@ -40,6 +42,8 @@ pub enum MotionError {
     Clip(#[from] crate::clip::ClipError),
     #[error("the graph has no cycle: no transition below the threshold {0} connects its clips into a loop (try a larger --threshold)")]
     NoCycle(f32),
+    #[error("{0}")]
+    File(String),
     #[error("the graph was built from {expected} clips, found {found}")]
     Sources { expected: usize, found: usize },
 }
