@@ -55,7 +55,7 @@ fn has_ext(path: &Path, exts: &[&str]) -> bool {
         .is_some_and(|e| exts.iter().any(|x| e.eq_ignore_ascii_case(x)))
 }
 
-fn is_bvh(path: &Path) -> bool {
+pub(crate) fn is_bvh(path: &Path) -> bool {
     has_ext(path, &["bvh"])
 }
 
@@ -97,7 +97,7 @@ fn gltf_clip(path: &Path, g: &Gltf, key: Option<&str>) -> Result<(String, Clip)>
     }
 }
 
-fn read(path: &Path, r: &ReadArgs) -> Result<Bvh> {
+pub(crate) fn read(path: &Path, r: &ReadArgs) -> Result<Bvh> {
     if !is_bvh(path) {
         return usage(format!("{}: expected a .bvh file", path.display()));
     }

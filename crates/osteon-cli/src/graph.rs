@@ -1,7 +1,7 @@
 //! `osteon graph` and `osteon synth`: a motion graph built from capture files and
 //! saved as JSON, and a random walk through it written as BVH.
 
-use crate::commands::{options, usage, Result};
+use crate::commands::{is_bvh, options, read, usage, Result};
 use crate::ReadArgs;
 use osteon::motion::{synth, GraphOptions, MotionGraph};
 use osteon::Clip;
@@ -9,15 +9,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
 fn read_clip(path: &Path, r: &ReadArgs) -> Result<Clip> {
-    if path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.eq_ignore_ascii_case("bvh"))
-        != Some(true)
-    {
-        return usage(format!("{}: expected a .bvh file", path.display()));
-    }
-    Ok(osteon::io::bvh::read_bvh_with(path, &options(r))?.clip)
+    Ok(read(path, r)?.clip)
 }
 
 fn write_json(path: &Path, v: &Value) -> Result<()> {
@@ -125,12 +117,7 @@ pub struct SynthArgs<'a> {
 }
 
 pub fn synth(a: &SynthArgs<'_>, r: &ReadArgs) -> Result<u8> {
-    if a.output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.eq_ignore_ascii_case("bvh"))
-        != Some(true)
-    {
+    if !is_bvh(a.output) {
         return usage(format!(
             "{}: synth writes BVH (-o out.bvh)",
             a.output.display()

@@ -99,14 +99,12 @@ fn rotations(s: &mut MultiSolver, pose: &mut Pose) {
         let j = s.joints[k];
         let (mut a, mut b, mut m) = ([Vec3::ZERO; MAX], [Vec3::ZERO; MAX], [0.0f32; MAX]);
         let mut c = 0;
-        for i in k + 1..n {
-            if s.parent[i] == Some(k) && c < MAX {
-                let bone = s.world[j] * pose.translations[s.joints[i]];
-                let want = s.points[i] - s.pos[j];
-                if let (Some(x), Some(y)) = (bone.try_normalize(), want.try_normalize()) {
-                    (a[c], b[c], m[c]) = (x, y, s.mass[i].max(1e-6));
-                    c += 1;
-                }
+        for &i in s.children[k].iter().take(MAX) {
+            let bone = s.world[j] * pose.translations[s.joints[i]];
+            let want = s.points[i] - s.pos[j];
+            if let (Some(x), Some(y)) = (bone.try_normalize(), want.try_normalize()) {
+                (a[c], b[c], m[c]) = (x, y, s.mass[i].max(1e-6));
+                c += 1;
             }
         }
         if c > 0 {
@@ -122,12 +120,10 @@ fn rotations(s: &mut MultiSolver, pose: &mut Pose) {
         }
         // The children of `j` in the sub-tree from the rotation it got (their world
         // rotations with their own, not yet turned, local rotations).
-        for i in k + 1..n {
-            if s.parent[i] == Some(k) {
-                let ci = s.joints[i];
-                s.pos[ci] = s.pos[j] + s.world[j] * pose.translations[ci];
-                s.world[ci] = (s.world[j] * pose.rotations[ci]).normalize();
-            }
+        for &i in &s.children[k] {
+            let ci = s.joints[i];
+            s.pos[ci] = s.pos[j] + s.world[j] * pose.translations[ci];
+            s.world[ci] = (s.world[j] * pose.rotations[ci]).normalize();
         }
     }
 }

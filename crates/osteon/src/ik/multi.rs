@@ -65,6 +65,8 @@ pub struct MultiSolver {
     pub(crate) above: Vec<Vec<bool>>,
     /// Each entry of `joints`: its parent's entry (`None` for the sub-tree's root).
     pub(crate) parent: Vec<Option<usize>>,
+    /// Each entry of `joints`: its children's entries.
+    pub(crate) children: Vec<Vec<usize>>,
     /// Each entry of `joints`: the effector it is, if any.
     pub(crate) effector: Vec<Option<usize>>,
     pub(crate) limits: Vec<JointLimit>,
@@ -113,7 +115,7 @@ impl MultiSolver {
             .iter()
             .map(|c| joints.iter().map(|j| c.joints().contains(j)).collect())
             .collect();
-        let parent = joints
+        let parent: Vec<Option<usize>> = joints
             .iter()
             .map(|&j| {
                 skeleton
@@ -122,6 +124,12 @@ impl MultiSolver {
                     .filter(|_| j != root)
             })
             .collect();
+        let mut children = vec![Vec::new(); joints.len()];
+        for (k, p) in parent.iter().enumerate() {
+            if let Some(p) = *p {
+                children[p].push(k);
+            }
+        }
         let effector = joints
             .iter()
             .map(|j| tips.iter().position(|t| t == j))
@@ -153,6 +161,7 @@ impl MultiSolver {
             tips: tips.to_vec(),
             above,
             parent,
+            children,
             effector,
             world: vec![Quat::IDENTITY; skeleton.len()],
             pos: vec![Vec3::ZERO; skeleton.len()],

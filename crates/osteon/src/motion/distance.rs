@@ -27,6 +27,9 @@ pub struct DistanceMatrix {
     /// `d[i * frames + j]`: from the window starting at `i` to the window ending at
     /// `j`; NaN where a window would leave its clip.
     pub d: Vec<f32>,
+    /// Every joint's model position at every frame (`frames × joints`), what the
+    /// distances were computed from (transitions are aligned on them).
+    pub positions: Vec<Vec3>,
 }
 
 /// Every joint's model position at every frame of `clips`, one clip after the other.
@@ -133,6 +136,7 @@ impl DistanceMatrix {
             window: k,
             starts,
             d: d.concat(),
+            positions: pos,
         })
     }
 

@@ -9,7 +9,7 @@
 //! back from are gone.
 
 use super::align::{align, FloorAlign};
-use super::distance::{positions, DistanceMatrix};
+use super::distance::DistanceMatrix;
 use super::MotionError;
 use crate::clip::Clip;
 
@@ -121,7 +121,7 @@ impl MotionGraph {
         let Some(comp) = comp.filter(|c| c.iter().filter(|&&x| x).count() > 1) else {
             return Err(MotionError::NoCycle(threshold));
         };
-        let pos = positions(clips)?;
+        let pos = &m.positions;
         let jn = clips[0].num_joints();
         let transitions = chosen
             .iter()
@@ -236,13 +236,14 @@ fn local_minima(m: &DistanceMatrix) -> Vec<(usize, usize, f32)> {
     let (n, k) = (m.frames, m.window);
     let mut out = Vec::new();
     for i in 0..n {
+        let ci = m.locate(i).0;
         for j in 0..n {
             let d = m.get(i, j);
             if !d.is_finite() {
                 continue;
             }
             let b0 = j + 1 - k;
-            if m.locate(i).0 == m.locate(j).0 && i.abs_diff(b0) < k {
+            if i.abs_diff(b0) < k && m.locate(j).0 == ci {
                 continue;
             }
             let mut least = true;

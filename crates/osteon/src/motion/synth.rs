@@ -62,24 +62,36 @@ struct Writer<'a> {
 }
 
 impl Writer<'_> {
-    /// Frame `f` of clip `c`, its roots carried by `g`: rotations and translations.
-    fn frame(&self, c: usize, f: usize, g: &FloorAlign) -> (Vec<Quat>, Vec<Vec3>) {
+    /// Joint `j` of frame `f` of clip `c`, a root carried by `g`.
+    fn joint(&self, c: usize, f: usize, j: usize, g: &FloorAlign) -> (Quat, Vec3) {
         let p = self.clips[c].frame(f);
-        let turn = g.rotation();
-        let mut r = p.rotations.to_vec();
-        let mut t = p.translations.to_vec();
-        for (j, &root) in self.roots.iter().enumerate() {
-            if root {
-                r[j] = (turn * r[j]).normalize();
-                t[j] = g.apply(t[j]);
-            }
+        let (r, t) = (p.rotations[j], p.translations[j]);
+        if self.roots[j] {
+            ((g.rotation() * r).normalize(), g.apply(t))
+        } else {
+            (r, t)
         }
-        (r, t)
     }
 
-    fn push(&mut self, (r, t): (Vec<Quat>, Vec<Vec3>)) {
-        self.rotations.extend(r);
-        self.translations.extend(t);
+    /// Appends frame `f` of clip `c`, its roots carried by `g`.
+    fn push(&mut self, c: usize, f: usize, g: &FloorAlign) {
+        for j in 0..self.roots.len() {
+            let (r, t) = self.joint(c, f, j, g);
+            self.rotations.push(r);
+            self.translations.push(t);
+        }
+    }
+
+    /// Blends the frame last appended towards frame `f` of clip `c` (carried by `g`)
+    /// by `a`.
+    fn blend_last(&mut self, c: usize, f: usize, g: &FloorAlign, a: f32) {
+        let n = self.roots.len();
+        let start = self.rotations.len() - n;
+        for j in 0..n {
+            let (r, t) = self.joint(c, f, j, g);
+            self.rotations[start + j] = slerp(self.rotations[start + j], r, a);
+            self.translations[start + j] = self.translations[start + j].lerp(t, a);
+        }
     }
 }
 
@@ -146,12 +158,9 @@ pub fn walk(
             });
             let arriving = g.then_after(&tr.align);
             for m in 0..k {
-                let (ra, ta) = w.frame(ca, fa + m, &g);
-                let (rb, tb) = w.frame(cb, fb + 1 + m - k, &arriving);
+                w.push(ca, fa + m, &g);
                 let a = smoothstep((m + 1) as f32 / (k + 1) as f32);
-                let r = ra.iter().zip(&rb).map(|(&x, &y)| slerp(x, y, a)).collect();
-                let t = ta.iter().zip(&tb).map(|(&x, &y)| x.lerp(y, a)).collect();
-                w.push((r, t));
+                w.blend_last(cb, fb + 1 + m - k, &arriving, a);
             }
             out += k;
             g = arriving;
@@ -172,8 +181,7 @@ pub fn walk(
                     end: f,
                 }),
             }
-            let frame = w.frame(c, f, &g);
-            w.push(frame);
+            w.push(c, f, &g);
             out += 1;
             node += 1;
         }
