@@ -67,18 +67,7 @@ impl MotionGraph {
     /// The clips at the graph's frame rate (what [`MotionGraph::build`] works on and
     /// what [`super::synth`] plays).
     pub fn prepare(clips: &[Clip], options: &GraphOptions) -> Result<Vec<Clip>, MotionError> {
-        let first = clips.first().ok_or(MotionError::NoClips)?;
-        let clips: Vec<Clip> = clips
-            .iter()
-            .enumerate()
-            .map(|(i, c)| {
-                let c = in_order_of(c, first.skeleton()).ok_or(MotionError::Skeleton(i))?;
-                Ok(match options.fps {
-                    Some(fps) => c.resample(fps)?,
-                    None => c,
-                })
-            })
-            .collect::<Result<_, MotionError>>()?;
+        let clips = same_rig(clips, options.fps)?;
         super::distance::check(&clips, options.window)?;
         Ok(clips)
     }
@@ -195,6 +184,30 @@ impl MotionGraph {
     pub fn continues(&self, f: usize) -> bool {
         f + 1 < self.starts[self.locate(f).0 + 1] && self.kept[f + 1]
     }
+}
+
+/// `clips` with their joints in the order of the first clip's (one rig: the same
+/// names and parents) and, with `fps`, resampled to it.
+pub fn same_rig(clips: &[Clip], fps: Option<f64>) -> Result<Vec<Clip>, MotionError> {
+    let first = clips.first().ok_or(MotionError::NoClips)?;
+    clips
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let c = in_order_of(c, first.skeleton()).ok_or(MotionError::Skeleton(i))?;
+            Ok(match fps {
+                Some(fps) => c.resample(fps)?,
+                None if (c.frame_time() - first.frame_time()).abs() > 1e-6 * first.frame_time() => {
+                    return Err(MotionError::FrameRate {
+                        clip: i,
+                        found: c.fps(),
+                        expected: first.fps(),
+                    })
+                }
+                None => c,
+            })
+        })
+        .collect()
 }
 
 /// `clip` with its joints in the order of `skeleton` when both are one rig: the same

@@ -10,17 +10,32 @@
 //!   the graph pruned to its largest strongly connected component;
 //! - [`synth`]: a random walk through the graph, transitions blended over the window;
 //! - [`picture`]: the distance matrix as a PNG, transitions marked;
-//! - [`file`]: a graph saved as JSON and read back with its sources.
+//! - [`file`]: a graph saved as JSON and read back with its sources;
+//!
+//! and motion matching (Clavet 2016):
+//!
+//! - [`features`]: the feature database, a row a frame;
+//! - [`search`]: exact nearest neighbours over it, pruned by bounding boxes;
+//! - [`inertialize`]: switches without pops, by decaying spring offsets;
+//! - [`controller`]: a character steered by a wanted velocity and facing;
+//! - [`mirror`]: clips mirrored left to right (right turns from left ones).
 
 pub mod align;
+pub mod controller;
 pub mod distance;
+pub mod features;
 pub mod file;
 pub mod graph;
+pub mod inertialize;
+pub mod mirror;
 pub mod picture;
+pub mod search;
 pub mod synth;
 
 pub use align::FloorAlign;
+pub use controller::{Controller, ControllerOptions, Steer};
 pub use distance::DistanceMatrix;
+pub use features::{MatchingDatabase, MatchingOptions};
 pub use graph::{GraphOptions, MotionGraph, Transition};
 pub use synth::{Report, Segment, UsedTransition};
 
@@ -44,6 +59,14 @@ pub enum MotionError {
     NoCycle(f32),
     #[error("{0}")]
     File(String),
+    #[error("{0}")]
+    Body(String),
+    #[error("clip {clip} plays at {found} frames per second, clip 0 at {expected}: give a frame rate to resample them to")]
+    FrameRate {
+        clip: usize,
+        found: f64,
+        expected: f64,
+    },
     #[error("the graph was built from {expected} clips, found {found}")]
     Sources { expected: usize, found: usize },
 }
