@@ -1,4 +1,4 @@
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -22,5 +22,37 @@ class Graph:
     @property
     def frame_time(self) -> float: ...
     def walk(self, seconds: float, seed: int = 0) -> Tuple[Clip, Dict[str, Any]]: ...
+
+class MatchingDatabase:
+    def __init__(
+        self,
+        clips: Sequence[Clip],
+        fps: Optional[float] = 60.0,
+        horizons: Tuple[int, int, int] = (20, 40, 60),
+        weights: Tuple[float, float, float, float, float] = (0.75, 1.0, 1.0, 1.0, 1.5),
+        margin: int = 20,
+        mirror: bool = False,
+    ) -> None: ...
+    def __len__(self) -> int: ...
+    @property
+    def features(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def mean(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def scale(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def frame_time(self) -> float: ...
+    @property
+    def clips(self) -> List[Clip]: ...
+    def frame(self, i: int) -> Tuple[int, int]: ...
+    def query(
+        self, features: npt.ArrayLike, k: int = 1
+    ) -> Tuple[npt.NDArray[np.int64], npt.NDArray[np.float32]]: ...
+    def steer(
+        self,
+        velocities: npt.ArrayLike,
+        facings: Optional[npt.ArrayLike] = None,
+        halflife: float = 0.1,
+    ) -> Tuple[Clip, npt.NDArray[np.int64]]: ...
 
 def distance_matrix(clips: Sequence[Clip], window: int = 10) -> npt.NDArray[np.float32]: ...

@@ -93,6 +93,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // osteon.motion: motion graphs.
     let motion = PyModule::new(m.py(), "motion")?;
     motion.add_class::<motion::Graph>()?;
+    motion.add_class::<motion::MatchingDatabase>()?;
     motion.add_function(wrap_pyfunction!(motion::distance_matrix, &motion)?)?;
     m.add_submodule(&motion)?;
     Ok(())

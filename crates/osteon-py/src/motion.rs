@@ -153,3 +153,224 @@ pub(crate) fn distance_matrix<'py>(
     let n = m.frames;
     Ok(shaped(py, m.d, &[n, n], &[]))
 }
+
+/// A motion-matching feature database over clips of one skeleton (Clavet 2016): a
+/// row of 27 normalised features a frame (feet positions and velocities, hip
+/// velocity, the trajectory 20, 40 and 60 frames on), searched exactly.
+#[pyclass(module = "osteon.motion", frozen)]
+pub(crate) struct MatchingDatabase {
+    db: osteon::motion::MatchingDatabase,
+}
+
+#[pymethods]
+impl MatchingDatabase {
+    /// MatchingDatabase(clips, fps=60, horizons=(20, 40, 60), weights=(0.75, 1, 1, 1, 1.5),
+    /// margin=20, mirror=False)
+    ///
+    /// The clips resampled to `fps` (None: as they are, one frame rate), features
+    /// weighted by group (foot positions, foot velocities, hip velocity, trajectory
+    /// positions, trajectory directions), no row for the last `margin` frames of a
+    /// clip; with `mirror`, each clip's left-right mirror image is added after them.
+    #[new]
+    #[pyo3(signature = (clips, fps=Some(60.0), horizons=(20, 40, 60), weights=(0.75, 1.0, 1.0, 1.0, 1.5), margin=20, mirror=false))]
+    fn new(
+        py: Python<'_>,
+        clips: Vec<PyRef<'_, Clip>>,
+        fps: Option<f64>,
+        horizons: (usize, usize, usize),
+        weights: (f32, f32, f32, f32, f32),
+        margin: usize,
+        mirror: bool,
+    ) -> PyResult<MatchingDatabase> {
+        let clips = clips_of(clips);
+        let w = [weights.0, weights.1, weights.2, weights.3, weights.4];
+        if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(PyValueError::new_err(format!(
+                "weights must be finite and not negative, got {w:?}"
+            )));
+        }
+        let o = osteon::motion::MatchingOptions {
+            fps,
+            horizons: [horizons.0, horizons.1, horizons.2],
+            weights: w,
+            margin,
+            mirror,
+        };
+        let db = py
+            .detach(|| osteon::motion::MatchingDatabase::new(&clips, &o))
+            .map_err(value_error)?;
+        Ok(MatchingDatabase { db })
+    }
+
+    fn __len__(&self) -> usize {
+        self.db.len()
+    }
+
+    /// The normalised features: (N, 27) float32, a row a database frame.
+    #[getter]
+    fn features<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        let d = osteon::motion::features::FEATURES;
+        shaped(py, self.db.features.clone(), &[self.db.len(), d], &[])
+    }
+
+    /// The raw value of feature `d` is `features[:, d] * scale[d] + mean[d]`.
+    #[getter]
+    fn mean<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        shaped(py, self.db.mean.to_vec(), &[self.db.mean.len()], &[])
+    }
+
+    #[getter]
+    fn scale<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        shaped(py, self.db.scale.to_vec(), &[self.db.scale.len()], &[])
+    }
+
+    #[getter]
+    fn frame_time(&self) -> f64 {
+        self.db.frame_time
+    }
+
+    /// The database's clips (resampled; mirrored copies after the originals).
+    #[getter]
+    fn clips(&self) -> Vec<Clip> {
+        self.db
+            .clips
+            .iter()
+            .map(|c| Clip::wrap(c.clone(), Vec::new()))
+            .collect()
+    }
+
+    /// frame(i) -> (clip, frame): where row i comes from.
+    fn frame(&self, i: usize) -> PyResult<(usize, usize)> {
+        if i >= self.db.len() {
+            return Err(PyIndexError::new_err(format!(
+                "row {i} of a database of {} rows",
+                self.db.len()
+            )));
+        }
+        Ok(self.db.frame(i))
+    }
+
+    /// query(features, k=1) -> (indices, distances)
+    ///
+    /// The k rows nearest each query (Euclidean, in the normalised feature space),
+    /// nearest first, exactly as a scan of every row finds them: `features` (27,)
+    /// gives (k,) arrays, (Q, 27) gives (Q, k).
+    #[pyo3(signature = (features, k=1))]
+    fn query<'py>(
+        &self,
+        py: Python<'py>,
+        features: &Bound<'py, PyAny>,
+        k: usize,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let d = osteon::motion::features::FEATURES;
+        let one = features
+            .getattr("ndim")
+            .and_then(|n| n.extract::<usize>())
+            .is_ok_and(|n| n == 1);
+        let (flat, shape) = if one {
+            float_array(features, "features", "(27,) or (Q, 27)", 1, &[d])?
+        } else {
+            float_array(features, "features", "(27,) or (Q, 27)", 2, &[d])?
+        };
+        if k == 0 || k > self.db.len() {
+            return Err(PyValueError::new_err(format!(
+                "k must be 1 to the {} rows, got {k}",
+                self.db.len()
+            )));
+        }
+        if flat.iter().any(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err("features must be finite"));
+        }
+        let q = flat.len() / d;
+        let (idx, dist) = py.detach(|| {
+            let mut scratch = osteon::motion::search::SearchScratch::default();
+            let mut found = Vec::with_capacity(k);
+            let (mut idx, mut dist) = (Vec::with_capacity(q * k), Vec::with_capacity(q * k));
+            for row in flat.chunks_exact(d) {
+                self.db.index.nearest(row, k, &mut scratch, &mut found);
+                idx.extend(found.iter().map(|&(_, r)| r as i64));
+                dist.extend(found.iter().map(|&(e, _)| e.sqrt()));
+            }
+            (idx, dist)
+        });
+        let lead: Vec<usize> = if shape.len() == 1 {
+            vec![k]
+        } else {
+            vec![q, k]
+        };
+        let idx = ArrayD::from_shape_vec(IxDyn(&lead), idx)
+            .expect("k a query")
+            .into_pyarray(py)
+            .into_any();
+        Ok((idx, shaped(py, dist, &lead, &[])))
+    }
+
+    /// steer(velocities, facings=None, halflife=0.1) -> (Clip, switches)
+    ///
+    /// A character steered a frame at a time (the database's frame time): row f of
+    /// `velocities` (F, 3) is the velocity over the floor asked at frame f (the
+    /// clips' units a second; y is ignored), `facings` (F,) the facing asked
+    /// (radians about +Y, 0 facing +Z; None: where it goes). Returns the clip played
+    /// (root in the world) and the frames where playback switched (int64).
+    #[pyo3(signature = (velocities, facings=None, halflife=0.1))]
+    fn steer<'py>(
+        &self,
+        py: Python<'py>,
+        velocities: &Bound<'py, PyAny>,
+        facings: Option<&Bound<'py, PyAny>>,
+        halflife: f32,
+    ) -> PyResult<(Clip, Bound<'py, PyAny>)> {
+        let (v, shape) = float_array(velocities, "velocities", "(F, 3)", 2, &[3])?;
+        let frames = shape[0];
+        let face = match facings {
+            Some(f) => {
+                let (a, s) = float_array(f, "facings", "(F,)", 1, &[])?;
+                if s[0] != frames {
+                    return Err(PyValueError::new_err(format!(
+                        "facings has {} rows, velocities {frames}",
+                        s[0]
+                    )));
+                }
+                Some(a)
+            }
+            None => None,
+        };
+        if frames == 0
+            || v.iter()
+                .chain(face.iter().flatten())
+                .any(|x| !x.is_finite())
+        {
+            return Err(PyValueError::new_err(
+                "velocities must have at least one row, and all values be finite",
+            ));
+        }
+        if !(halflife.is_finite() && halflife >= 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "halflife must be finite and not negative, got {halflife}"
+            )));
+        }
+        let options = osteon::motion::ControllerOptions {
+            halflife,
+            ..Default::default()
+        };
+        let (clip, trace) = py
+            .detach(|| {
+                osteon::motion::controller::steer(&self.db, options, frames, |f| {
+                    osteon::motion::Steer {
+                        velocity: Vec3::new(v[3 * f], v[3 * f + 1], v[3 * f + 2]),
+                        facing: face.as_ref().map(|a| a[f]),
+                    }
+                })
+            })
+            .map_err(value_error)?;
+        let n = trace.switches.len();
+        let switches = Array1::from_shape_vec(
+            n,
+            trace.switches.iter().map(|&f| f as i64).collect::<Vec<_>>(),
+        )
+        .expect("one a switch")
+        .into_pyarray(py)
+        .into_any();
+        Ok((Clip::wrap(clip, Vec::new()), switches))
+    }
+}

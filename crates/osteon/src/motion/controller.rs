@@ -271,6 +271,11 @@ impl Controller {
         }
     }
 
+    /// The last query searched for (normalised features).
+    pub fn query(&self) -> &[f32; FEATURES] {
+        &self.query
+    }
+
     /// The query: the playing frame's pose features, and the trajectory the
     /// simulation predicts, in the character's space, normalised.
     fn fill_query(&mut self, db: &MatchingDatabase, goal_v: Vec3, goal_facing: f32) {

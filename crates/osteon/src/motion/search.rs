@@ -1,21 +1,23 @@
 //! Exact nearest neighbours in a motion-matching database: the same answer as
 //! comparing the query with every row, without comparing it with most of them.
 //!
-//! Rows stay in the database's order (frame after frame of each clip: neighbours in
-//! time are close in feature space), in leaves of 16 rows stored value-major, so that
-//! one leaf's 16 squared distances are `D` vector subtractions and multiply-adds.
-//! Bounding boxes cover each leaf, each 8 leaves and each 64 leaves (Holden's boxes
-//! over blocks of frames, one level more). The lower bound of a box,
+//! The rows are put in the order of a k-d tree (split in two at the median of the
+//! value that spreads most, again and again, down to 16 rows), so that rows side by
+//! side are close in feature space, and stored in leaves of 16 rows value-major: one
+//! leaf's 16 squared distances are `D` vector subtractions and multiply-adds.
+//! Bounding boxes cover each leaf, then each 8 boxes of the level below, up to a
+//! level of at most 8 (Holden's boxes over blocks of frames, which he takes in time
+//! order: the tree's order makes them tighter). The lower bound of a box,
 //!
 //! `b(q) = Σ_d max(lo_d - q_d, 0, q_d - hi_d)²`,
 //!
 //! is at most the squared distance of any row inside it, so a box whose bound exceeds
-//! the k-th best distance found so far holds no better row and is skipped. The top
-//! boxes are visited in the order of their bounds, and the search ends at the first
-//! whose bound exceeds that distance: the rest are further still. Ties are broken by
-//! the lower row, as a scan in order breaks them.
+//! the k-th best distance found so far holds no better row and is skipped. The search
+//! goes depth first, each box's children in the order of their bounds, and leaves a
+//! box at the first child whose bound exceeds that distance (the rest are further
+//! still). Ties are broken by the lower row, as a scan in order breaks them.
 
-/// Rows a leaf; leaves a middle box; middle boxes a top box.
+/// Rows a leaf; boxes of one level in a box of the next.
 pub const LEAF: usize = 16;
 const FAN: usize = 8;
 
@@ -23,17 +25,25 @@ const FAN: usize = 8;
 pub struct SearchIndex {
     pub dim: usize,
     pub rows: usize,
-    /// Leaf `b`, value `d`, row `r` at `(b * dim + d) * LEAF + r`; rows past the end
-    /// repeat the last one (and are never reported).
+    /// Leaf `b`, value `d`, slot `r` at `(b * dim + d) * LEAF + r`; slots past the
+    /// end repeat the last row (and are never reported).
     leaves: Vec<f32>,
-    /// Boxes of leaves, of 8 leaves and of 64: `[lo; dim]` then `[hi; dim]` each.
-    boxes: [Vec<f32>; 3],
+    /// The row in each slot (the tree's order).
+    order: Vec<u32>,
+    /// Boxes of leaves, of 8 leaves, of 64 and so on to at most 8: `[lo; pad]` then
+    /// `[hi; pad]` each, `pad` the values rounded up to 8 (zeros after them, which
+    /// bound nothing), so that a bound is a few whole vectors.
+    boxes: Vec<Vec<f32>>,
+    pad: usize,
 }
 
 /// What a search reuses from one query to the next (no allocation once grown).
 #[derive(Debug, Clone, Default)]
 pub struct SearchScratch {
-    order: Vec<(f32, u32)>,
+    /// The query, padded as the boxes are.
+    padded: Vec<f32>,
+    /// Leaves compared so far (what the boxes did not spare), for measurements.
+    pub leaves: usize,
 }
 
 impl SearchIndex {
@@ -41,35 +51,38 @@ impl SearchIndex {
     pub fn new(features: &[f32], dim: usize) -> SearchIndex {
         assert!(dim > 0 && features.len().is_multiple_of(dim));
         let rows = features.len() / dim;
+        assert!(rows < u32::MAX as usize);
         let nleaves = rows.div_ceil(LEAF);
+        let mut order: Vec<u32> = (0..rows as u32).collect();
+        kd_order(features, dim, &mut order);
         let mut leaves = vec![0f32; nleaves * dim * LEAF];
         for b in 0..nleaves {
             for r in 0..LEAF {
-                let row = (b * LEAF + r).min(rows - 1);
+                let row = order[(b * LEAF + r).min(rows - 1)] as usize;
                 for d in 0..dim {
                     leaves[(b * dim + d) * LEAF + r] = features[row * dim + d];
                 }
             }
         }
-        let mut level0 = vec![0f32; nleaves * 2 * dim];
+        let pad = dim.next_multiple_of(8);
+        let mut level0 = vec![0f32; nleaves * 2 * pad];
         for b in 0..nleaves {
-            let bx = &mut level0[b * 2 * dim..(b + 1) * 2 * dim];
+            let bx = &mut level0[b * 2 * pad..(b + 1) * 2 * pad];
             for d in 0..dim {
                 let col = &leaves[(b * dim + d) * LEAF..(b * dim + d + 1) * LEAF];
                 bx[d] = col.iter().copied().fold(f32::INFINITY, f32::min);
-                bx[dim + d] = col.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                bx[pad + d] = col.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             }
         }
         let merge = |inner: &[f32]| -> Vec<f32> {
-            let n = inner.len() / (2 * dim);
-            let mut out = Vec::with_capacity(n.div_ceil(FAN) * 2 * dim);
-            for group in inner.chunks(FAN * 2 * dim) {
-                let mut lo = vec![f32::INFINITY; dim];
-                let mut hi = vec![f32::NEG_INFINITY; dim];
-                for bx in group.chunks_exact(2 * dim) {
-                    for d in 0..dim {
+            let mut out = Vec::new();
+            for group in inner.chunks(FAN * 2 * pad) {
+                let mut lo = vec![f32::INFINITY; pad];
+                let mut hi = vec![f32::NEG_INFINITY; pad];
+                for bx in group.chunks_exact(2 * pad) {
+                    for d in 0..pad {
                         lo[d] = lo[d].min(bx[d]);
-                        hi[d] = hi[d].max(bx[dim + d]);
+                        hi[d] = hi[d].max(bx[pad + d]);
                     }
                 }
                 out.extend(lo);
@@ -77,13 +90,18 @@ impl SearchIndex {
             }
             out
         };
-        let level1 = merge(&level0);
-        let level2 = merge(&level1);
+        let mut boxes = vec![level0];
+        while boxes.last().unwrap().len() > FAN * 2 * pad {
+            let up = merge(boxes.last().unwrap());
+            boxes.push(up);
+        }
         SearchIndex {
             dim,
             rows,
             leaves,
-            boxes: [level0, level1, level2],
+            order,
+            boxes,
+            pad,
         }
     }
 
@@ -100,12 +118,16 @@ impl SearchIndex {
         if k == 0 || self.rows == 0 {
             return;
         }
+        scratch.padded.clear();
+        scratch.padded.extend_from_slice(query);
+        scratch.padded.resize(self.pad, 0.0);
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::has_avx2() {
             // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { self.nearest_avx2(query, k, scratch, out) };
+            return unsafe { self.nearest_avx2(k, scratch, out) };
         }
-        self.nearest_with::<false>(query, k, scratch, out)
+        let top = self.boxes.len();
+        self.visit::<false>(top, 0, k, scratch, out)
     }
 
     /// Every row compared (the leaves' vector loop without the boxes): the brute
@@ -141,49 +163,111 @@ impl SearchIndex {
     #[target_feature(enable = "avx2,fma")]
     unsafe fn nearest_avx2(
         &self,
-        query: &[f32],
         k: usize,
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
-        self.nearest_with::<true>(query, k, scratch, out)
+        let top = self.boxes.len();
+        self.visit::<true>(top, 0, k, scratch, out)
     }
 
+    /// Box `i` of `level` (level 0: the leaves; `boxes.len()`: the whole index): its
+    /// children nearest first, until one is bound to be no better.
     #[inline(always)]
-    fn nearest_with<const FMA: bool>(
+    fn visit<const FMA: bool>(
         &self,
-        q: &[f32],
+        level: usize,
+        i: usize,
         k: usize,
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
-        let dim = self.dim;
-        let [leaf_boxes, mid_boxes, top_boxes] = &self.boxes;
-        let nleaves = leaf_boxes.len() / (2 * dim);
-        let nmid = mid_boxes.len() / (2 * dim);
-        scratch.order.clear();
-        for (t, bx) in top_boxes.chunks_exact(2 * dim).enumerate() {
-            scratch.order.push((bound::<FMA>(bx, q), t as u32));
+        let pad = self.pad;
+        let below = &self.boxes[level - 1];
+        let n = below.len() / (2 * pad);
+        let first = if level == self.boxes.len() {
+            0
+        } else {
+            i * FAN
+        };
+        let last = if level == self.boxes.len() {
+            n
+        } else {
+            ((i + 1) * FAN).min(n)
+        };
+        let mut kids = [(0f32, 0u32); FAN];
+        let mut m = 0;
+        for c in first..last {
+            let b = self.bound::<FMA>(&below[c * 2 * pad..(c + 1) * 2 * pad], &scratch.padded);
+            // Insertion into the few children, least bound first.
+            let mut at = m;
+            while at > 0 && kids[at - 1].0 > b {
+                kids[at] = kids[at - 1];
+                at -= 1;
+            }
+            kids[at] = (b, c as u32);
+            m += 1;
         }
-        scratch.order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        for &(b, t) in &scratch.order {
+        for &(b, c) in &kids[..m] {
             if b > worst(out, k) {
                 break;
             }
-            let t = t as usize;
-            for m in t * FAN..((t + 1) * FAN).min(nmid) {
-                if bound::<FMA>(&mid_boxes[m * 2 * dim..(m + 1) * 2 * dim], q) > worst(out, k) {
-                    continue;
-                }
-                for leaf in m * FAN..((m + 1) * FAN).min(nleaves) {
-                    let bx = &leaf_boxes[leaf * 2 * dim..(leaf + 1) * 2 * dim];
-                    if bound::<FMA>(bx, q) > worst(out, k) {
-                        continue;
-                    }
-                    self.scan_leaf::<FMA>(leaf, q, k, out);
-                }
+            if level == 1 {
+                scratch.leaves += 1;
+                self.scan_leaf::<FMA>(c as usize, &scratch.padded[..self.dim], k, out);
+            } else {
+                self.visit_deeper::<FMA>(level - 1, c as usize, k, scratch, out);
             }
         }
+    }
+
+    /// [`Self::visit`] one level down (not inlined: it recurses).
+    #[inline(never)]
+    fn visit_deeper<const FMA: bool>(
+        &self,
+        level: usize,
+        i: usize,
+        k: usize,
+        scratch: &mut SearchScratch,
+        out: &mut Vec<(f32, usize)>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if FMA {
+            // SAFETY: FMA is only set on the AVX2 path.
+            return unsafe { self.visit_avx2(level, i, k, scratch, out) };
+        }
+        self.visit::<false>(level, i, k, scratch, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn visit_avx2(
+        &self,
+        level: usize,
+        i: usize,
+        k: usize,
+        scratch: &mut SearchScratch,
+        out: &mut Vec<(f32, usize)>,
+    ) {
+        self.visit::<true>(level, i, k, scratch, out)
+    }
+
+    /// A box's lower bound for the (padded) query `q`.
+    #[inline(always)]
+    fn bound<const FMA: bool>(&self, bx: &[f32], q: &[f32]) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        if FMA {
+            // SAFETY: FMA is only set on the AVX2 path; the box has `2 q.len()`
+            // values, a multiple of 8.
+            return unsafe { bound_avx2(bx, q) };
+        }
+        let (lo, hi) = bx.split_at(q.len());
+        let mut acc = [0f32; 8];
+        for d in 0..q.len() {
+            let e = positive(lo[d] - q[d]) + positive(q[d] - hi[d]);
+            acc[d % 8] += e * e;
+        }
+        acc.iter().sum()
     }
 
     /// The 16 rows of `leaf` against `q`, kept where they beat the k-th best.
@@ -208,25 +292,79 @@ impl SearchIndex {
                 };
             }
         }
+        let w = worst(out, k);
+        if acc.iter().all(|&d| d > w) {
+            return;
+        }
         let first = leaf * LEAF;
         for (r, &d) in acc.iter().enumerate() {
-            let row = first + r;
-            if row < self.rows && better(out, k, d, row) {
+            let slot = first + r;
+            if slot >= self.rows {
+                break;
+            }
+            let row = self.order[slot] as usize;
+            if better(out, k, d, row) {
                 insert(out, k, d, row);
             }
         }
     }
 }
 
-#[inline(always)]
-fn bound<const FMA: bool>(bx: &[f32], q: &[f32]) -> f32 {
-    let (lo, hi) = bx.split_at(q.len());
-    let mut s = 0.0f32;
-    for d in 0..q.len() {
-        let e = (lo[d] - q[d]).max(0.0) + (q[d] - hi[d]).max(0.0);
-        s = if FMA { e.mul_add(e, s) } else { s + e * e };
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn bound_avx2(bx: &[f32], q: &[f32]) -> f32 {
+    use std::arch::x86_64::*;
+    let n = q.len();
+    debug_assert!(n.is_multiple_of(8) && bx.len() == 2 * n);
+    let (lo, hi, qp) = (bx.as_ptr(), bx.as_ptr().add(n), q.as_ptr());
+    let zero = _mm256_setzero_ps();
+    let mut acc = zero;
+    for c in (0..n).step_by(8) {
+        let v = _mm256_loadu_ps(qp.add(c));
+        let below = _mm256_max_ps(_mm256_sub_ps(_mm256_loadu_ps(lo.add(c)), v), zero);
+        let above = _mm256_max_ps(_mm256_sub_ps(v, _mm256_loadu_ps(hi.add(c))), zero);
+        let e = _mm256_add_ps(below, above);
+        acc = _mm256_fmadd_ps(e, e, acc);
     }
-    s
+    let h = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps::<1>(acc));
+    let h = _mm_add_ps(h, _mm_movehl_ps(h, h));
+    _mm_cvtss_f32(_mm_add_ss(h, _mm_movehdup_ps(h)))
+}
+
+/// `order` (rows) rearranged in the order of a k-d tree's leaves: each range split at
+/// the median of its widest value, the left part a whole number of leaves.
+fn kd_order(features: &[f32], dim: usize, order: &mut [u32]) {
+    if order.len() <= LEAF {
+        return;
+    }
+    let value = |r: u32, d: usize| features[r as usize * dim + d];
+    let widest = (0..dim)
+        .map(|d| {
+            let (lo, hi) = order
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &r| {
+                    (lo.min(value(r, d)), hi.max(value(r, d)))
+                });
+            (hi - lo, d)
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or(0, |w| w.1);
+    let left = order.len().div_ceil(LEAF) / 2 * LEAF;
+    order.select_nth_unstable_by(left, |&a, &b| value(a, widest).total_cmp(&value(b, widest)));
+    let (a, b) = order.split_at_mut(left);
+    kd_order(features, dim, a);
+    kd_order(features, dim, b);
+}
+
+/// `max(x, 0)` as one vector instruction (NaN never reaches here: rows are finite).
+#[inline(always)]
+fn positive(x: f32) -> f32 {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
+    }
 }
 
 #[inline(always)]
