@@ -2,9 +2,10 @@
 //! games105 clips (walk, walk and turn, run, idle, mirrored too) at 60 fps, repeated
 //! with small perturbations (every joint of every copy turned by a random 0.03 rad,
 //! and a further 0.01 rad a frame) until it has the rows asked. The queries: those a
-//! steered character makes on the real clips (random asked velocities, walking and
-//! running, changed every 1.5 s; one search every 0.1 s). One line a size:
-//! `RESULT rows us_per_query_pruned us_per_query_brute share_of_rows_compared`.
+//! character steered on that database makes (random asked velocities, standing,
+//! walking and running, changed every 1.5 s; one search every 0.1 s). One line a size:
+//! `RESULT rows us_pruned us_within_going_on us_brute share_of_rows_compared`, the
+//! second the controller's own search (only rows better than going on in the clip).
 //!
 //!     cargo run --release -p osteon --example matching_timing [ROWS...]
 
@@ -30,6 +31,29 @@ impl Rng {
             angle * (self.next() * 2.0 - 1.0),
         )
     }
+}
+
+/// The queries a character steered on `db` makes: random asked velocities (standing,
+/// walking, running), changed every 1.5 s; a search every 0.1 s.
+fn controller_queries(db: &MatchingDatabase, rng: &mut Rng) -> Vec<([f32; 27], f32)> {
+    let mut ctl = Controller::new(db, ControllerOptions::default());
+    let n = db.clips[0].num_joints();
+    let (mut r, mut t) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n]);
+    let mut queries = Vec::new();
+    let mut steer = Steer::default();
+    for f in 0..6000 {
+        if f % 90 == 0 {
+            let speed = [0.0, 1.3, 1.3, 3.5][(rng.next() * 4.0) as usize % 4];
+            let a = rng.next() * std::f32::consts::TAU;
+            steer.velocity = Vec3::new(a.sin(), 0.0, a.cos()) * speed;
+        }
+        ctl.step(db, &steer, &mut r, &mut t);
+        if f % 6 == 0 {
+            let (q, limit) = ctl.last_search();
+            queries.push((*q, limit));
+        }
+    }
+    queries
 }
 
 fn main() {
@@ -59,28 +83,10 @@ fn main() {
         ..MatchingOptions::default()
     };
     let small = MatchingDatabase::new(&clips, &o).unwrap();
-
-    // The queries a steered character makes.
     let mut rng = Rng(0x9E3779B97F4A7C15);
-    let mut ctl = Controller::new(&small, ControllerOptions::default());
-    let n = small.clips[0].num_joints();
-    let (mut r, mut t) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n]);
-    let mut queries: Vec<[f32; 27]> = Vec::new();
-    let mut steer = Steer::default();
-    for f in 0..6000 {
-        if f % 90 == 0 {
-            let speed = [0.0, 1.3, 1.3, 3.5][(rng.next() * 4.0) as usize % 4];
-            let a = rng.next() * std::f32::consts::TAU;
-            steer.velocity = Vec3::new(a.sin(), 0.0, a.cos()) * speed;
-        }
-        ctl.step(&small, &steer, &mut r, &mut t);
-        if f % 6 == 0 {
-            queries.push(*ctl.query());
-        }
-    }
+
     println!(
-        "# {} queries from a steered run, database of {} rows repeated to each size",
-        queries.len(),
+        "# queries: those of a character steered on each database; the base database has {} rows",
         small.len()
     );
 
@@ -115,40 +121,53 @@ fn main() {
         let built = Instant::now();
         let db = MatchingDatabase::new(&copies, &plain).unwrap();
         let build_s = built.elapsed().as_secs_f64();
+        let queries = controller_queries(&db, &mut rng);
         let mut scratch = SearchScratch::default();
         let mut found = Vec::with_capacity(1);
-        let time = |f: &mut dyn FnMut(&[f32; 27])| {
+        let time = |f: &mut dyn FnMut(&[f32; 27], f32)| {
             let start = Instant::now();
             let mut rounds = 0;
             while rounds == 0 || start.elapsed().as_secs_f64() < 0.3 {
-                for q in &queries {
-                    f(q);
+                for (q, limit) in &queries {
+                    f(q, *limit);
                 }
                 rounds += 1;
             }
             start.elapsed().as_secs_f64() * 1e6 / (rounds * queries.len()) as f64
         };
-        let mut agree = 0;
+        let (mut agree, mut agree_within) = (0, 0);
         let mut brute = Vec::with_capacity(1);
-        for q in &queries {
+        for (q, limit) in &queries {
             db.index.nearest(q, 1, &mut scratch, &mut found);
             db.index.nearest_brute(q, 1, &mut brute);
             agree += usize::from(found == brute);
+            // Within the limit: the same row when it is nearer, nothing otherwise.
+            let mut within = Vec::new();
+            db.index
+                .nearest_within(q, 1, *limit, &mut SearchScratch::default(), &mut within);
+            agree_within +=
+                usize::from(within == brute || (within.is_empty() && brute[0].0 >= *limit));
         }
         let rows_compared =
             scratch.leaves as f64 * osteon::motion::search::LEAF as f64 / queries.len() as f64;
-        let pruned = time(&mut |q| {
+        let pruned = time(&mut |q, _| {
             db.index.nearest(q, 1, &mut scratch, &mut found);
             black_box(&found);
         });
-        let scan = time(&mut |q| {
+        let seeded = time(&mut |q, limit| {
+            db.index
+                .nearest_within(q, 1, limit, &mut scratch, &mut found);
+            black_box(&found);
+        });
+        let scan = time(&mut |q, _| {
             db.index.nearest_brute(q, 1, &mut brute);
             black_box(&brute);
         });
         println!(
-            "RESULT {} {pruned:.2} {scan:.1} {:.4} agree {agree}/{} (build {build_s:.2} s)",
+            "RESULT {} {pruned:.2} {seeded:.2} {scan:.1} {:.4} agree {agree}/{} {agree_within}/{} (build {build_s:.2} s)",
             db.len(),
             rows_compared / db.len() as f64,
+            queries.len(),
             queries.len()
         );
     }

@@ -151,13 +151,13 @@ pub(crate) fn best_rotation(a: &[Vec3], b: &[Vec3], m: &[f32]) -> Quat {
         }
     }
     let [[xx, xy, xz], [yx, yy, yz], [zx, zy, zz]] = s;
-    let mut k = [
+    let k = [
         [xx + yy + zz, yz - zy, zx - xz, xy - yx],
         [yz - zy, xx - yy - zz, xy + yx, zx + xz],
         [zx - xz, xy + yx, -xx + yy - zz, yz + zy],
         [xy - yx, zx + xz, yz + zy, -xx - yy + zz],
     ];
-    let v = largest_eigenvector(&mut k);
+    let v = largest_eigenvector(&k);
     let q = Quat::from_xyzw(v[1] as f32, v[2] as f32, v[3] as f32, v[0] as f32);
     if q.length_squared() > 0.5 {
         q.normalize()
@@ -167,52 +167,16 @@ pub(crate) fn best_rotation(a: &[Vec3], b: &[Vec3], m: &[f32]) -> Quat {
 }
 
 /// The unit eigenvector of the largest eigenvalue of a symmetric 4 × 4 matrix, by
-/// cyclic Jacobi rotations (`k` is diagonalised in place).
-fn largest_eigenvector(k: &mut [[f64; 4]; 4]) -> [f64; 4] {
-    let mut v = [[0.0f64; 4]; 4];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
+/// cyclic Jacobi rotations.
+fn largest_eigenvector(k: &[[f64; 4]; 4]) -> [f64; 4] {
+    let mut a = [0.0f64; 16];
+    for (i, row) in k.iter().enumerate() {
+        a[i * 4..i * 4 + 4].copy_from_slice(row);
     }
-    for _ in 0..12 {
-        let off: f64 = (0..4)
-            .flat_map(|p| (p + 1..4).map(move |q| (p, q)))
-            .map(|(p, q)| k[p][q] * k[p][q])
-            .sum();
-        let diag: f64 = (0..4).map(|p| k[p][p] * k[p][p]).sum();
-        if off <= 1e-30 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..4 {
-            for q in p + 1..4 {
-                if k[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                // The rotation in the (p, q) plane that zeroes k[p][q].
-                let theta = (k[q][q] - k[p][p]) / (2.0 * k[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for r in 0..4 {
-                    let (kp, kq) = (k[r][p], k[r][q]);
-                    k[r][p] = c * kp - s * kq;
-                    k[r][q] = s * kp + c * kq;
-                }
-                for r in 0..4 {
-                    let (kp, kq) = (k[p][r], k[q][r]);
-                    k[p][r] = c * kp - s * kq;
-                    k[q][r] = s * kp + c * kq;
-                }
-                for row in v.iter_mut() {
-                    let (vp, vq) = (row[p], row[q]);
-                    row[p] = c * vp - s * vq;
-                    row[q] = s * vp + c * vq;
-                }
-            }
-        }
-    }
+    let mut v = [0.0f64; 16];
+    crate::math::eigen::jacobi_eigen(&mut a, &mut v, 4, 12);
     let best = (0..4)
-        .max_by(|&i, &j| k[i][i].total_cmp(&k[j][j]))
+        .max_by(|&i, &j| a[i * 5].total_cmp(&a[j * 5]))
         .unwrap_or(0);
-    [v[0][best], v[1][best], v[2][best], v[3][best]]
+    [v[best], v[4 + best], v[8 + best], v[12 + best]]
 }

@@ -2,6 +2,7 @@
 //! quaternion interpolation. Vectors, quaternions and matrices are glam's.
 
 pub mod dual_quat;
+pub mod eigen;
 pub mod euler;
 pub mod interp;
 pub mod sincos;

@@ -137,6 +137,7 @@ pub struct Controller {
     dst: PoseMotion,
     next: PoseMotion,
     query: [f32; FEATURES],
+    limit: f32,
 }
 
 impl Controller {
@@ -165,6 +166,7 @@ impl Controller {
             dst: PoseMotion::new(joints),
             next: PoseMotion::new(joints),
             query: [0.0; FEATURES],
+            limit: f32::INFINITY,
         }
     }
 
@@ -199,6 +201,26 @@ impl Controller {
         if at_end || self.since_search >= o.search_every {
             self.since_search = 0.0;
             self.fill_query(db, goal_v, goal_facing);
+            // Only what beats going on in the clip is worth a switch (Holden's search
+            // starts from that cost): the search looks for nothing worse.
+            self.limit = match db.row_of(clip, f + 1) {
+                Some(next) => {
+                    let r = db.row(next);
+                    r.iter()
+                        .zip(&self.query)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum()
+                }
+                None => f32::INFINITY,
+            };
+            let k = if at_end { 16 } else { 1 };
+            db.index.nearest_within(
+                &self.query,
+                k,
+                self.limit,
+                &mut self.scratch,
+                &mut self.found,
+            );
             db.index.nearest(
                 &self.query,
                 if at_end { 16 } else { 1 },
@@ -271,9 +293,10 @@ impl Controller {
         }
     }
 
-    /// The last query searched for (normalised features).
-    pub fn query(&self) -> &[f32; FEATURES] {
-        &self.query
+    /// The last query searched for (normalised features), and the squared distance
+    /// of going on in the clip (the search's limit; infinite at a clip's end).
+    pub fn last_search(&self) -> (&[f32; FEATURES], f32) {
+        (&self.query, self.limit)
     }
 
     /// The query: the playing frame's pose features, and the trajectory the

@@ -113,6 +113,21 @@ impl SearchIndex {
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
+        self.nearest_within(query, k, f32::INFINITY, scratch, out)
+    }
+
+    /// [`Self::nearest`] among the rows nearer than `limit` (a squared distance): what
+    /// a controller asks with the cost of going on in the clip it plays (Holden's
+    /// search starts from it), so that only better rows are looked for. Fewer than `k`
+    /// when fewer are nearer.
+    pub fn nearest_within(
+        &self,
+        query: &[f32],
+        k: usize,
+        limit: f32,
+        scratch: &mut SearchScratch,
+        out: &mut Vec<(f32, usize)>,
+    ) {
         assert_eq!(query.len(), self.dim, "a query has one value a feature");
         out.clear();
         if k == 0 || self.rows == 0 {
@@ -124,10 +139,10 @@ impl SearchIndex {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::has_avx2() {
             // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { self.nearest_avx2(k, scratch, out) };
+            return unsafe { self.nearest_avx2(k, limit, scratch, out) };
         }
         let top = self.boxes.len();
-        self.visit::<false>(top, 0, k, scratch, out)
+        self.visit::<false>(top, 0, k, limit, scratch, out)
     }
 
     /// Every row compared (the leaves' vector loop without the boxes): the brute
@@ -155,7 +170,7 @@ impl SearchIndex {
     #[inline(always)]
     fn brute_with<const FMA: bool>(&self, query: &[f32], k: usize, out: &mut Vec<(f32, usize)>) {
         for leaf in 0..self.leaves.len() / (self.dim * LEAF) {
-            self.scan_leaf::<FMA>(leaf, query, k, out);
+            self.scan_leaf::<FMA>(leaf, query, k, f32::INFINITY, out);
         }
     }
 
@@ -164,11 +179,12 @@ impl SearchIndex {
     unsafe fn nearest_avx2(
         &self,
         k: usize,
+        limit: f32,
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
         let top = self.boxes.len();
-        self.visit::<true>(top, 0, k, scratch, out)
+        self.visit::<true>(top, 0, k, limit, scratch, out)
     }
 
     /// Box `i` of `level` (level 0: the leaves; `boxes.len()`: the whole index): its
@@ -179,6 +195,7 @@ impl SearchIndex {
         level: usize,
         i: usize,
         k: usize,
+        limit: f32,
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
@@ -209,14 +226,14 @@ impl SearchIndex {
             m += 1;
         }
         for &(b, c) in &kids[..m] {
-            if b > worst(out, k) {
+            if b > worst(out, k, limit) {
                 break;
             }
             if level == 1 {
                 scratch.leaves += 1;
-                self.scan_leaf::<FMA>(c as usize, &scratch.padded[..self.dim], k, out);
+                self.scan_leaf::<FMA>(c as usize, &scratch.padded[..self.dim], k, limit, out);
             } else {
-                self.visit_deeper::<FMA>(level - 1, c as usize, k, scratch, out);
+                self.visit_deeper::<FMA>(level - 1, c as usize, k, limit, scratch, out);
             }
         }
     }
@@ -228,15 +245,16 @@ impl SearchIndex {
         level: usize,
         i: usize,
         k: usize,
+        limit: f32,
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
         #[cfg(target_arch = "x86_64")]
         if FMA {
             // SAFETY: FMA is only set on the AVX2 path.
-            return unsafe { self.visit_avx2(level, i, k, scratch, out) };
+            return unsafe { self.visit_avx2(level, i, k, limit, scratch, out) };
         }
-        self.visit::<false>(level, i, k, scratch, out)
+        self.visit::<false>(level, i, k, limit, scratch, out)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -246,10 +264,11 @@ impl SearchIndex {
         level: usize,
         i: usize,
         k: usize,
+        limit: f32,
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
-        self.visit::<true>(level, i, k, scratch, out)
+        self.visit::<true>(level, i, k, limit, scratch, out)
     }
 
     /// A box's lower bound for the (padded) query `q`.
@@ -277,6 +296,7 @@ impl SearchIndex {
         leaf: usize,
         q: &[f32],
         k: usize,
+        limit: f32,
         out: &mut Vec<(f32, usize)>,
     ) {
         let dim = self.dim;
@@ -292,7 +312,7 @@ impl SearchIndex {
                 };
             }
         }
-        let w = worst(out, k);
+        let w = worst(out, k, limit);
         if acc.iter().all(|&d| d > w) {
             return;
         }
@@ -303,7 +323,7 @@ impl SearchIndex {
                 break;
             }
             let row = self.order[slot] as usize;
-            if better(out, k, d, row) {
+            if better(out, k, d, row, limit) {
                 insert(out, k, d, row);
             }
         }
@@ -368,20 +388,21 @@ fn positive(x: f32) -> f32 {
 }
 
 #[inline(always)]
-fn worst(out: &[(f32, usize)], k: usize) -> f32 {
+fn worst(out: &[(f32, usize)], k: usize, limit: f32) -> f32 {
     if out.len() < k {
-        f32::INFINITY
+        limit
     } else {
-        out[k - 1].0
+        out[k - 1].0.min(limit)
     }
 }
 
 #[inline(always)]
-fn better(out: &[(f32, usize)], k: usize, d: f32, row: usize) -> bool {
-    out.len() < k || {
-        let (wd, wr) = out[k - 1];
-        d < wd || (d == wd && row < wr)
-    }
+fn better(out: &[(f32, usize)], k: usize, d: f32, row: usize, limit: f32) -> bool {
+    d < limit
+        && (out.len() < k || {
+            let (wd, wr) = out[k - 1];
+            d < wd || (d == wd && row < wr)
+        })
 }
 
 fn insert(out: &mut Vec<(f32, usize)>, k: usize, d: f32, row: usize) {
@@ -435,6 +456,15 @@ mod tests {
                     naive.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                     naive.truncate(k);
                     assert_eq!(got, brute);
+                    // Within a limit (between two rows' distances: at a row's own
+                    // distance rounding decides): the rows nearer, in the same order.
+                    let m = (k / 2).min(naive.len() - 1);
+                    let next = naive.get(m + 1).map_or(naive[m].0 + 1.0, |n| n.0);
+                    let limit = ((naive[m].0 + next) / 2.0) as f32;
+                    let mut within = Vec::new();
+                    index.nearest_within(&q, k, limit, &mut scratch, &mut within);
+                    let want: Vec<_> = brute.iter().copied().filter(|&(d, _)| d < limit).collect();
+                    assert_eq!(within, want);
                     assert_eq!(got.len(), naive.len());
                     for (g, n) in got.iter().zip(&naive) {
                         assert!((g.0 as f64 - n.0).abs() <= 1e-5 * (1.0 + n.0));
