@@ -3,6 +3,7 @@
     clips = [osteon.read_bvh(p) for p in paths]          # one rig
     graph = osteon.motion.Graph.build(clips, fps=30, window=10)
     clip, report = graph.walk(60.0, seed=1)              # a minute, transitions blended
+    clip, report = graph.follow(np.array([[0, 0], [0, 8]]))  # along a path (x, z)
     graph.transitions                                    # (T, 4): from clip, frame, to clip, frame
     d = osteon.motion.distance_matrix(clips, window=10)  # (N, N), NaN off the windows
 

@@ -67,3 +67,23 @@ def test_graph_and_walk(data_dir):
         osteon.motion.Graph.build([clips(data_dir)[0], osteon.example("walker")])
     with pytest.raises(ValueError, match="seconds"):
         g.walk(-1.0)
+
+
+def test_a_walk_follows_a_path(data_dir):
+    graph = osteon.motion.Graph.build(clips(data_dir))
+    a = np.linspace(0.0, np.pi, 25)
+    path = np.stack([4.0 * (1.0 - np.cos(a)), 4.0 * np.sin(a)], axis=1)  # half a circle, left
+    clip, report = graph.follow(path)
+    root = clip.world_positions()[:, 0][:, [0, 2]]
+    # Distance of each root point to the path's polyline.
+    seg_a, seg_b = path[:-1], path[1:]
+    d = seg_b - seg_a
+    t = np.clip(((root[:, None, :] - seg_a) * d).sum(-1) / (d * d).sum(-1), 0.0, 1.0)
+    off = np.linalg.norm(root[:, None, :] - (seg_a + t[..., None] * d), axis=-1).min(axis=1)
+    assert off.mean() < 0.25 and off.max() < 0.8
+    assert np.linalg.norm(root[-1] - path[-1]) < 0.8
+    assert report["transitions"] and report["segments"]
+    with pytest.raises(ValueError, match="two distinct points"):
+        graph.follow(np.zeros((3, 2), np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        graph.follow(np.zeros((3, 3), np.float32))

@@ -97,7 +97,7 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
         a.fps,
         g.window,
         g.threshold,
-        if a.threshold.is_some() { "" } else { "; the lowest quarter of the local minima" },
+        if a.threshold.is_some() { "" } else { "; the median of the local minima" },
         g.candidates,
         g.transitions.len(),
         nodes,
@@ -108,10 +108,57 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
     Ok(0)
 }
 
+/// The x,z points of a path CSV file (`#` comments, blank lines and a header line
+/// allowed).
+fn read_path_csv(path: &Path) -> Result<Vec<osteon::glam::Vec2>> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut points = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = t.split(',').collect();
+        let numbers: Vec<Option<f32>> = fields.iter().map(|f| f.trim().parse().ok()).collect();
+        if points.is_empty() && numbers.iter().all(|n| n.is_none()) {
+            continue; // a header
+        }
+        if fields.len() != 2 {
+            return Err(format!(
+                "{}:{}:1: expected two values x,z, found {} ({t:?})",
+                path.display(),
+                i + 1,
+                fields.len()
+            )
+            .into());
+        }
+        let mut column = 1;
+        let mut xz = [0f32; 2];
+        for (k, (f, n)) in fields.iter().zip(&numbers).enumerate() {
+            match n.filter(|v| v.is_finite()) {
+                Some(v) => xz[k] = v,
+                None => {
+                    return Err(format!(
+                        "{}:{}:{column}: expected a number, found {:?}",
+                        path.display(),
+                        i + 1,
+                        f.trim()
+                    )
+                    .into())
+                }
+            }
+            column += f.len() + 1;
+        }
+        points.push(osteon::glam::Vec2::new(xz[0], xz[1]));
+    }
+    Ok(points)
+}
+
 pub struct SynthArgs<'a> {
     pub graph: &'a Path,
-    pub seconds: f64,
+    pub seconds: Option<f64>,
     pub seed: u64,
+    pub path: Option<&'a Path>,
     pub output: &'a Path,
     pub report: Option<&'a Path>,
 }
@@ -123,9 +170,19 @@ pub fn synth(a: &SynthArgs<'_>, r: &ReadArgs) -> Result<u8> {
             a.output.display()
         ));
     }
-    if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
-        return usage(format!("--seconds {}: expected 0 to 86400", a.seconds));
+    if let Some(s) = a
+        .seconds
+        .filter(|s| !(s.is_finite() && *s > 0.0 && *s <= 86_400.0))
+    {
+        return usage(format!("--seconds {s}: expected 0 to 86400"));
     }
+    let floor_path = match a.path {
+        Some(p) => Some(
+            osteon::motion::path::FloorPath::new(&read_path_csv(p)?)
+                .map_err(|e| format!("{}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
     let text =
         std::fs::read_to_string(a.graph).map_err(|e| format!("{}: {e}", a.graph.display()))?;
     let (g, clips) = match osteon::motion::file::from_json(&text, a.graph, &options(r)) {
@@ -134,7 +191,16 @@ pub fn synth(a: &SynthArgs<'_>, r: &ReadArgs) -> Result<u8> {
         }
         x => x?,
     };
-    let (clip, report) = synth::walk(&g, &clips, a.seconds, a.seed)?;
+    let (clip, report) = match &floor_path {
+        Some(fp) => {
+            let o = osteon::motion::path::PathOptions {
+                max_seconds: a.seconds.unwrap_or(600.0),
+                ..Default::default()
+            };
+            osteon::motion::path::follow(&g, &clips, fp, &o)?
+        }
+        None => synth::walk(&g, &clips, a.seconds.expect("clap requires it"), a.seed)?,
+    };
     osteon::io::bvh::write_bvh(a.output, &clip)?;
     if let Some(p) = a.report {
         let segments: Vec<Value> = report

@@ -351,7 +351,7 @@ enum Command {
         #[arg(long, default_value_t = 10)]
         window: usize,
         /// The largest distance of a transition (root mean square, file units);
-        /// default: the lowest quarter of the local minima, printed.
+        /// default: the median of the local minima, printed.
         #[arg(long)]
         threshold: Option<f32>,
         /// Also the distance matrix as a picture (PNG, at most 1024 pixels a side),
@@ -367,10 +367,16 @@ enum Command {
     Synth {
         /// A graph written by `osteon graph` (its source files are read again).
         graph: PathBuf,
-        #[arg(long)]
-        seconds: f64,
+        /// Length of a random walk; with --path, the longest the walk may last.
+        #[arg(long, required_unless_present = "path")]
+        seconds: Option<f64>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Follow this path on the floor instead of walking at random: a CSV file of
+        /// x,z points (the clips' units; a header line is allowed), by branch and bound
+        /// over the graph.
+        #[arg(long)]
+        path: Option<PathBuf>,
         /// A JSON report: the stretches of the sources played and the transitions.
         #[arg(long)]
         report: Option<PathBuf>,
@@ -531,17 +537,19 @@ where
             &read,
         ),
         Command::Synth {
-            graph: path,
+            graph: graph_file,
             seconds,
             seed,
+            path,
             report,
             output,
             read,
         } => graph::synth(
             &graph::SynthArgs {
-                graph: &path,
+                graph: &graph_file,
                 seconds,
                 seed,
+                path: path.as_deref(),
                 output: &output,
                 report: report.as_deref(),
             },

@@ -1224,6 +1224,45 @@ fn graph_and_synth_make_new_motion_from_captured_clips() {
     .status
     .success());
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
+    // A path to follow: a quarter circle to the left, 4 m radius, as CSV.
+    let csv = d.join("path.csv");
+    let mut t = String::from("x,z\n");
+    for i in 0..=12 {
+        let a = i as f32 / 12.0 * std::f32::consts::FRAC_PI_2;
+        t += &format!("{},{}\n", 4.0 * (1.0 - a.cos()), 4.0 * a.sin());
+    }
+    std::fs::write(&csv, t).unwrap();
+    let walked = d.join("p.bvh");
+    let o = osteon(&[
+        "synth",
+        g.to_str().unwrap(),
+        "--path",
+        csv.to_str().unwrap(),
+        "-o",
+        walked.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let clip = osteon::io::bvh::read_bvh(&walked).unwrap().clip;
+    let last = clip.frame(clip.num_frames() - 1).translations[0];
+    let first = clip.frame(0).translations[0];
+    assert!(first.x.hypot(first.z) < 0.3, "starts at {first}");
+    assert!((last.x - 4.0).hypot(last.z - 4.0) < 0.5, "ends at {last}");
+    // A bad path: the file, line and column of what is wrong.
+    std::fs::write(&csv, "x,z\n0,0\n1,zz\n").unwrap();
+    let o = osteon(&[
+        "synth",
+        g.to_str().unwrap(),
+        "--path",
+        csv.to_str().unwrap(),
+        "-o",
+        walked.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).1.contains("path.csv:3:3: expected a number"),
+        "{}",
+        text(&o).1
+    );
     // Errors: another skeleton, a wrong output, a file that is not a graph.
     let Some(cmu) = shared("bvh/cmu_01_03.bvh") else {
         return;

@@ -21,7 +21,7 @@ impl Graph {
     ///
     /// The clips resampled to `fps`, transitions at the local minima of the windowed
     /// point-cloud distance below `threshold` (root mean square, the clips' units;
-    /// None: the lowest quarter of the local minima), pruned to the largest strongly
+    /// None: the median of the local minima), pruned to the largest strongly
     /// connected component.
     #[staticmethod]
     #[pyo3(signature = (clips, fps=30.0, window=10, threshold=None))]
@@ -102,27 +102,69 @@ impl Graph {
         let (clip, report) = py
             .detach(|| synth::walk(&self.graph, &self.clips, seconds, seed))
             .map_err(value_error)?;
-        let d = pyo3::types::PyDict::new(py);
-        let segments = pyo3::types::PyList::empty(py);
-        for s in &report.segments {
-            let e = pyo3::types::PyDict::new(py);
-            e.set_item("source", s.source)?;
-            e.set_item("start", s.start)?;
-            e.set_item("end", s.end)?;
-            segments.append(e)?;
-        }
-        let transitions = pyo3::types::PyList::empty(py);
-        for t in &report.transitions {
-            let e = pyo3::types::PyDict::new(py);
-            e.set_item("from", t.from)?;
-            e.set_item("to", t.to)?;
-            e.set_item("frame", t.frame)?;
-            transitions.append(e)?;
-        }
-        d.set_item("segments", segments)?;
-        d.set_item("transitions", transitions)?;
+        let d = report_dict(py, &report)?;
         Ok((Clip::wrap(clip, Vec::new()), d))
     }
+
+    /// follow(path, max_seconds=600) -> (Clip, report): a walk that follows `path`, an
+    /// (N, 2) array of floor points (x, z; the clips' units), from its start to its
+    /// end, by branch and bound over the graph (Kovar et al. §5); the report as
+    /// `walk`'s. A path the graph cannot finish ends after `max_seconds`.
+    #[pyo3(signature = (path, max_seconds=600.0))]
+    fn follow<'py>(
+        &self,
+        py: Python<'py>,
+        path: &Bound<'py, PyAny>,
+        max_seconds: f64,
+    ) -> PyResult<(Clip, Bound<'py, pyo3::types::PyDict>)> {
+        let (flat, _) = float_array(path, "path", "(N, 2)", 2, &[2])?;
+        if !(max_seconds.is_finite() && max_seconds > 0.0 && max_seconds <= 86_400.0) {
+            return Err(PyValueError::new_err(format!(
+                "max_seconds must be in (0, 86400], got {max_seconds}"
+            )));
+        }
+        let points: Vec<osteon::glam::Vec2> = flat
+            .chunks_exact(2)
+            .map(|p| osteon::glam::Vec2::new(p[0], p[1]))
+            .collect();
+        let path = osteon::motion::path::FloorPath::new(&points).map_err(value_error)?;
+        let options = osteon::motion::path::PathOptions {
+            max_seconds,
+            ..Default::default()
+        };
+        let (clip, report) = py
+            .detach(|| osteon::motion::path::follow(&self.graph, &self.clips, &path, &options))
+            .map_err(value_error)?;
+        Ok((Clip::wrap(clip, Vec::new()), report_dict(py, &report)?))
+    }
+}
+
+/// A walk's report as a dict: {"segments": [{"source", "start", "end"}],
+/// "transitions": [{"from": (clip, frame), "to": (clip, frame), "frame"}]}.
+fn report_dict<'py>(
+    py: Python<'py>,
+    report: &osteon::motion::Report,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    let segments = pyo3::types::PyList::empty(py);
+    for s in &report.segments {
+        let e = pyo3::types::PyDict::new(py);
+        e.set_item("source", s.source)?;
+        e.set_item("start", s.start)?;
+        e.set_item("end", s.end)?;
+        segments.append(e)?;
+    }
+    let transitions = pyo3::types::PyList::empty(py);
+    for t in &report.transitions {
+        let e = pyo3::types::PyDict::new(py);
+        e.set_item("from", t.from)?;
+        e.set_item("to", t.to)?;
+        e.set_item("frame", t.frame)?;
+        transitions.append(e)?;
+    }
+    d.set_item("segments", segments)?;
+    d.set_item("transitions", transitions)?;
+    Ok(d)
 }
 
 /// distance_matrix(clips, window=10) -> (N, N) float32

@@ -288,3 +288,78 @@ fn a_synthesized_minute_never_jumps_and_is_made_of_source_frames() {
         let _ = Quat::IDENTITY;
     }
 }
+
+/// The distance from `p` to the polyline `path` (floor points).
+fn off_path(p: osteon::glam::Vec2, path: &[osteon::glam::Vec2]) -> f32 {
+    path.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let t = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+            p.distance(a + (b - a) * t)
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+#[test]
+fn a_walk_follows_a_path_on_the_floor() {
+    use osteon::glam::Vec2;
+    use osteon::motion::path::{follow, FloorPath, PathOptions};
+    let Some(clips) = games105() else { return };
+    let options = GraphOptions::default();
+    let clips = MotionGraph::prepare(&clips, &options).unwrap();
+    let graph = MotionGraph::build(&clips, &options).unwrap();
+    // A straight line, a circle walked anticlockwise (the clips turn left) and a
+    // square (whose corners the clips can only turn on the spot, slowly: by idling
+    // through transitions).
+    let radius = 4.0f32;
+    let circle: Vec<Vec2> = (0..=48)
+        .map(|i| {
+            let a = i as f32 / 48.0 * std::f32::consts::TAU;
+            Vec2::new(radius * (1.0 - a.cos()), radius * a.sin())
+        })
+        .collect();
+    let paths: [Vec<Vec2>; 3] = [
+        vec![Vec2::new(0.0, 0.0), Vec2::new(8.0, 0.0)],
+        circle,
+        vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.0, 5.0),
+            Vec2::new(-5.0, 5.0),
+            Vec2::new(-5.0, 0.0),
+            Vec2::new(0.0, 0.0),
+        ],
+    ];
+    for points in paths {
+        let path = FloorPath::new(&points).unwrap();
+        let started = std::time::Instant::now();
+        let (clip, report) = follow(&graph, &clips, &path, &PathOptions::default()).unwrap();
+        let seconds = started.elapsed().as_secs_f64();
+        let n = clip.num_frames();
+        let root: Vec<Vec2> = (0..n)
+            .map(|f| {
+                let t = clip.frame(f).translations[0];
+                Vec2::new(t.x, t.z)
+            })
+            .collect();
+        let dev: Vec<f32> = root.iter().map(|&p| off_path(p, &points)).collect();
+        let mean = dev.iter().sum::<f32>() / n as f32;
+        let worst = dev.iter().copied().fold(0.0, f32::max);
+        let end = root[n - 1].distance(*points.last().unwrap());
+        let travelled: f32 = root.windows(2).map(|w| w[0].distance(w[1])).sum();
+        eprintln!(
+            "path of {:.1} m: {n} frames, {} transitions, off the path {mean:.3} m on average, {worst:.3} at most, ends {end:.2} m from its end, travelled {travelled:.1} m, {seconds:.2} s",
+            path.length(),
+            report.transitions.len()
+        );
+        assert!(mean < 0.25, "{mean}");
+        assert!(worst < 0.8, "{worst}");
+        assert!(end < 0.8, "{end}");
+        assert!(travelled < 1.5 * path.length(), "{travelled}");
+        // The root path is continuous: no step longer than a run's.
+        let step = root
+            .windows(2)
+            .map(|w| w[0].distance(w[1]))
+            .fold(0.0, f32::max);
+        assert!(step < 0.2, "{step}");
+    }
+}

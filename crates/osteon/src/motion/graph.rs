@@ -22,7 +22,8 @@ pub struct GraphOptions {
     /// The window `k`, in frames: the length of a transition's blend.
     pub window: usize,
     /// Largest distance (root mean square, the clips' units) of a transition; `None`:
-    /// the lowest quarter of the candidate local minima.
+    /// the median of the candidate local minima (the lower half kept: enough of
+    /// the clips for the walk to turn, on the games105 clips).
     pub threshold: Option<f32>,
 }
 
@@ -90,7 +91,7 @@ impl MotionGraph {
         let threshold = threshold.unwrap_or_else(|| {
             let mut v: Vec<f32> = minima.iter().map(|&(_, _, d)| d).collect();
             v.sort_by(f32::total_cmp);
-            v.get(v.len() / 4).copied().unwrap_or(0.0)
+            v.get(v.len() / 2).copied().unwrap_or(0.0)
         });
         let chosen: Vec<(usize, usize, f32)> = minima
             .into_iter()

@@ -9,6 +9,7 @@
 //! - [`graph`]: transitions at the distance matrix's local minima below a threshold,
 //!   the graph pruned to its largest strongly connected component;
 //! - [`synth`]: a random walk through the graph, transitions blended over the window;
+//! - [`path`]: a walk that follows a path on the floor, by branch and bound;
 //! - [`picture`]: the distance matrix as a PNG, transitions marked;
 //! - [`file`]: a graph saved as JSON and read back with its sources;
 //!
@@ -28,6 +29,7 @@ pub mod file;
 pub mod graph;
 pub mod inertialize;
 pub mod mirror;
+pub mod path;
 pub mod picture;
 pub mod search;
 pub mod synth;
@@ -61,6 +63,8 @@ pub enum MotionError {
     File(String),
     #[error("{0}")]
     Body(String),
+    #[error("{0}")]
+    Path(String),
     #[error("clip {clip} plays at {found} frames per second, clip 0 at {expected}: give a frame rate to resample them to")]
     FrameRate {
         clip: usize,

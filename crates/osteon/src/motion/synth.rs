@@ -95,6 +95,129 @@ impl Writer<'_> {
     }
 }
 
+/// Each node's leaving transitions (indices into `graph.transitions`).
+pub(crate) fn leaving(graph: &MotionGraph) -> Vec<Vec<usize>> {
+    let mut out: Vec<Vec<usize>> = vec![Vec::new(); graph.kept.len()];
+    for (t, tr) in graph.transitions.iter().enumerate() {
+        out[tr.from].push(t);
+    }
+    out
+}
+
+/// A walk under construction: where it is in the graph, how its frames are laid on
+/// the floor, what it has written and what it was made of. [`walk`] and
+/// [`super::path::follow`] choose; this plays their choices.
+pub(crate) struct Walker<'a> {
+    pub graph: &'a MotionGraph,
+    /// The node (global frame) the walk is about to play.
+    pub node: usize,
+    /// How the playing clip's frames are laid on the floor.
+    pub g: FloorAlign,
+    /// Frames written.
+    pub out: usize,
+    /// Each node's leaving transitions (indices into `graph.transitions`).
+    pub leaving: Vec<Vec<usize>>,
+    w: Writer<'a>,
+    pub report: Report,
+}
+
+impl<'a> Walker<'a> {
+    pub fn new(
+        graph: &'a MotionGraph,
+        clips: &'a [Clip],
+        node: usize,
+        g: FloorAlign,
+        capacity: usize,
+    ) -> Result<Walker<'a>, MotionError> {
+        if clips.len() + 1 != graph.starts.len() {
+            return Err(MotionError::Sources {
+                expected: graph.starts.len() - 1,
+                found: clips.len(),
+            });
+        }
+        let sk = clips[0].skeleton();
+        Ok(Walker {
+            graph,
+            node,
+            g,
+            out: 0,
+            leaving: leaving(graph),
+            w: Writer {
+                clips,
+                roots: (0..sk.len()).map(|j| sk.parent(j).is_none()).collect(),
+                rotations: Vec::with_capacity(capacity * sk.len()),
+                translations: Vec::with_capacity(capacity * sk.len()),
+            },
+            report: Report::default(),
+        })
+    }
+
+    /// Plays the node's frame and goes on to the next in its clip.
+    pub fn go_on(&mut self) {
+        let (graph, k) = (self.graph, self.graph.window);
+        let (c, f) = graph.locate(self.node);
+        let report = &mut self.report;
+        let out = self.out;
+        match report.segments.last_mut() {
+            Some(s)
+                if s.source == c
+                    && s.end + 1 == f
+                    && report.transitions.last().is_none_or(|t| t.frame + k < out) =>
+            {
+                s.end = f
+            }
+            _ => report.segments.push(super::Segment {
+                source: c,
+                start: f,
+                end: f,
+            }),
+        }
+        self.w.push(c, f, &self.g);
+        self.out += 1;
+        self.node += 1;
+    }
+
+    /// Plays transition `t` (leaving the node): its window blended, and goes on after
+    /// it.
+    pub fn take(&mut self, t: usize) {
+        let graph = self.graph;
+        let k = graph.window;
+        let tr = &graph.transitions[t];
+        let (ca, fa) = graph.locate(tr.from);
+        let (cb, fb) = graph.locate(tr.to);
+        self.report.transitions.push(UsedTransition {
+            from: (ca, fa),
+            to: (cb, fb),
+            frame: self.out,
+        });
+        let arriving = self.g.then_after(&tr.align);
+        for m in 0..k {
+            self.w.push(ca, fa + m, &self.g);
+            let a = smoothstep((m + 1) as f32 / (k + 1) as f32);
+            self.w.blend_last(cb, fb + 1 + m - k, &arriving, a);
+        }
+        self.out += k;
+        self.g = arriving;
+        self.node = tr.to + 1;
+    }
+
+    /// The clip of the first `frames` frames written, and the report.
+    pub fn finish(mut self, frames: usize) -> Result<(Clip, Report), MotionError> {
+        let sk = self.w.clips[0].skeleton();
+        let j = sk.len();
+        let frames = frames.min(self.out);
+        self.w.rotations.truncate(frames * j);
+        self.w.translations.truncate(frames * j);
+        let clip = Clip::new(
+            sk.clone(),
+            self.graph.frame_time,
+            self.w.rotations,
+            self.w.translations,
+        )?;
+        Ok((clip, self.report))
+    }
+}
+
 /// A random walk of `seconds` through `graph` over `clips` (the clips it was built
 /// from, at its frame rate: [`MotionGraph::prepare`]), from a seeded generator.
 pub fn walk(
@@ -103,92 +226,36 @@ pub fn walk(
     seconds: f64,
     seed: u64,
 ) -> Result<(Clip, Report), MotionError> {
-    if clips.len() + 1 != graph.starts.len() {
-        return Err(MotionError::Sources {
-            expected: graph.starts.len() - 1,
-            found: clips.len(),
-        });
-    }
-    let sk = clips[0].skeleton();
-    let k = graph.window;
     let total = ((seconds / graph.frame_time).round() as usize).max(1);
     let n = graph.kept.len();
-    let mut leaving: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (t, tr) in graph.transitions.iter().enumerate() {
-        leaving[tr.from].push(t);
-    }
     let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
     let kept: Vec<usize> = (0..n).filter(|&f| graph.kept[f]).collect();
     if kept.is_empty() {
         return Err(MotionError::NoCycle(graph.threshold));
     }
-    let mut node = kept[rng.below(kept.len())];
-    let mut g = FloorAlign::IDENTITY;
-    let mut w = Writer {
-        clips,
-        roots: (0..sk.len()).map(|j| sk.parent(j).is_none()).collect(),
-        rotations: Vec::with_capacity(total * sk.len()),
-        translations: Vec::with_capacity(total * sk.len()),
-    };
-    let mut report = Report::default();
-    let mut out = 0usize;
-    while out < total {
+    let start = kept[rng.below(kept.len())];
+    let mut walker = Walker::new(graph, clips, start, FloorAlign::IDENTITY, total)?;
+    while walker.out < total {
+        let node = walker.node;
         let go_on = graph.continues(node);
-        let options = leaving[node].len() + usize::from(go_on);
+        let take = walker.leaving[node].len();
+        let options = take + usize::from(go_on);
         if options == 0 {
             // Not in the graph's component: the graph was edited or is not this one's.
             return Err(MotionError::NoCycle(graph.threshold));
         }
         // Going on is as likely as all the transitions together: stretches of the
         // clips stay long enough to read as motion.
-        let take = leaving[node].len();
         let pick = if go_on && take > 0 && rng.below(2) == 0 {
             take
         } else {
             rng.below(options)
         };
         if pick < take {
-            let tr = &graph.transitions[leaving[node][pick]];
-            let (ca, fa) = graph.locate(tr.from);
-            let (cb, fb) = graph.locate(tr.to);
-            report.transitions.push(UsedTransition {
-                from: (ca, fa),
-                to: (cb, fb),
-                frame: out,
-            });
-            let arriving = g.then_after(&tr.align);
-            for m in 0..k {
-                w.push(ca, fa + m, &g);
-                let a = smoothstep((m + 1) as f32 / (k + 1) as f32);
-                w.blend_last(cb, fb + 1 + m - k, &arriving, a);
-            }
-            out += k;
-            g = arriving;
-            node = tr.to + 1;
+            walker.take(walker.leaving[node][pick]);
         } else {
-            let (c, f) = graph.locate(node);
-            match report.segments.last_mut() {
-                Some(s)
-                    if s.source == c
-                        && s.end + 1 == f
-                        && report.transitions.last().is_none_or(|t| t.frame + k < out) =>
-                {
-                    s.end = f
-                }
-                _ => report.segments.push(super::Segment {
-                    source: c,
-                    start: f,
-                    end: f,
-                }),
-            }
-            w.push(c, f, &g);
-            out += 1;
-            node += 1;
+            walker.go_on();
         }
     }
-    let j = sk.len();
-    w.rotations.truncate(total * j);
-    w.translations.truncate(total * j);
-    let clip = Clip::new(sk.clone(), graph.frame_time, w.rotations, w.translations)?;
-    Ok((clip, report))
+    walker.finish(total)
 }
