@@ -87,3 +87,28 @@ def test_a_walk_follows_a_path(data_dir):
         graph.follow(np.zeros((3, 2), np.float32))
     with pytest.raises(ValueError, match="shape"):
         graph.follow(np.zeros((3, 3), np.float32))
+
+
+def test_distance_matrix_on_a_dask_cluster_is_the_same_matrix(data_dir):
+    from distributed import Client, LocalCluster
+
+    cs = clips(data_dir)
+    here = osteon.motion.distance_matrix(cs, window=10)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            # Blocks that do not divide the matrix, and straddle clips.
+            there = osteon.motion.distance_matrix(cs, window=10, client=client, block=97)
+            assert len(client.scheduler_info()["workers"]) == 2
+        # A scheduler's address is taken the same way.
+        again = osteon.motion.distance_matrix(cs[:2], window=10, client=cluster.scheduler_address, block=128)
+    assert there.shape == here.shape and there.dtype == np.float32
+    assert np.array_equal(np.isnan(there), np.isnan(here))
+    # To float rounding of the squared distance (the sums are added in another order
+    # in blocks of another size; near zero the square root magnifies it).
+    np.testing.assert_allclose(there**2, here**2, rtol=1e-5, atol=1e-6, equal_nan=True)
+    n2 = sum(c.num_frames for c in cs[:2])
+    alone = osteon.motion.distance_matrix(cs[:2], window=10)
+    assert again.shape == (n2, n2)
+    np.testing.assert_allclose(again**2, alone**2, rtol=1e-5, atol=1e-6, equal_nan=True)
+    with pytest.raises(ValueError, match="block"):
+        osteon.motion.distance_matrix(cs, client="tcp://127.0.0.1:1", block=0)

@@ -95,6 +95,8 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motion.add_class::<motion::Graph>()?;
     motion.add_class::<motion::MatchingDatabase>()?;
     motion.add_function(wrap_pyfunction!(motion::distance_matrix, &motion)?)?;
+    motion.add_function(wrap_pyfunction!(motion::_window_positions, &motion)?)?;
+    motion.add_function(wrap_pyfunction!(motion::_distance_block, &motion)?)?;
     m.add_submodule(&motion)?;
     Ok(())
 }

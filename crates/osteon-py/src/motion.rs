@@ -416,3 +416,78 @@ impl MatchingDatabase {
         Ok((Clip::wrap(clip, Vec::new()), switches))
     }
 }
+
+/// _window_positions(clips, window) -> (positions (N, J, 3) float32, starts (C + 1,) int64)
+///
+/// What `distance_matrix` computes from, for its blocks on a Dask cluster: every
+/// joint's model position at every frame, clip after clip (joints in the first
+/// clip's order), after the same checks (one rig, each clip a window long).
+#[pyfunction]
+pub(crate) fn _window_positions<'py>(
+    py: Python<'py>,
+    clips: Vec<PyRef<'_, Clip>>,
+    window: usize,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let clips = clips_of(clips);
+    let (pos, starts, joints) = py
+        .detach(|| {
+            let o = GraphOptions {
+                fps: None,
+                window,
+                threshold: None,
+            };
+            let clips = MotionGraph::prepare(&clips, &o)?;
+            let pos = osteon::motion::distance::positions(&clips)?;
+            let mut starts = vec![0i64];
+            for c in &clips {
+                starts.push(starts.last().unwrap() + c.num_frames() as i64);
+            }
+            Ok::<_, osteon::motion::MotionError>((pos, starts, clips[0].num_joints()))
+        })
+        .map_err(value_error)?;
+    let n = pos.len() / joints.max(1);
+    let starts = Array1::from_vec(starts).into_pyarray(py).into_any();
+    Ok((vec3_array(py, &pos, &[n, joints]), starts))
+}
+
+/// _distance_block(positions, starts, window, rows, cols) -> (R, C) float32
+///
+/// The block of the distance matrix from the windows starting at frames
+/// `rows = (r0, r1)` to those ending at `cols = (c0, c1)`, from `_window_positions`'s
+/// arrays: what a Dask worker computes.
+#[pyfunction]
+pub(crate) fn _distance_block<'py>(
+    py: Python<'py>,
+    positions: &Bound<'py, PyAny>,
+    starts: Vec<usize>,
+    window: usize,
+    rows: (usize, usize),
+    cols: (usize, usize),
+) -> PyResult<Bound<'py, PyAny>> {
+    let (flat, shape) = float_array(positions, "positions", "(N, J, 3)", 3, &[3])?;
+    let (n, joints) = (shape[0], shape[1]);
+    let sorted = starts.windows(2).all(|w| w[0] <= w[1]);
+    if joints == 0
+        || starts.first() != Some(&0)
+        || starts.last() != Some(&n)
+        || !sorted
+        || window < 2
+    {
+        return Err(PyValueError::new_err(format!(
+            "starts must rise from 0 to the {n} frames and the window be at least 2, got {starts:?} and {window}"
+        )));
+    }
+    if rows.0 > rows.1 || rows.1 > n || cols.0 > cols.1 || cols.1 > n {
+        return Err(PyValueError::new_err(format!(
+            "rows {rows:?} and cols {cols:?} must be ranges within the {n} frames"
+        )));
+    }
+    let pos = vec3s_from(&flat, "positions")?;
+    let out = py.detach(|| {
+        let frames = osteon::motion::distance::WindowFrames::new(&pos, joints, &starts, window);
+        let mut out = vec![0f32; (rows.1 - rows.0) * (cols.1 - cols.0)];
+        frames.block(rows.0..rows.1, cols.0..cols.1, &mut out);
+        out
+    });
+    Ok(shaped(py, out, &[rows.1 - rows.0, cols.1 - cols.0], &[]))
+}

@@ -363,3 +363,36 @@ fn a_walk_follows_a_path_on_the_floor() {
         assert!(step < 0.2, "{step}");
     }
 }
+
+#[test]
+fn any_block_of_the_matrix_is_the_matrix_there() {
+    use osteon::motion::distance::WindowFrames;
+    let Some(clips) = games105() else { return };
+    let clips = MotionGraph::prepare(&clips, &GraphOptions::default()).unwrap();
+    let k = 10;
+    let m = DistanceMatrix::new(&clips, k).unwrap();
+    let j = clips[0].num_joints();
+    let frames = WindowFrames::new(&m.positions, j, &m.starts, k);
+    let n = m.frames;
+    // Blocks that straddle clips, the first frames, the diagonal and the last column.
+    for (rows, cols) in [
+        (0..n, 0..n),
+        (0..7, 0..n),
+        (5..60, 3..41),
+        (90..200, 150..n),
+        (n - 3..n, 0..9),
+        (40..41, 40..41),
+    ] {
+        let mut out = vec![0f32; rows.len() * cols.len()];
+        frames.block(rows.clone(), cols.clone(), &mut out);
+        for (r, i) in rows.clone().enumerate() {
+            for (c, e) in cols.clone().enumerate() {
+                let (a, b) = (out[r * cols.len() + c], m.get(i, e));
+                assert!(
+                    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-4 * (1.0 + b.abs()),
+                    "({i}, {e}): block {a}, matrix {b}"
+                );
+            }
+        }
+    }
+}

@@ -6,11 +6,16 @@
 //!
 //! Every sum the closed form needs is a sum over the window of per-frame-pair sums,
 //! `P(f, g) = Σ_joints (x_f x_g + z_f z_g)`, `Q(f, g) = Σ (x_f z_g - z_f x_g)`,
-//! `Y(f, g) = Σ y_f y_g`: these three `N × N` matrices are computed once (f64, rows on
-//! all cores), then each window pair adds `k` of them along a diagonal. All joints
+//! `Y(f, g) = Σ y_f y_g`: with `X`, `Z`, `Y` the frames' coordinates a row each,
+//! `[P Q] = [X Z] [[X Z]; [Z -X]]ᵀ` and `Y = Y Yᵀ` are matrix products (faer's
+//! kernels), and each window pair adds `k` of them along a diagonal. Each clip's
+//! positions are taken about its own mean point on the floor: a shift the same for a
+//! whole window changes no distance (the alignment takes it away), and the sums stay
+//! small enough for f32 (a clip that walks 40 m is within 20 m of its mean). The
+//! matrix is computed in blocks of window starts × window ends (tiles on all cores;
+//! on a Dask cluster, blocks on its workers, [`WindowFrames::block`]). All joints
 //! weigh the same, and so do the window's frames.
 
-use super::align::Sums;
 use super::MotionError;
 use crate::clip::Clip;
 use glam::Vec3;
@@ -43,103 +48,369 @@ pub fn positions(clips: &[Clip]) -> Result<Vec<Vec3>, MotionError> {
     Ok(out)
 }
 
+/// What the distances of any block of the matrix are computed from: each frame's
+/// coordinates (about its clip's floor mean) as the rows of the products, and each
+/// window's sums.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowFrames {
+    pub frames: usize,
+    pub joints: usize,
+    pub window: usize,
+    pub starts: Vec<usize>,
+    /// A row a frame: `[x; J] [z; J]`, `[z; J] [-x; J]`, `[y; J]`.
+    xz: Vec<f32>,
+    zx: Vec<f32>,
+    y: Vec<f32>,
+    /// Window starting at `i` (a window leaving) and window ending at `j` (one
+    /// arriving): `Σ|p|² - W|p̄|²` and the mean x and z; NaN where it leaves its clip.
+    leaving: Vec<[f32; 3]>,
+    /// The arriving windows' three values, each its own array (read eight at a time).
+    arriving: [Vec<f32>; 3],
+}
+
+/// The buffers of [`WindowFrames::block_into`], kept from one block to the next.
+#[derive(Debug, Clone, Default)]
+pub struct BlockScratch {
+    pq: Vec<f32>,
+    yy: Vec<f32>,
+    rhs: Vec<f32>,
+    bases: Vec<(usize, usize, usize)>,
+}
+
+/// Rows of window starts a tile (the products of a tile stay in the caches' reach).
+const TILE: usize = 256;
+
+impl WindowFrames {
+    /// From `positions` (`frames × joints`, clip after clip, clips starting at
+    /// `starts`, the last entry the end) and the window `k`.
+    pub fn new(positions: &[Vec3], joints: usize, starts: &[usize], k: usize) -> WindowFrames {
+        let n = *starts.last().unwrap_or(&0);
+        assert_eq!(positions.len(), n * joints, "a position a joint a frame");
+        let j = joints;
+        let (mut xz, mut zx, mut y) = (
+            vec![0f32; n * 2 * j],
+            vec![0f32; n * 2 * j],
+            vec![0f32; n * j],
+        );
+        // Per-frame sums (f64), and their running totals for window sums.
+        let (mut sx, mut sz, mut sq) = (vec![0f64; n + 1], vec![0f64; n + 1], vec![0f64; n + 1]);
+        for c in 0..starts.len() - 1 {
+            let frames = starts[c]..starts[c + 1];
+            let pts = &positions[frames.start * j..frames.end * j];
+            let count = pts.len().max(1) as f64;
+            let mx = pts.iter().map(|p| p.x as f64).sum::<f64>() / count;
+            let mz = pts.iter().map(|p| p.z as f64).sum::<f64>() / count;
+            for f in frames {
+                let (mut ax, mut az, mut aq) = (0f64, 0f64, 0f64);
+                for q in 0..j {
+                    let p = positions[f * j + q];
+                    let (px, pz) = ((p.x as f64 - mx) as f32, (p.z as f64 - mz) as f32);
+                    xz[f * 2 * j + q] = px;
+                    xz[f * 2 * j + j + q] = pz;
+                    zx[f * 2 * j + q] = pz;
+                    zx[f * 2 * j + j + q] = -px;
+                    y[f * j + q] = p.y;
+                    ax += px as f64;
+                    az += pz as f64;
+                    aq += (px as f64).powi(2) + (pz as f64).powi(2) + (p.y as f64).powi(2);
+                }
+                sx[f + 1] = sx[f] + ax;
+                sz[f + 1] = sz[f] + az;
+                sq[f + 1] = sq[f] + aq;
+            }
+        }
+        let w = (k * j) as f64;
+        let clip_of = |f: usize| starts.partition_point(|&s| s <= f) - 1;
+        // The sums of frames a..b: Σ|p|² - W|p̄|² and the means.
+        let window = |a: usize, b: usize| -> [f32; 3] {
+            let (x, z) = ((sx[b] - sx[a]) / w, (sz[b] - sz[a]) / w);
+            [
+                ((sq[b] - sq[a]) - w * (x * x + z * z)) as f32,
+                x as f32,
+                z as f32,
+            ]
+        };
+        let leaving = (0..n)
+            .map(|i| {
+                if i + k <= starts[clip_of(i) + 1] {
+                    window(i, i + k)
+                } else {
+                    [f32::NAN; 3]
+                }
+            })
+            .collect();
+        let arriving: Vec<[f32; 3]> = (0..n)
+            .map(|e| {
+                if e + 1 >= starts[clip_of(e)] + k {
+                    window(e + 1 - k, e + 1)
+                } else {
+                    [f32::NAN; 3]
+                }
+            })
+            .collect();
+        let arriving = [0, 1, 2].map(|v| arriving.iter().map(|a| a[v]).collect());
+        WindowFrames {
+            frames: n,
+            joints: j,
+            window: k,
+            starts: starts.to_vec(),
+            xz,
+            zx,
+            y,
+            leaving,
+            arriving,
+        }
+    }
+
+    /// The distances from the windows starting at `rows` to those ending at `cols`
+    /// into `out` (`rows.len() × cols.len()`, row-major), on one thread.
+    pub fn block(
+        &self,
+        rows: std::ops::Range<usize>,
+        cols: std::ops::Range<usize>,
+        out: &mut [f32],
+    ) {
+        assert_eq!(out.len(), rows.len() * cols.len());
+        let width = cols.len();
+        self.block_into(rows, cols, out, width, &mut BlockScratch::default());
+    }
+
+    /// [`Self::block`] into rows `stride` apart, reusing `scratch`.
+    pub fn block_into(
+        &self,
+        rows: std::ops::Range<usize>,
+        cols: std::ops::Range<usize>,
+        out: &mut [f32],
+        stride: usize,
+        scratch: &mut BlockScratch,
+    ) {
+        let n = self.frames;
+        assert!(rows.end <= n && cols.end <= n && rows.start <= rows.end && cols.start <= cols.end);
+        assert!(
+            stride >= cols.len() && out.len() >= rows.len().saturating_sub(1) * stride + cols.len()
+        );
+        if rows.is_empty() || cols.is_empty() {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_avx2() {
+            // SAFETY: the processor has AVX2 and FMA (checked just above).
+            return unsafe { self.block_avx2(rows, cols, out, stride, scratch) };
+        }
+        self.block_with(rows, cols, out, stride, scratch)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn block_avx2(
+        &self,
+        rows: std::ops::Range<usize>,
+        cols: std::ops::Range<usize>,
+        out: &mut [f32],
+        stride: usize,
+        scratch: &mut BlockScratch,
+    ) {
+        self.block_with(rows, cols, out, stride, scratch)
+    }
+
+    #[inline(always)]
+    fn block_with(
+        &self,
+        rows: std::ops::Range<usize>,
+        cols: std::ops::Range<usize>,
+        out: &mut [f32],
+        stride: usize,
+        scratch: &mut BlockScratch,
+    ) {
+        let (n, j, k) = (self.frames, self.joints, self.window);
+        // The frames the windows touch.
+        let fr = rows.start..(rows.end + k - 1).min(n);
+        let fc = cols.start.saturating_sub(k - 1)..cols.end;
+        let (nr, nc) = (fr.len(), fc.len());
+        // [P Q] (nr × 2 nc) and Y (nr × nc).
+        let BlockScratch { pq, yy, rhs, bases } = scratch;
+        pq.resize(nr * 2 * nc, 0.0);
+        yy.resize(nr * nc, 0.0);
+        rhs.clear();
+        rhs.extend_from_slice(&self.xz[fc.start * 2 * j..fc.end * 2 * j]);
+        rhs.extend_from_slice(&self.zx[fc.start * 2 * j..fc.end * 2 * j]);
+        product(&self.xz[fr.start * 2 * j..fr.end * 2 * j], rhs, 2 * j, pq);
+        product(
+            &self.y[fr.start * j..fr.end * j],
+            &self.y[fc.start * j..fc.end * j],
+            j,
+            yy,
+        );
+        let w = (k * j) as f32;
+        let width = cols.len();
+        // Column c is the window ending at e = cols.start + c: its m-th frame is
+        // e + 1 - k + m, at index c + off_m in the block's frames, off_m = off_0 + m.
+        // Columns before `c_lo` would start before frame 0: not windows (NaN).
+        let off0 = (cols.start + 1) as isize - (k + fc.start) as isize;
+        let c_lo = ((-off0).max(0) as usize).min(width);
+        let (eb, bx, bz) = (
+            &self.arriving[0][cols.clone()],
+            &self.arriving[1][cols.clone()],
+            &self.arriving[2][cols.clone()],
+        );
+        for (r, i) in rows.clone().enumerate() {
+            let row = &mut out[r * stride..r * stride + width];
+            let [ea, ax, az] = self.leaving[i];
+            if ea.is_nan() {
+                row.fill(f32::NAN);
+                continue;
+            }
+            row[..c_lo].fill(f32::NAN);
+            // Where each of the k frames' rows of P, Q and Y starts for column 0.
+            bases.clear();
+            bases.extend((0..k).map(|m| {
+                let fi = i - fr.start + m;
+                let g = (off0 + m as isize) as usize;
+                (fi * 2 * nc + g, fi * 2 * nc + nc + g, fi * nc + g)
+            }));
+            let one = |c: usize| {
+                let (mut sp, mut sq, mut sy) = (0f32, 0f32, 0f32);
+                for &(a, b, y) in bases.iter() {
+                    sp += pq[a + c];
+                    sq += pq[b + c];
+                    sy += yy[y + c];
+                }
+                (sp, sq, sy)
+            };
+            let close = |c: usize, sp: f32, sq: f32, sy: f32| {
+                let cc = sp - w * (ax * bx[c] + az * bz[c]);
+                let ss = sq - w * (ax * bz[c] - az * bx[c]);
+                let d2 = (ea + eb[c] - 2.0 * (sy + (cc * cc + ss * ss).sqrt())) / w;
+                // Rounding can take a zero below 0; NaN (eb NaN: the arriving window is
+                // not one) stays NaN.
+                (if d2 < 0.0 { 0.0 } else { d2 }).sqrt()
+            };
+            let mut c = c_lo;
+            #[cfg(target_arch = "x86_64")]
+            if crate::cpu::has_avx2() {
+                // SAFETY: AVX2 and FMA are there (checked); every base + column + 8 is
+                // inside pq and yy (the block's frames cover every window it reads).
+                c = unsafe { row_avx2(pq, yy, bases, [eb, bx, bz], [ea, ax, az, w], row, c_lo) };
+            }
+            while c < width {
+                let (sp, sq, sy) = one(c);
+                row[c] = close(c, sp, sq, sy);
+                c += 1;
+            }
+        }
+    }
+}
+
+/// Columns `c_lo..` of one row, eight at a time: the k frames' P, Q and Y summed in
+/// registers, then the closed form. Returns the first column left (fewer than 8).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn row_avx2(
+    pq: &[f32],
+    yy: &[f32],
+    bases: &[(usize, usize, usize)],
+    arriving: [&[f32]; 3],
+    [ea, ax, az, w]: [f32; 4],
+    row: &mut [f32],
+    c_lo: usize,
+) -> usize {
+    use std::arch::x86_64::*;
+    let [eb, bx, bz] = arriving;
+    let width = row.len();
+    let (pp, yp) = (pq.as_ptr(), yy.as_ptr());
+    let (wax, waz) = (_mm256_set1_ps(w * ax), _mm256_set1_ps(w * az));
+    let (eav, inv_w, two) = (
+        _mm256_set1_ps(ea),
+        _mm256_set1_ps(1.0 / w),
+        _mm256_set1_ps(2.0),
+    );
+    let zero = _mm256_setzero_ps();
+    let mut c = c_lo;
+    while c + 8 <= width {
+        let (mut sp, mut sq, mut sy) = (zero, zero, zero);
+        for &(a, b, y) in bases {
+            debug_assert!(a.max(b) + c + 8 <= pq.len() && y + c + 8 <= yy.len());
+            sp = _mm256_add_ps(sp, _mm256_loadu_ps(pp.add(a + c)));
+            sq = _mm256_add_ps(sq, _mm256_loadu_ps(pp.add(b + c)));
+            sy = _mm256_add_ps(sy, _mm256_loadu_ps(yp.add(y + c)));
+        }
+        let (vx, vz, ve) = (
+            _mm256_loadu_ps(bx.as_ptr().add(c)),
+            _mm256_loadu_ps(bz.as_ptr().add(c)),
+            _mm256_loadu_ps(eb.as_ptr().add(c)),
+        );
+        // C = P - W(āx b̄x + āz b̄z), S = Q - W(āx b̄z - āz b̄x).
+        let cc = _mm256_fnmadd_ps(waz, vz, _mm256_fnmadd_ps(wax, vx, sp));
+        let ss = _mm256_fmadd_ps(waz, vx, _mm256_fnmadd_ps(wax, vz, sq));
+        let r = _mm256_sqrt_ps(_mm256_fmadd_ps(cc, cc, _mm256_mul_ps(ss, ss)));
+        let d2 = _mm256_mul_ps(
+            _mm256_fnmadd_ps(two, _mm256_add_ps(sy, r), _mm256_add_ps(eav, ve)),
+            inv_w,
+        );
+        // max(0, d2) keeps a NaN (the second operand is returned when either is).
+        let d = _mm256_sqrt_ps(_mm256_max_ps(zero, d2));
+        _mm256_storeu_ps(row.as_mut_ptr().add(c), d);
+        c += 8;
+    }
+    c
+}
+
+/// `out = a bᵀ` for row-major `a` (`n × kk`) and `b` (`m × kk`): faer's kernels, one
+/// thread (the tiles are the parallel work).
+fn product(a: &[f32], b: &[f32], kk: usize, out: &mut [f32]) {
+    let (n, m) = (a.len() / kk, b.len() / kk);
+    if n == 0 || m == 0 {
+        return;
+    }
+    let a = faer::MatRef::from_row_major_slice(a, n, kk);
+    let b = faer::MatRef::from_row_major_slice(b, m, kk);
+    let out = faer::MatMut::from_row_major_slice_mut(out, n, m);
+    faer::linalg::matmul::matmul(
+        out,
+        faer::Accum::Replace,
+        a,
+        b.transpose(),
+        1.0f32,
+        faer::Par::Seq,
+    );
+}
+
 impl DistanceMatrix {
     /// The distances between all windows of `clips` (one skeleton), window `k` frames.
     pub fn new(clips: &[Clip], k: usize) -> Result<DistanceMatrix, MotionError> {
         check(clips, k)?;
         let j = clips[0].num_joints();
         let pos = positions(clips)?;
-        let n = pos.len() / j;
         let mut starts = vec![0];
         for c in clips {
             starts.push(starts.last().unwrap() + c.num_frames());
         }
-        // Coordinates a frame, f64, structure of arrays.
-        let coord = |f: fn(Vec3) -> f32| -> Vec<f64> { pos.iter().map(|&p| f(p) as f64).collect() };
-        let (xs, ys, zs) = (coord(|p| p.x), coord(|p| p.y), coord(|p| p.z));
-        // Per-frame sums, and their running totals for window sums.
-        let run = |v: Vec<f64>| -> Vec<f64> {
-            let mut acc = vec![0.0; n + 1];
-            for f in 0..n {
-                acc[f + 1] = acc[f] + v[f];
-            }
-            acc
-        };
-        let per =
-            |g: &dyn Fn(usize) -> f64| (0..n).map(|f| (0..j).map(|q| g(f * j + q)).sum()).collect();
-        let sx = run(per(&|i| xs[i]));
-        let sz = run(per(&|i| zs[i]));
-        let sq = run(per(&|i| xs[i] * xs[i] + ys[i] * ys[i] + zs[i] * zs[i]));
-        // P, Q, Y of every pair of frames, a row at a time.
-        let rows = crate::parallel::map_range(0..n, n >= 64, |f| {
-            let (af, yf, zf) = (
-                &xs[f * j..(f + 1) * j],
-                &ys[f * j..(f + 1) * j],
-                &zs[f * j..(f + 1) * j],
-            );
-            let mut row = vec![[0.0f64; 3]; n];
-            for (g, out) in row.iter_mut().enumerate() {
-                let (bx, by, bz) = (
-                    &xs[g * j..(g + 1) * j],
-                    &ys[g * j..(g + 1) * j],
-                    &zs[g * j..(g + 1) * j],
-                );
-                let (mut p, mut q, mut y) = (0.0, 0.0, 0.0);
-                for t in 0..j {
-                    p += af[t] * bx[t] + zf[t] * bz[t];
-                    q += af[t] * bz[t] - zf[t] * bx[t];
-                    y += yf[t] * by[t];
-                }
-                *out = [p, q, y];
-            }
-            row
-        });
-        let clip_of = |f: usize| starts.partition_point(|&s| s <= f) - 1;
-        let w = (k * j) as f64;
-        let d = crate::parallel::map_range(0..n, n >= 64, |i| {
-            let mut out = vec![f32::NAN; n];
-            let ci = clip_of(i);
-            if i + k > starts[ci + 1] {
-                return out;
-            }
-            for (jj, o) in out.iter_mut().enumerate() {
-                let cj = clip_of(jj);
-                if jj + 1 < starts[cj] + k {
-                    continue;
-                }
-                let b0 = jj + 1 - k;
-                let (mut p, mut q, mut y) = (0.0, 0.0, 0.0);
-                for m in 0..k {
-                    let [a, b, c] = rows[i + m][b0 + m];
-                    p += a;
-                    q += b;
-                    y += c;
-                }
-                let s = Sums {
-                    w,
-                    ax: sx[i + k] - sx[i],
-                    az: sz[i + k] - sz[i],
-                    bx: sx[jj + 1] - sx[b0],
-                    bz: sz[jj + 1] - sz[b0],
-                    aa: sq[i + k] - sq[i],
-                    bb: sq[jj + 1] - sq[b0],
-                    p,
-                    q,
-                    y,
-                };
-                *o = (s.solve().1 / w).sqrt() as f32;
-            }
-            out
-        });
+        let frames = WindowFrames::new(&pos, j, &starts, k);
+        let n = frames.frames;
+        // The matrix is symmetric in window starts: d(i, e) = d(e - k + 1, i + k - 1).
+        // Each tile of rows computes the columns of windows starting at or after its
+        // own first row; the rest is copied from the rows above.
+        let mut d = vec![0f32; n * n];
+        huge_pages(&mut d);
+        crate::parallel::for_each_with(
+            d.chunks_mut(TILE * n.max(1)).enumerate(),
+            n > TILE,
+            BlockScratch::default,
+            |scratch, (t, out)| {
+                let rows = t * TILE..((t + 1) * TILE).min(n);
+                let c0 = (rows.start + k - 1).min(n);
+                frames.block_into(rows, c0..n, &mut out[c0..], n, scratch);
+            },
+        );
+        mirror(&mut d, n, k);
         Ok(DistanceMatrix {
             frames: n,
             window: k,
             starts,
-            d: d.concat(),
+            d,
             positions: pos,
         })
     }
-
     pub fn get(&self, i: usize, j: usize) -> f32 {
         self.d[i * self.frames + j]
     }
@@ -149,6 +420,70 @@ impl DistanceMatrix {
         let c = self.starts.partition_point(|&s| s <= f) - 1;
         (c, f - self.starts[c])
     }
+}
+
+/// Asks Linux for 2 MB pages under a large buffer not yet touched (a fresh zeroed
+/// allocation): a matrix of 4,500² floats takes 20,000 page faults in 4 kB pages, a
+/// third of the time of computing it here, and 40 in 2 MB pages. Only advice: where
+/// it is not followed nothing changes.
+fn huge_pages(buf: &mut [f32]) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let (start, len) = (buf.as_mut_ptr() as usize, std::mem::size_of_val(buf));
+        let first = start.next_multiple_of(HUGE);
+        let end = (start + len) / HUGE * HUGE;
+        if end > first {
+            // SAFETY: the range lies inside `buf`; MADV_HUGEPAGE changes no contents.
+            unsafe {
+                libc::madvise(first as *mut libc::c_void, end - first, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = buf;
+}
+
+/// The entries left of each tile's first computed column, `d(i, e)` for
+/// `e < t0 + k - 1` (`t0` the first row of `i`'s tile), from the symmetric entry
+/// `d(e - k + 1, i + k - 1)` (NaN where either window is not one): blocks of 64 rows
+/// on all cores, 64 columns at a time so that the transposed reads stay in cache.
+fn mirror(d: &mut [f32], n: usize, k: usize) {
+    const B: usize = 64;
+    /// The matrix shared by the row blocks (see the SAFETY note below).
+    struct Shared(*mut f32);
+    unsafe impl Sync for Shared {}
+    unsafe impl Send for Shared {}
+    let shared = Shared(d.as_mut_ptr());
+    let total = d.len();
+    crate::parallel::for_each_with(
+        (0..n).step_by(B),
+        n > 4 * B,
+        || (),
+        |_, ib| {
+            let base = &shared;
+            for eb in (0..n).step_by(B) {
+                for i in ib..(ib + B).min(n) {
+                    let limit = ((i / TILE) * TILE + k - 1).min(n);
+                    for e in eb..(eb + B).min(limit) {
+                        let value = if e + 1 < k || i + k > n {
+                            f32::NAN
+                        } else {
+                            let from = (e + 1 - k) * n + i + k - 1;
+                            debug_assert!(from < total);
+                            // SAFETY: the entry read, (s, c) = (e-k+1, i+k-1), has
+                            // s < t0(i) <= i, so c >= t0(s) + k - 1: it is in the part
+                            // the tiles computed, which no block writes; the entry
+                            // written is in row i, which only this block writes.
+                            unsafe { *base.0.add(from) }
+                        };
+                        // SAFETY: row i belongs to this block alone; i * n + e < n².
+                        unsafe { *base.0.add(i * n + e) = value };
+                    }
+                }
+            }
+        },
+    );
 }
 
 /// Clips of one skeleton, each at least a window long.
