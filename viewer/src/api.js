@@ -103,12 +103,26 @@ export async function pose(m, c, frame, edit) {
   const { drags = [], turns = [], start = null, pins = [], method } = edit;
   const body = { frame, drags, turns, pins, method };
   if (start) body.start = rows4(start);
-  const res = await fetch(`/api/scene/${m.id}/clip/${c}/pose`, {
+  return posed(m, `/api/scene/${m.id}/clip/${c}/pose`, body, 'pose');
+}
+
+/**
+ * The steered character of scene `m` (`osteon view --steer`) `frames` frames of 1/60 s
+ * on, the stick at [x, z] (the floor of the page's world, length up to 1): the last
+ * frame, as `pose` answers.
+ */
+export async function steer(m, stick, run, frames) {
+  return posed(m, `/api/scene/${m.id}/steer`, { stick, run, frames }, 'steer');
+}
+
+/** POSTs `body` as JSON to `url`; the answer's rotations, positions and palette. */
+async function posed(m, url, body, what) {
+  const res = await fetch(url, {
     method: 'POST',
     headers: { 'content-type': 'application/json' },
     body: JSON.stringify(body),
   });
-  const buf = await (await ok(res, `${m.name}: pose`)).arrayBuffer();
+  const buf = await (await ok(res, `${m.name}: ${what}`)).arrayBuffer();
   const j = m.joints.length;
   return {
     rotations: new Float32Array(buf, 0, 4 * j),

@@ -11,6 +11,7 @@ import { gpuSkin } from './readback.js';
 import { Stage } from './stage.js';
 import { Posing } from './posing.js';
 import { Gizmo } from './gizmo.js';
+import { Steering } from './steering.js';
 
 const params = new URLSearchParams(location.search);
 const SCREENSHOT = params.get('screenshot') === '1';
@@ -341,6 +342,24 @@ function showPose(sc, f, posed) {
   redraw();
 }
 
+// ---- steering (osteon view --steer) -------------------------------------------------
+let steering = null;
+
+/** The steered character's new pose, drawn as its one frame; the camera follows. */
+function showSteered(sc, posed) {
+  const j = sc.meta.joints.length, n = 4 * sc.clip.texels * j;
+  const before = rootPosition(sc, 0);
+  sc.clip.positions.set(posed.positions, 0);
+  sc.clip.palette.set(posed.palette.subarray(0, n), 0);
+  sc.frame = -1;
+  const after = rootPosition(sc, 0);
+  sc.group.updateMatrixWorld();
+  const d = sc.group.localToWorld(after).sub(sc.group.localToWorld(before));
+  camera.position.add(d);
+  controls.target.add(d);
+  redraw();
+}
+
 /** The local rotations of an edit in progress at frame f of sc, or null (the clip's). */
 function editAt(sc, f) {
   return sc.edit?.frame === f ? sc.edit.rotations : null;
@@ -585,6 +604,7 @@ let last = performance.now();
 function tick(now) {
   const dt = Math.min(0.1, (now - last) / 1000);
   last = now;
+  steering?.tick(dt);
   if (state.playing) {
     setTime(state.time + dt * state.speed);
     const len = timelineLength();
@@ -625,6 +645,11 @@ async function start() {
     state.follow = true;
     $('follow').checked = true;
   }
+  const steered = state.scenes.find((sc) => sc.meta.steer);
+  if (steered && !SCREENSHOT) {
+    steering = new Steering(stage, (stick, run, n) => api.steer(steered.meta, stick, run, n), (posed) => showSteered(steered, posed));
+    $('status').textContent = 'W A S D to walk, Shift to run';
+  }
   refreshUi();
   performance.mark('osteon:built');
   renderNow();
@@ -660,6 +685,10 @@ window.osteon = {
   offset: (i) => state.scenes[i].group.position.toArray(),
   scale: (i) => state.scenes[i].group.scale.x,
   frameOf: (i) => state.scenes[i].frame,
+  /** The camera's view direction in the world. */
+  forward: () => camera.getWorldDirection(new THREE.Vector3()).toArray(),
+  /** Steered frames drawn so far (osteon view --steer). */
+  steps: () => steering?.steps ?? 0,
   /** Posing requests not yet answered. */
   posing: () => posing?.busy() ?? 0,
   /** Turns joint `joint` of the selected scene by `by` ([x, y, z, w], scene frame), as

@@ -12,6 +12,7 @@ const skip = missing();
 if (skip) console.log(`# viewer tests skipped: ${skip}`);
 const cmu = data('bvh', 'cmu_01_03.bvh');
 const meshes = data('mesh');
+const games105 = ['walk_forward', 'walk_and_turn_left', 'run_forward', 'idle'].map((n) => data('bvh', `games105_${n}.bvh`));
 if (!skip && !cmu) console.log('# real data missing (OSTEON_DATA): the real-file viewer tests are skipped');
 
 const JOINT_RGB = [0xff, 0x88, 0x00];
@@ -385,6 +386,42 @@ describe('viewer', { skip: skip || false }, () => {
       await page.keyboard.press('Control+KeyZ');
       await page.waitForFunction(() => !document.getElementById('set-key').disabled);
       near(await served(), at(p0, hand), 0.05, 'the key taken back');
+    });
+  });
+
+  it('steers a character by motion matching: W walks away from the camera, D goes right, Shift runs', { skip: !games105[0] }, async () => {
+    await withPage(browser, ['--steer', ...games105], async ({ page }) => {
+      await page.waitForFunction(() => window.osteon.steps() > 3, null, { timeout: 30000 });
+      const root = async () => (await page.evaluate(() => window.osteon.joints(0))).slice(0, 3);
+      const fwd = await page.evaluate(() => window.osteon.forward());
+      const flat = (v) => { const l = Math.hypot(v[0], v[2]); return [v[0] / l, v[2] / l]; };
+      const [fx, fz] = flat(fwd);
+      const hold = async (keys, ms) => {
+        const a = await root();
+        for (const k of keys) await page.keyboard.down(k);
+        await page.waitForTimeout(ms);
+        for (const k of keys) await page.keyboard.up(k);
+        const b = await root();
+        return [b[0] - a[0], b[2] - a[2]];
+      };
+      // W: away from the camera, at a walk (games105 is in metres: about 1.3 m/s).
+      const w = await hold(['w'], 2500);
+      const dw = Math.hypot(...w);
+      assert.ok(dw > 0.8, `W moved the root ${dw.toFixed(2)} m`);
+      assert.ok((w[0] * fx + w[1] * fz) / dw > 0.8, `W went ${w}, the camera looks along ${[fx, fz]}`);
+      // D: to the right of the view (the captures only turn left: the right turns are
+      // their mirror images).
+      const d = await hold(['d'], 3000);
+      const dd = Math.hypot(...d);
+      assert.ok(dd > 0.8 && (d[0] * -fz + d[1] * fx) / dd > 0.5, `D went ${d}`);
+      // Shift+W runs: further in the same time than walking.
+      await hold(['w'], 1500);
+      const walked = Math.hypot(...(await hold(['w'], 1500)));
+      await hold(['Shift', 'w'], 1500);
+      const ran = Math.hypot(...(await hold(['Shift', 'w'], 1500)));
+      assert.ok(ran > 1.3 * walked, `ran ${ran.toFixed(2)} m, walked ${walked.toFixed(2)} m in 1.5 s`);
+      // The camera followed: the character is still in view.
+      assert.ok(await page.evaluate(() => window.osteon.steps()) > 20);
     });
   });
 });

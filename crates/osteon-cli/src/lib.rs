@@ -270,6 +270,10 @@ enum Command {
         /// Skinning shown first.
         #[arg(long, value_enum, default_value_t = ViewMethod::Lbs)]
         method: ViewMethod,
+        /// The BVH files (walks, runs, turns of one rig) make one character steered
+        /// by motion matching: WASD to walk, Shift to run.
+        #[arg(long)]
+        steer: bool,
         #[command(flatten)]
         serve: ServeArgs,
         #[command(flatten)]
@@ -564,6 +568,7 @@ where
             time,
             size,
             method,
+            steer,
             serve,
             read,
         } => view::view(
@@ -575,6 +580,7 @@ where
                 time,
                 size: &size,
                 method,
+                steer,
                 serve: &serve,
             },
             &read,

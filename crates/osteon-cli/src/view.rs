@@ -16,14 +16,16 @@ pub struct ViewArgs<'a> {
     pub time: f64,
     pub size: &'a str,
     pub method: ViewMethod,
+    pub steer: bool,
     pub serve: &'a ServeArgs,
 }
 
-fn viewer_options(serve: &ServeArgs, load: LoadOptions) -> Options {
+fn viewer_options(serve: &ServeArgs, load: LoadOptions, steer: bool) -> Options {
     Options {
         port: serve.port,
         max_upload: serve.max_upload_mib.saturating_mul(1 << 20),
         load,
+        steer,
     }
 }
 
@@ -109,11 +111,15 @@ pub fn view(a: &ViewArgs<'_>, r: &ReadArgs) -> Result<u8> {
         ));
     }
     let size = parse_size(a.size)?;
-    let v = Viewer::start(a.files, &viewer_options(a.serve, load))?;
+    if a.steer && !a.files.iter().all(|f| crate::commands::is_bvh(f)) {
+        return usage("--steer takes BVH files of one rig (walks, runs, turns)".to_string());
+    }
+    let v = Viewer::start(a.files, &viewer_options(a.serve, load, a.steer))?;
     match a.screenshot {
         Some(out) => {
-            let failed = report(&v.wait_loaded());
-            if failed == a.files.len() {
+            let loaded = v.wait_loaded();
+            let failed = report(&loaded);
+            if failed == loaded.len() {
                 return Ok(1);
             }
             v.screenshot(out, a.time, size, method_name(a.method))?;
@@ -162,7 +168,7 @@ pub fn demo(dir: &Path, no_serve: bool, s: &ServeArgs) -> Result<u8> {
     );
     let v = Viewer::start(
         std::slice::from_ref(&glb),
-        &viewer_options(s, LoadOptions::default()),
+        &viewer_options(s, LoadOptions::default(), false),
     )?;
     if !no_serve {
         announce(&v, s, ViewMethod::Lbs)?;

@@ -30,6 +30,7 @@ pub static ASSETS: &[Asset] = &[
     asset!("/readback.js", JS, "src/readback.js"),
     asset!("/stage.js", JS, "src/stage.js"),
     asset!("/posing.js", JS, "src/posing.js"),
+    asset!("/steering.js", JS, "src/steering.js"),
     asset!("/gizmo.js", JS, "src/gizmo.js"),
     asset!("/favicon.svg", "image/svg+xml", "src/favicon.svg"),
     asset!(

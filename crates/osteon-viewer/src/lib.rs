@@ -32,6 +32,8 @@ pub struct Options {
     /// The largest file the page may upload, in bytes.
     pub max_upload: usize,
     pub load: LoadOptions,
+    /// All the files make one character steered by motion matching (WASD).
+    pub steer: bool,
 }
 
 impl Default for Options {
@@ -40,6 +42,7 @@ impl Default for Options {
             port: 0,
             max_upload: 256 << 20,
             load: LoadOptions::default(),
+            steer: false,
         }
     }
 }
@@ -80,12 +83,18 @@ impl Viewer {
             })?;
         let addr = listener.local_addr()?;
         let port = addr.port();
+        // Steering: one scene made of all the files.
+        let loads: Vec<Vec<PathBuf>> = if options.steer {
+            vec![files.to_vec()]
+        } else {
+            files.iter().map(|f| vec![f.clone()]).collect()
+        };
         let state = Arc::new(AppState {
             slots: RwLock::new(
-                files
+                loads
                     .iter()
                     .map(|f| Slot::Loading {
-                        name: display_name(f),
+                        name: display_name(&f[0]),
                     })
                     .collect(),
             ),
@@ -99,11 +108,18 @@ impl Viewer {
             drawn: Default::default(),
             history: Default::default(),
         });
-        for (i, f) in files.iter().enumerate() {
-            let (state, f, load) = (state.clone(), f.clone(), options.load.clone());
+        for (i, f) in loads.into_iter().enumerate() {
+            let (state, load, steer) = (state.clone(), options.load.clone(), options.steer);
             std::thread::spawn(move || {
-                let name = display_name(&f);
-                let slot = match std::panic::catch_unwind(|| scene::load_path(&f, &load)) {
+                let name = display_name(&f[0]);
+                let read = || {
+                    if steer {
+                        scene::steer_scene(&f, &load)
+                    } else {
+                        scene::load_path(&f[0], &load)
+                    }
+                };
+                let slot = match std::panic::catch_unwind(read) {
                     Ok(Ok(sc)) => Slot::Ready(Arc::new(sc)),
                     Ok(Err(error)) => Slot::Failed { name, error },
                     Err(_) => Slot::Failed {

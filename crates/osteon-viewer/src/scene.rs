@@ -70,6 +70,19 @@ pub struct Scene {
     /// The base colour of the mesh's material: its texture (drawn with the mesh's
     /// texture coordinates) and factor. `None`: the viewer's own clay.
     pub look: Option<Arc<BaseColor>>,
+    /// A character steered by motion matching (`osteon view --steer`), shared by the
+    /// scene's versions.
+    pub steer: Option<Arc<Steering>>,
+}
+
+/// A motion-matching database and the character playing it.
+pub struct Steering {
+    pub db: osteon::motion::MatchingDatabase,
+    pub controller: std::sync::Mutex<osteon::motion::Controller>,
+    /// Walking and running speeds of the captures (the clips' units a second): what
+    /// a stick pushed all the way asks for.
+    pub walk: f32,
+    pub run: f32,
 }
 
 /// A glTF material's base colour, as the page draws it.
@@ -155,6 +168,77 @@ fn load(
         }
     };
     Ok(character)
+}
+
+/// A character steered by motion matching over the clips of `paths` (BVH files of
+/// one rig, each also mirrored left to right), in a body generated around its
+/// skeleton: `osteon view --steer`.
+pub fn steer_scene(paths: &[PathBuf], options: &LoadOptions) -> Result<Scene, String> {
+    let clips = paths
+        .iter()
+        .map(|p| {
+            let bytes = std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            parse_bvh(&bytes, &options.bvh)
+                .map(|b| b.clip)
+                .map_err(|e| e.in_file(p).to_string())
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let o = osteon::motion::MatchingOptions {
+        mirror: true,
+        ..Default::default()
+    };
+    let db = osteon::motion::MatchingDatabase::new(&clips, &o).map_err(|e| e.to_string())?;
+    // The speeds a stick asks for: the captures' root speeds, the median of the
+    // moving frames (walking) and their 95th percentile (running).
+    let mut speeds: Vec<f32> = (0..db.len())
+        .map(|r| {
+            let (c, f) = db.frame(r);
+            let g = db.starts[c] + f;
+            let s = db.step_into(g + 1);
+            osteon::glam::Vec2::new(s.x, s.z).length() / db.frame_time as f32
+        })
+        .filter(|v| v.is_finite())
+        .collect();
+    speeds.sort_by(f32::total_cmp);
+    let size = osteon::rig::rest_size(db.clips[0].skeleton());
+    let moving: Vec<f32> = speeds.iter().copied().filter(|&v| v > 0.1 * size).collect();
+    let at = |q: f32| {
+        moving
+            .get(((moving.len() as f32 * q) as usize).min(moving.len().saturating_sub(1)))
+            .copied()
+    };
+    let (walk, run) = (
+        at(0.5).unwrap_or(0.6 * size),
+        at(0.95).unwrap_or(1.5 * size),
+    );
+    let controller = osteon::motion::Controller::new(&db, Default::default());
+    let skeleton = db.clips[0].skeleton().clone();
+    let c0 = &db.clips[0];
+    let first = Clip::new(
+        c0.skeleton().clone(),
+        c0.frame_time(),
+        c0.frame(0).rotations.to_vec(),
+        c0.frame(0).translations.to_vec(),
+    )
+    .map_err(|e| e.to_string())?;
+    let note = format!(
+        "steered by motion matching: {} frames of {} clips (and their mirror images); WASD to walk, Shift to run (walk {walk:.2}, run {run:.2} units a second)",
+        db.len(),
+        paths.len(),
+    );
+    let name = paths
+        .first()
+        .and_then(|p| p.file_stem())
+        .map(|s| format!("{} (steered)", s.to_string_lossy()))
+        .unwrap_or_else(|| "steered".into());
+    let mut scene = body_character(name, skeleton, vec![("steer".into(), first)], vec![note])?;
+    scene.steer = Some(Arc::new(Steering {
+        db,
+        controller: std::sync::Mutex::new(controller),
+        walk,
+        run,
+    }));
+    Ok(scene)
 }
 
 /// A motion graph written by `osteon graph`: a minute walked through it (seed 0) in
@@ -409,6 +493,7 @@ impl Scene {
             notes,
             refining: false,
             look: self.look.clone(),
+            steer: self.steer.clone(),
         }
     }
 
@@ -446,6 +531,7 @@ impl Scene {
             notes,
             refining: false,
             look: None,
+            steer: None,
         };
         let served = clips
             .into_iter()
@@ -546,13 +632,19 @@ impl Scene {
                 .solve(sk, &mut pose, to_model.transform_point3(at), &options)
                 .map_err(|e| e.to_string())?;
         }
-        let j = sk.len();
+        self.drawn(pose, served.texels)
+    }
+
+    /// What the page draws for `pose`: its local rotations, joint positions (3J) and
+    /// palette in the `texels` layout.
+    fn drawn(&self, pose: Pose, texels_a_joint: usize) -> Result<Posed, String> {
+        let j = self.skeleton.len();
         let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
         let mut dq = DqsPalette::default();
         let mut positions = Vec::with_capacity(3 * j);
         self.pose_palette(pose.as_ref(), &mut model, &mut pal, &mut dq, &mut positions)?;
-        let rigid = served.texels == RIGID_TEXELS;
-        let mut texels = Vec::with_capacity(j * served.texels * 4);
+        let rigid = texels_a_joint == RIGID_TEXELS;
+        let mut texels = Vec::with_capacity(j * texels_a_joint * 4);
         for ((m, q), s) in pal.iter().zip(dq.rigid()).zip(dq.scale()) {
             push_texels(m, q, s, rigid, &mut texels);
         }
@@ -563,6 +655,43 @@ impl Scene {
         })
     }
 
+    /// `frames` frames of the steered character (1/60 s each) with the stick at
+    /// `stick` (a direction on the floor, the page's world, length up to 1) and
+    /// running or not: the last frame as the page draws it.
+    pub fn steered(&self, stick: [f32; 2], run: bool, frames: usize) -> Result<Posed, String> {
+        let st = self
+            .steer
+            .as_ref()
+            .ok_or("this scene is not steered (osteon view --steer)")?;
+        let mut v = osteon::glam::Vec3::new(stick[0], 0.0, stick[1]);
+        if !v.is_finite() || frames == 0 || frames > 120 {
+            return Err(format!(
+                "a stick of finite values and 1 to 120 frames, found {stick:?} and {frames}"
+            ));
+        }
+        v = v.clamp_length_max(1.0) * if run { st.run } else { st.walk };
+        // The page's world is the skeleton's model space under `root` (identity for a
+        // generated body).
+        let v = self.root.inverse().transform_vector3(v);
+        let served = self.clips.first().ok_or("no clip")?;
+        let c = &served.clip;
+        let mut pose = Pose {
+            rotations: c.frame(0).rotations.to_vec(),
+            translations: c.frame(0).translations.to_vec(),
+            scales: Vec::new(),
+        };
+        {
+            let mut ctl = st.controller.lock().map_err(|_| "the controller failed")?;
+            let steer = osteon::motion::Steer {
+                velocity: v,
+                facing: None,
+            };
+            for _ in 0..frames {
+                ctl.step(&st.db, &steer, &mut pose.rotations, &mut pose.translations);
+            }
+        }
+        self.drawn(pose, served.texels)
+    }
     /// The scene with `rotations` set as a key of clip `clip` at `frame`, blended into
     /// the `span` frames on each side (the weight eases from 1 at the key to 0, by
     /// smoothstep and slerp), the clip served again.

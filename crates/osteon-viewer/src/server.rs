@@ -140,6 +140,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}/clip/{clip}/pose", post(pose))
         .route("/api/scene/{id}/clip/{clip}/key", post(key))
         .route("/api/scene/{id}/undo", post(undo_key))
+        .route("/api/scene/{id}/steer", post(steer))
         .route("/api/scene/{id}/clip/{clip}/bvh", get(clip_bvh))
         .route("/api/scene/{id}/clip/{clip}/glb", get(clip_glb))
         .route(
@@ -286,6 +287,7 @@ fn meta(id: usize, sc: &Scene) -> Value {
         "bounds": {"min": lo.to_array(), "max": hi.to_array()},
         "notes": sc.notes,
         "refining": sc.refining,
+        "steer": sc.steer.is_some(),
     })
 }
 
@@ -645,19 +647,46 @@ async fn pose(
         method,
     };
     match sc.posed(c, q.frame, &edit) {
-        Ok(crate::scene::Posed {
-            rotations: rot,
-            positions,
-            palette,
-        }) => {
-            let mut out = Vec::with_capacity((rot.len() * 4 + positions.len() + palette.len()) * 4);
-            push_f32(&mut out, rot.iter().flat_map(|r| r.to_array()));
-            push_f32(&mut out, positions.iter().copied());
-            push_f32(&mut out, palette.iter().copied());
-            binary(out)
-        }
+        Ok(posed) => posed_bytes(&posed),
         Err(e) => refuse(StatusCode::UNPROCESSABLE_ENTITY, &e),
     }
+}
+
+#[derive(Deserialize)]
+struct SteerRequest {
+    /// A direction on the floor (x, z of the page's world), length up to 1.
+    stick: [f32; 2],
+    #[serde(default)]
+    run: bool,
+    /// Frames of 1/60 s to play.
+    frames: usize,
+}
+
+/// The steered character `frames` frames on: rotations, positions and palette of the
+/// last, as `pose` answers.
+async fn steer(
+    State(s): State<Arc<AppState>>,
+    Path(id): Path<usize>,
+    Json(q): Json<SteerRequest>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    match sc.steered(q.stick, q.run, q.frames) {
+        Ok(posed) => posed_bytes(&posed),
+        Err(e) => refuse(StatusCode::UNPROCESSABLE_ENTITY, &e),
+    }
+}
+
+/// rotations (4J f32), positions (3J f32), palette, little-endian.
+fn posed_bytes(p: &crate::scene::Posed) -> Response {
+    let mut out =
+        Vec::with_capacity((p.rotations.len() * 4 + p.positions.len() + p.palette.len()) * 4);
+    push_f32(&mut out, p.rotations.iter().flat_map(|r| r.to_array()));
+    push_f32(&mut out, p.positions.iter().copied());
+    push_f32(&mut out, p.palette.iter().copied());
+    binary(out)
 }
 
 #[derive(Deserialize)]
