@@ -159,6 +159,7 @@ pub struct SynthArgs<'a> {
     pub seconds: Option<f64>,
     pub seed: u64,
     pub path: Option<&'a Path>,
+    pub plant_feet: bool,
     pub output: &'a Path,
     pub report: Option<&'a Path>,
 }
@@ -195,11 +196,18 @@ pub fn synth(a: &SynthArgs<'_>, r: &ReadArgs) -> Result<u8> {
         Some(fp) => {
             let o = osteon::motion::path::PathOptions {
                 max_seconds: a.seconds.unwrap_or(600.0),
+                plant_feet: a.plant_feet,
                 ..Default::default()
             };
             osteon::motion::path::follow(&g, &clips, fp, &o)?
         }
-        None => synth::walk(&g, &clips, a.seconds.expect("clap requires it"), a.seed)?,
+        None => synth::walk_with(
+            &g,
+            &clips,
+            a.seconds.expect("clap requires it"),
+            a.seed,
+            a.plant_feet,
+        )?,
     };
     osteon::io::bvh::write_bvh(a.output, &clip)?;
     if let Some(p) = a.report {

@@ -381,6 +381,10 @@ enum Command {
         /// over the graph.
         #[arg(long)]
         path: Option<PathBuf>,
+        /// Keep the feet planted through the blends (footlock; the legs of the window
+        /// after each blend change too).
+        #[arg(long)]
+        plant_feet: bool,
         /// A JSON report: the stretches of the sources played and the transitions.
         #[arg(long)]
         report: Option<PathBuf>,
@@ -545,6 +549,7 @@ where
             seconds,
             seed,
             path,
+            plant_feet,
             report,
             output,
             read,
@@ -554,6 +559,7 @@ where
                 seconds,
                 seed,
                 path: path.as_deref(),
+                plant_feet,
                 output: &output,
                 report: report.as_deref(),
             },

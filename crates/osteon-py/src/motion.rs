@@ -84,15 +84,18 @@ impl Graph {
         self.graph.frame_time
     }
 
-    /// walk(seconds, seed=0) -> (Clip, report): a random walk through the graph;
+    /// walk(seconds, seed=0, plant_feet=False) -> (Clip, report): a random walk
+    /// through the graph (with `plant_feet`, the feet kept planted through the blends
+    /// by footlock: the legs of the window after each blend change too);
     /// report: {"segments": [{"source", "start", "end"}], "transitions": [{"from":
     /// (clip, frame), "to": (clip, frame), "frame"}]}.
-    #[pyo3(signature = (seconds, seed=0))]
+    #[pyo3(signature = (seconds, seed=0, plant_feet=false))]
     fn walk<'py>(
         &self,
         py: Python<'py>,
         seconds: f64,
         seed: u64,
+        plant_feet: bool,
     ) -> PyResult<(Clip, Bound<'py, pyo3::types::PyDict>)> {
         if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
             return Err(PyValueError::new_err(format!(
@@ -100,7 +103,7 @@ impl Graph {
             )));
         }
         let (clip, report) = py
-            .detach(|| synth::walk(&self.graph, &self.clips, seconds, seed))
+            .detach(|| synth::walk_with(&self.graph, &self.clips, seconds, seed, plant_feet))
             .map_err(value_error)?;
         let d = report_dict(py, &report)?;
         Ok((Clip::wrap(clip, Vec::new()), d))
@@ -110,12 +113,13 @@ impl Graph {
     /// (N, 2) array of floor points (x, z; the clips' units), from its start to its
     /// end, by branch and bound over the graph (Kovar et al. §5); the report as
     /// `walk`'s. A path the graph cannot finish ends after `max_seconds`.
-    #[pyo3(signature = (path, max_seconds=600.0))]
+    #[pyo3(signature = (path, max_seconds=600.0, plant_feet=false))]
     fn follow<'py>(
         &self,
         py: Python<'py>,
         path: &Bound<'py, PyAny>,
         max_seconds: f64,
+        plant_feet: bool,
     ) -> PyResult<(Clip, Bound<'py, pyo3::types::PyDict>)> {
         let (flat, _) = float_array(path, "path", "(N, 2)", 2, &[2])?;
         if !(max_seconds.is_finite() && max_seconds > 0.0 && max_seconds <= 86_400.0) {
@@ -130,6 +134,7 @@ impl Graph {
         let path = osteon::motion::path::FloorPath::new(&points).map_err(value_error)?;
         let options = osteon::motion::path::PathOptions {
             max_seconds,
+            plant_feet,
             ..Default::default()
         };
         let (clip, report) = py

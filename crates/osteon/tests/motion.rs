@@ -396,3 +396,92 @@ fn any_block_of_the_matrix_is_the_matrix_there() {
         }
     }
 }
+
+#[test]
+fn the_feet_stay_planted_through_the_blends() {
+    let Some(clips) = games105() else { return };
+    let options = GraphOptions::default();
+    let clips = MotionGraph::prepare(&clips, &options).unwrap();
+    let graph = MotionGraph::build(&clips, &options).unwrap();
+    let sk = clips[0].skeleton();
+    let feet = osteon::ik::footlock::find_feet(sk);
+    assert_eq!(feet.len(), 2);
+    // How far the feet slide over the floor in blend frames during their contacts
+    // (found by footlock on the walk as synthesized): what a blend between two
+    // stances shows.
+    let sliding =
+        |c: &osteon::Clip, report: &synth::Report, contacts: &[osteon::ik::footlock::Contact]| {
+            let j = c.num_joints();
+            let mut p = vec![Vec3::ZERO; c.num_frames() * j];
+            c.world_positions(0..c.num_frames(), &mut p).unwrap();
+            let in_blend = |f: usize| {
+                report
+                    .transitions
+                    .iter()
+                    .any(|t| f > t.frame && f < t.frame + graph.window)
+            };
+            let mut total = 0.0;
+            for ct in contacts {
+                for f in ct.start + 1..=ct.end {
+                    if in_blend(f) {
+                        let (a, b) = (p[(f - 1) * j + ct.foot], p[f * j + ct.foot]);
+                        total += ((b - a) * Vec3::new(1.0, 0.0, 1.0)).length();
+                    }
+                }
+            }
+            total
+        };
+    let (mut before, mut after) = (0.0, 0.0);
+    for seed in 0..3 {
+        let (loose, r1) = synth::walk(&graph, &clips, 60.0, seed).unwrap();
+        let (planted, r2) = synth::walk_with(&graph, &clips, 60.0, seed, true).unwrap();
+        assert_eq!(r1, r2);
+        // Frames outside blends and the window after each are untouched, and within
+        // them only the legs change.
+        let k = graph.window;
+        let legs: Vec<usize> = feet
+            .iter()
+            .flat_map(|&f| {
+                let knee = sk.parent(f).unwrap();
+                [f, knee, sk.parent(knee).unwrap()]
+            })
+            .collect();
+        for f in 0..loose.num_frames() {
+            let near = r1
+                .transitions
+                .iter()
+                .any(|t| f >= t.frame && f < t.frame + 2 * k);
+            for q in 0..sk.len() {
+                if near && legs.contains(&q) {
+                    continue;
+                }
+                assert_eq!(
+                    loose.frame(f).rotations[q],
+                    planted.frame(f).rotations[q],
+                    "frame {f}, joint {q}"
+                );
+            }
+        }
+        let (_, contacts) =
+            osteon::ik::footlock::footlock(&loose, Some(&feet), &Default::default()).unwrap();
+        before += sliding(&loose, &r1, &contacts);
+        after += sliding(&planted, &r2, &contacts);
+        // And the pins make no jump: no joint steps further than in the sources.
+        let step = |c: &osteon::Clip| {
+            let j = c.num_joints();
+            let mut p = vec![Vec3::ZERO; c.num_frames() * j];
+            c.world_positions(0..c.num_frames(), &mut p).unwrap();
+            (j..p.len())
+                .map(|i| p[i].distance(p[i - j]))
+                .fold(0.0f32, f32::max)
+        };
+        let source = clips.iter().map(step).fold(0.0f32, f32::max);
+        assert!(
+            step(&planted) <= 1.5 * source,
+            "{} vs {source}",
+            step(&planted)
+        );
+    }
+    eprintln!("feet sliding in blends: {before:.3} m -> {after:.3} m (three minutes)");
+    assert!(after < 0.6 * before, "{before} -> {after}");
+}

@@ -147,6 +147,18 @@ pub fn footlock(
     feet: Option<&[usize]>,
     options: &FootlockOptions,
 ) -> Result<(Clip, Vec<Contact>), IkError> {
+    footlock_where(clip, feet, options, None)
+}
+
+/// [`footlock`] with the pins' weight at frame `f` scaled by `strength[f]` (0 to 1):
+/// frames of strength 0 are left exactly as they are. What a motion graph's walk uses
+/// to plant the feet through its blends alone.
+pub fn footlock_where(
+    clip: &Clip,
+    feet: Option<&[usize]>,
+    options: &FootlockOptions,
+    strength: Option<&[f32]>,
+) -> Result<(Clip, Vec<Contact>), IkError> {
     let sk = clip.skeleton();
     let feet: Vec<usize> = match feet {
         Some(f) => f.to_vec(),
@@ -194,6 +206,11 @@ pub fn footlock(
                     weight[f] = w;
                     pin[f] = at;
                 }
+            }
+        }
+        if let Some(st) = strength {
+            for (w, s) in weight.iter_mut().zip(st) {
+                *w *= s.clamp(0.0, 1.0);
             }
         }
         for f in 0..frames {

@@ -40,6 +40,8 @@ pub struct PathOptions {
     pub budget: usize,
     /// The longest walk, seconds (a path the graph cannot finish ends there).
     pub max_seconds: f64,
+    /// The feet kept planted through the blends ([`super::synth::walk_with`]).
+    pub plant_feet: bool,
     /// The charge `ρ` on a frame's shortfall from the fastest speed, in rest sizes
     /// of the skeleton (the rest joints' box diagonal).
     pub progress: f32,
@@ -53,6 +55,7 @@ impl Default for PathOptions {
             budget: 20_000,
             max_seconds: 600.0,
             progress: 0.1,
+            plant_feet: false,
         }
     }
 }
@@ -413,5 +416,5 @@ pub fn follow(
             break;
         }
     }
-    walker.finish(end.unwrap_or(cap))
+    walker.finish(end.unwrap_or(cap), options.plant_feet)
 }

@@ -201,8 +201,18 @@ impl<'a> Walker<'a> {
         self.node = tr.to + 1;
     }
 
-    /// The clip of the first `frames` frames written, and the report.
-    pub fn finish(mut self, frames: usize) -> Result<(Clip, Report), MotionError> {
+    /// The clip of the first `frames` frames written, and the report. With
+    /// `plant_feet` the feet are kept planted through the blends by footlock (contacts
+    /// found on the whole walk). A blend's two ends are frames of the clips, whose feet
+    /// stand in different places: pinning within the blend alone would only move the
+    /// slide inside it, so the pins hold from the blend's start to a window after its
+    /// end and ease out over the last third; only the legs (hip, knee, foot) of those
+    /// frames change. A skeleton without two feet keeps its blends.
+    pub fn finish(
+        mut self,
+        frames: usize,
+        plant_feet: bool,
+    ) -> Result<(Clip, Report), MotionError> {
         let sk = self.w.clips[0].skeleton();
         let j = sk.len();
         let frames = frames.min(self.out);
@@ -214,17 +224,50 @@ impl<'a> Walker<'a> {
             self.w.rotations,
             self.w.translations,
         )?;
-        Ok((clip, self.report))
+        if !plant_feet || crate::ik::footlock::find_feet(sk).len() != 2 {
+            return Ok((clip, self.report));
+        }
+        let k = self.graph.window;
+        let mut strength = vec![0f32; frames];
+        for t in &self.report.transitions {
+            // Full from the blend's start to `k` frames after its end (a stance that
+            // spans the blend stays where the leaving clip put the foot), easing out
+            // over the last third.
+            for m in 0..2 * k {
+                if let Some(s) = strength.get_mut(t.frame + m) {
+                    let edge = ((2 * k - 1 - m) as f32 / (k as f32 / 3.0)).min(1.0);
+                    *s = s.max(smoothstep(edge));
+                }
+            }
+        }
+        let options = crate::ik::footlock::FootlockOptions::default();
+        match crate::ik::footlock::footlock_where(&clip, None, &options, Some(&strength)) {
+            Ok((planted, _)) => Ok((planted, self.report)),
+            Err(_) => Ok((clip, self.report)),
+        }
     }
 }
 
 /// A random walk of `seconds` through `graph` over `clips` (the clips it was built
-/// from, at its frame rate: [`MotionGraph::prepare`]), from a seeded generator.
+/// from, at its frame rate: [`MotionGraph::prepare`]), from a seeded generator: every
+/// frame outside a blend is a frame of a source clip.
 pub fn walk(
     graph: &MotionGraph,
     clips: &[Clip],
     seconds: f64,
     seed: u64,
+) -> Result<(Clip, Report), MotionError> {
+    walk_with(graph, clips, seconds, seed, false)
+}
+
+/// [`walk`], with `plant_feet` the feet kept planted through the blends (see
+/// [`Walker::finish`]: the legs of the window after each blend change too).
+pub fn walk_with(
+    graph: &MotionGraph,
+    clips: &[Clip],
+    seconds: f64,
+    seed: u64,
+    plant_feet: bool,
 ) -> Result<(Clip, Report), MotionError> {
     let total = ((seconds / graph.frame_time).round() as usize).max(1);
     let n = graph.kept.len();
@@ -257,5 +300,5 @@ pub fn walk(
             walker.go_on();
         }
     }
-    walker.finish(total)
+    walker.finish(total, plant_feet)
 }
