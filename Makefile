@@ -97,6 +97,9 @@ bench-peers: build python
 	$(PY) bench/peers/python_read.py
 	$(PY) bench/peers/skin_numpy.py
 	bash bench/peers/motion_graph.sh
+	$(PY) bench/peers/distance_numpy.py
+	$(PY) bench/peers/matching_numpy.py
+	$(CARGO) run --release --locked -q -p osteon --features parallel --example matching_timing
 
 # The runtime (forward kinematics, skinning) beside ozz-animation, built from
 # ../shared/peers/ozz (needs cmake, ninja, g++): interleaved rounds, one table.

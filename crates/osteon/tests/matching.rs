@@ -6,26 +6,12 @@
 
 mod common;
 
-use common::Rng;
+use common::{games105, Rng};
 use osteon::glam::{Quat, Vec3};
 use osteon::motion::controller::{steer, ControllerOptions, Steer};
 use osteon::motion::features::{FEATURES, GROUPS};
 use osteon::motion::search::SearchScratch;
 use osteon::motion::{MatchingDatabase, MatchingOptions};
-
-fn games105(names: &[&str]) -> Option<Vec<osteon::Clip>> {
-    let dir = common::shared_data()?;
-    Some(
-        names
-            .iter()
-            .map(|n| {
-                osteon::io::bvh::read_bvh(dir.join(format!("bvh/games105_{n}.bvh")))
-                    .unwrap()
-                    .clip
-            })
-            .collect(),
-    )
-}
 
 const ALL: [&str; 4] = ["walk_forward", "walk_and_turn_left", "run_forward", "idle"];
 

@@ -105,18 +105,7 @@ impl MinByCost for (f64, f64) {
 }
 
 fn games105() -> Option<Vec<osteon::Clip>> {
-    let dir = common::shared_data()?;
-    let names = ["walk_forward", "walk_and_turn_left", "run_forward", "idle"];
-    Some(
-        names
-            .iter()
-            .map(|n| {
-                osteon::io::bvh::read_bvh(dir.join(format!("bvh/games105_{n}.bvh")))
-                    .unwrap()
-                    .clip
-            })
-            .collect(),
-    )
+    common::games105(&["walk_forward", "walk_and_turn_left", "run_forward", "idle"])
 }
 
 #[test]

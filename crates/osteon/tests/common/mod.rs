@@ -105,3 +105,19 @@ impl Rng {
         osteon::glam::Vec3::new(self.next() - 0.5, self.next() - 0.5, self.next() - 0.5) * 2.0 * s
     }
 }
+
+/// The games105 clips named (`walk_forward`, `idle`, ...) from the real data, or `None`
+/// when it is missing (see [`shared_data`]).
+pub fn games105(names: &[&str]) -> Option<Vec<osteon::Clip>> {
+    let dir = shared_data()?;
+    Some(
+        names
+            .iter()
+            .map(|n| {
+                osteon::io::bvh::read_bvh(dir.join(format!("bvh/games105_{n}.bvh")))
+                    .unwrap()
+                    .clip
+            })
+            .collect(),
+    )
+}
