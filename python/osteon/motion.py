@@ -30,7 +30,7 @@ def _block(positions, starts, window, rows, cols):
     return _motion._distance_block(positions, starts, window, rows, cols)
 
 
-def distance_matrix(clips, window=10, client=None, block=1024):
+def distance_matrix(clips, window=10, client=None, block=1024, distance="windowed"):
     """The windowed point-cloud distance (root mean square after the best floor
     alignment) from the window starting at frame i to the window ending at frame j,
     frames numbered one clip after the other, NaN where a window would leave its clip:
@@ -41,9 +41,15 @@ def distance_matrix(clips, window=10, client=None, block=1024):
     cut into `block` x `block` blocks computed on the cluster's workers (the core
     computes each block; the joint positions are sent to every worker once): the
     same matrix, to float rounding, for corpora one machine is too slow for.
+
+    `distance="pose"`: the core's plain pose distance between the two windows' first
+    frames instead (no window, no alignment; root mean square over the joints), for
+    comparison; on one machine only.
     """
     if client is None:
-        return _motion.distance_matrix(clips, window)
+        return _motion.distance_matrix(clips, window, distance)
+    if distance != "windowed":
+        raise ValueError(f"a Dask client computes the windowed distance, got distance={distance!r}")
     if block < 1:
         raise ValueError(f"block must be at least 1, got {block}")
     own = None

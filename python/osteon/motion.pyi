@@ -12,6 +12,7 @@ class Graph:
         fps: Optional[float] = 30.0,
         window: int = 10,
         threshold: Optional[float] = None,
+        distance: str = "windowed",
     ) -> "Graph": ...
     @property
     def transitions(self) -> npt.NDArray[np.int64]: ...
@@ -59,5 +60,9 @@ class MatchingDatabase:
     ) -> Tuple[Clip, npt.NDArray[np.int64]]: ...
 
 def distance_matrix(
-    clips: Sequence[Clip], window: int = 10, client: Any = None, block: int = 1024
+    clips: Sequence[Clip],
+    window: int = 10,
+    client: Any = None,
+    block: int = 1024,
+    distance: str = "windowed",
 ) -> npt.NDArray[np.float32]: ...

@@ -112,3 +112,26 @@ def test_distance_matrix_on_a_dask_cluster_is_the_same_matrix(data_dir):
     np.testing.assert_allclose(again**2, alone**2, rtol=1e-5, atol=1e-6, equal_nan=True)
     with pytest.raises(ValueError, match="block"):
         osteon.motion.distance_matrix(cs, client="tcp://127.0.0.1:1", block=0)
+
+
+def test_the_plain_pose_distance_for_comparison(data_dir):
+    cs = clips(data_dir)[:2]
+    k = 10
+    d = osteon.motion.distance_matrix(cs, window=k, distance="pose")
+    w = osteon.motion.distance_matrix(cs, window=k)
+    assert np.array_equal(np.isnan(d), np.isnan(w))
+    pos = np.concatenate([c.world_positions().astype(np.float64) for c in cs])
+    rng = np.random.default_rng(5)
+    for i, e in rng.integers(0, d.shape[0], size=(200, 2)):
+        if np.isnan(d[i, e]):
+            continue
+        want = np.sqrt(((pos[i] - pos[e - k + 1]) ** 2).sum(axis=1).mean())
+        assert abs(d[i, e] - want) <= 1e-3 * (1 + want)
+    # Without the floor alignment, a clip's frames are only close to themselves where
+    # the character stands: the pose distance connects these two clips into no loop,
+    # where the windowed distance does (what the comparison shows).
+    assert len(osteon.motion.Graph.build(cs).transitions) > 0
+    with pytest.raises(ValueError, match="no cycle"):
+        osteon.motion.Graph.build(cs, distance="pose")
+    with pytest.raises(ValueError, match="windowed"):
+        osteon.motion.distance_matrix(cs, distance="angles")

@@ -23,6 +23,7 @@ pub struct GraphArgs<'a> {
     pub fps: f64,
     pub window: usize,
     pub threshold: Option<f32>,
+    pub metric: osteon::motion::distance::Metric,
     pub output: &'a Path,
     pub matrix: Option<&'a Path>,
 }
@@ -45,6 +46,7 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
     let o = GraphOptions {
         fps: Some(a.fps),
         window: a.window,
+        metric: a.metric,
         threshold: a.threshold,
     };
     let clips = MotionGraph::prepare(&clips, &o).map_err(|e| match e {
@@ -66,7 +68,7 @@ pub fn graph(a: &GraphArgs<'_>, r: &ReadArgs) -> Result<u8> {
         }
     }
     let t = std::time::Instant::now();
-    let m = osteon::motion::DistanceMatrix::new(&clips, o.window)?;
+    let m = osteon::motion::DistanceMatrix::with_metric(&clips, o.window, o.metric)?;
     let g = MotionGraph::from_matrix(&clips, &m, o.threshold)?;
     let took = t.elapsed().as_secs_f64();
     if let Some(p) = a.matrix {

@@ -52,6 +52,12 @@ pub enum Format {
     Json,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GraphDistance {
+    Windowed,
+    Pose,
+}
+
 #[derive(ValueEnum, Clone, Copy, Debug)]
 pub enum RigMethod {
     /// Bone heat diffusion (Baran and Popovic 2007).
@@ -358,6 +364,10 @@ enum Command {
         /// default: the median of the local minima, printed.
         #[arg(long)]
         threshold: Option<f32>,
+        /// What the matrix measures: Kovar's windowed point-cloud distance after the
+        /// best floor alignment, or the core's plain pose distance (for comparison).
+        #[arg(long, value_enum, default_value_t = GraphDistance::Windowed)]
+        distance: GraphDistance,
         /// Also the distance matrix as a picture (PNG, at most 1024 pixels a side),
         /// transitions in red.
         #[arg(long)]
@@ -530,6 +540,7 @@ where
             fps,
             window,
             threshold,
+            distance,
             matrix,
             output,
             read,
@@ -539,6 +550,10 @@ where
                 fps,
                 window,
                 threshold,
+                metric: match distance {
+                    GraphDistance::Windowed => osteon::motion::distance::Metric::Windowed,
+                    GraphDistance::Pose => osteon::motion::distance::Metric::Pose,
+                },
                 output: &output,
                 matrix: matrix.as_deref(),
             },

@@ -4,6 +4,17 @@
 use crate::*;
 use osteon::motion::{distance::DistanceMatrix, synth, GraphOptions, MotionGraph};
 
+/// "windowed" or "pose".
+fn metric(name: &str) -> PyResult<osteon::motion::distance::Metric> {
+    match name {
+        "windowed" => Ok(osteon::motion::distance::Metric::Windowed),
+        "pose" => Ok(osteon::motion::distance::Metric::Pose),
+        _ => Err(PyValueError::new_err(format!(
+            "distance must be \"windowed\" or \"pose\", got {name:?}"
+        ))),
+    }
+}
+
 fn clips_of(clips: Vec<PyRef<'_, Clip>>) -> Vec<osteon::Clip> {
     clips.iter().map(|c| (*c.inner).clone()).collect()
 }
@@ -17,25 +28,28 @@ pub(crate) struct Graph {
 
 #[pymethods]
 impl Graph {
-    /// Graph.build(clips, fps=30, window=10, threshold=None) -> Graph
+    /// Graph.build(clips, fps=30, window=10, threshold=None, distance="windowed") -> Graph
     ///
     /// The clips resampled to `fps`, transitions at the local minima of the windowed
-    /// point-cloud distance below `threshold` (root mean square, the clips' units;
-    /// None: the median of the local minima), pruned to the largest strongly
-    /// connected component.
+    /// point-cloud distance (`distance="pose"`: the core's plain pose distance, for
+    /// comparison) below `threshold` (root mean square, the clips' units; None: the
+    /// median of the local minima), pruned to the largest strongly connected
+    /// component.
     #[staticmethod]
-    #[pyo3(signature = (clips, fps=30.0, window=10, threshold=None))]
+    #[pyo3(signature = (clips, fps=30.0, window=10, threshold=None, distance="windowed"))]
     fn build(
         py: Python<'_>,
         clips: Vec<PyRef<'_, Clip>>,
         fps: Option<f64>,
         window: usize,
         threshold: Option<f32>,
+        distance: &str,
     ) -> PyResult<Graph> {
         let clips = clips_of(clips);
         let o = GraphOptions {
             fps,
             window,
+            metric: metric(distance)?,
             threshold,
         };
         py.detach(|| {
@@ -179,22 +193,24 @@ fn report_dict<'py>(
 /// frames numbered one clip after the other, NaN where a window would leave its clip.
 /// The clips are taken at their own frame rate (resample them first for another).
 #[pyfunction]
-#[pyo3(signature = (clips, window=10))]
+#[pyo3(signature = (clips, window=10, distance="windowed"))]
 pub(crate) fn distance_matrix<'py>(
     py: Python<'py>,
     clips: Vec<PyRef<'_, Clip>>,
     window: usize,
+    distance: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     let clips = clips_of(clips);
+    let metric = metric(distance)?;
     let m = py
         .detach(|| {
             let o = GraphOptions {
                 fps: None,
                 window,
-                threshold: None,
+                ..GraphOptions::default()
             };
             let clips = MotionGraph::prepare(&clips, &o)?;
-            DistanceMatrix::new(&clips, window)
+            DistanceMatrix::with_metric(&clips, window, metric)
         })
         .map_err(value_error)?;
     let n = m.frames;
@@ -439,7 +455,7 @@ pub(crate) fn _window_positions<'py>(
             let o = GraphOptions {
                 fps: None,
                 window,
-                threshold: None,
+                ..GraphOptions::default()
             };
             let clips = MotionGraph::prepare(&clips, &o)?;
             let pos = osteon::motion::distance::positions(&clips)?;

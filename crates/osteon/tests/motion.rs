@@ -474,3 +474,44 @@ fn the_feet_stay_planted_through_the_blends() {
     eprintln!("feet sliding in blends: {before:.3} m -> {after:.3} m (three minutes)");
     assert!(after < 0.6 * before, "{before} -> {after}");
 }
+
+#[test]
+fn the_pose_metric_is_the_cores_pose_distance() {
+    use osteon::motion::distance::Metric;
+    let Some(clips) = games105() else { return };
+    let clips = MotionGraph::prepare(&clips, &GraphOptions::default()).unwrap();
+    let k = 10;
+    let m = DistanceMatrix::with_metric(&clips, k, Metric::Pose).unwrap();
+    let windowed = DistanceMatrix::new(&clips, k).unwrap();
+    let sk = clips[0].skeleton();
+    let j = sk.len();
+    let model = |g: usize| {
+        let (c, f) = m.locate(g);
+        let mut out = vec![osteon::glam::Mat4::IDENTITY; j];
+        osteon::forward_kinematics(sk, clips[c].frame(f), &mut out).unwrap();
+        out
+    };
+    let mut rng = Rng(11);
+    let mut checked = 0;
+    for _ in 0..2000 {
+        let (i, e) = (
+            (rng.next() * m.frames as f32) as usize,
+            (rng.next() * m.frames as f32) as usize,
+        );
+        let (a, w) = (m.get(i, e), windowed.get(i, e));
+        // The same windows are valid for both metrics.
+        assert_eq!(a.is_nan(), w.is_nan(), "({i}, {e})");
+        if a.is_nan() {
+            continue;
+        }
+        let want = (osteon::pose_distance(sk, &model(i), sk, &model(e + 1 - k)).unwrap()
+            / j as f64)
+            .sqrt();
+        assert!(
+            (a as f64 - want).abs() <= 1e-3 * (1.0 + want),
+            "({i}, {e}): {a} vs {want}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 500);
+}

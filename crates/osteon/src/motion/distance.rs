@@ -355,9 +355,56 @@ unsafe fn row_avx2(
     c
 }
 
+/// [`Metric::Pose`]: `d(i, e) = √(Σ_joints |p_i - p_g|² / J)`, `g = e - k + 1`, NaN
+/// where either window leaves its clip; from the products of the positions (about
+/// their mean, which changes no difference), tiles on all cores.
+fn pose_matrix(pos: &[Vec3], j: usize, starts: &[usize], k: usize) -> Vec<f32> {
+    let n = *starts.last().unwrap_or(&0);
+    let mean =
+        pos.iter().fold(glam::DVec3::ZERO, |a, p| a + p.as_dvec3()) / pos.len().max(1) as f64;
+    // f64: without an alignment the positions stay where the clips put them, and the
+    // norms' cancellation would swamp small distances in f32.
+    let rows: Vec<f64> = pos
+        .iter()
+        .flat_map(|p| (p.as_dvec3() - mean).to_array())
+        .collect();
+    let norms: Vec<f64> = rows
+        .chunks_exact(3 * j)
+        .map(|r| r.iter().map(|v| v * v).sum())
+        .collect();
+    let clip_of = |f: usize| starts.partition_point(|&s| s <= f) - 1;
+    let leaves = |i: usize| i + k <= starts[clip_of(i) + 1];
+    let arrives = |e: usize| e + 1 >= starts[clip_of(e)] + k;
+    let mut d = vec![0f32; n * n];
+    huge_pages(&mut d);
+    crate::parallel::for_each_with(
+        d.chunks_mut(TILE * n.max(1)).enumerate(),
+        n > TILE,
+        Vec::new,
+        |g: &mut Vec<f64>, (t, out)| {
+            let r = t * TILE..((t + 1) * TILE).min(n);
+            g.resize(r.len() * n, 0.0);
+            product(&rows[r.start * 3 * j..r.end * 3 * j], &rows, 3 * j, g);
+            for (a, i) in r.enumerate() {
+                let row = &mut out[a * n..(a + 1) * n];
+                for (e, o) in row.iter_mut().enumerate() {
+                    *o = if leaves(i) && arrives(e) {
+                        let b = e + 1 - k;
+                        let d2 = norms[i] + norms[b] - 2.0 * g[a * n + b];
+                        (d2.max(0.0) / j as f64).sqrt() as f32
+                    } else {
+                        f32::NAN
+                    };
+                }
+            }
+        },
+    );
+    d
+}
+
 /// `out = a bᵀ` for row-major `a` (`n × kk`) and `b` (`m × kk`): faer's kernels, one
 /// thread (the tiles are the parallel work).
-fn product(a: &[f32], b: &[f32], kk: usize, out: &mut [f32]) {
+fn product<T: Real>(a: &[T], b: &[T], kk: usize, out: &mut [T]) {
     let (n, m) = (a.len() / kk, b.len() / kk);
     if n == 0 || m == 0 {
         return;
@@ -370,20 +417,62 @@ fn product(a: &[f32], b: &[f32], kk: usize, out: &mut [f32]) {
         faer::Accum::Replace,
         a,
         b.transpose(),
-        1.0f32,
+        T::ONE,
         faer::Par::Seq,
     );
+}
+
+/// The two float types the products run in.
+trait Real: faer::traits::ComplexField + Copy {
+    const ONE: Self;
+}
+impl Real for f32 {
+    const ONE: f32 = 1.0;
+}
+impl Real for f64 {
+    const ONE: f64 = 1.0;
+}
+
+/// What the matrix measures between a window leaving and one arriving.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Metric {
+    /// The windowed point-cloud distance after the best floor alignment (Kovar).
+    #[default]
+    Windowed,
+    /// The core's plain pose distance ([`crate::pose_distance`]) between the two
+    /// windows' first frames, no window and no alignment, as a root mean square over
+    /// the joints: for comparison (it counts where the character stands and faces).
+    Pose,
 }
 
 impl DistanceMatrix {
     /// The distances between all windows of `clips` (one skeleton), window `k` frames.
     pub fn new(clips: &[Clip], k: usize) -> Result<DistanceMatrix, MotionError> {
+        Self::with_metric(clips, k, Metric::Windowed)
+    }
+
+    /// The matrix by `metric`.
+    pub fn with_metric(
+        clips: &[Clip],
+        k: usize,
+        metric: Metric,
+    ) -> Result<DistanceMatrix, MotionError> {
         check(clips, k)?;
         let j = clips[0].num_joints();
         let pos = positions(clips)?;
         let mut starts = vec![0];
         for c in clips {
             starts.push(starts.last().unwrap() + c.num_frames());
+        }
+        if metric == Metric::Pose {
+            let d = pose_matrix(&pos, j, &starts, k);
+            return Ok(DistanceMatrix {
+                frames: pos.len() / j.max(1),
+                window: k,
+                starts,
+                d,
+                positions: pos,
+            });
         }
         let frames = WindowFrames::new(&pos, j, &starts, k);
         let n = frames.frames;

@@ -77,7 +77,7 @@ pub fn from_json(
     let o = GraphOptions {
         fps: Some(fps),
         window,
-        threshold: None,
+        ..GraphOptions::default()
     };
     let clips = MotionGraph::prepare(&clips, &o)?;
     let mut starts = vec![0usize];

@@ -21,6 +21,9 @@ pub struct GraphOptions {
     pub fps: Option<f64>,
     /// The window `k`, in frames: the length of a transition's blend.
     pub window: usize,
+    /// What the distance matrix measures (Kovar's windowed distance, or the plain pose
+    /// distance for comparison).
+    pub metric: super::distance::Metric,
     /// Largest distance (root mean square, the clips' units) of a transition; `None`:
     /// the median of the candidate local minima (the lower half kept: enough of
     /// the clips for the walk to turn, on the games105 clips).
@@ -32,6 +35,7 @@ impl Default for GraphOptions {
         GraphOptions {
             fps: Some(30.0),
             window: 10,
+            metric: super::distance::Metric::Windowed,
             threshold: None,
         }
     }
@@ -76,7 +80,7 @@ impl MotionGraph {
     /// The graph of `clips` (already at one frame rate: [`MotionGraph::prepare`]).
     pub fn build(clips: &[Clip], options: &GraphOptions) -> Result<MotionGraph, MotionError> {
         let k = options.window;
-        let m = DistanceMatrix::new(clips, k)?;
+        let m = DistanceMatrix::with_metric(clips, k, options.metric)?;
         Self::from_matrix(clips, &m, options.threshold)
     }
 
