@@ -108,13 +108,12 @@ fn games105() -> Option<Vec<osteon::Clip>> {
     common::games105(&["walk_forward", "walk_and_turn_left", "run_forward", "idle"])
 }
 
-#[test]
-fn distance_matrix_matches_window_sums_point_by_point() {
-    let Some(clips) = games105() else { return };
-    let clips = MotionGraph::prepare(&clips[..2], &GraphOptions::default()).unwrap();
+/// 3,000 entries of the matrix of `clips` against the alignment run on the windows'
+/// points.
+fn check_against_alignment(clips: &[osteon::Clip]) {
     let k = 10;
-    let m = DistanceMatrix::new(&clips, k).unwrap();
-    let pos = distance::positions(&clips).unwrap();
+    let m = DistanceMatrix::new(clips, k).unwrap();
+    let pos = distance::positions(clips).unwrap();
     let j = clips[0].num_joints();
     let mut rng = Rng(7);
     let mut checked = 0;
@@ -124,13 +123,12 @@ fn distance_matrix_matches_window_sums_point_by_point() {
             (rng.next() * m.frames as f32) as usize,
         );
         let (ci, fi) = m.locate(i);
-        let (cj, fj) = m.locate(jj);
+        let (_, fj) = m.locate(jj);
         let valid = fi + k <= clips[ci].num_frames() && fj + 1 >= k;
         assert_eq!(valid, m.get(i, jj).is_finite(), "({i}, {jj})");
         if !valid {
             continue;
         }
-        let _ = cj;
         let b0 = jj + 1 - k;
         let (_, rms) = align(&pos[i * j..(i + k) * j], &pos[b0 * j..(jj + 1) * j]);
         let d = m.get(i, jj);
@@ -141,6 +139,19 @@ fn distance_matrix_matches_window_sums_point_by_point() {
         checked += 1;
     }
     assert!(checked > 1000);
+}
+
+#[test]
+fn distance_matrix_matches_window_sums_point_by_point() {
+    let Some(clips) = games105() else { return };
+    check_against_alignment(&MotionGraph::prepare(&clips[..2], &GraphOptions::default()).unwrap());
+    // A long clip far from the origin: many row tiles and column blocks, the half
+    // mirrored (cmu_01_03 at 30 fps: 1,129 frames, 38 joints).
+    let dir = common::shared_data().unwrap();
+    let cmu = osteon::io::bvh::read_bvh(dir.join("bvh/cmu_01_03.bvh"))
+        .unwrap()
+        .clip;
+    check_against_alignment(&[cmu.resample(30.0).unwrap()]);
 }
 
 #[test]

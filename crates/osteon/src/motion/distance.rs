@@ -78,7 +78,9 @@ pub struct BlockScratch {
 }
 
 /// Rows of window starts a tile (the products of a tile stay in the caches' reach).
-const TILE: usize = 256;
+const TILE: usize = 64;
+/// Columns a block (with TILE rows, the block's products take about 0.9 MB).
+const COLS: usize = 1024;
 
 impl WindowFrames {
     /// From `positions` (`frames × joints`, clip after clip, clips starting at
@@ -488,7 +490,11 @@ impl DistanceMatrix {
             |scratch, (t, out)| {
                 let rows = t * TILE..((t + 1) * TILE).min(n);
                 let c0 = (rows.start + k - 1).min(n);
-                frames.block_into(rows, c0..n, &mut out[c0..], n, scratch);
+                // Blocks of COLS columns: a block's products stay in the core's cache.
+                for c in (c0..n).step_by(COLS) {
+                    let cols = c..(c + COLS).min(n);
+                    frames.block_into(rows.clone(), cols, &mut out[c..], n, scratch);
+                }
             },
         );
         mirror(&mut d, n, k);
@@ -554,20 +560,30 @@ fn mirror(d: &mut [f32], n: usize, k: usize) {
             for eb in (0..n).step_by(B) {
                 for i in ib..(ib + B).min(n) {
                     let limit = ((i / TILE) * TILE + k - 1).min(n);
-                    for e in eb..(eb + B).min(limit) {
-                        let value = if e + 1 < k || i + k > n {
-                            f32::NAN
-                        } else {
-                            let from = (e + 1 - k) * n + i + k - 1;
-                            debug_assert!(from < total);
-                            // SAFETY: the entry read, (s, c) = (e-k+1, i+k-1), has
-                            // s < t0(i) <= i, so c >= t0(s) + k - 1: it is in the part
-                            // the tiles computed, which no block writes; the entry
-                            // written is in row i, which only this block writes.
-                            unsafe { *base.0.add(from) }
-                        };
+                    let end = (eb + B).min(limit);
+                    if eb >= end {
+                        continue;
+                    }
+                    // Windows that are not ones: the leaving one runs past the end, or
+                    // the arriving one would start before frame 0.
+                    let first = if i + k > n {
+                        end
+                    } else {
+                        eb.max(k - 1).min(end)
+                    };
+                    for e in eb..first {
                         // SAFETY: row i belongs to this block alone; i * n + e < n².
-                        unsafe { *base.0.add(i * n + e) = value };
+                        unsafe { *base.0.add(i * n + e) = f32::NAN };
+                    }
+                    let col = i + k - 1;
+                    for e in first..end {
+                        let from = (e + 1 - k) * n + col;
+                        debug_assert!(from < total);
+                        // SAFETY: the entry read, (s, c) = (e-k+1, i+k-1), has
+                        // s < t0(i) <= i, so c >= t0(s) + k - 1: it is in the part the
+                        // tiles computed, which no block writes; the entry written is
+                        // in row i, which only this block writes.
+                        unsafe { *base.0.add(i * n + e) = *base.0.add(from) };
                     }
                 }
             }
