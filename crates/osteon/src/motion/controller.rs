@@ -221,12 +221,6 @@ impl Controller {
                 &mut self.scratch,
                 &mut self.found,
             );
-            db.index.nearest(
-                &self.query,
-                if at_end { 16 } else { 1 },
-                &mut self.scratch,
-                &mut self.found,
-            );
             let near = |g: usize| db.locate(g).0 == clip && g.abs_diff(self.frame) <= o.same_within;
             // At a clip's end the playing stretch cannot go on: the best elsewhere.
             let pick = self
