@@ -413,3 +413,48 @@ pub fn steer(
     let clip = Clip::new(sk.clone(), db.frame_time, rot, tr)?;
     Ok((clip, trace))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The springs' closed forms are exact: one step of `t` equals any split of it,
+    /// and a long wait reaches the goals.
+    #[test]
+    fn the_simulation_steps_exactly_and_reaches_its_goals() {
+        let start = Simulation {
+            position: Vec3::new(1.0, 0.0, -2.0),
+            velocity: Vec3::new(0.5, 0.0, 0.3),
+            acceleration: Vec3::new(-0.2, 0.0, 0.1),
+            facing: 3.0,
+            turning: -0.4,
+        };
+        let (goal_v, goal_f, h) = (Vec3::new(-1.2, 0.0, 0.7), -2.9, 0.27);
+        let whole = start.after(goal_v, goal_f, h, 0.9);
+        let mut split = start;
+        for _ in 0..9 {
+            split = split.after(goal_v, goal_f, h, 0.1);
+        }
+        assert!(whole.position.distance(split.position) < 1e-4);
+        assert!(whole.velocity.distance(split.velocity) < 1e-4);
+        assert!(angle_diff(whole.facing, split.facing).abs() < 1e-4);
+        // The facing goes the short way round: 3.0 to -2.9 is +0.38 rad through π,
+        // not -5.9.
+        let still = Simulation {
+            turning: 0.0,
+            ..start
+        };
+        let soon = still.after(goal_v, goal_f, h, 0.1);
+        let turned = angle_diff(soon.facing, still.facing);
+        assert!(turned > 0.0 && turned < 0.39, "{turned}");
+        let late = start.after(goal_v, goal_f, h, 20.0);
+        assert!(late.velocity.distance(goal_v) < 1e-4);
+        assert!(angle_diff(late.facing, goal_f).abs() < 1e-4);
+        // Velocity integrates to position: the displacement over a short step is the
+        // mean of the velocities at its ends times the step (to second order).
+        let a = start.after(goal_v, goal_f, h, 1.0);
+        let b = start.after(goal_v, goal_f, h, 1.001);
+        let v = (b.position - a.position) / 0.001;
+        assert!(v.distance((a.velocity + b.velocity) / 2.0) < 1e-2);
+    }
+}
