@@ -458,11 +458,8 @@ pub(crate) fn _window_positions<'py>(
                 ..GraphOptions::default()
             };
             let clips = MotionGraph::prepare(&clips, &o)?;
-            let pos = osteon::motion::distance::positions(&clips)?;
-            let mut starts = vec![0i64];
-            for c in &clips {
-                starts.push(starts.last().unwrap() + c.num_frames() as i64);
-            }
+            let (pos, starts) = osteon::motion::distance::window_positions(&clips, window)?;
+            let starts: Vec<i64> = starts.iter().map(|&s| s as i64).collect();
             Ok::<_, osteon::motion::MotionError>((pos, starts, clips[0].num_joints()))
         })
         .map_err(value_error)?;

@@ -188,29 +188,7 @@ pub fn steer_scene(paths: &[PathBuf], options: &LoadOptions) -> Result<Scene, St
         ..Default::default()
     };
     let db = osteon::motion::MatchingDatabase::new(&clips, &o).map_err(|e| e.to_string())?;
-    // The speeds a stick asks for: the captures' root speeds, the median of the
-    // moving frames (walking) and their 95th percentile (running).
-    let mut speeds: Vec<f32> = (0..db.len())
-        .map(|r| {
-            let (c, f) = db.frame(r);
-            let g = db.starts[c] + f;
-            let s = db.step_into(g + 1);
-            osteon::glam::Vec2::new(s.x, s.z).length() / db.frame_time as f32
-        })
-        .filter(|v| v.is_finite())
-        .collect();
-    speeds.sort_by(f32::total_cmp);
-    let size = osteon::rig::rest_size(db.clips[0].skeleton());
-    let moving: Vec<f32> = speeds.iter().copied().filter(|&v| v > 0.1 * size).collect();
-    let at = |q: f32| {
-        moving
-            .get(((moving.len() as f32 * q) as usize).min(moving.len().saturating_sub(1)))
-            .copied()
-    };
-    let (walk, run) = (
-        at(0.5).unwrap_or(0.6 * size),
-        at(0.95).unwrap_or(1.5 * size),
-    );
+    let (walk, run) = db.walk_and_run_speeds();
     let controller = osteon::motion::Controller::new(&db, Default::default());
     let skeleton = db.clips[0].skeleton().clone();
     let c0 = &db.clips[0];

@@ -12,6 +12,17 @@
 
 use glam::{Quat, Vec3};
 
+/// `a - b` wrapped to `(-π, π]`: the turn from facing `b` to facing `a`.
+pub fn angle_diff(a: f32, b: f32) -> f32 {
+    use std::f32::consts::PI;
+    let d = (a - b).rem_euclid(2.0 * PI);
+    if d > PI {
+        d - 2.0 * PI
+    } else {
+        d
+    }
+}
+
 /// A turn about the vertical and a floor translation: `p ↦ R_y(angle) p + (x, 0, z)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FloorAlign {

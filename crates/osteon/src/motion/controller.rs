@@ -13,13 +13,13 @@
 //! ("adjustment"),
 //! and the simulation is kept within a reach of it ("clamping"), so neither runs away.
 
-use super::align::FloorAlign;
+use super::align::{angle_diff, FloorAlign};
 use super::features::{to_local, MatchingDatabase, FEATURES, GROUPS};
 use super::inertialize::{Inertializer, PoseMotion};
 use super::search::SearchScratch;
 use crate::clip::Clip;
 use glam::{Quat, Vec3};
-use std::f32::consts::{LN_2, PI};
+use std::f32::consts::LN_2;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerOptions {
@@ -73,16 +73,6 @@ pub struct Simulation {
     pub acceleration: Vec3,
     pub facing: f32,
     pub turning: f32,
-}
-
-/// `a - b` wrapped to `(-π, π]`.
-fn angle_diff(a: f32, b: f32) -> f32 {
-    let d = (a - b).rem_euclid(2.0 * PI);
-    if d > PI {
-        d - 2.0 * PI
-    } else {
-        d
-    }
 }
 
 impl Simulation {
@@ -323,6 +313,32 @@ impl Controller {
 }
 
 impl MatchingDatabase {
+    /// The walking and running speeds of the captures (the clips' units a second),
+    /// what a stick pushed all the way asks for: the median and the 95th percentile of
+    /// the rows' root speeds over the floor, among those faster than a tenth of the
+    /// rest size a second (standing still is not walking slowly).
+    pub fn walk_and_run_speeds(&self) -> (f32, f32) {
+        let size = crate::rig::rest_size(self.clips[0].skeleton());
+        let mut moving: Vec<f32> = self
+            .rows
+            .iter()
+            .map(|&g| {
+                let s = self.step_into(g + 1);
+                Vec3::new(s.x, 0.0, s.z).length() / self.frame_time as f32
+            })
+            .filter(|&v| v.is_finite() && v > 0.1 * size)
+            .collect();
+        moving.sort_by(f32::total_cmp);
+        let at = |q: f32| {
+            let i = ((moving.len() as f32 * q) as usize).min(moving.len().saturating_sub(1));
+            moving.get(i).copied()
+        };
+        (
+            at(0.5).unwrap_or(0.6 * size),
+            at(0.95).unwrap_or(1.5 * size),
+        )
+    }
+
     /// How the character space moves into global frame `g` (from the frame before it
     /// in its clip; a clip's first frame takes the step after it).
     pub fn step_into(&self, g: usize) -> FloorAlign {

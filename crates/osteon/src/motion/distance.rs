@@ -48,6 +48,18 @@ pub fn positions(clips: &[Clip]) -> Result<Vec<Vec3>, MotionError> {
     Ok(out)
 }
 
+/// What a matrix of `clips` (one skeleton, each a window `k` long) is computed from:
+/// every joint's model position at every frame, clip after clip, and where each clip
+/// starts (the end last).
+pub fn window_positions(clips: &[Clip], k: usize) -> Result<(Vec<Vec3>, Vec<usize>), MotionError> {
+    check(clips, k)?;
+    let mut starts = vec![0];
+    for c in clips {
+        starts.push(starts.last().unwrap() + c.num_frames());
+    }
+    Ok((positions(clips)?, starts))
+}
+
 /// What the distances of any block of the matrix are computed from: each frame's
 /// coordinates (about its clip's floor mean) as the rows of the products, and each
 /// window's sums.
@@ -57,9 +69,9 @@ pub struct WindowFrames {
     pub joints: usize,
     pub window: usize,
     pub starts: Vec<usize>,
-    /// A row a frame: `[x; J] [z; J]`, `[z; J] [-x; J]`, `[y; J]`.
+    /// A row a frame: `[x; J] [z; J]`, and `[y; J]` (the products' `[z; J] [-x; J]`
+    /// rows are made from the first for each block).
     xz: Vec<f32>,
-    zx: Vec<f32>,
     y: Vec<f32>,
     /// Window starting at `i` (a window leaving) and window ending at `j` (one
     /// arriving): `Σ|p|² - W|p̄|²` and the mean x and z; NaN where it leaves its clip.
@@ -89,11 +101,7 @@ impl WindowFrames {
         let n = *starts.last().unwrap_or(&0);
         assert_eq!(positions.len(), n * joints, "a position a joint a frame");
         let j = joints;
-        let (mut xz, mut zx, mut y) = (
-            vec![0f32; n * 2 * j],
-            vec![0f32; n * 2 * j],
-            vec![0f32; n * j],
-        );
+        let (mut xz, mut y) = (vec![0f32; n * 2 * j], vec![0f32; n * j]);
         // Per-frame sums (f64), and their running totals for window sums.
         let (mut sx, mut sz, mut sq) = (vec![0f64; n + 1], vec![0f64; n + 1], vec![0f64; n + 1]);
         for c in 0..starts.len() - 1 {
@@ -109,8 +117,6 @@ impl WindowFrames {
                     let (px, pz) = ((p.x as f64 - mx) as f32, (p.z as f64 - mz) as f32);
                     xz[f * 2 * j + q] = px;
                     xz[f * 2 * j + j + q] = pz;
-                    zx[f * 2 * j + q] = pz;
-                    zx[f * 2 * j + j + q] = -px;
                     y[f * j + q] = p.y;
                     ax += px as f64;
                     az += pz as f64;
@@ -122,7 +128,6 @@ impl WindowFrames {
             }
         }
         let w = (k * j) as f64;
-        let clip_of = |f: usize| starts.partition_point(|&s| s <= f) - 1;
         // The sums of frames a..b: Σ|p|² - W|p̄|² and the means.
         let window = |a: usize, b: usize| -> [f32; 3] {
             let (x, z) = ((sx[b] - sx[a]) / w, (sz[b] - sz[a]) / w);
@@ -134,7 +139,7 @@ impl WindowFrames {
         };
         let leaving = (0..n)
             .map(|i| {
-                if i + k <= starts[clip_of(i) + 1] {
+                if super::window_leaves(starts, k, i) {
                     window(i, i + k)
                 } else {
                     [f32::NAN; 3]
@@ -143,7 +148,7 @@ impl WindowFrames {
             .collect();
         let arriving: Vec<[f32; 3]> = (0..n)
             .map(|e| {
-                if e + 1 >= starts[clip_of(e)] + k {
+                if super::window_arrives(starts, k, e) {
                     window(e + 1 - k, e + 1)
                 } else {
                     [f32::NAN; 3]
@@ -157,7 +162,6 @@ impl WindowFrames {
             window: k,
             starts: starts.to_vec(),
             xz,
-            zx,
             y,
             leaving,
             arriving,
@@ -235,7 +239,11 @@ impl WindowFrames {
         yy.resize(nr * nc, 0.0);
         rhs.clear();
         rhs.extend_from_slice(&self.xz[fc.start * 2 * j..fc.end * 2 * j]);
-        rhs.extend_from_slice(&self.zx[fc.start * 2 * j..fc.end * 2 * j]);
+        for row in self.xz[fc.start * 2 * j..fc.end * 2 * j].chunks_exact(2 * j) {
+            let (x, z) = row.split_at(j);
+            rhs.extend_from_slice(z);
+            rhs.extend(x.iter().map(|v| -v));
+        }
         product(&self.xz[fr.start * 2 * j..fr.end * 2 * j], rhs, 2 * j, pq);
         product(
             &self.y[fr.start * j..fr.end * j],
@@ -374,9 +382,6 @@ fn pose_matrix(pos: &[Vec3], j: usize, starts: &[usize], k: usize) -> Vec<f32> {
         .chunks_exact(3 * j)
         .map(|r| r.iter().map(|v| v * v).sum())
         .collect();
-    let clip_of = |f: usize| starts.partition_point(|&s| s <= f) - 1;
-    let leaves = |i: usize| i + k <= starts[clip_of(i) + 1];
-    let arrives = |e: usize| e + 1 >= starts[clip_of(e)] + k;
     let mut d = vec![0f32; n * n];
     huge_pages(&mut d);
     crate::parallel::for_each_with(
@@ -390,7 +395,9 @@ fn pose_matrix(pos: &[Vec3], j: usize, starts: &[usize], k: usize) -> Vec<f32> {
             for (a, i) in r.enumerate() {
                 let row = &mut out[a * n..(a + 1) * n];
                 for (e, o) in row.iter_mut().enumerate() {
-                    *o = if leaves(i) && arrives(e) {
+                    *o = if super::window_leaves(starts, k, i)
+                        && super::window_arrives(starts, k, e)
+                    {
                         let b = e + 1 - k;
                         let d2 = norms[i] + norms[b] - 2.0 * g[a * n + b];
                         (d2.max(0.0) / j as f64).sqrt() as f32
@@ -459,13 +466,8 @@ impl DistanceMatrix {
         k: usize,
         metric: Metric,
     ) -> Result<DistanceMatrix, MotionError> {
-        check(clips, k)?;
+        let (pos, starts) = window_positions(clips, k)?;
         let j = clips[0].num_joints();
-        let pos = positions(clips)?;
-        let mut starts = vec![0];
-        for c in clips {
-            starts.push(starts.last().unwrap() + c.num_frames());
-        }
         if metric == Metric::Pose {
             let d = pose_matrix(&pos, j, &starts, k);
             return Ok(DistanceMatrix {
@@ -512,8 +514,7 @@ impl DistanceMatrix {
 
     /// The clip of global frame `f`, and the frame in it.
     pub fn locate(&self, f: usize) -> (usize, usize) {
-        let c = self.starts.partition_point(|&s| s <= f) - 1;
-        (c, f - self.starts[c])
+        super::locate(&self.starts, f)
     }
 }
 

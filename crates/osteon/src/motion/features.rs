@@ -202,8 +202,7 @@ fn future(chars: &[FloorAlign], g: usize) -> FloorAlign {
     }
     let (a, b) = (&chars[last - m], &chars[last]);
     let extra = (g - last) as f32 / m as f32;
-    let turn = (b.angle - a.angle + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU)
-        - std::f32::consts::PI;
+    let turn = super::align::angle_diff(b.angle, a.angle);
     FloorAlign {
         angle: b.angle + turn * extra,
         x: b.x + (b.x - a.x) * extra,
@@ -321,8 +320,7 @@ impl MatchingDatabase {
 
     /// The clip and frame of global frame `f`.
     pub fn locate(&self, f: usize) -> (usize, usize) {
-        let c = self.starts.partition_point(|&s| s <= f) - 1;
-        (c, f - self.starts[c])
+        super::locate(&self.starts, f)
     }
 
     /// The clip and frame of row `i`.

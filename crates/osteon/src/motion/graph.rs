@@ -144,8 +144,7 @@ impl MotionGraph {
 
     /// The clip of global frame `f`, and the frame in it.
     pub fn locate(&self, f: usize) -> (usize, usize) {
-        let c = self.starts.partition_point(|&s| s <= f) - 1;
-        (c, f - self.starts[c])
+        super::locate(&self.starts, f)
     }
 
     /// Whether the graph holds together (one read from a file, say): a flag a frame,

@@ -61,9 +61,10 @@ pub struct Inertializer {
 
 impl Inertializer {
     pub fn new(joints: usize, halflife: f32) -> Inertializer {
-        let mut offset = PoseMotion::new(joints);
-        offset.rotations.fill(Quat::IDENTITY);
-        Inertializer { halflife, offset }
+        Inertializer {
+            halflife,
+            offset: PoseMotion::new(joints),
+        }
     }
 
     /// Offsets for a switch from `src` (what was playing, before its offsets) to `dst`.
@@ -81,8 +82,11 @@ impl Inertializer {
     /// The offsets `dt` seconds later.
     pub fn update(&mut self, dt: f32) {
         if self.halflife <= 0.0 {
-            let n = self.offset.rotations.len();
-            self.offset = PoseMotion::new(n);
+            let o = &mut self.offset;
+            o.rotations.fill(Quat::IDENTITY);
+            for v in [&mut o.angular, &mut o.positions, &mut o.velocities] {
+                v.fill(Vec3::ZERO);
+            }
             return;
         }
         let y = 2.0 * std::f32::consts::LN_2 / self.halflife;

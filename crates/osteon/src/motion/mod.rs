@@ -41,6 +41,23 @@ pub use features::{MatchingDatabase, MatchingOptions};
 pub use graph::{GraphOptions, MotionGraph, Transition};
 pub use synth::{Report, Segment, UsedTransition};
 
+/// The clip of global frame `f` (frames numbered one clip after the other, clip `c`
+/// starting at `starts[c]`, the end last), and the frame in it.
+pub fn locate(starts: &[usize], f: usize) -> (usize, usize) {
+    let c = starts.partition_point(|&s| s <= f) - 1;
+    (c, f - starts[c])
+}
+
+/// Whether the window of `k` frames starting at global frame `i` lies in one clip.
+pub(crate) fn window_leaves(starts: &[usize], k: usize, i: usize) -> bool {
+    i + k <= starts[locate(starts, i).0 + 1]
+}
+
+/// Whether the window of `k` frames ending at global frame `e` lies in one clip.
+pub(crate) fn window_arrives(starts: &[usize], k: usize, e: usize) -> bool {
+    e + 1 >= starts[locate(starts, e).0] + k
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MotionError {
     #[error("a motion graph needs at least one clip")]

@@ -27,7 +27,6 @@ use super::graph::MotionGraph;
 use super::synth::{Report, Walker};
 use super::MotionError;
 use crate::clip::Clip;
-use crate::math::smoothstep;
 use glam::{Vec2, Vec3};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -210,8 +209,7 @@ impl Search<'_> {
                 for m in 0..k {
                     let a = Self::floor(st.g.apply(self.roots[tr.from + m]));
                     let b = Self::floor(arriving.apply(self.roots[tr.to + 1 + m - k]));
-                    let w = smoothstep((m + 1) as f32 / (k + 1) as f32);
-                    self.frame(&mut st, a.lerp(b, w));
+                    self.frame(&mut st, a.lerp(b, super::synth::blend_weight(m, k)));
                 }
                 st.g = arriving;
                 st.node = tr.to + 1;

@@ -95,6 +95,12 @@ impl Writer<'_> {
     }
 }
 
+/// The weight of the arriving frame at frame `m` of a blend of `k`:
+/// `smoothstep((m + 1) / (k + 1))`.
+pub(crate) fn blend_weight(m: usize, k: usize) -> f32 {
+    smoothstep((m + 1) as f32 / (k + 1) as f32)
+}
+
 /// Each node's leaving transitions (indices into `graph.transitions`).
 pub(crate) fn leaving(graph: &MotionGraph) -> Vec<Vec<usize>> {
     let mut out: Vec<Vec<usize>> = vec![Vec::new(); graph.kept.len()];
@@ -193,8 +199,8 @@ impl<'a> Walker<'a> {
         let arriving = self.g.then_after(&tr.align);
         for m in 0..k {
             self.w.push(ca, fa + m, &self.g);
-            let a = smoothstep((m + 1) as f32 / (k + 1) as f32);
-            self.w.blend_last(cb, fb + 1 + m - k, &arriving, a);
+            self.w
+                .blend_last(cb, fb + 1 + m - k, &arriving, blend_weight(m, k));
         }
         self.out += k;
         self.g = arriving;
