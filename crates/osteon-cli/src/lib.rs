@@ -7,6 +7,7 @@
 //! range, an output format the command does not write, a missing input).
 
 mod commands;
+mod dataset;
 mod graph;
 mod view;
 
@@ -249,6 +250,54 @@ enum Command {
     Validate {
         #[arg(required = true)]
         files: Vec<PathBuf>,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// A corpus of BVH and glTF files (folders, patterns, files) to training arrays:
+    /// a Zarr store of one group per skeleton (rotations as quaternions, 6D,
+    /// axis-angle or matrices, world and root-relative positions, velocities, root
+    /// trajectory, foot contacts, statistics, windows) and a Parquet manifest with a
+    /// row per clip and per failure (file, line, column). Run again on the same output,
+    /// files already stored (by content hash) are skipped.
+    Dataset {
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// The store (a folder, e.g. corpus.zarr).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Resample every clip to this frame rate (from its own frame time).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Comma-separated: quaternions, rot6d, axis_angle, matrices, positions_world,
+        /// positions_local (or positions for both), velocities, root, contacts, all
+        /// (default: all but axis_angle and matrices).
+        #[arg(long)]
+        features: Option<String>,
+        /// Windows of this many frames within clips (start frames in `windows`).
+        #[arg(long)]
+        window: Option<usize>,
+        /// Frames between window starts (default: the window, no overlap).
+        #[arg(long, requires = "window")]
+        stride: Option<usize>,
+        /// Multiply positions and offsets (0.01: centimetres to metres).
+        #[arg(long, conflicts_with = "units")]
+        scale: Option<f64>,
+        /// The files' units, to metres: m, dm, cm, mm, in, ft, cmu (the CMU database's
+        /// 1/0.45 inch), or auto (chosen from each skeleton's rest height; recorded in
+        /// the manifest).
+        #[arg(long)]
+        units: Option<String>,
+        /// Frames a chunk of the store's arrays.
+        #[arg(long, default_value_t = 4096)]
+        chunk_frames: usize,
+        /// threads (this process, all cores), processes (a local Dask cluster), or the
+        /// address of a Dask scheduler (tcp://host:8786); the last two need the Python
+        /// module with distributed (OSTEON_PYTHON names the interpreter).
+        #[arg(long, default_value = "threads")]
+        scheduler: String,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
         #[command(flatten)]
         read: ReadArgs,
     },
@@ -577,6 +626,35 @@ where
                 plant_feet,
                 output: &output,
                 report: report.as_deref(),
+            },
+            &read,
+        ),
+        Command::Dataset {
+            inputs,
+            output,
+            fps,
+            features,
+            window,
+            stride,
+            scale,
+            units,
+            chunk_frames,
+            scheduler,
+            quiet,
+            read,
+        } => dataset::dataset(
+            &dataset::DatasetArgs {
+                inputs: &inputs,
+                output: &output,
+                fps,
+                features: features.as_deref(),
+                window,
+                stride,
+                scale,
+                units: units.as_deref(),
+                chunk_frames,
+                scheduler: &scheduler,
+                quiet,
             },
             &read,
         ),

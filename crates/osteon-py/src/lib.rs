@@ -7,10 +7,11 @@
 //! One module a part of the core: `arrays` (numpy in and out, errors), `skeleton`
 //! (skeletons, poses), `clip` (clips, BVH), `gltf` (glTF, meshes, weights, skins),
 //! `skinning` (osteon.skin), `rigging` (osteon.rig), `ik` (osteon.ik), `motion`
-//! (osteon.motion).
+//! (osteon.motion), `dataset` (osteon.dataset's core calls).
 
 mod arrays;
 mod clip;
+mod dataset;
 mod gltf;
 mod ik;
 mod motion;
@@ -98,5 +99,15 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motion.add_function(wrap_pyfunction!(motion::_window_positions, &motion)?)?;
     motion.add_function(wrap_pyfunction!(motion::_distance_block, &motion)?)?;
     m.add_submodule(&motion)?;
+    // osteon.dataset's core calls (the orchestration is Python's).
+    let d = PyModule::new(m.py(), "_dataset")?;
+    d.add_class::<dataset::Planner>()?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_options, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_expand, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_build, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_read_file, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_meta, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_write_chunks, &d)?)?;
+    m.add_submodule(&d)?;
     Ok(())
 }

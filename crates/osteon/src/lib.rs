@@ -14,6 +14,8 @@
 //! - [`ik`]: inverse kinematics on chains (two-bone, FABRIK, CCD) with joint limits.
 //! - [`rig`]: a body around any skeleton, weights by distance and by bone heat, fitting
 //!   a skeleton into a mesh.
+//! - [`dataset`] (feature `dataset`): corpora of capture files to training arrays in
+//!   a Zarr store with a Parquet manifest.
 //! - [`builtin`]: clips, characters and pictures made by code for demos and tests.
 //!
 //! The front ends (the `osteon` command line, the viewer's server, the Python module)
@@ -49,6 +51,8 @@ pub mod builtin;
 pub mod channels;
 pub mod clip;
 pub mod cpu;
+#[cfg(feature = "dataset")]
+pub mod dataset;
 pub mod ik;
 pub mod io;
 pub mod math;

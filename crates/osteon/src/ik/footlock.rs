@@ -100,8 +100,22 @@ pub fn find_feet(skeleton: &Skeleton) -> Vec<usize> {
     feet
 }
 
-/// The contacts of a foot over its path `p` (one position a frame).
-fn contacts(p: &[Vec3], dt: f64, height: f32) -> Vec<(usize, usize)> {
+/// The height the contact thresholds are fractions of: the rest pose's height (a
+/// quarter of its box's diagonal, for a skeleton lying down).
+pub fn contact_height(skeleton: &Skeleton) -> f32 {
+    let rest = crate::rig::rest_positions(skeleton);
+    let Some(&first) = rest.first() else {
+        return 1e-6;
+    };
+    let (lo, hi) = rest
+        .iter()
+        .fold((first, first), |(a, b), &q| (a.min(q), b.max(q)));
+    (hi.y - lo.y).max((hi - lo).length() * 0.25).max(1e-6)
+}
+
+/// The contacts `(first, last frame)` of a foot over its path `p` (one position a
+/// frame, `dt` apart), with `height` from [`contact_height`].
+pub fn contacts(p: &[Vec3], dt: f64, height: f32) -> Vec<(usize, usize)> {
     let n = p.len();
     if n < 3 {
         return Vec::new();
@@ -165,11 +179,7 @@ pub fn footlock_where(
         None => find_feet(sk),
     };
     let (frames, j) = (clip.num_frames(), sk.len());
-    let rest = crate::rig::rest_positions(sk);
-    let (lo, hi) = rest
-        .iter()
-        .fold((rest[0], rest[0]), |(a, b), &q| (a.min(q), b.max(q)));
-    let height = (hi.y - lo.y).max((hi - lo).length() * 0.25).max(1e-6);
+    let height = contact_height(sk);
     let mut world = vec![Vec3::ZERO; frames * j];
     clip.world_positions(0..frames, &mut world)
         .map_err(|_| IkError::PoseSize {

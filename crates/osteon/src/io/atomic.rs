@@ -26,13 +26,26 @@ pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), Error> {
+    write_atomic_with(path, true, fill)
+}
+
+/// [`write_atomic`] that leaves flushing to disk to the system (`sync: false`): still
+/// whole or absent to any reader, and many small files (a store's chunks) write at
+/// memory speed; the writer syncs once before the file that says they are complete.
+pub fn write_atomic_with(
+    path: &Path,
+    sync: bool,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), Error> {
     let tmp = temp_path(path);
     let result = (|| {
         let file = File::create_new(&tmp)?;
         let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
         fill(&mut w)?;
         let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
+        if sync {
+            file.sync_all()?;
+        }
         fs::rename(&tmp, path)
     })();
     result.map_err(|e| {

@@ -1,0 +1,630 @@
+//! The store a corpus becomes, and the one planner both ways of building it use.
+//!
+//! The planner ([`Builder`]) takes the files' results in file order, without their
+//! arrays: it groups clips by skeleton, gives each clip its frames in its group
+//! (`offsets`), drops repeated content, merges the statistics, and writes the
+//! metadata and the manifest at the end. The arrays are written chunk by chunk by
+//! [`write_chunks`], from the pieces of the clips a chunk covers: in one process as
+//! chunks fill up, on a cluster a range of chunks per task. Every chunk is computed
+//! from the same values by the same code, so both stores are the same bytes.
+//!
+//! Layout (Zarr v2): `.zattrs` of the root: the options and the group ids;
+//! `groups/<id>`: attributes `joints`, `parents`, `offsets` (rest offsets), `files`,
+//! `animations` and `fps` (per clip); arrays `offsets` (int64, clips + 1), one per
+//! feature (frames first, chunks of whole frames), `windows` (int64 start frames,
+//! when windows were asked), `stats/<feature>/mean` and `std` (float64, one frame's
+//! shape; attribute `frames`); `manifest.parquet`.
+
+use super::arrays::{ClipArrays, Feature};
+use super::file::{FileResult, Outcome};
+use super::manifest::{self, Row, Status};
+use super::stats::Moments;
+use super::zarr::{self, ArrayMeta, Dtype};
+use super::Options;
+use crate::io::Error;
+use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The clips of one skeleton.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    pub id: String,
+    pub names: Vec<String>,
+    pub parents: Vec<i32>,
+    pub offsets: Vec<[f32; 3]>,
+    pub files: Vec<String>,
+    pub animations: Vec<Option<String>>,
+    pub fps: Vec<f64>,
+    /// Clip `c` is frames `starts[c]..starts[c + 1]`.
+    pub starts: Vec<u64>,
+    /// Frames already in the store when it was opened (a resumed build).
+    pub stored: u64,
+    pub moments: Vec<(Feature, Moments)>,
+    pub windows: Vec<i64>,
+}
+
+impl Group {
+    pub fn frames(&self) -> u64 {
+        *self.starts.last().expect("starts begin with 0")
+    }
+
+    /// Offsets equal within a ten-thousandth of the longest bone.
+    fn tolerance(offsets: &[[f32; 3]]) -> f32 {
+        let longest = offsets
+            .iter()
+            .map(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt())
+            .fold(0.0f32, f32::max);
+        1e-4 * longest.max(1e-6)
+    }
+
+    fn holds(&self, names: &[String], parents: &[i32], offsets: &[[f32; 3]]) -> bool {
+        let tol = Self::tolerance(&self.offsets);
+        self.names == names
+            && self.parents == parents
+            && self
+                .offsets
+                .iter()
+                .zip(offsets)
+                .all(|(a, b)| (0..3).all(|k| (a[k] - b[k]).abs() <= tol))
+    }
+
+    fn path(out: &Path, id: &str) -> PathBuf {
+        out.join("groups").join(id)
+    }
+
+    pub fn extent(&self) -> Extent {
+        Extent {
+            id: self.id.clone(),
+            joints: self.names.len(),
+            frames: self.frames(),
+            stored: self.stored,
+        }
+    }
+}
+
+/// What writing a group's chunks needs to know of it (the rest stays with the
+/// planner): its id, joints, frames after this build, frames stored before it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Extent {
+    pub id: String,
+    pub joints: usize,
+    pub frames: u64,
+    pub stored: u64,
+}
+
+impl Extent {
+    /// The array of `feature` holding `rows` frames.
+    pub fn array(&self, out: &Path, feature: Feature, rows: u64, chunk: usize) -> ArrayMeta {
+        ArrayMeta {
+            path: Group::path(out, &self.id).join(feature.name()),
+            dtype: feature.dtype(),
+            rows: rows as usize,
+            row_shape: feature.row_shape(self.joints),
+            chunk_rows: chunk,
+            dims: feature.dims(),
+        }
+    }
+}
+
+/// Where a clip's frames go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Placement {
+    /// Index into [`Builder::groups`].
+    pub group: usize,
+    pub start: u64,
+    pub frames: usize,
+}
+
+/// What a build did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    pub files: usize,
+    pub clips: usize,
+    pub failed: usize,
+    pub skipped: usize,
+    /// Files already in the store (a resumed build).
+    pub known: usize,
+    pub frames: u64,
+    pub bytes: u64,
+    pub groups: usize,
+}
+
+pub struct Builder {
+    pub out: PathBuf,
+    pub options: Options,
+    pub groups: Vec<Group>,
+    pub rows: Vec<Row>,
+    /// Each stored content's clips, `(group index, clip)`.
+    known: HashMap<String, Vec<(usize, i64)>>,
+    pub summary: Summary,
+}
+
+fn invalid(path: &Path, message: impl Into<String>) -> Error {
+    Error::Invalid {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+impl Builder {
+    /// A new store at `out`, or the one there to add to (a resumed build: its files are
+    /// known by their hashes). A folder that is neither empty nor a store is refused.
+    pub fn open(out: &Path, options: &Options) -> Result<Builder, Error> {
+        let mut b = Builder {
+            out: out.to_path_buf(),
+            options: options.clone(),
+            groups: Vec::new(),
+            rows: Vec::new(),
+            known: HashMap::new(),
+            summary: Summary::default(),
+        };
+        let manifest = out.join("manifest.parquet");
+        if manifest.is_file() {
+            b.resume(&manifest)?;
+            return Ok(b);
+        }
+        if out.exists() {
+            let is_store = out.join(".zgroup").is_file();
+            let empty = out.is_dir()
+                && std::fs::read_dir(out)
+                    .map_err(|e| Error::io(out, e))?
+                    .next()
+                    .is_none();
+            if !out.is_dir() || !(is_store || empty) {
+                return Err(invalid(
+                    out,
+                    "exists and is not a dataset (no .zgroup): choose a new output",
+                ));
+            }
+            // A store whose first build stopped before its manifest: nothing in it counts.
+            std::fs::remove_dir_all(out).map_err(|e| Error::io(out, e))?;
+        }
+        std::fs::create_dir_all(out.join("groups")).map_err(|e| Error::io(out, e))?;
+        zarr::write_group(out, &json!({}))?;
+        Ok(b)
+    }
+
+    fn resume(&mut self, manifest: &Path) -> Result<(), Error> {
+        let out = self.out.clone();
+        let attrs = zarr::read_attrs(&out)?;
+        let options = self.options.to_json();
+        if attrs.get("options") != Some(&options) {
+            return Err(invalid(
+                &out,
+                format!(
+                    "built with other options ({}); these are {options}: use the same ones or a new output",
+                    attrs.get("options").unwrap_or(&Value::Null)
+                ),
+            ));
+        }
+        let ids = attrs["groups"]
+            .as_array()
+            .ok_or_else(|| invalid(&out, "no group list in .zattrs"))?;
+        for id in ids {
+            let id = id
+                .as_str()
+                .ok_or_else(|| invalid(&out, "a group id that is no string"))?;
+            self.groups.push(self.read_group(id)?);
+        }
+        let index: HashMap<String, usize> = self
+            .groups
+            .iter()
+            .enumerate()
+            .map(|(i, g)| (g.id.clone(), i))
+            .collect();
+        for r in manifest::read(manifest)? {
+            if r.status == Status::Failed {
+                continue; // tried again
+            }
+            if let (Some(g), Some(c)) = (r.group.as_ref().and_then(|g| index.get(g)), r.clip) {
+                let e = self.known.entry(r.hash.clone()).or_default();
+                if r.status == Status::Ok {
+                    e.push((*g, c));
+                }
+            }
+            self.rows.push(r);
+        }
+        Ok(())
+    }
+
+    fn read_group(&self, id: &str) -> Result<Group, Error> {
+        let path = Group::path(&self.out, id);
+        let a = zarr::read_attrs(&path)?;
+        let strs = |k: &str| -> Vec<String> {
+            a[k].as_array()
+                .map(|v| {
+                    v.iter()
+                        .map(|s| s.as_str().unwrap_or("").to_string())
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        let starts: Vec<u64> =
+            bytemuck::cast_slice::<u8, i64>(&ArrayMeta::read(&path.join("offsets"))?.read_all()?)
+                .iter()
+                .map(|&x| x as u64)
+                .collect();
+        let mut g = Group {
+            id: id.to_string(),
+            names: strs("joints"),
+            parents: a["parents"]
+                .as_array()
+                .map(|v| v.iter().map(|p| p.as_i64().unwrap_or(-1) as i32).collect())
+                .unwrap_or_default(),
+            offsets: a["offsets"]
+                .as_array()
+                .map(|v| {
+                    v.iter()
+                        .map(|o| {
+                            let f = |k: usize| o[k].as_f64().unwrap_or(0.0) as f32;
+                            [f(0), f(1), f(2)]
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+            files: strs("files"),
+            animations: a["animations"]
+                .as_array()
+                .map(|v| v.iter().map(|s| s.as_str().map(str::to_string)).collect())
+                .unwrap_or_default(),
+            fps: a["fps"]
+                .as_array()
+                .map(|v| v.iter().filter_map(Value::as_f64).collect())
+                .unwrap_or_default(),
+            stored: *starts.last().unwrap_or(&0),
+            starts,
+            moments: Vec::new(),
+            windows: Vec::new(),
+        };
+        if g.starts.len() != g.files.len() + 1 || g.names.len() != g.parents.len() {
+            return Err(invalid(&path, "offsets, files and joints do not agree"));
+        }
+        for &f in &self.options.features {
+            let s = path.join("stats").join(f.name());
+            let read = |k: &str| -> Result<Vec<f64>, Error> {
+                Ok(bytemuck::pod_collect_to_vec(
+                    &ArrayMeta::read(&s.join(k))?.read_all()?,
+                ))
+            };
+            let n = zarr::read_attrs(&s)?["frames"].as_u64().unwrap_or(0);
+            g.moments
+                .push((f, Moments::from_stored(n, read("mean")?, &read("std")?)));
+        }
+        if self.options.window.is_some() {
+            g.windows =
+                bytemuck::pod_collect_to_vec(&ArrayMeta::read(&path.join("windows"))?.read_all()?);
+        }
+        Ok(g)
+    }
+
+    /// Whether content with this hash is already stored.
+    pub fn is_known(&self, hash: &str) -> bool {
+        self.known.contains_key(hash)
+    }
+
+    fn group_for(&mut self, names: &[String], parents: &[i32], offsets: &[[f32; 3]]) -> usize {
+        if let Some(i) = self
+            .groups
+            .iter()
+            .position(|g| g.holds(names, parents, offsets))
+        {
+            return i;
+        }
+        let tol = Group::tolerance(offsets);
+        let mut h = Sha256::new();
+        for (n, p) in names.iter().zip(parents) {
+            h.update(n.as_bytes());
+            h.update([0]);
+            h.update(p.to_le_bytes());
+        }
+        for o in offsets.iter().flatten() {
+            h.update(((o / tol).round() as i64).to_le_bytes());
+        }
+        let hex: String = h.finalize()[..8]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        let mut id = hex.clone();
+        let mut k = 2;
+        while self.groups.iter().any(|g| g.id == id) {
+            id = format!("{hex}-{k}");
+            k += 1;
+        }
+        self.groups.push(Group {
+            id,
+            names: names.to_vec(),
+            parents: parents.to_vec(),
+            offsets: offsets.to_vec(),
+            files: Vec::new(),
+            animations: Vec::new(),
+            fps: Vec::new(),
+            starts: vec![0],
+            stored: 0,
+            moments: Vec::new(),
+            windows: Vec::new(),
+        });
+        self.groups.len() - 1
+    }
+
+    /// Takes a file's result (in file order; arrays not needed): its manifest rows, and
+    /// where each of its clips goes (none for a failure or repeated content).
+    pub fn add(&mut self, r: &FileResult) -> Vec<Placement> {
+        self.summary.files += 1;
+        self.summary.bytes += r.bytes;
+        let clips = match &r.outcome {
+            Outcome::Failed(e) => {
+                self.summary.failed += 1;
+                self.rows.push(Row::failed(
+                    r.file.clone(),
+                    r.hash.clone(),
+                    e.message.clone(),
+                    e.at,
+                ));
+                return Vec::new();
+            }
+            Outcome::Known => {
+                // The same path stored before (a resumed build), or another copy.
+                if self
+                    .rows
+                    .iter()
+                    .any(|row| row.file == r.file && row.hash == r.hash)
+                {
+                    self.summary.known += 1;
+                } else {
+                    self.skipped(r);
+                }
+                return Vec::new();
+            }
+            Outcome::Clips(c) => c,
+        };
+        if self.known.contains_key(&r.hash) {
+            self.skipped(r);
+            return Vec::new();
+        }
+        let mut placed = Vec::new();
+        let mut first = Vec::new();
+        for c in clips {
+            let gi = self.group_for(&c.names, &c.parents, &c.offsets);
+            let g = &mut self.groups[gi];
+            let clip = g.files.len() as i64;
+            let start = g.frames();
+            let frames = c.arrays.frames;
+            g.files.push(r.file.clone());
+            g.animations.push(c.animation.clone());
+            g.fps.push(c.fps);
+            g.starts.push(start + frames as u64);
+            if g.moments.is_empty() {
+                g.moments = c
+                    .arrays
+                    .moments
+                    .iter()
+                    .map(|(f, m)| (*f, Moments::empty(m.mean.len())))
+                    .collect();
+            }
+            for ((_, total), (_, m)) in g.moments.iter_mut().zip(&c.arrays.moments) {
+                total.merge(m);
+            }
+            if let Some((w, s)) = self.options.window {
+                let mut k = 0;
+                while k + w <= frames {
+                    g.windows.push((start + k as u64) as i64);
+                    k += s;
+                }
+            }
+            self.rows.push(Row {
+                file: r.file.clone(),
+                hash: r.hash.clone(),
+                group: Some(g.id.clone()),
+                clip: Some(clip),
+                animation: c.animation.clone(),
+                frames: Some(frames as i64),
+                fps: Some(c.fps),
+                duration: Some(c.duration),
+                scale: Some(c.scale),
+                units: c.units.clone(),
+                status: Status::Ok,
+                error: None,
+                line: None,
+                column: None,
+                warnings: (!c.warnings.is_empty()).then(|| c.warnings.join("\n")),
+            });
+            self.summary.clips += 1;
+            self.summary.frames += frames as u64;
+            first.push((gi, clip));
+            placed.push(Placement {
+                group: gi,
+                start,
+                frames,
+            });
+        }
+        self.known.insert(r.hash.clone(), first);
+        placed
+    }
+
+    /// Rows for content stored before, naming the clips that hold it.
+    /// (Whether the copy was parsed or not: the row is the first's, so that a build
+    /// on a cluster, where it was, writes the same manifest.)
+    fn skipped(&mut self, r: &FileResult) {
+        self.summary.skipped += 1;
+        let first = self.known.get(&r.hash).cloned().unwrap_or_default();
+        for &(g, c) in &first {
+            let id = &self.groups[g].id;
+            let Some(origin) = self.rows.iter().find(|row| {
+                row.status == Status::Ok && row.group.as_ref() == Some(id) && row.clip == Some(c)
+            }) else {
+                continue;
+            };
+            let row = Row {
+                file: r.file.clone(),
+                status: Status::Skipped,
+                error: Some(format!("the same content as {} (clip {c})", origin.file)),
+                warnings: None,
+                ..origin.clone()
+            };
+            self.rows.push(row);
+        }
+    }
+
+    /// The first chunk of group `g` this build writes: the one holding the first frame
+    /// it adds (rewritten with the stored frames it already holds).
+    pub fn first_chunk(&self, g: usize) -> usize {
+        (self.groups[g].stored / self.options.chunk_frames as u64) as usize
+    }
+
+    /// Writes everything but the arrays' chunks: arrays' metadata, groups' attributes,
+    /// offsets, windows, statistics, the root's attributes, and the manifest last (a
+    /// store without it is an unfinished first build).
+    pub fn finish(&mut self) -> Result<Summary, Error> {
+        let out = self.out.clone();
+        let chunk = self.options.chunk_frames;
+        for g in &self.groups {
+            let path = Group::path(&out, &g.id);
+            let offsets: Vec<[f32; 3]> = g.offsets.clone();
+            zarr::write_group(
+                &path,
+                &json!({
+                    "joints": g.names, "parents": g.parents,
+                    "offsets": offsets.iter().map(|o| o.iter().map(|&x| x as f64).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                    "files": g.files, "animations": g.animations, "fps": g.fps,
+                }),
+            )?;
+            for &f in &self.options.features {
+                g.extent()
+                    .array(&out, f, g.frames(), chunk)
+                    .write(&json!({}))?;
+            }
+            let starts: Vec<i64> = g.starts.iter().map(|&s| s as i64).collect();
+            small_array(
+                &path.join("offsets"),
+                Dtype::I64,
+                &[],
+                "clip_bound",
+                bytemuck::cast_slice(&starts),
+            )?;
+            if let Some((w, s)) = self.options.window {
+                let meta = ArrayMeta {
+                    path: path.join("windows"),
+                    dtype: Dtype::I64,
+                    rows: g.windows.len(),
+                    row_shape: vec![],
+                    chunk_rows: 65536,
+                    dims: vec!["window".into()],
+                };
+                zarr::write_array(
+                    &meta,
+                    &json!({"window": w, "stride": s}),
+                    bytemuck::cast_slice(&g.windows),
+                )?;
+            }
+            zarr::write_group(&path.join("stats"), &json!({}))?;
+            for (f, m) in &g.moments {
+                let s = path.join("stats").join(f.name());
+                zarr::write_group(&s, &json!({"frames": m.n}))?;
+                let shape = f.row_shape(g.names.len());
+                let mut dims = f.dims();
+                dims.remove(0);
+                for (k, v) in [("mean", m.mean.clone()), ("std", m.std())] {
+                    let meta = ArrayMeta {
+                        path: s.join(k),
+                        dtype: Dtype::F64,
+                        rows: shape[0],
+                        row_shape: shape[1..].to_vec(),
+                        chunk_rows: shape[0],
+                        dims: dims.clone(),
+                    };
+                    zarr::write_array(&meta, &json!({}), bytemuck::cast_slice(&v))?;
+                }
+            }
+        }
+        zarr::write_group(&out.join("groups"), &json!({}))?;
+        let ids: Vec<&str> = self.groups.iter().map(|g| g.id.as_str()).collect();
+        zarr::write_group(
+            &out,
+            &json!({"osteon": env!("CARGO_PKG_VERSION"), "options": self.options.to_json(), "groups": ids}),
+        )?;
+        zarr::sync(&out)?;
+        let bytes = manifest::to_parquet(&self.rows);
+        crate::io::atomic::write_atomic(&out.join("manifest.parquet"), |w| w.write_all(&bytes))?;
+        self.summary.groups = self.groups.len();
+        Ok(self.summary.clone())
+    }
+}
+
+/// A one-dimensional array in one chunk.
+fn small_array(
+    path: &Path,
+    dtype: Dtype,
+    shape: &[usize],
+    dim: &str,
+    data: &[u8],
+) -> Result<(), Error> {
+    let rows = data.len() / (dtype.size() * shape.iter().product::<usize>());
+    let meta = ArrayMeta {
+        path: path.to_path_buf(),
+        dtype,
+        rows,
+        row_shape: shape.to_vec(),
+        chunk_rows: rows.max(1),
+        dims: vec![dim.to_string()],
+    };
+    zarr::write_array(&meta, &json!({}), data)
+}
+
+/// Writes chunks `chunks` of every feature of `group` (which will hold `total` frames,
+/// `stored` of them in the store before this build) from `pieces`: each a clip's
+/// arrays and its first frame in the group. A chunk is whole: the pieces (and the
+/// stored frames) must cover its frames.
+pub fn write_chunks(
+    out: &Path,
+    group: &Extent,
+    features: &[Feature],
+    chunk: usize,
+    chunks: std::ops::Range<usize>,
+    pieces: &[(u64, &ClipArrays)],
+) -> Result<(), Error> {
+    let total = group.frames;
+    for &f in features {
+        let meta = group.array(out, f, total, chunk);
+        let old = group.array(out, f, group.stored, chunk);
+        let row = meta.row_bytes();
+        for c in chunks.clone() {
+            let lo = (c * chunk) as u64;
+            let hi = (lo + chunk as u64).min(total);
+            if lo >= hi {
+                continue;
+            }
+            let mut buf = vec![0u8; (hi - lo) as usize * row];
+            let mut covered = 0u64;
+            if lo < group.stored {
+                let rows = old.read_chunk(c)?;
+                buf[..rows.len()].copy_from_slice(&rows);
+                covered += (rows.len() / row.max(1)) as u64;
+            }
+            for &(start, arrays) in pieces {
+                let end = start + arrays.frames as u64;
+                let (a, b) = (start.max(lo), end.min(hi));
+                if a >= b {
+                    continue;
+                }
+                let src = arrays
+                    .bytes(f)
+                    .ok_or_else(|| invalid(&meta.path, format!("a piece without {}", f.name())))?;
+                let from = (a - start) as usize * row;
+                let to = (b - start) as usize * row;
+                let at = (a - lo) as usize * row;
+                buf[at..at + (to - from)].copy_from_slice(&src[from..to]);
+                covered += b - a;
+            }
+            if covered != hi - lo {
+                return Err(invalid(
+                    &meta.path,
+                    format!("chunk {c}: {covered} of its {} frames given", hi - lo),
+                ));
+            }
+            meta.write_chunk(c, &buf)?;
+        }
+    }
+    Ok(())
+}
