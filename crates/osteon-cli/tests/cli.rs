@@ -1290,3 +1290,87 @@ fn graph_and_synth_make_new_motion_from_captured_clips() {
         Some(2)
     );
 }
+
+#[test]
+fn dataset_builds_a_store_lists_failures_and_resumes() {
+    let d = scratch("dataset");
+    let corpus = d.join("corpus");
+    std::fs::create_dir_all(corpus.join("nested")).unwrap();
+    let walker = corpus.join("walker.bvh");
+    let robot = corpus.join("nested/robot.bvh");
+    assert!(osteon(&["example", "walker", walker.to_str().unwrap()])
+        .status
+        .success());
+    assert!(osteon(&["example", "robot", robot.to_str().unwrap()])
+        .status
+        .success());
+    std::fs::write(
+        corpus.join("broken.bvh"),
+        "HIERARCHY\nROOT a\n{\n  OFFSET 1 2\n}\n",
+    )
+    .unwrap();
+    let out = d.join("out.zarr");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "dataset",
+            corpus.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        a.extend_from_slice(extra);
+        osteon(&a)
+    };
+    let o = args(&["--fps", "30", "--window", "16", "--stride", "8"]);
+    let (stdout, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{stdout}{stderr}");
+    assert!(
+        stdout.contains("3 file(s)")
+            && stdout.contains("2 clip(s)")
+            && stdout.contains("in 2 group(s); 1 failed"),
+        "{stdout}"
+    );
+    // The failure with its file, line and column.
+    assert!(stderr.contains("broken.bvh:5:1:"), "{stderr}");
+    for f in [".zgroup", "manifest.parquet"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // Again: both clips known, nothing added, the failure tried and listed again.
+    let o = args(&["--fps", "30", "--window", "16", "--stride", "8"]);
+    let (stdout, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{stdout}{stderr}");
+    assert!(
+        stdout.contains("0 clip(s)") && stdout.contains("2 already stored"),
+        "{stdout}"
+    );
+    // Other options on the same store: refused (exit 1), the store kept.
+    let o = args(&["--fps", "60"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("other options"), "{}", text(&o).1);
+    // Usage errors: exit 2.
+    for bad in [
+        &["--features", "rot7d"][..],
+        &["--units", "furlong"],
+        &["--fps", "-3"],
+    ] {
+        assert_eq!(args(bad).status.code(), Some(2), "{bad:?}");
+    }
+    let missing = osteon(&[
+        "dataset",
+        d.join("nothing_here").to_str().unwrap(),
+        "-o",
+        d.join("x.zarr").to_str().unwrap(),
+    ]);
+    assert_eq!(missing.status.code(), Some(2));
+    // Nothing readable: exit 1, the manifest still lists the failure.
+    let only_broken = d.join("broken_only.zarr");
+    let o = osteon(&[
+        "dataset",
+        corpus.join("broken.bvh").to_str().unwrap(),
+        "-o",
+        only_broken.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
+    assert!(only_broken.join("manifest.parquet").is_file());
+}

@@ -138,6 +138,10 @@ pub struct Builder {
     pub rows: Vec<Row>,
     /// Each stored content's clips, `(group index, clip)`.
     known: HashMap<String, Vec<(usize, i64)>>,
+    /// Rows of files that failed in an earlier build, by file.
+    retry: HashMap<String, usize>,
+    /// Rows to drop at the end (failures read since).
+    dropped: Vec<usize>,
     pub summary: Summary,
 }
 
@@ -158,6 +162,8 @@ impl Builder {
             groups: Vec::new(),
             rows: Vec::new(),
             known: HashMap::new(),
+            retry: HashMap::new(),
+            dropped: Vec::new(),
             summary: Summary::default(),
         };
         let manifest = out.join("manifest.parquet");
@@ -216,7 +222,10 @@ impl Builder {
             .collect();
         for r in manifest::read(manifest)? {
             if r.status == Status::Failed {
-                continue; // tried again
+                // Tried again if given again: its row stays in place until then.
+                self.retry.insert(r.file.clone(), self.rows.len());
+                self.rows.push(r);
+                continue;
             }
             if let (Some(g), Some(c)) = (r.group.as_ref().and_then(|g| index.get(g)), r.clip) {
                 let e = self.known.entry(r.hash.clone()).or_default();
@@ -312,7 +321,6 @@ impl Builder {
         {
             return i;
         }
-        let tol = Group::tolerance(offsets);
         let mut h = Sha256::new();
         for (n, p) in names.iter().zip(parents) {
             h.update(n.as_bytes());
@@ -320,7 +328,8 @@ impl Builder {
             h.update(p.to_le_bytes());
         }
         for o in offsets.iter().flatten() {
-            h.update(((o / tol).round() as i64).to_le_bytes());
+            // Hundred-thousandths of the file's unit: a scaled copy has another id.
+            h.update(((*o as f64 * 1e5).round() as i64).to_le_bytes());
         }
         let hex: String = h.finalize()[..8]
             .iter()
@@ -353,18 +362,19 @@ impl Builder {
     pub fn add(&mut self, r: &FileResult) -> Vec<Placement> {
         self.summary.files += 1;
         self.summary.bytes += r.bytes;
+        let earlier = self.retry.remove(&r.file);
         let clips = match &r.outcome {
             Outcome::Failed(e) => {
                 self.summary.failed += 1;
-                self.rows.push(Row::failed(
-                    r.file.clone(),
-                    r.hash.clone(),
-                    e.message.clone(),
-                    e.at,
-                ));
+                let row = Row::failed(r.file.clone(), r.hash.clone(), e.message.clone(), e.at);
+                match earlier {
+                    Some(i) => self.rows[i] = row,
+                    None => self.rows.push(row),
+                }
                 return Vec::new();
             }
             Outcome::Known => {
+                self.dropped.extend(earlier);
                 // The same path stored before (a resumed build), or another copy.
                 if self
                     .rows
@@ -379,6 +389,7 @@ impl Builder {
             }
             Outcome::Clips(c) => c,
         };
+        self.dropped.extend(earlier);
         if self.known.contains_key(&r.hash) {
             self.skipped(r);
             return Vec::new();
@@ -544,6 +555,11 @@ impl Builder {
             &out,
             &json!({"osteon": env!("CARGO_PKG_VERSION"), "options": self.options.to_json(), "groups": ids}),
         )?;
+        let mut dropped = std::mem::take(&mut self.dropped);
+        dropped.sort_unstable();
+        for i in dropped.into_iter().rev() {
+            self.rows.remove(i);
+        }
         zarr::sync(&out)?;
         let bytes = manifest::to_parquet(&self.rows);
         crate::io::atomic::write_atomic(&out.join("manifest.parquet"), |w| w.write_all(&bytes))?;
