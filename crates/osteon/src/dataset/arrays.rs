@@ -154,13 +154,38 @@ impl Feature {
     }
 }
 
-/// The arrays of one clip: for each feature asked, `frames` rows as little-endian
-/// bytes, and its moments over the frames.
+/// A feature's values over a clip's frames, in the feature's element type.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Values {
+    F32(Vec<f32>),
+    U8(Vec<u8>),
+}
+
+impl Values {
+    /// The values as little-endian bytes (the store's).
+    pub fn bytes(&self) -> &[u8] {
+        match self {
+            Values::F32(v) => bytemuck::cast_slice(v),
+            Values::U8(v) => v,
+        }
+    }
+
+    /// Values of `feature`'s type from bytes.
+    pub fn from_bytes(feature: Feature, b: &[u8]) -> Values {
+        match feature.dtype() {
+            Dtype::U8 => Values::U8(b.to_vec()),
+            _ => Values::F32(bytemuck::pod_collect_to_vec(b)),
+        }
+    }
+}
+
+/// The arrays of one clip: for each feature asked, `frames` rows, and its moments
+/// over the frames.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClipArrays {
     pub frames: usize,
     pub joints: usize,
-    pub arrays: Vec<(Feature, Vec<u8>)>,
+    pub arrays: Vec<(Feature, Values)>,
     pub moments: Vec<(Feature, Moments)>,
     /// Why some values are stand-ins (no feet: no contacts, heading from the root).
     pub warnings: Vec<String>,
@@ -175,7 +200,7 @@ impl ClipArrays {
         self.arrays
             .iter()
             .find(|(f, _)| *f == feature)
-            .map(|(_, b)| b.as_slice())
+            .map(|(_, v)| v.bytes())
     }
 
     /// Computes `features` for every frame of `clip`.
@@ -239,13 +264,13 @@ impl ClipArrays {
                         warnings.push("no two feet found: contacts are all 0".to_string());
                     }
                     moments.push((f, Moments::of_u8(&c, w)));
-                    c
+                    Values::U8(c)
                 }
                 _ => {
                     let mut v = vec![0f32; n * w];
                     fill(f, &mut v, &quats, &world, &chars, j, dt);
                     moments.push((f, Moments::of(&v, w)));
-                    bytemuck::cast_slice(&v).to_vec()
+                    Values::F32(v)
                 }
             };
             arrays.push((f, bytes));

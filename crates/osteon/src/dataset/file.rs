@@ -3,7 +3,7 @@
 //! (f64 values in the shortest form that reads back the same bits) and the arrays'
 //! bytes after it.
 
-use super::arrays::{ClipArrays, Feature};
+use super::arrays::{ClipArrays, Feature, Values};
 use super::stats::Moments;
 use super::Options;
 use crate::clip::Clip;
@@ -261,6 +261,7 @@ impl FileResult {
                             .arrays
                             .iter()
                             .map(|(f, b)| {
+                                let b = b.bytes();
                                 if arrays {
                                     tail.extend_from_slice(b);
                                 }
@@ -327,7 +328,8 @@ impl FileResult {
                     for a in c["arrays"].as_array().ok_or_else(bad)? {
                         let len = a[1].as_u64().ok_or_else(bad)? as usize;
                         let (here, rest) = tail.split_at_checked(len).ok_or_else(bad)?;
-                        arrays.push((feature(&a[0])?, here.to_vec()));
+                        let f = feature(&a[0])?;
+                        arrays.push((f, Values::from_bytes(f, here)));
                         tail = rest;
                     }
                     let mut moments = Vec::new();

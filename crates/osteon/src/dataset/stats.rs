@@ -28,32 +28,34 @@ impl Moments {
 
     /// The moments of rows of `width` values.
     pub fn of(rows: &[f32], width: usize) -> Moments {
-        Self::of_values(rows.len(), width, |i| rows[i] as f64)
+        Self::of_rows(rows, width, |x| x as f64)
     }
 
     pub fn of_u8(rows: &[u8], width: usize) -> Moments {
-        Self::of_values(rows.len(), width, |i| rows[i] as f64)
+        Self::of_rows(rows, width, |x| x as f64)
     }
 
-    fn of_values(len: usize, width: usize, x: impl Fn(usize) -> f64) -> Moments {
+    /// One pass, row by row, about the first row `c` (shifted sums in f64:
+    /// `mean = c + Σ(x - c) / n`, `M2 = Σ(x - c)² - (Σ(x - c))² / n`, exact where the
+    /// values' spread is not many orders above their distance to `c`, which within
+    /// one clip it is not).
+    fn of_rows<T: Copy>(rows: &[T], width: usize, x: impl Fn(T) -> f64) -> Moments {
         let mut m = Moments::empty(width);
-        if width == 0 || len == 0 {
+        if width == 0 || rows.len() < width {
             return m;
         }
-        let n = len / width;
-        for r in 0..n {
-            for (k, s) in m.mean.iter_mut().enumerate() {
-                *s += x(r * width + k);
+        let n = rows.len() / width;
+        let c: Vec<f64> = rows[..width].iter().map(|&v| x(v)).collect();
+        for r in rows.chunks_exact(width) {
+            for (((s1, s2), &c), &v) in m.mean.iter_mut().zip(m.m2.iter_mut()).zip(&c).zip(r) {
+                let d = x(v) - c;
+                *s1 += d;
+                *s2 += d * d;
             }
         }
-        for s in &mut m.mean {
-            *s /= n as f64;
-        }
-        for r in 0..n {
-            for (k, s) in m.m2.iter_mut().enumerate() {
-                let d = x(r * width + k) - m.mean[k];
-                *s += d * d;
-            }
+        for ((s1, s2), &c) in m.mean.iter_mut().zip(m.m2.iter_mut()).zip(&c) {
+            *s2 = (*s2 - *s1 * *s1 / n as f64).max(0.0);
+            *s1 = c + *s1 / n as f64;
         }
         m.n = n as u64;
         m

@@ -611,12 +611,15 @@ pub fn write_chunks(
             if lo >= hi {
                 continue;
             }
-            let mut buf = vec![0u8; (hi - lo) as usize * row];
-            let mut covered = 0u64;
-            if lo < group.stored {
-                let rows = old.read_chunk(c)?;
-                buf[..rows.len()].copy_from_slice(&rows);
-                covered += (rows.len() / row.max(1)) as u64;
+            // The chunk's rows in order: the stored ones, then the pieces'.
+            let old_rows = if lo < group.stored {
+                old.read_chunk(c)?
+            } else {
+                Vec::new()
+            };
+            let mut parts: Vec<(u64, &[u8])> = Vec::new();
+            if !old_rows.is_empty() {
+                parts.push((lo, &old_rows));
             }
             for &(start, arrays) in pieces {
                 let end = start + arrays.frames as u64;
@@ -629,17 +632,25 @@ pub fn write_chunks(
                     .ok_or_else(|| invalid(&meta.path, format!("a piece without {}", f.name())))?;
                 let from = (a - start) as usize * row;
                 let to = (b - start) as usize * row;
-                let at = (a - lo) as usize * row;
-                buf[at..at + (to - from)].copy_from_slice(&src[from..to]);
-                covered += b - a;
+                parts.push((a, &src[from..to]));
             }
-            if covered != hi - lo {
+            parts.sort_by_key(|p| p.0);
+            // Consecutive and complete: each part starts where the one before ended.
+            let mut next = lo;
+            for &(a, p) in &parts {
+                if a != next {
+                    break;
+                }
+                next += (p.len() / row.max(1)) as u64;
+            }
+            if next != hi {
                 return Err(invalid(
                     &meta.path,
-                    format!("chunk {c}: {covered} of its {} frames given", hi - lo),
+                    format!("chunk {c}: frames {lo} to {hi} not all given (up to {next})"),
                 ));
             }
-            meta.write_chunk(c, &buf)?;
+            let parts: Vec<&[u8]> = parts.iter().map(|p| p.1).collect();
+            meta.write_chunk_parts(c, &parts)?;
         }
     }
     Ok(())

@@ -94,7 +94,7 @@ impl ArrayMeta {
             "shape": shape,
             "chunks": chunks,
             "dtype": self.dtype.code(),
-            "compressor": {"id": "lz4", "acceleration": 1},
+            "compressor": {"id": "lz4", "acceleration": ACCELERATION},
             // Every chunk is written: no fill value (xarray would read it as missing).
             "fill_value": null,
             "order": "C",
@@ -154,11 +154,30 @@ impl ArrayMeta {
     /// Writes chunk `c` from the bytes of its rows (`rows × row_bytes`, fewer for the
     /// last chunk: the rest is padded with zeros, as Zarr stores edge chunks).
     pub fn write_chunk(&self, c: usize, data: &[u8]) -> Result<(), Error> {
+        self.write_chunk_parts(c, &[data])
+    }
+
+    /// [`ArrayMeta::write_chunk`] from its rows in consecutive parts (pieces of clips):
+    /// shuffled straight from them, never assembled.
+    pub fn write_chunk_parts(&self, c: usize, parts: &[&[u8]]) -> Result<(), Error> {
         let full = self.chunk_rows * self.row_bytes();
-        debug_assert!(data.len() <= full && data.len().is_multiple_of(self.row_bytes().max(1)));
-        let mut raw = vec![0u8; full];
-        raw[..data.len()].copy_from_slice(data);
-        let encoded = encode(&raw, self.dtype.size());
+        let len: usize = parts.iter().map(|p| p.len()).sum();
+        debug_assert!(len <= full && len.is_multiple_of(self.row_bytes().max(1)));
+        let element = self.dtype.size();
+        let n = full / element;
+        let encoded = SHUFFLED.with_borrow_mut(|shuffled| {
+            // One buffer a thread, reused: only the edge chunk's padding is zeroed.
+            shuffled.resize(full, 0);
+            let mut at = 0;
+            for p in parts {
+                shuffle_into(p, element, n, at, shuffled);
+                at += p.len() / element;
+            }
+            for k in 0..element {
+                shuffled[k * n + at..(k + 1) * n].fill(0);
+            }
+            compress(&shuffled[..full])
+        });
         std::fs::create_dir_all(&self.path).map_err(|e| Error::io(&self.path, e))?;
         let key = self.chunk_key(c);
         write_atomic_with(&key, false, |w| w.write_all(&encoded))
@@ -197,15 +216,37 @@ impl ArrayMeta {
     }
 }
 
+thread_local! {
+    static SHUFFLED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Byte shuffle then LZ4 (numcodecs' `shuffle` filter and `lz4` compressor).
 pub fn encode(raw: &[u8], element: usize) -> Vec<u8> {
-    lz4_flex::block::compress_prepend_size(&shuffle(raw, element))
+    let mut shuffled = vec![0u8; raw.len()];
+    shuffle_into(raw, element, raw.len() / element, 0, &mut shuffled);
+    compress(&shuffled)
+}
+
+/// LZ4's acceleration: 4 compresses the rotations' planes half again as fast as 1
+/// for 3 % more bytes (measured on CMU and games105 captures); readers need not know it.
+const ACCELERATION: i32 = 4;
+
+/// numcodecs' LZ4: the length as 4 bytes, little-endian, then an LZ4 block (the
+/// reference C library: three times the speed of a pure Rust one on the byte planes
+/// that do not compress, where it skips ahead).
+fn compress(data: &[u8]) -> Vec<u8> {
+    lz4::block::compress(
+        data,
+        Some(lz4::block::CompressionMode::FAST(ACCELERATION)),
+        true,
+    )
+    .expect("LZ4 compresses any chunk under 2 GB")
 }
 
 /// The inverse of [`encode`].
 pub fn decode(bytes: &[u8], element: usize) -> Result<Vec<u8>, String> {
-    let shuffled = lz4_flex::block::decompress_size_prepended(bytes)
-        .map_err(|e| format!("not an LZ4 chunk: {e}"))?;
+    let shuffled =
+        lz4::block::decompress(bytes, None).map_err(|e| format!("not an LZ4 chunk: {e}"))?;
     if !shuffled.len().is_multiple_of(element) {
         return Err(format!(
             "{} bytes, not whole elements of {element}",
@@ -215,19 +256,51 @@ pub fn decode(bytes: &[u8], element: usize) -> Result<Vec<u8>, String> {
     Ok(unshuffle(&shuffled, element))
 }
 
-/// Byte `k` of element `i` goes to `k * n + i` (numcodecs' Shuffle).
-fn shuffle(raw: &[u8], element: usize) -> Vec<u8> {
+/// numcodecs' Shuffle of the elements `at..` of a buffer of `n` elements: byte `k` of
+/// element `i` goes to `k * n + i`.
+fn shuffle_into(raw: &[u8], element: usize, n: usize, at: usize, out: &mut [u8]) {
     if element == 1 {
-        return raw.to_vec();
+        out[at..at + raw.len()].copy_from_slice(raw);
+        return;
     }
-    let n = raw.len() / element;
-    let mut out = vec![0u8; raw.len()];
-    for (i, e) in raw.chunks_exact(element).enumerate() {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if element == 4 && crate::cpu::has_avx2() {
+        // SAFETY: AVX2 was detected.
+        done = unsafe { shuffle4_avx2(raw, n, at, out) };
+    }
+    for (i, e) in raw.chunks_exact(element).enumerate().skip(done) {
         for (k, &b) in e.iter().enumerate() {
-            out[k * n + i] = b;
+            out[k * n + at + i] = b;
         }
     }
-    out
+}
+
+/// Eight 4-byte elements at a time: bytes grouped by their place within each 128-bit
+/// lane, then the lanes' groups side by side; the elements shuffled, returned.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn shuffle4_avx2(raw: &[u8], n: usize, at: usize, out: &mut [u8]) -> usize {
+    use std::arch::x86_64::*;
+    let count = raw.len() / 4;
+    let blocks = count / 8;
+    let group = _mm256_setr_epi8(
+        0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15, 0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10,
+        14, 3, 7, 11, 15,
+    );
+    let lanes = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+    let mut planes = [0u64; 4];
+    for b in 0..blocks {
+        // SAFETY: b * 32 + 32 <= raw.len(); unaligned load.
+        let v = _mm256_loadu_si256(raw.as_ptr().add(b * 32) as *const __m256i);
+        let v = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(v, group), lanes);
+        _mm256_storeu_si256(planes.as_mut_ptr() as *mut __m256i, v);
+        let i = at + b * 8;
+        for (k, p) in planes.iter().enumerate() {
+            out[k * n + i..k * n + i + 8].copy_from_slice(&p.to_le_bytes());
+        }
+    }
+    blocks * 8
 }
 
 fn unshuffle(data: &[u8], element: usize) -> Vec<u8> {
@@ -302,11 +375,34 @@ pub fn write_array(meta: &ArrayMeta, attrs: &Value, data: &[u8]) -> Result<(), E
 mod tests {
     use super::*;
 
+    fn shuffle(raw: &[u8], element: usize) -> Vec<u8> {
+        let mut out = vec![0u8; raw.len()];
+        shuffle_into(raw, element, raw.len() / element, 0, &mut out);
+        out
+    }
+
     #[test]
     fn shuffle_places_byte_k_of_element_i_at_k_n_plus_i() {
         let raw: Vec<u8> = (0..12).collect();
         assert_eq!(shuffle(&raw, 4), vec![0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11]);
         assert_eq!(unshuffle(&shuffle(&raw, 4), 4), raw);
+        // The AVX2 blocks and the byte loop agree with the definition, in parts.
+        for len in [0usize, 4, 28, 32, 36, 100, 260, 1024] {
+            let raw: Vec<u8> = (0..len).map(|i| (i * 7 + i / 3) as u8).collect();
+            let n = raw.len() / 4;
+            let mut want = vec![0u8; raw.len()];
+            for i in 0..n {
+                for k in 0..4 {
+                    want[k * n + i] = raw[i * 4 + k];
+                }
+            }
+            assert_eq!(shuffle(&raw, 4), want, "{len}");
+            let cut = (n / 3) * 4;
+            let mut parts = vec![0u8; raw.len()];
+            shuffle_into(&raw[..cut], 4, n, 0, &mut parts);
+            shuffle_into(&raw[cut..], 4, n, cut / 4, &mut parts);
+            assert_eq!(parts, want, "{len} in two parts");
+        }
         let enc = encode(&raw, 4);
         // numcodecs' LZ4: the uncompressed length first, little-endian.
         assert_eq!(&enc[..4], &12u32.to_le_bytes());
