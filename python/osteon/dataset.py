@@ -52,32 +52,29 @@ def files(inputs):
 
 
 # Module functions, so that Dask pickles them by name.
-def _read(path, opts, known):
-    return _core._dataset_read_file(path, opts, known)
+def _scan(paths, opts, known):
+    return _core._dataset_scan(paths, opts, known)
 
 
-def _meta(result):
-    return _core._dataset_meta(result)
-
-
-def _write(out, extent, opts, first, end, places, *results):
-    pieces = [(start, results[i], k) for start, i, k in places]
-    _core._dataset_write_chunks(out, extent, opts, first, end, pieces)
-    return end - first
+def _write(task, out, opts):
+    return _core._dataset_write_task(out, opts, task)
 
 
 def build(inputs, out, *, features=None, fps=None, scale=None, units=None, window=None,
           stride=None, chunk_frames=4096, positions="replace", lenient=False,
-          client=None, chunks_per_task=4, progress=None, _after_read=None):
+          client=None, chunks_per_task=None, progress=None, _midway=None):
     """Builds the store `out` from `inputs` (folders, glob patterns, files), or adds
     to the one there (files whose content hash is stored are skipped). Returns the
     summary: files, clips, failed, skipped, known, frames, bytes, groups.
 
-    `client`: None runs on this machine's cores in the core; a `distributed.Client`
-    (or a scheduler's address) reads the files on the workers, plans in file order
-    here, and writes `chunks_per_task` chunks of an array per task: the same bytes
-    as without a client. A worker lost midway costs only a recomputation (Dask
-    recomputes what it held; chunk writes are whole-file renames)."""
+    `client`: None runs on this machine's cores in the core (one pass, chunks written
+    as they fill). A `distributed.Client` (or a scheduler's address) runs two rounds
+    of tasks: the workers scan runs of files (hash, parse: skeleton and frames), the
+    plan is made here in file order, then each task recomputes the clips of a range
+    of chunks (`chunks_per_task`; default about four tasks a worker) from their files
+    and writes it. Nothing but file names and plans travels, every task can be run
+    again (chunks are written whole, by renaming), so a worker lost midway costs only
+    its tasks; the store is the same bytes as without a client."""
     paths = files(inputs)
     opts = options(features, fps, scale, units, window, stride, chunk_frames,
                    positions, lenient)
@@ -89,49 +86,40 @@ def build(inputs, out, *, features=None, fps=None, scale=None, units=None, windo
         from distributed import Client
         client = own = Client(client)
     try:
-        return _build_on(client, paths, out, opts, chunk_frames, chunks_per_task,
-                         progress, _after_read)
+        return _build_on(client, paths, out, opts, chunks_per_task, progress, _midway)
     finally:
         if own is not None:
             own.close()
 
 
-def _build_on(client, paths, out, opts, chunk, chunks_per_task, progress, after_read):
+def _build_on(client, paths, out, opts, chunks_per_task, progress, midway):
+    from distributed import as_completed
+
     planner = Planner(out, opts)
     known = set(planner.known())
-    results = client.map(_read, paths, opts=opts, known=known, pure=False, retries=3)
-    metas = client.map(_meta, results, pure=False, retries=3)
-    pieces = []  # per group: (start, frames, file index, clip index)
+    workers = max(1, len(client.scheduler_info()["workers"]))
+    per_run = max(1, min(64, len(paths) // (4 * workers)))
+    runs = [paths[i:i + per_run] for i in range(0, len(paths), per_run)]
+    scans = client.map(_scan, runs, opts=opts, known=known, pure=False, retries=3)
     done = 0
-    for i, m in enumerate(metas):
-        meta = m.result()
-        for k, (g, start, frames) in enumerate(planner.add(meta)):
-            while len(pieces) <= g:
-                pieces.append([])
-            pieces[g].append((start, frames, i, k))
-        done += 1
+    for run, scan in zip(runs, scans):
+        for result in scan.result():
+            planner.add(result)
+        done += len(run)
         if progress is not None:
             progress(done, len(paths), 0, 0)
-    del metas
-    if after_read is not None:
-        after_read()
-    writes = []
-    for g, (gid, joints, frames, stored, first) in enumerate(planner.groups()):
-        extent = (gid, joints, frames, stored)
-        mine = pieces[g] if g < len(pieces) else []
-        end = -(-frames // chunk)
-        for c0 in range(first, end, chunks_per_task):
-            c1 = min(c0 + chunks_per_task, end)
-            lo, hi = c0 * chunk, c1 * chunk
-            used = [p for p in mine if p[0] < hi and p[0] + p[1] > lo]
-            files_used = sorted({p[2] for p in used})
-            slot = {f: j for j, f in enumerate(files_used)}
-            spec = [(start, slot[f], k) for start, _, f, k in used]
-            writes.append(client.submit(_write, out, extent, opts, c0, c1, spec,
-                                        *[results[f] for f in files_used],
-                                        pure=False, retries=3))
-    client.gather(writes)
-    del results
+    del scans
+    if chunks_per_task is None:
+        chunks_per_task = max(1, -(-planner.chunks() // (2 * workers)))
+    tasks = planner.write_tasks(chunks_per_task)
+    futures = client.map(_write, tasks, out=out, opts=opts, pure=False, retries=3)
+    index = {f.key: i for i, f in enumerate(futures)}
+    first = True
+    for f in as_completed(futures):
+        planner.set_moments(tasks[index[f.key]], f.result())
+        if first and midway is not None:
+            midway()
+        first = False
     return planner.finish()
 
 
@@ -150,8 +138,7 @@ def _main_from_cli(job_text):
     else:
         cluster, client = None, Client(scheduler)
     try:
-        s = _build_on(client, job["files"], job["output"], opts, o["chunk_frames"], 4,
-                      None, None)
+        s = _build_on(client, job["files"], job["output"], opts, None, None, None)
     finally:
         client.close()
         if cluster is not None:

@@ -119,14 +119,14 @@ def test_a_worker_killed_midway_leaves_a_complete_store(corpus, tmp_path):
             killed = []
 
             def kill_one():
-                # Every file has been read and the results are held on the workers:
-                # one dies with its share, which the writes then need.
+                # Called when the first write task is done, the others running or
+                # waiting: one worker dies with its share.
                 victim = sorted(pids)[0]
                 os.kill(pids[victim], signal.SIGKILL)
                 killed.append(victim)
 
             s = osteon.dataset.build(sub, tmp_path / "killed.zarr", client=client,
-                                     _after_read=kill_one, **OPTS)
+                                     chunks_per_task=1, _midway=kill_one, **OPTS)
             assert killed
     assert s["clips"] > 0
     assert tree(tmp_path / "ref.zarr") == tree(tmp_path / "killed.zarr")

@@ -128,69 +128,49 @@ pub(crate) fn _dataset_build<'py>(
     summary_dict(py, &s)
 }
 
-/// One file read into its clips' arrays, as bytes; `known`: hashes already stored
-/// (such a file is hashed, not parsed).
+/// A run of files scanned (hashed, parsed, resampled; no arrays computed): each file's
+/// result as bytes, for the planner. `known`: hashes already stored (not parsed).
 #[pyfunction]
-#[pyo3(signature = (path, options, known=None))]
-pub(crate) fn _dataset_read_file<'py>(
+#[pyo3(signature = (paths, options, known=None))]
+pub(crate) fn _dataset_scan<'py>(
     py: Python<'py>,
-    path: PathBuf,
+    paths: Vec<PathBuf>,
     options: &str,
     known: Option<std::collections::HashSet<String>>,
-) -> PyResult<Bound<'py, PyBytes>> {
+) -> PyResult<Vec<Bound<'py, PyBytes>>> {
     let o = options_of(options)?;
     let known = known.unwrap_or_default();
-    let bytes = py.detach(|| ds::read_file(&path, &o, &|h| known.contains(h)).to_bytes(true));
-    Ok(PyBytes::new(py, &bytes))
+    let results: Vec<Vec<u8>> = py.detach(|| {
+        paths
+            .iter()
+            .map(|p| ds::file::read_file_with(p, &o, &|h| known.contains(h), false).to_bytes(false))
+            .collect()
+    });
+    Ok(results.iter().map(|b| PyBytes::new(py, b)).collect())
 }
 
-/// A file result without its arrays (what the planner reads).
-#[pyfunction]
-pub(crate) fn _dataset_meta<'py>(py: Python<'py>, result: &[u8]) -> PyResult<Bound<'py, PyBytes>> {
-    let r = FileResult::from_bytes(result).map_err(PyValueError::new_err)?;
-    Ok(PyBytes::new(py, &r.to_bytes(false)))
+fn json_of(s: &str) -> PyResult<serde_json::Value> {
+    serde_json::from_str(s).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
-/// Writes chunks `first..end` of a group (`extent`: id, joints, frames, stored) from
-/// `pieces`: `(start frame, file result bytes, clip index in the file)`.
+/// Recomputes a write task's clips from their files and writes its chunks; the
+/// moments of the clips it starts (JSON).
 #[pyfunction]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn _dataset_write_chunks(
+pub(crate) fn _dataset_write_task(
     py: Python<'_>,
     out: PathBuf,
-    extent: (String, usize, u64, u64),
     options: &str,
-    first: usize,
-    end: usize,
-    pieces: Vec<(u64, Vec<u8>, usize)>,
-) -> PyResult<()> {
+    task: &str,
+) -> PyResult<String> {
     let o = options_of(options)?;
-    let (id, joints, frames, stored) = extent;
-    let e = store::Extent {
-        id,
-        joints,
-        frames,
-        stored,
-    };
-    py.detach(|| {
-        let mut arrays = Vec::new();
-        for (start, bytes, k) in &pieces {
-            let r = FileResult::from_bytes(bytes).map_err(PyValueError::new_err)?;
-            let ds::file::Outcome::Clips(mut clips) = r.outcome else {
-                return Err(PyValueError::new_err("a piece from a file without clips"));
-            };
-            if *k >= clips.len() {
-                return Err(PyIndexError::new_err("clip index past the file's clips"));
-            }
-            arrays.push((*start, clips.swap_remove(*k).arrays));
-        }
-        let pieces: Vec<(u64, &ds::ClipArrays)> = arrays.iter().map(|(s, a)| (*s, a)).collect();
-        store::write_chunks(&out, &e, &o.features, o.chunk_frames, first..end, &pieces)
-            .map_err(io_err)
-    })
+    let t = store::WriteTask::from_json(&json_of(task)?).map_err(PyValueError::new_err)?;
+    let m = py
+        .detach(|| store::write_task(&out, &o, &t))
+        .map_err(io_err)?;
+    Ok(store::moments_to_json(&m).to_string())
 }
 
-/// The plan of a store, fed file results in file order (the Dask driver's side).
+/// The plan of a store, fed the files' scans in file order (the Dask driver's side).
 #[pyclass(module = "osteon.dataset")]
 pub(crate) struct Planner {
     builder: store::Builder,
@@ -215,32 +195,45 @@ impl Planner {
             .collect()
     }
 
-    /// Takes a file's result (bytes, arrays not needed); returns where each of its
-    /// clips goes: `(group, start frame, frames)`.
-    fn add(&mut self, result: &[u8]) -> PyResult<Vec<(usize, u64, usize)>> {
+    /// Takes a file's scan (bytes), in file order.
+    fn add(&mut self, result: &[u8]) -> PyResult<()> {
         let r = FileResult::from_bytes(result).map_err(PyValueError::new_err)?;
-        Ok(self
-            .builder
-            .add(&r)
-            .iter()
-            .map(|p| (p.group, p.start, p.frames))
-            .collect())
+        self.builder.add(&r);
+        Ok(())
     }
 
-    /// Per group: `(id, joints, frames, stored, first chunk to write)`.
-    fn groups(&self) -> Vec<(String, usize, u64, u64, usize)> {
-        (0..self.builder.groups.len())
-            .map(|g| {
-                let e = self.builder.groups[g].extent();
-                (
-                    e.id,
-                    e.joints,
-                    e.frames,
-                    e.stored,
-                    self.builder.first_chunk(g),
-                )
-            })
+    /// The chunks to write, as tasks (JSON) of at most `chunks_per_task` chunks.
+    fn write_tasks(&self, chunks_per_task: usize) -> Vec<String> {
+        self.builder
+            .write_tasks(chunks_per_task)
+            .iter()
+            .map(|t| t.to_json().to_string())
             .collect()
+    }
+
+    /// The number of chunks this build writes.
+    fn chunks(&self) -> usize {
+        self.builder
+            .write_tasks(usize::MAX)
+            .iter()
+            .map(|t| t.chunks.len())
+            .sum()
+    }
+
+    /// Takes what a write task returned for its task.
+    fn set_moments(&mut self, task: &str, moments: &str) -> PyResult<()> {
+        let t = store::WriteTask::from_json(&json_of(task)?).map_err(PyValueError::new_err)?;
+        let m = store::moments_from_json(&json_of(moments)?).map_err(PyValueError::new_err)?;
+        let g = self
+            .builder
+            .groups
+            .iter()
+            .position(|g| g.id == t.extent.id)
+            .ok_or_else(|| PyValueError::new_err("a task of no group of this plan"))?;
+        for (index, ms) in m {
+            self.builder.set_moments(g, index, ms);
+        }
+        Ok(())
     }
 
     /// Writes the metadata, statistics and manifest; the summary.

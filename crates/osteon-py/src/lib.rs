@@ -105,9 +105,8 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     d.add_function(wrap_pyfunction!(dataset::_dataset_options, &d)?)?;
     d.add_function(wrap_pyfunction!(dataset::_dataset_expand, &d)?)?;
     d.add_function(wrap_pyfunction!(dataset::_dataset_build, &d)?)?;
-    d.add_function(wrap_pyfunction!(dataset::_dataset_read_file, &d)?)?;
-    d.add_function(wrap_pyfunction!(dataset::_dataset_meta, &d)?)?;
-    d.add_function(wrap_pyfunction!(dataset::_dataset_write_chunks, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_scan, &d)?)?;
+    d.add_function(wrap_pyfunction!(dataset::_dataset_write_task, &d)?)?;
     m.add_submodule(&d)?;
     Ok(())
 }

@@ -628,3 +628,56 @@ fn file_results_cross_processes_unchanged() {
     }
     assert!(dataset::FileResult::from_bytes(b"\x05\0\0\0\0\0\0\0{}").is_err());
 }
+
+#[test]
+fn scan_plan_and_tasks_in_any_order_give_the_one_process_store() {
+    // The cluster's way without a cluster: scans, the plan, write tasks run in
+    // reverse order, each recomputing its clips from the files.
+    let dir = common::scratch("dataset-tasks");
+    let Some(files) = corpus(&dir) else { return };
+    let o = Options {
+        chunk_frames: 40,
+        window: Some((16, 5)),
+        fps: Some(50.0),
+        ..Options::default()
+    };
+    let one = dir.join("one.zarr");
+    dataset::build(&files, &one, &o, &|_| {}).unwrap();
+    let tasks_out = dir.join("tasks.zarr");
+    let mut b = dataset::Builder::open(&tasks_out, &o).unwrap();
+    for f in &files {
+        let scan = dataset::file::read_file_with(f, &o, &|h| b.is_known(h), false);
+        let again = dataset::FileResult::from_bytes(&scan.to_bytes(false)).unwrap();
+        b.add(&again);
+    }
+    let tasks = b.write_tasks(3);
+    assert!(tasks.len() > 4);
+    for t in tasks.iter().rev() {
+        let t = dataset::store::WriteTask::from_json(&t.to_json()).unwrap();
+        let m = dataset::store::write_task(&tasks_out, &o, &t).unwrap();
+        let m = dataset::store::moments_from_json(&dataset::store::moments_to_json(&m)).unwrap();
+        let g = b.groups.iter().position(|g| g.id == t.extent.id).unwrap();
+        for (i, ms) in m {
+            b.set_moments(g, i, ms);
+        }
+    }
+    b.finish().unwrap();
+    let (x, y) = (tree(&one), tree(&tasks_out));
+    assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>());
+    for (k, v) in &x {
+        assert!(y[k] == *v, "{k} differs");
+    }
+    // A file changed after its scan: the task says so.
+    let mut b = dataset::Builder::open(&dir.join("changed.zarr"), &o).unwrap();
+    let walk = files[0].clone();
+    b.add(&dataset::file::read_file_with(&walk, &o, &|_| false, false));
+    let text = std::fs::read_to_string(&walk).unwrap();
+    std::fs::write(
+        &walk,
+        text.replacen("Frame Time:", "Frame Time: 0.02\n#", 1),
+    )
+    .unwrap();
+    let t = &b.write_tasks(100)[0];
+    let err = dataset::store::write_task(&dir.join("changed.zarr"), &o, t).unwrap_err();
+    assert!(err.to_string().contains("changed since"), "{err}");
+}

@@ -187,8 +187,6 @@ pub struct ClipArrays {
     pub joints: usize,
     pub arrays: Vec<(Feature, Values)>,
     pub moments: Vec<(Feature, Moments)>,
-    /// Why some values are stand-ins (no feet: no contacts, heading from the root).
-    pub warnings: Vec<String>,
 }
 
 #[cfg(target_endian = "big")]
@@ -208,7 +206,6 @@ impl ClipArrays {
         let sk = clip.skeleton();
         let (n, j) = (clip.num_frames(), sk.len());
         let dt = clip.frame_time();
-        let mut warnings = Vec::new();
         let wants = |f: Feature| features.contains(&f);
         let needs_world = [
             Feature::PositionsWorld,
@@ -229,13 +226,7 @@ impl ClipArrays {
         let chars: Vec<FloorAlign> = if wants(Feature::PositionsLocal) || wants(Feature::Root) {
             match &body {
                 Some(b) if n > 0 => character_frames(&world, j, b, dt),
-                _ => {
-                    warnings.push(
-                        "no two feet found: the heading is the root joint's +Z on the floor"
-                            .to_string(),
-                    );
-                    root_frames(clip, &world)
-                }
+                _ => root_frames(clip, &world),
             }
         } else {
             Vec::new()
@@ -260,9 +251,6 @@ impl ClipArrays {
             let bytes = match f {
                 Feature::Contacts => {
                     let c = contacts(clip, &world, body.as_ref());
-                    if body.is_none() {
-                        warnings.push("no two feet found: contacts are all 0".to_string());
-                    }
                     moments.push((f, Moments::of_u8(&c, w)));
                     Values::U8(c)
                 }
@@ -280,7 +268,35 @@ impl ClipArrays {
             joints: j,
             arrays,
             moments,
-            warnings,
+        }
+    }
+
+    /// What `features` of a clip of `skeleton` hold in place of what they mean
+    /// (the manifest's warnings): without two feet, the heading is the root's and
+    /// there are no contacts.
+    pub fn stand_ins(skeleton: &crate::skeleton::Skeleton, features: &[Feature]) -> Vec<String> {
+        let mut out = Vec::new();
+        if Body::find(skeleton).is_err() {
+            if features.contains(&Feature::PositionsLocal) || features.contains(&Feature::Root) {
+                out.push(
+                    "no two feet found: the heading is the root joint's +Z on the floor"
+                        .to_string(),
+                );
+            }
+            if features.contains(&Feature::Contacts) {
+                out.push("no two feet found: contacts are all 0".to_string());
+            }
+        }
+        out
+    }
+
+    /// The frames of a clip whose arrays were not computed (a scan).
+    pub fn none(frames: usize, joints: usize) -> ClipArrays {
+        ClipArrays {
+            frames,
+            joints,
+            arrays: Vec::new(),
+            moments: Vec::new(),
         }
     }
 }

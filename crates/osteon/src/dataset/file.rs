@@ -103,6 +103,17 @@ fn rest_height(sk: &Skeleton) -> f64 {
 /// Reads `path` and computes its clips' arrays; `known` says whether a hash is
 /// already stored (the file is then not parsed).
 pub fn read_file(path: &Path, options: &Options, known: &dyn Fn(&str) -> bool) -> FileResult {
+    read_file_with(path, options, known, true)
+}
+
+/// [`read_file`], the arrays computed or not (`compute: false`: a scan, what the
+/// planner needs: hash, skeleton, frames, warnings).
+pub fn read_file_with(
+    path: &Path,
+    options: &Options,
+    known: &dyn Fn(&str) -> bool,
+    compute: bool,
+) -> FileResult {
     let file = path.to_string_lossy().into_owned();
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
@@ -125,7 +136,7 @@ pub fn read_file(path: &Path, options: &Options, known: &dyn Fn(&str) -> bool) -
     let outcome = if known(&hash) {
         Outcome::Known
     } else {
-        match clips_of(path, &bytes, options) {
+        match clips_of(path, &bytes, options, compute) {
             Ok(c) => Outcome::Clips(c),
             Err(e) => Outcome::Failed(e),
         }
@@ -138,7 +149,12 @@ pub fn read_file(path: &Path, options: &Options, known: &dyn Fn(&str) -> bool) -
     }
 }
 
-fn clips_of(path: &Path, bytes: &[u8], options: &Options) -> Result<Vec<ClipResult>, FileError> {
+fn clips_of(
+    path: &Path,
+    bytes: &[u8],
+    options: &Options,
+    compute: bool,
+) -> Result<Vec<ClipResult>, FileError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -210,8 +226,12 @@ fn clips_of(path: &Path, bytes: &[u8], options: &Options) -> Result<Vec<ClipResu
         if clip.num_frames() == 0 {
             return Err(plain("no frames".to_string()));
         }
-        let arrays = ClipArrays::compute(&clip, &options.features);
-        warnings.extend(arrays.warnings.iter().cloned());
+        let arrays = if compute {
+            ClipArrays::compute(&clip, &options.features)
+        } else {
+            ClipArrays::none(clip.num_frames(), clip.num_joints())
+        };
+        warnings.extend(ClipArrays::stand_ins(clip.skeleton(), &options.features));
         let sk = clip.skeleton();
         out.push(ClipResult {
             animation,
@@ -280,7 +300,6 @@ impl FileResult {
                             "fps": c.fps, "duration": c.duration, "scale": c.scale,
                             "units": c.units, "warnings": c.warnings,
                             "frames": c.arrays.frames, "joints": c.arrays.joints,
-                            "array_warnings": c.arrays.warnings,
                             "arrays": lens, "moments": moments,
                         })
                     })
@@ -367,7 +386,6 @@ impl FileResult {
                             joints: c["joints"].as_u64().ok_or_else(bad)? as usize,
                             arrays,
                             moments,
-                            warnings: strs(&c["array_warnings"]),
                         },
                     });
                 }

@@ -41,8 +41,36 @@ pub struct Group {
     pub starts: Vec<u64>,
     /// Frames already in the store when it was opened (a resumed build).
     pub stored: u64,
-    pub moments: Vec<(Feature, Moments)>,
+    /// The moments of the clips stored before this build, merged.
+    pub moments: ClipMoments,
+    /// Each clip this build adds: its moments (once computed) and where it comes from.
+    pub new_moments: Vec<Option<ClipMoments>>,
+    pub sources: Vec<ClipSource>,
     pub windows: Vec<i64>,
+}
+
+/// A clip's moments, one per feature.
+pub type ClipMoments = Vec<(Feature, Moments)>;
+
+/// Where a clip comes from: its file (and the file's hash when it was planned), its
+/// place among the file's clips, its index and first frame in its group.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ClipSource {
+    pub file: PathBuf,
+    pub hash: String,
+    pub clip: usize,
+    pub index: usize,
+    pub start: u64,
+    pub frames: usize,
+}
+
+/// A range of one group's chunks and the clips it covers: what one cluster task
+/// recomputes from the files and writes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WriteTask {
+    pub extent: Extent,
+    pub chunks: std::ops::Range<usize>,
+    pub clips: Vec<ClipSource>,
 }
 
 impl Group {
@@ -285,6 +313,8 @@ impl Builder {
             stored: *starts.last().unwrap_or(&0),
             starts,
             moments: Vec::new(),
+            new_moments: Vec::new(),
+            sources: Vec::new(),
             windows: Vec::new(),
         };
         if g.starts.len() != g.files.len() + 1 || g.names.len() != g.parents.len() {
@@ -352,6 +382,8 @@ impl Builder {
             starts: vec![0],
             stored: 0,
             moments: Vec::new(),
+            new_moments: Vec::new(),
+            sources: Vec::new(),
             windows: Vec::new(),
         });
         self.groups.len() - 1
@@ -406,17 +438,18 @@ impl Builder {
             g.animations.push(c.animation.clone());
             g.fps.push(c.fps);
             g.starts.push(start + frames as u64);
-            if g.moments.is_empty() {
-                g.moments = c
-                    .arrays
-                    .moments
-                    .iter()
-                    .map(|(f, m)| (*f, Moments::empty(m.mean.len())))
-                    .collect();
-            }
-            for ((_, total), (_, m)) in g.moments.iter_mut().zip(&c.arrays.moments) {
-                total.merge(m);
-            }
+            // A scan brings no moments: the task that writes the clip's first frames
+            // reports them (set_moments).
+            g.new_moments
+                .push((!c.arrays.moments.is_empty()).then(|| c.arrays.moments.clone()));
+            g.sources.push(ClipSource {
+                file: PathBuf::from(&r.file),
+                hash: r.hash.clone(),
+                clip: placed.len(),
+                index: clip as usize,
+                start,
+                frames,
+            });
             if let Some((w, s)) = self.options.window {
                 let mut k = 0;
                 while k + w <= frames {
@@ -484,12 +517,78 @@ impl Builder {
         (self.groups[g].stored / self.options.chunk_frames as u64) as usize
     }
 
+    /// The moments of clip `index` of group `g`, computed by a task.
+    pub fn set_moments(&mut self, g: usize, index: usize, moments: ClipMoments) {
+        let grp = &mut self.groups[g];
+        let first_new = grp.files.len() - grp.new_moments.len();
+        if let Some(slot) = index
+            .checked_sub(first_new)
+            .and_then(|i| grp.new_moments.get_mut(i))
+        {
+            *slot = Some(moments);
+        }
+    }
+
+    /// The chunks this build writes, as tasks of at most `chunks_per_task` chunks of
+    /// one group each, with the clips each covers.
+    pub fn write_tasks(&self, chunks_per_task: usize) -> Vec<WriteTask> {
+        let k = self.options.chunk_frames as u64;
+        let mut tasks = Vec::new();
+        for (g, grp) in self.groups.iter().enumerate() {
+            let end = grp.frames().div_ceil(k) as usize;
+            let mut c = self.first_chunk(g);
+            while c < end {
+                let c1 = (c + chunks_per_task.max(1)).min(end);
+                let (lo, hi) = (c as u64 * k, c1 as u64 * k);
+                let clips = grp
+                    .sources
+                    .iter()
+                    .filter(|s| s.start < hi && s.start + s.frames as u64 > lo)
+                    .cloned()
+                    .collect();
+                tasks.push(WriteTask {
+                    extent: grp.extent(),
+                    chunks: c..c1,
+                    clips,
+                });
+                c = c1;
+            }
+        }
+        tasks
+    }
+
     /// Writes everything but the arrays' chunks: arrays' metadata, groups' attributes,
     /// offsets, windows, statistics, the root's attributes, and the manifest last (a
     /// store without it is an unfinished first build).
     pub fn finish(&mut self) -> Result<Summary, Error> {
         let out = self.out.clone();
         let chunk = self.options.chunk_frames;
+        // The statistics: the stored ones, then each new clip's, in clip order (the
+        // same bits whichever process computed which clip).
+        for g in &mut self.groups {
+            for (i, m) in g.new_moments.iter().enumerate() {
+                let m = m.as_ref().ok_or_else(|| {
+                    invalid(
+                        &out,
+                        format!(
+                            "group {}: no statistics for clip {}",
+                            g.id,
+                            g.files.len() - g.new_moments.len() + i
+                        ),
+                    )
+                })?;
+                if g.moments.is_empty() {
+                    g.moments = m
+                        .iter()
+                        .map(|(f, x)| (*f, Moments::empty(x.mean.len())))
+                        .collect();
+                }
+                for ((_, total), (_, x)) in g.moments.iter_mut().zip(m) {
+                    total.merge(x);
+                }
+            }
+            g.new_moments.clear();
+        }
         for g in &self.groups {
             let path = Group::path(&out, &g.id);
             let offsets: Vec<[f32; 3]> = g.offsets.clone();
@@ -654,4 +753,156 @@ pub fn write_chunks(
         }
     }
     Ok(())
+}
+
+/// Recomputes the clips of `task` from their files and writes its chunks; returns the
+/// moments of the clips whose first frame it holds, `(index in the group, moments)`.
+/// A file whose bytes changed since the plan is an error (the plan would not hold).
+pub fn write_task(
+    out: &Path,
+    options: &Options,
+    task: &WriteTask,
+) -> Result<Vec<(usize, ClipMoments)>, Error> {
+    let k = options.chunk_frames as u64;
+    let (lo, hi) = (task.chunks.start as u64 * k, task.chunks.end as u64 * k);
+    let mut arrays: Vec<(u64, ClipArrays)> = Vec::new();
+    let mut moments = Vec::new();
+    let mut done: Vec<&Path> = Vec::new();
+    for s in &task.clips {
+        if done.contains(&s.file.as_path()) {
+            continue;
+        }
+        done.push(&s.file);
+        let r = super::file::read_file(&s.file, options, &|_| false);
+        if r.hash != s.hash {
+            return Err(invalid(
+                &s.file,
+                "changed since the build read it first: build again",
+            ));
+        }
+        let Outcome::Clips(mut clips) = r.outcome else {
+            return Err(invalid(&s.file, "read before, unreadable now"));
+        };
+        for t in task.clips.iter().filter(|t| t.file == s.file) {
+            let Some(c) = clips.get_mut(t.clip) else {
+                return Err(invalid(&t.file, "fewer clips than when it was read first"));
+            };
+            let c = std::mem::replace(&mut c.arrays, ClipArrays::none(0, 0));
+            if c.frames != t.frames {
+                return Err(invalid(
+                    &t.file,
+                    "another number of frames than when it was read first",
+                ));
+            }
+            if t.start >= lo && t.start < hi {
+                moments.push((t.index, c.moments.clone()));
+            }
+            arrays.push((t.start, c));
+        }
+    }
+    let pieces: Vec<(u64, &ClipArrays)> = arrays.iter().map(|(s, a)| (*s, a)).collect();
+    write_chunks(
+        out,
+        &task.extent,
+        &options.features,
+        options.chunk_frames,
+        task.chunks.clone(),
+        &pieces,
+    )?;
+    Ok(moments)
+}
+
+impl WriteTask {
+    /// The task as JSON (what a cluster task receives).
+    pub fn to_json(&self) -> Value {
+        let e = &self.extent;
+        json!({
+            "extent": [e.id, e.joints, e.frames, e.stored],
+            "chunks": [self.chunks.start, self.chunks.end],
+            "clips": self.clips.iter().map(|c| json!([c.file.to_string_lossy(), c.hash, c.clip, c.index, c.start, c.frames])).collect::<Vec<_>>(),
+        })
+    }
+
+    pub fn from_json(v: &Value) -> Result<WriteTask, String> {
+        let bad = || "not a dataset write task".to_string();
+        let u = |x: &Value| x.as_u64().ok_or_else(bad);
+        let e = v["extent"].as_array().ok_or_else(bad)?;
+        let c = v["chunks"].as_array().ok_or_else(bad)?;
+        let clips = v["clips"]
+            .as_array()
+            .ok_or_else(bad)?
+            .iter()
+            .map(|c| {
+                Ok(ClipSource {
+                    file: PathBuf::from(c[0].as_str().ok_or_else(bad)?),
+                    hash: c[1].as_str().ok_or_else(bad)?.to_string(),
+                    clip: u(&c[2])? as usize,
+                    index: u(&c[3])? as usize,
+                    start: u(&c[4])?,
+                    frames: u(&c[5])? as usize,
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        Ok(WriteTask {
+            extent: Extent {
+                id: e[0].as_str().ok_or_else(bad)?.to_string(),
+                joints: u(&e[1])? as usize,
+                frames: u(&e[2])?,
+                stored: u(&e[3])?,
+            },
+            chunks: u(&c[0])? as usize..u(&c[1])? as usize,
+            clips,
+        })
+    }
+}
+
+/// Clips' moments as JSON (f64 in the shortest form that reads back the same bits).
+pub fn moments_to_json(m: &[(usize, ClipMoments)]) -> Value {
+    Value::Array(
+        m.iter()
+            .map(|(i, ms)| {
+                json!([
+                    i,
+                    ms.iter()
+                        .map(|(f, x)| json!([f.name(), x.n, x.mean, x.m2]))
+                        .collect::<Vec<_>>()
+                ])
+            })
+            .collect(),
+    )
+}
+
+pub fn moments_from_json(v: &Value) -> Result<Vec<(usize, ClipMoments)>, String> {
+    let bad = || "not dataset moments".to_string();
+    let f64s = |v: &Value| -> Vec<f64> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default()
+    };
+    v.as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|e| {
+            let ms = e[1]
+                .as_array()
+                .ok_or_else(bad)?
+                .iter()
+                .map(|m| {
+                    let f = Feature::ALL
+                        .into_iter()
+                        .find(|f| Some(f.name()) == m[0].as_str())
+                        .ok_or_else(bad)?;
+                    Ok((
+                        f,
+                        Moments {
+                            n: m[1].as_u64().ok_or_else(bad)?,
+                            mean: f64s(&m[2]),
+                            m2: f64s(&m[3]),
+                        },
+                    ))
+                })
+                .collect::<Result<Vec<_>, String>>()?;
+            Ok((e[0].as_u64().ok_or_else(bad)? as usize, ms))
+        })
+        .collect()
 }
