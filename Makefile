@@ -99,6 +99,7 @@ bench-peers: build python
 	bash bench/peers/motion_graph.sh
 	$(PY) bench/peers/distance_numpy.py
 	$(PY) bench/peers/matching_numpy.py
+	bash bench/peers/dataset.sh
 	$(CARGO) run --release --locked -q -p osteon --features parallel --example matching_timing
 
 # The runtime (forward kinematics, skinning) beside ozz-animation, built from

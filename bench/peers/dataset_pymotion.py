@@ -75,11 +75,16 @@ def main():
         arrays = features(path)
         for name, a in arrays.items():
             np.save(os.path.join(out_dir, f"{k:05d}_{name}.npy"), a)
+            # Statistics per skeleton (its joint count) and feature, as osteon keeps.
             x = a.astype(np.float64).reshape(len(a), -1)
-            n, s1, s2 = sums.get(name, (0, 0.0, 0.0))
-            sums[name] = (n + len(x), s1 + x.sum(0), s2 + (x * x).sum(0))
-    stats = {name: (s1 / n, np.sqrt(np.maximum(s2 / n - (s1 / n) ** 2, 0))) for name, (n, s1, s2) in sums.items()}
-    np.savez(os.path.join(out_dir, "stats.npz"), **{f"{k}_mean": v[0] for k, v in stats.items()})
+            key = f"{name}_{x.shape[1]}"
+            n, s1, s2 = sums.get(key, (0, 0.0, 0.0))
+            sums[key] = (n + len(x), s1 + x.sum(0), s2 + (x * x).sum(0))
+    stats = {}
+    for key, (n, s1, s2) in sums.items():
+        stats[f"{key}_mean"] = s1 / n
+        stats[f"{key}_std"] = np.sqrt(np.maximum(s2 / n - (s1 / n) ** 2, 0))
+    np.savez(os.path.join(out_dir, "stats.npz"), **stats)
     secs = time.perf_counter() - start
     print(f"{secs:.3f} s {size / 1e6 / secs:.2f} MB/s")
 

@@ -602,7 +602,9 @@ pub fn validate(files: &[std::path::PathBuf], r: &ReadArgs) -> Result<u8> {
     let opts = options(r);
     let mut invalid = 0;
     let mut out = std::io::stdout().lock();
-    for path in files {
+    // Each file checked on a core, the reports printed in the files' order.
+    let reports = osteon::parallel::map_range(0..files.len(), files.len() > 1, |i| {
+        let path = &files[i];
         let (errors, warnings): (Vec<String>, Vec<String>) = match std::fs::read(path) {
             Err(e) => (vec![format!("{}: {e}", path.display())], Vec::new()),
             Ok(bytes) if is_bvh(path) => {
@@ -644,6 +646,9 @@ pub fn validate(files: &[std::path::PathBuf], r: &ReadArgs) -> Result<u8> {
                 Vec::new(),
             ),
         };
+        (errors, warnings)
+    });
+    for (path, (errors, warnings)) in files.iter().zip(reports) {
         for p in warnings.iter().chain(&errors) {
             eprintln!("{p}");
         }

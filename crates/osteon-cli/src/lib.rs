@@ -245,8 +245,8 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
-    /// Read each file (BVH, glTF, OBJ) and print every problem with its line and column
-    /// on stderr; `FILE: ok` and the count of invalid files on stdout.
+    /// Read each file (BVH, glTF, OBJ; on all cores) and print every problem with its
+    /// line and column on stderr; `FILE: ok` and the count of invalid files on stdout.
     Validate {
         #[arg(required = true)]
         files: Vec<PathBuf>,

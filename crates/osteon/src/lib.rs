@@ -59,7 +59,7 @@ pub mod math;
 pub mod mesh;
 mod model_matrices;
 pub mod motion;
-mod parallel;
+pub mod parallel;
 pub mod pose;
 pub mod rig;
 pub mod skeleton;

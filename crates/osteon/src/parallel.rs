@@ -25,8 +25,8 @@ pub(crate) fn for_each_with<I: Send, S>(
 }
 
 /// `f(i)` for each `i` of `range`, in order: computed on all cores when `parallel`
-/// holds and the feature is on.
-pub(crate) fn map_range<T: Send>(
+/// holds and the feature is on (the command line checks files this way).
+pub fn map_range<T: Send>(
     range: std::ops::Range<usize>,
     parallel: bool,
     f: impl Fn(usize) -> T + Sync + Send,
