@@ -365,6 +365,7 @@ pub fn fk(
     Ok(0)
 }
 
+#[derive(Clone, Copy)]
 pub struct ConvertArgs<'a> {
     pub input: &'a Path,
     pub output: &'a Path,
@@ -521,6 +522,60 @@ pub fn convert(a: &ConvertArgs<'_>, r: &ReadArgs) -> Result<u8> {
         clip.num_joints()
     );
     Ok(0)
+}
+
+/// Many conversions at once, on all cores: each input (files, folders, patterns) to
+/// `dir/NAME.EXT` (a second NAME gets `_2`, in input order); every failure listed,
+/// the others written; exit 1 when any failed.
+pub fn convert_many(
+    inputs: &[std::path::PathBuf],
+    dir: &Path,
+    ext: &str,
+    each: &ConvertArgs<'_>,
+    r: &ReadArgs,
+) -> Result<u8> {
+    if !["bvh", "glb", "gltf"].contains(&ext) {
+        return usage(format!("--to {ext}: expected bvh, glb or gltf"));
+    }
+    let files = osteon::dataset::inputs::expand(inputs).or_else(usage)?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut taken = std::collections::HashSet::new();
+    let outputs: Vec<std::path::PathBuf> = files
+        .iter()
+        .map(|f| {
+            let stem = f
+                .file_stem()
+                .map_or("clip".into(), |s| s.to_string_lossy().into_owned());
+            let mut name = format!("{stem}.{ext}");
+            let mut k = 2;
+            while !taken.insert(name.clone()) {
+                name = format!("{stem}_{k}.{ext}");
+                k += 1;
+            }
+            dir.join(name)
+        })
+        .collect();
+    let errors = osteon::parallel::map_range(0..files.len(), files.len() > 1, |i| {
+        let a = ConvertArgs {
+            input: &files[i],
+            output: &outputs[i],
+            ..*each
+        };
+        convert(&a, r)
+            .err()
+            .map(|e| format!("{}: {e}", files[i].display()))
+    });
+    let failed: Vec<String> = errors.into_iter().flatten().collect();
+    for e in &failed {
+        eprintln!("{e}");
+    }
+    println!(
+        "{}: {} of {} file(s) converted",
+        dir.display(),
+        files.len() - failed.len(),
+        files.len()
+    );
+    Ok(if failed.is_empty() { 0 } else { 1 })
 }
 
 pub fn skin(

@@ -154,9 +154,18 @@ enum Command {
         read: ReadArgs,
     },
     /// Convert between BVH and glTF (.glb, .gltf); resample, trim or scale on the way.
+    /// `convert IN OUT`, or `convert INPUTS... --out-dir DIR --to EXT` for many files
+    /// (folders, patterns) at once on all cores.
     Convert {
-        input: PathBuf,
-        output: PathBuf,
+        /// IN OUT; with --out-dir, the inputs (files, folders, patterns).
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// Convert every input into this folder (DIR/NAME.EXT; names made unique).
+        #[arg(long, requires = "to", conflicts_with = "mesh")]
+        out_dir: Option<PathBuf>,
+        /// With --out-dir: the output format, bvh, glb or gltf.
+        #[arg(long, requires = "out_dir")]
+        to: Option<String>,
         /// With a glTF output: a mesh (OBJ or glTF) in the skeleton's rest pose, skinned
         /// to it with weights by distance to the bones.
         #[arg(long)]
@@ -488,8 +497,9 @@ where
             read,
         } => commands::fk(&file, clip.as_deref(), frame, time, format, &read),
         Command::Convert {
-            input,
-            output,
+            paths,
+            out_dir,
+            to,
             mesh,
             influences,
             clip,
@@ -498,10 +508,10 @@ where
             end,
             scale,
             read,
-        } => commands::convert(
-            &commands::ConvertArgs {
-                input: &input,
-                output: &output,
+        } => {
+            let args = |input, output| commands::ConvertArgs {
+                input,
+                output,
                 mesh: mesh.as_deref(),
                 influences: influences as usize,
                 clip: clip.as_deref(),
@@ -509,9 +519,19 @@ where
                 start,
                 end,
                 scale,
-            },
-            &read,
-        ),
+            };
+            match (&out_dir, &paths[..]) {
+                (Some(dir), _) => {
+                    let each = args(std::path::Path::new(""), std::path::Path::new(""));
+                    commands::convert_many(&paths, dir, to.as_deref().unwrap_or(""), &each, &read)
+                }
+                (None, [input, output]) => commands::convert(&args(input, output), &read),
+                (None, _) => commands::usage(format!(
+                    "convert takes IN OUT, or INPUTS... --out-dir DIR --to EXT ({} paths given)",
+                    paths.len()
+                )),
+            }
+        }
         Command::Skin {
             file,
             clip,

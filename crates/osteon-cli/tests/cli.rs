@@ -1374,3 +1374,64 @@ fn dataset_builds_a_store_lists_failures_and_resumes() {
     assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
     assert!(only_broken.join("manifest.parquet").is_file());
 }
+
+#[test]
+fn convert_many_files_into_a_folder() {
+    let d = scratch("convert-many");
+    let src = d.join("src");
+    std::fs::create_dir_all(src.join("a")).unwrap();
+    std::fs::create_dir_all(src.join("b")).unwrap();
+    for (name, at) in [
+        ("walker", "a/walk.bvh"),
+        ("robot", "b/walk.bvh"),
+        ("robot", "robot.bvh"),
+    ] {
+        assert!(osteon(&["example", name, src.join(at).to_str().unwrap()])
+            .status
+            .success());
+    }
+    std::fs::write(src.join("broken.bvh"), "HIERARCHY\nROOT a\n{\n").unwrap();
+    let out = d.join("out");
+    let o = osteon(&[
+        "convert",
+        src.to_str().unwrap(),
+        "--out-dir",
+        out.to_str().unwrap(),
+        "--to",
+        "glb",
+        "--fps",
+        "24",
+    ]);
+    let (stdout, stderr) = text(&o);
+    // One failure: exit 1, the others written, two inputs named walk made unique.
+    assert_eq!(o.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(stdout.contains("3 of 4 file(s) converted"), "{stdout}");
+    assert!(stderr.contains("broken.bvh"), "{stderr}");
+    for f in ["walk.glb", "walk_2.glb", "robot.glb"] {
+        let info = osteon(&["info", out.join(f).to_str().unwrap()]);
+        assert!(info.status.success(), "{f}");
+        assert!(
+            text(&info).0.contains("24.000 fps"),
+            "{f}: {}",
+            text(&info).0
+        );
+    }
+    assert!(!out.join("broken.glb").exists());
+    // Usage errors: another format, IN OUT with a third path.
+    assert_eq!(
+        osteon(&[
+            "convert",
+            src.to_str().unwrap(),
+            "--out-dir",
+            out.to_str().unwrap(),
+            "--to",
+            "fbx"
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    let w = src.join("robot.bvh");
+    let w = w.to_str().unwrap();
+    assert_eq!(osteon(&["convert", w, w, w]).status.code(), Some(2));
+}
