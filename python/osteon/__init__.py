@@ -33,7 +33,7 @@ from ._osteon import (
     read_obj,
     write_gltf,
 )
-from . import dataset, ik, motion, rig, skin
+from . import dataset, deform, ik, motion, rig, skin
 
 
 def view(

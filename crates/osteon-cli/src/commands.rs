@@ -584,8 +584,23 @@ pub fn skin(
     time: f64,
     frames: bool,
     method: SkinMethod,
+    ffd: Option<&str>,
     output: &Path,
 ) -> Result<u8> {
+    let divisions = match ffd {
+        None => None,
+        Some(s) => {
+            let d: Vec<usize> = s.split('x').filter_map(|x| x.trim().parse().ok()).collect();
+            match d[..] {
+                [l, m, n] if [l, m, n].iter().all(|&x| (1..=32).contains(&x)) => Some([l, m, n]),
+                _ => {
+                    return usage(format!(
+                        "--ffd {s}: expected LxMxN, each 1 to 32 (e.g. 2x6x2)"
+                    ))
+                }
+            }
+        }
+    };
     if !is_gltf(path) {
         return usage(format!(
             "{}: skin deforms a skinned glTF character (.glb or .gltf); rig a mesh to a skeleton first (osteon rig MESH SKELETON -o x.glb, or osteon rig --body SKELETON -o x.glb)",
@@ -609,6 +624,17 @@ pub fn skin(
         SkinMethod::Lbs => osteon::skin::Method::Lbs,
         SkinMethod::Dqs => osteon::skin::Method::Dqs,
     };
+    let lattice = match divisions {
+        Some(d) => Some(osteon::deform::SkinnedLattice::around_rig(&rig, d)?),
+        None => None,
+    };
+    // The mesh in a pose: skinned, or following the skinned lattice.
+    let deform = |pose: osteon::PoseRef<'_>| -> Result<osteon::Mesh> {
+        Ok(match &lattice {
+            Some(l) => l.deform_rig(&rig, pose)?,
+            None => rig.deform(pose, method)?,
+        })
+    };
     let anim = match clip {
         Some(k) => Some(
             skin.animation(k)
@@ -619,7 +645,7 @@ pub fn skin(
     let Some(anim) = anim else {
         // No animation: the bind pose.
         let pose = Pose::rest(&skin.skeleton);
-        osteon::io::obj::write_obj(output, &rig.deform(pose.as_ref(), method)?)?;
+        osteon::io::obj::write_obj(output, &deform(pose.as_ref())?)?;
         eprintln!(
             "wrote {} (bind pose: the file has no animation)",
             output.display()
@@ -630,7 +656,7 @@ pub fn skin(
     if frames {
         std::fs::create_dir_all(output).map_err(|e| format!("{}: {e}", output.display()))?;
         for f in 0..c.num_frames() {
-            let mesh = rig.deform(c.frame(f), method)?;
+            let mesh = deform(c.frame(f))?;
             osteon::io::obj::write_obj(output.join(format!("frame_{f:04}.obj")), &mesh)?;
         }
         eprintln!(
@@ -645,7 +671,7 @@ pub fn skin(
         .map_err(|e| format!("'{}': {e}", anim.name))?;
     let mut pose = Pose::identity(skin.skeleton.len());
     c.sample(time, Wrap::Clamp, &mut pose)?;
-    osteon::io::obj::write_obj(output, &rig.deform(pose.as_ref(), method)?)?;
+    osteon::io::obj::write_obj(output, &deform(pose.as_ref())?)?;
     eprintln!("wrote {}: '{}' at {time} s", output.display(), anim.name);
     Ok(0)
 }
@@ -731,13 +757,38 @@ impl std::fmt::Display for WarningText<'_> {
 }
 
 pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
-    if png.is_some() && !matches!(name, Example::Twist) {
-        return usage("--png is a picture of the twist example");
+    if png.is_some() && !matches!(name, Example::Twist | Example::Lattice) {
+        return usage("--png is a picture of the twist and lattice examples");
+    }
+    if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
+        return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let clip = match name {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
         Example::Twist => return twist(output, png),
+        Example::Lattice => {
+            if !is_obj(output) {
+                return usage(format!(
+                    "{}: the lattice example is OBJ (.obj)",
+                    output.display()
+                ));
+            }
+            let (picture, mesh) = osteon::builtin::lattice_picture();
+            osteon::io::obj::write_obj(output, &mesh)?;
+            eprintln!(
+                "wrote {}: the cylinder bent 90 degrees through a 2x6x2 lattice",
+                output.display()
+            );
+            if let Some(p) = png {
+                osteon::io::atomic::write_atomic(p, |w| w.write_all(&picture))?;
+                eprintln!(
+                    "wrote {}: LBS (left) and the skinned lattice (right)",
+                    p.display()
+                );
+            }
+            return Ok(0);
+        }
     };
     write_clip(output, &format!("{name:?}").to_lowercase(), &clip)?;
     eprintln!(
@@ -757,9 +808,6 @@ fn twist(output: &Path, png: Option<&Path>) -> Result<u8> {
             "{}: the twist example is glTF (.glb or .gltf)",
             output.display()
         ));
-    }
-    if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
-        return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let c = osteon::builtin::cylinder(33, 32);
     let clips = c.clips();

@@ -84,6 +84,9 @@ pub enum Example {
     /// A skinned cylinder twisted 180 degrees and bent 90 at its middle joint (glTF):
     /// where LBS and DQS differ.
     Twist,
+    /// The cylinder bent 90 degrees through a skinned lattice of 2x6x2 cells (OBJ);
+    /// --png: LBS (left) against the lattice (right).
+    Lattice,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -207,6 +210,11 @@ enum Command {
         frames: bool,
         #[arg(long, value_enum, default_value_t = SkinMethod::Lbs)]
         method: SkinMethod,
+        /// Skinning + free-form deformation: a lattice of LxMxN cells around the mesh
+        /// (its control points skinned by LBS, weights by distance to the bones), the
+        /// mesh following the lattice (e.g. 2x6x2).
+        #[arg(long, conflicts_with = "method")]
+        ffd: Option<String>,
         /// Output OBJ file (.obj), or with --frames the folder of one OBJ a frame.
         #[arg(short, long)]
         output: PathBuf,
@@ -538,8 +546,17 @@ where
             time,
             frames,
             method,
+            ffd,
             output,
-        } => commands::skin(&file, clip.as_deref(), time, frames, method, &output),
+        } => commands::skin(
+            &file,
+            clip.as_deref(),
+            time,
+            frames,
+            method,
+            ffd.as_deref(),
+            &output,
+        ),
         Command::Validate { files, read } => commands::validate(&files, &read),
         Command::Rig {
             inputs,

@@ -1435,3 +1435,88 @@ fn convert_many_files_into_a_folder() {
     let w = w.to_str().unwrap();
     assert_eq!(osteon(&["convert", w, w, w]).status.code(), Some(2));
 }
+
+#[test]
+fn skin_with_a_lattice() {
+    let d = scratch("skin-ffd");
+    let glb = d.join("twist.glb");
+    assert!(osteon(&["example", "twist", glb.to_str().unwrap()])
+        .status
+        .success());
+    let obj = |extra: &[&str], name: &str| {
+        let out = d.join(name);
+        let mut a = vec![
+            "skin",
+            glb.to_str().unwrap(),
+            "--clip",
+            "bend",
+            "--time",
+            "1.0",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = osteon(&a);
+        assert!(o.status.success(), "{:?}", text(&o));
+        let v: Vec<[f32; 3]> = std::fs::read_to_string(&out)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .map(|l| {
+                let p: Vec<f32> = l
+                    .split_whitespace()
+                    .skip(1)
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                [p[0], p[1], p[2]]
+            })
+            .collect();
+        v
+    };
+    let (plain, lattice) = (obj(&[], "lbs.obj"), obj(&["--ffd", "2x6x2"], "ffd.obj"));
+    assert_eq!(plain.len(), lattice.len());
+    // The bend is followed: the caps go where skinning puts them (the lattice's
+    // corners lie beyond the mesh), the middle moves less sharply.
+    let far = |v: &[[f32; 3]]| v.iter().map(|p| p[0]).fold(f32::INFINITY, f32::min);
+    assert!(
+        (far(&plain) - far(&lattice)).abs() < 0.1,
+        "{} vs {}",
+        far(&plain),
+        far(&lattice)
+    );
+    // The example: the bent cylinder through its lattice, and the picture.
+    let (lat, png) = (d.join("lattice.obj"), d.join("lattice.png"));
+    let o = osteon(&[
+        "example",
+        "lattice",
+        lat.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{:?}", text(&o));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    assert!(
+        std::fs::read_to_string(&lat)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .count()
+            > 1000
+    );
+    assert_eq!(
+        osteon(&["example", "lattice", d.join("l.glb").to_str().unwrap()])
+            .status
+            .code(),
+        Some(2)
+    );
+    let x = d.join("x.obj");
+    for bad in [
+        &["--ffd", "2x6"][..],
+        &["--ffd", "0x1x1"],
+        &["--ffd", "2x2x2", "--method", "dqs"],
+    ] {
+        let mut a = vec!["skin", glb.to_str().unwrap(), "-o", x.to_str().unwrap()];
+        a.extend_from_slice(bad);
+        assert_eq!(osteon(&a).status.code(), Some(2), "{bad:?}");
+    }
+}

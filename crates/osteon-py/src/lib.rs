@@ -7,11 +7,12 @@
 //! One module a part of the core: `arrays` (numpy in and out, errors), `skeleton`
 //! (skeletons, poses), `clip` (clips, BVH), `gltf` (glTF, meshes, weights, skins),
 //! `skinning` (osteon.skin), `rigging` (osteon.rig), `ik` (osteon.ik), `motion`
-//! (osteon.motion), `dataset` (osteon.dataset's core calls).
+//! (osteon.motion), `dataset` (osteon.dataset's core calls), `deform` (osteon.deform).
 
 mod arrays;
 mod clip;
 mod dataset;
+mod deform;
 mod gltf;
 mod ik;
 mod motion;
@@ -99,6 +100,11 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motion.add_function(wrap_pyfunction!(motion::_window_positions, &motion)?)?;
     motion.add_function(wrap_pyfunction!(motion::_distance_block, &motion)?)?;
     m.add_submodule(&motion)?;
+    // osteon.deform: free-form deformation.
+    let deform = PyModule::new(m.py(), "deform")?;
+    deform.add_class::<deform::Lattice>()?;
+    deform.add_function(wrap_pyfunction!(deform::ffd, &deform)?)?;
+    m.add_submodule(&deform)?;
     // osteon.dataset's core calls (the orchestration is Python's).
     let d = PyModule::new(m.py(), "_dataset")?;
     d.add_class::<dataset::Planner>()?;

@@ -16,6 +16,7 @@
 //!   a skeleton into a mesh.
 //! - [`dataset`] (feature `dataset`): corpora of capture files to training arrays in
 //!   a Zarr store with a Parquet manifest.
+//! - [`deform`]: deformers besides skinning (free-form deformation, skinned lattices).
 //! - [`builtin`]: clips, characters and pictures made by code for demos and tests.
 //!
 //! The front ends (the `osteon` command line, the viewer's server, the Python module)
@@ -53,6 +54,7 @@ pub mod clip;
 pub mod cpu;
 #[cfg(feature = "dataset")]
 pub mod dataset;
+pub mod deform;
 pub mod ik;
 pub mod io;
 pub mod math;

@@ -1,7 +1,8 @@
 //! A picture of the twisted cylinder skinned by LBS (left) and DQS (right), drawn by
 //! a tiny software rasteriser (z-buffer, Lambert shading, stripes around the axis so
 //! that the twist shows), written as PNG without a dependency: the demo's picture of
-//! where the two methods differ, `osteon example twist OUT.glb --png OUT.png`.
+//! where the two methods differ, `osteon example twist OUT.glb --png OUT.png`; and the
+//! bent cylinder by LBS and through a skinned lattice, `osteon example lattice`.
 
 use super::cylinder;
 use crate::skin::{dqs, lbs, DqsPalette, NormalMode};
@@ -41,20 +42,69 @@ pub fn twist_picture(degrees: f32) -> Vec<u8> {
     )
     .expect("the cylinder's palette, weights and buffers agree");
 
+    draw(&c, [&pl, &pd], Vec3::new(0.0, 1.0, 0.0), 135.0)
+}
+
+/// The cylinder bent 90 degrees at its middle joint, skinned by LBS (left) and
+/// through a skinned lattice of 2x6x2 cells (right, [`crate::deform`]), as PNG bytes,
+/// and the lattice's mesh.
+pub fn lattice_picture() -> (Vec<u8>, crate::mesh::Mesh) {
+    let c = cylinder(81, 64);
+    let pal = c.palette(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
+    let v = c.mesh.num_vertices();
+    let mut pl = vec![Vec3::ZERO; v];
+    lbs(
+        &pal,
+        &c.weights,
+        &c.mesh.positions,
+        &[],
+        &mut pl,
+        &mut [],
+        NormalMode::Rigid,
+    )
+    .expect("the cylinder's palette, weights and buffers agree");
+    let joints = crate::rig::rest_positions(&c.skeleton);
+    let lattice = crate::deform::Lattice::around(&c.mesh.positions, [2, 6, 2], 0.05)
+        .expect("the cylinder has points");
+    let sl = crate::deform::SkinnedLattice::by_distance(
+        lattice,
+        &c.skeleton,
+        &joints,
+        2,
+        &c.mesh.positions,
+        false,
+    )
+    .expect("the cylinder's skeleton weights its lattice");
+    let mut control = vec![Vec3::ZERO; lattice.num_control()];
+    let mut pf = vec![Vec3::ZERO; v];
+    sl.deform(&pal, &[], &mut control, &mut pf)
+        .expect("buffers sized for the lattice and the mesh");
+    let mut mesh = c.mesh.clone();
+    mesh.positions = pf.clone();
+    mesh.compute_normals();
+    // Bent, it reaches from y = 0 to 1 then out along -x: framed about its elbow.
+    (
+        draw(&c, [&pl, &pf], Vec3::new(-0.45, 0.75, 0.0), 150.0),
+        mesh,
+    )
+}
+
+/// Two deformations of the cylinder side by side, `centre` in the middle of each half,
+/// `scale` pixels a unit.
+fn draw(c: &super::SkinnedCylinder, sides: [&[Vec3]; 2], centre: Vec3, scale: f32) -> Vec<u8> {
     let mut rgb = vec![[245u8, 245, 240]; W * H];
     let mut depth = vec![f32::INFINITY; W * H];
     // The cylinder lies along X on screen: world Y becomes screen X.
     let view = Mat4::from_rotation_x(0.35) * Mat4::from_rotation_z(-std::f32::consts::FRAC_PI_2);
-    for (k, positions) in [pl, pd].iter().enumerate() {
+    for (k, positions) in sides.iter().enumerate() {
         let cx = if k == 0 {
             W as f32 * 0.25
         } else {
             W as f32 * 0.75
         };
-        let scale = 135.0;
         // Depth is -z: the camera looks down -Z, so nearer points have larger z.
         let project = |p: Vec3| {
-            let q = view.transform_point3(p - Vec3::new(0.0, 1.0, 0.0));
+            let q = view.transform_point3(p - centre);
             Vec3::new(cx + q.x * scale, H as f32 * 0.5 - q.y * scale, -q.z)
         };
         for (t, tri) in c.mesh.triangles().enumerate() {

@@ -31,9 +31,9 @@ pub struct Rig<'a> {
 }
 
 impl Rig<'_> {
-    /// The mesh in `pose`: positions, normals and tangents skinned; everything else
-    /// copied.
-    pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
+    /// The skinning palette of `pose`: forward kinematics, then the transform above
+    /// the skeleton and the inverse binds.
+    pub fn palette(&self, pose: PoseRef<'_>) -> Result<Vec<Mat4>, SkinError> {
         let j = self.skeleton.len();
         let mut model = vec![Mat4::IDENTITY; j];
         forward_kinematics(self.skeleton, pose, &mut model).map_err(|_| SkinError::Length {
@@ -43,6 +43,13 @@ impl Rig<'_> {
         })?;
         let mut pal = vec![Mat4::IDENTITY; j];
         palette(&self.root, &model, self.inverse_bind, &mut pal)?;
+        Ok(pal)
+    }
+
+    /// The mesh in `pose`: positions, normals and tangents skinned; everything else
+    /// copied.
+    pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
+        let pal = self.palette(pose)?;
         let mut out = self.mesh.clone();
         let v = self.mesh.num_vertices();
         let mut normals = self.mesh.normals.clone();

@@ -1,0 +1,140 @@
+//! `osteon.deform`: free-form deformation (a lattice's control points moving the
+//! points inside it), numpy in and out.
+
+use crate::*;
+use osteon::deform as d;
+
+fn vec3_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
+    let (v, _) = float_array(obj, name, "(3,)", 1, &[3])?;
+    Ok(Vec3::new(v[0], v[1], v[2]))
+}
+
+fn points_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vec3>> {
+    let (v, _) = float_array(obj, name, "(N, 3)", 2, &[3])?;
+    vec3s_from(&v, name)
+}
+
+/// The control points `(l+1, m+1, n+1, 3)` as a flat list, `k` fastest, and their
+/// shape.
+fn control_arg(obj: &Bound<'_, PyAny>) -> PyResult<(Vec<Vec3>, [usize; 3])> {
+    let (v, shape) = float_array(obj, "control", "(l+1, m+1, n+1, 3)", 4, &[3])?;
+    if shape[..3].iter().any(|&s| s < 2) {
+        return Err(PyValueError::new_err(format!(
+            "control must have at least 2 points along each axis, got shape {shape:?}"
+        )));
+    }
+    Ok((vec3s_from(&v, "control")?, [shape[0], shape[1], shape[2]]))
+}
+
+fn deform_error(e: d::DeformError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// ffd(points, box_min, box_max, control) -> (N, 3): `points` moved by the lattice
+/// over the box whose control points are `control` (l+1, m+1, n+1, 3) (Sederberg and
+/// Parry 1986; points outside the box are clamped onto it).
+#[pyfunction]
+pub(crate) fn ffd<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    box_min: &Bound<'py, PyAny>,
+    box_max: &Bound<'py, PyAny>,
+    control: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let p = points_arg(points, "points")?;
+    let (lo, hi) = (vec3_arg(box_min, "box_min")?, vec3_arg(box_max, "box_max")?);
+    let (c, shape) = control_arg(control)?;
+    let out = py
+        .detach(|| d::ffd(&p, lo, hi, shape, &c))
+        .map_err(deform_error)?;
+    Ok(vec3_array(py, &out, &[out.len()]))
+}
+
+/// A lattice over a box: Lattice(box_min, box_max, divisions=(l, m, n)).
+#[pyclass(module = "osteon.deform", frozen)]
+pub(crate) struct Lattice {
+    inner: d::Lattice,
+}
+
+#[pymethods]
+impl Lattice {
+    #[new]
+    fn new(
+        box_min: &Bound<'_, PyAny>,
+        box_max: &Bound<'_, PyAny>,
+        divisions: (usize, usize, usize),
+    ) -> PyResult<Lattice> {
+        let (lo, hi) = (vec3_arg(box_min, "box_min")?, vec3_arg(box_max, "box_max")?);
+        let inner = d::Lattice::new(lo, hi, [divisions.0, divisions.1, divisions.2])
+            .map_err(deform_error)?;
+        Ok(Lattice { inner })
+    }
+
+    /// Lattice.around(points, divisions, margin=0.05): the box around the points,
+    /// grown by `margin` of its diagonal.
+    #[staticmethod]
+    #[pyo3(signature = (points, divisions, margin=0.05))]
+    fn around(
+        points: &Bound<'_, PyAny>,
+        divisions: (usize, usize, usize),
+        margin: f32,
+    ) -> PyResult<Lattice> {
+        let p = points_arg(points, "points")?;
+        let inner = d::Lattice::around(&p, [divisions.0, divisions.1, divisions.2], margin)
+            .map_err(deform_error)?;
+        Ok(Lattice { inner })
+    }
+
+    #[getter]
+    fn box_min<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, &[self.inner.min], &[])
+    }
+
+    #[getter]
+    fn box_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, &[self.inner.max], &[])
+    }
+
+    #[getter]
+    fn divisions(&self) -> (usize, usize, usize) {
+        let [a, b, c] = self.inner.divisions;
+        (a, b, c)
+    }
+
+    /// The rest control points (l+1, m+1, n+1, 3): evenly spaced over the box; they
+    /// give every point back.
+    #[getter]
+    fn rest_control<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        let [a, b, c] = self.inner.shape();
+        vec3_array(py, &self.inner.rest_control(), &[a, b, c])
+    }
+
+    /// deform(points, control) -> (N, 3): the points moved by `control`.
+    fn deform<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        control: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let p = points_arg(points, "points")?;
+        let (c, shape) = control_arg(control)?;
+        if shape != self.inner.shape() {
+            return Err(PyValueError::new_err(format!(
+                "control must have shape {:?} + (3,) for this lattice, got {shape:?}",
+                self.inner.shape()
+            )));
+        }
+        let mut out = vec![Vec3::ZERO; p.len()];
+        py.detach(|| self.inner.embed(&p).deform(&c, &mut out))
+            .map_err(deform_error)?;
+        Ok(vec3_array(py, &out, &[out.len()]))
+    }
+
+    fn __repr__(&self) -> String {
+        let [a, b, c] = self.inner.divisions;
+        format!(
+            "<osteon.deform.Lattice {a}x{b}x{c} over {} to {}>",
+            self.inner.min, self.inner.max
+        )
+    }
+}

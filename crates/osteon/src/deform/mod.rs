@@ -1,0 +1,35 @@
+//! Ways to move a surface besides skinning, one method a file with its equation in
+//! the doc comment:
+//! - [`ffd`]: free-form deformation (Sederberg and Parry 1986), a lattice's control
+//!   points moving every point inside it by the trivariate Bernstein form;
+//! - [`skinned_lattice`]: skinning + FFD: the lattice's control points skinned to the
+//!   skeleton, the mesh following the deformed lattice (one lattice around a
+//!   character, or a region lattice around a joint blended into plain skinning).
+
+pub mod ffd;
+pub mod skinned_lattice;
+
+pub use ffd::{ffd, Embedding, Lattice};
+pub use skinned_lattice::SkinnedLattice;
+
+use glam::Vec3;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeformError {
+    #[error("a lattice box needs min < max on every axis and finite corners, got {min} to {max}")]
+    Box { min: Vec3, max: Vec3 },
+    #[error("lattice divisions must be 1 to 32 on each axis, got {0:?}")]
+    Divisions([usize; 3]),
+    #[error("no points to put a lattice around")]
+    NoPoints,
+    #[error("{what}: expected {expected}, found {found}")]
+    Length {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{0}")]
+    Skin(#[from] crate::skin::SkinError),
+    #[error("{0}")]
+    Weights(#[from] crate::skin::WeightsError),
+}

@@ -1,0 +1,16 @@
+"""Deformers besides skinning: free-form deformation (Sederberg and Parry 1986).
+
+    lattice = osteon.deform.Lattice.around(points, (2, 6, 2))   # or Lattice(box_min, box_max, divisions)
+    control = lattice.rest_control                            # (3, 7, 3, 3): gives every point back
+    control[1, 3, 1] += (0.2, 0, 0)                           # move a control point
+    moved = lattice.deform(points, control)                   # (N, 3)
+    moved = osteon.deform.ffd(points, box_min, box_max, control)
+
+`osteon skin CHAR.glb --ffd 2x6x2` skins a character through a lattice whose control
+points are skinned to its skeleton.
+"""
+
+from ._osteon import deform as _deform
+
+Lattice = _deform.Lattice
+ffd = _deform.ffd

@@ -1,0 +1,51 @@
+"""osteon.deform: free-form deformation against a numpy Bernstein sum."""
+
+from math import comb
+
+import numpy as np
+import pytest
+
+import osteon
+
+
+def bernstein_sum(points, lo, hi, control):
+    """sum_ijk B_i(s) B_j(t) B_k(u) P_ijk by the book, in float64."""
+    s = (points.astype(np.float64) - lo) / (hi - lo)
+    l, m, n = (d - 1 for d in control.shape[:3])
+
+    def basis(d, x):
+        return np.stack([comb(d, i) * x**i * (1 - x) ** (d - i) for i in range(d + 1)], -1)
+
+    bx, by, bz = basis(l, s[:, 0]), basis(m, s[:, 1]), basis(n, s[:, 2])
+    return np.einsum("pi,pj,pk,ijkc->pc", bx, by, bz, control.astype(np.float64))
+
+
+def test_rest_lattice_and_a_random_one():
+    rng = np.random.default_rng(3)
+    lo, hi = np.array([-1.0, 0.0, -0.5], np.float32), np.array([1.0, 2.0, 0.5], np.float32)
+    pts = (lo + (hi - lo) * rng.random((300, 3))).astype(np.float32)
+    lat = osteon.deform.Lattice(lo, hi, (2, 3, 4))
+    rest = lat.rest_control
+    assert rest.shape == (3, 4, 5, 3) and lat.divisions == (2, 3, 4)
+    np.testing.assert_allclose(lat.deform(pts, rest), pts, atol=1e-5)
+    control = (rest + rng.normal(0, 0.1, rest.shape)).astype(np.float32)
+    want = bernstein_sum(pts, lo, hi, control)
+    np.testing.assert_allclose(lat.deform(pts, control), want, atol=1e-5)
+    np.testing.assert_allclose(osteon.deform.ffd(pts, lo, hi, control), want, atol=1e-5)
+    around = osteon.deform.Lattice.around(pts, (1, 1, 1), margin=0.1)
+    assert (around.box_min < pts.min(0)).all() and (around.box_max > pts.max(0)).all()
+
+
+def test_refusals():
+    lat = osteon.deform.Lattice(np.zeros(3), np.ones(3), (2, 2, 2))
+    pts = np.full((4, 3), 0.5, np.float32)
+    with pytest.raises(ValueError, match="shape"):
+        lat.deform(pts, np.zeros((2, 2, 2, 3), np.float32))
+    with pytest.raises(ValueError, match="points"):
+        lat.deform(np.zeros((4, 2), np.float32), lat.rest_control)
+    with pytest.raises(TypeError, match="control"):
+        lat.deform(pts, "not an array")
+    with pytest.raises(ValueError, match="box"):
+        osteon.deform.Lattice(np.ones(3), np.zeros(3), (1, 1, 1))
+    with pytest.raises(ValueError, match="divisions"):
+        osteon.deform.Lattice(np.zeros(3), np.ones(3), (0, 1, 1))
