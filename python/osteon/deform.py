@@ -8,9 +8,16 @@
 
 `osteon skin CHAR.glb --ffd 2x6x2` skins a character through a lattice whose control
 points are skinned to its skeleton.
+
+Blend shapes (morph targets), before skinning as glTF orders them:
+
+    g = osteon.read_gltf("face.glb")
+    deltas, normal_deltas = g.morph_targets(0)                # (T, V, 3) each
+    face = osteon.deform.morph(g.meshes[0][1], g.morph_weights(0) * 0 + 0.5, deltas, normal_deltas)
 """
 
 from ._osteon import deform as _deform
 
 Lattice = _deform.Lattice
 ffd = _deform.ffd
+morph = _deform.morph

@@ -1,7 +1,9 @@
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
+
+from ._osteon import Mesh
 
 class Lattice:
     def __init__(self, box_min: npt.ArrayLike, box_max: npt.ArrayLike, divisions: Tuple[int, int, int]) -> None: ...
@@ -20,3 +22,6 @@ class Lattice:
 def ffd(
     points: npt.ArrayLike, box_min: npt.ArrayLike, box_max: npt.ArrayLike, control: npt.ArrayLike
 ) -> npt.NDArray[np.float32]: ...
+def morph(
+    mesh: "Mesh", weights: npt.ArrayLike, positions: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None
+) -> "Mesh": ...

@@ -49,3 +49,20 @@ def test_refusals():
         osteon.deform.Lattice(np.ones(3), np.zeros(3), (1, 1, 1))
     with pytest.raises(ValueError, match="divisions"):
         osteon.deform.Lattice(np.zeros(3), np.ones(3), (0, 1, 1))
+
+
+def test_morph_targets_of_a_real_file(data_dir):
+    g = osteon.read_gltf(str(data_dir / "mesh" / "SimpleMorph.gltf"))
+    mesh = g.meshes[0][1]
+    pos, nrm = g.morph_targets(0)
+    assert pos.shape == (2, len(mesh.positions), 3)
+    assert g.morph_weights(0).shape == (2,)
+    w = np.array([0.3, 0.7], np.float32)
+    out = osteon.deform.morph(mesh, w, pos, nrm)
+    want = mesh.positions.astype(np.float64) + np.einsum("t,tvc->vc", w.astype(np.float64), pos)
+    np.testing.assert_allclose(out.positions, want, atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(out.normals, axis=1), 1.0, atol=1e-5)
+    with pytest.raises(ValueError, match="positions"):
+        osteon.deform.morph(mesh, w, pos[:, :-1])
+    with pytest.raises(ValueError, match="weights"):
+        osteon.deform.morph(mesh, np.zeros((2, 2), np.float32), pos)

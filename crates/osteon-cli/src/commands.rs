@@ -628,13 +628,6 @@ pub fn skin(
         Some(d) => Some(osteon::deform::SkinnedLattice::around_rig(&rig, d)?),
         None => None,
     };
-    // The mesh in a pose: skinned, or following the skinned lattice.
-    let deform = |pose: osteon::PoseRef<'_>| -> Result<osteon::Mesh> {
-        Ok(match &lattice {
-            Some(l) => l.deform_rig(&rig, pose)?,
-            None => rig.deform(pose, method)?,
-        })
-    };
     let anim = match clip {
         Some(k) => Some(
             skin.animation(k)
@@ -642,10 +635,47 @@ pub fn skin(
         ),
         None => skin.animations.first(),
     };
+    // Blend shapes first (the clip's weights track at the time, else the mesh's
+    // default weights), then skinning.
+    let mesh_index = g
+        .meshes
+        .iter()
+        .position(|m| std::ptr::eq(m, asset))
+        .expect("the character is one of the file's meshes");
+    let morphs = match asset.morph_targets.is_empty() {
+        true => None,
+        false => Some(osteon::deform::MorphTargets::from_dense(
+            asset.mesh.num_vertices(),
+            &asset.morph_targets,
+        )?),
+    };
+    let anim_name = anim.map(|a| a.name.as_str());
+    // The mesh in a pose at time t: morphed, then skinned, or following the skinned
+    // lattice.
+    let deform = |pose: osteon::PoseRef<'_>, t: f64| -> Result<osteon::Mesh> {
+        let (morphed, rebound);
+        let (rig, lattice) = match &morphs {
+            Some(m) => {
+                let w = osteon::deform::morph::weights_at(&g, mesh_index, anim_name, t);
+                morphed = osteon::deform::morph_mesh(&asset.mesh, m, &w)?;
+                rebound = lattice.as_ref().map(|l| l.rebind(&morphed.positions));
+                let r = osteon::skin::Rig {
+                    mesh: &morphed,
+                    ..rig
+                };
+                (r, rebound.as_ref())
+            }
+            None => (rig, lattice.as_ref()),
+        };
+        Ok(match lattice {
+            Some(l) => l.deform_rig(&rig, pose)?,
+            None => rig.deform(pose, method)?,
+        })
+    };
     let Some(anim) = anim else {
         // No animation: the bind pose.
         let pose = Pose::rest(&skin.skeleton);
-        osteon::io::obj::write_obj(output, &deform(pose.as_ref())?)?;
+        osteon::io::obj::write_obj(output, &deform(pose.as_ref(), 0.0)?)?;
         eprintln!(
             "wrote {} (bind pose: the file has no animation)",
             output.display()
@@ -656,7 +686,7 @@ pub fn skin(
     if frames {
         std::fs::create_dir_all(output).map_err(|e| format!("{}: {e}", output.display()))?;
         for f in 0..c.num_frames() {
-            let mesh = deform(c.frame(f))?;
+            let mesh = deform(c.frame(f), f as f64 * c.frame_time())?;
             osteon::io::obj::write_obj(output.join(format!("frame_{f:04}.obj")), &mesh)?;
         }
         eprintln!(
@@ -671,7 +701,7 @@ pub fn skin(
         .map_err(|e| format!("'{}': {e}", anim.name))?;
     let mut pose = Pose::identity(skin.skeleton.len());
     c.sample(time, Wrap::Clamp, &mut pose)?;
-    osteon::io::obj::write_obj(output, &deform(pose.as_ref())?)?;
+    osteon::io::obj::write_obj(output, &deform(pose.as_ref(), time)?)?;
     eprintln!("wrote {}: '{}' at {time} s", output.display(), anim.name);
     Ok(0)
 }

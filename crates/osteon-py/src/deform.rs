@@ -138,3 +138,60 @@ impl Lattice {
         )
     }
 }
+
+/// morph(mesh, weights, positions, normals=None) -> Mesh: blend shapes, `v = v0 +
+/// sum_t w_t dv_t` (normals likewise, renormalised); `positions` and `normals` the
+/// targets' deltas (T, V, 3), as Gltf.morph_targets gives them; stored sparsely.
+#[pyfunction]
+#[pyo3(signature = (mesh, weights, positions, normals=None))]
+pub(crate) fn morph(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weights: &Bound<'_, PyAny>,
+    positions: &Bound<'_, PyAny>,
+    normals: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Mesh> {
+    let v = mesh.inner.num_vertices();
+    let (w, wshape) = float_array(weights, "weights", "(T,)", 1, &[])?;
+    let t = wshape[0];
+    let expected = format!("({t}, {v}, 3)");
+    let (p, pshape) = float_array(positions, "positions", &expected, 3, &[v, 3])?;
+    if pshape[0] != t {
+        return Err(PyValueError::new_err(format!(
+            "positions must have shape {expected}, got {pshape:?}"
+        )));
+    }
+    let n = match normals {
+        Some(n) => {
+            let (n, nshape) = float_array(n, "normals", &expected, 3, &[v, 3])?;
+            if nshape[0] != t {
+                return Err(PyValueError::new_err(format!(
+                    "normals must have shape {expected}, got {nshape:?}"
+                )));
+            }
+            vec3s_from(&n, "normals")?
+        }
+        None => Vec::new(),
+    };
+    let p = vec3s_from(&p, "positions")?;
+    let dense: Vec<osteon::io::gltf::MorphTarget> = (0..t)
+        .map(|k| osteon::io::gltf::MorphTarget {
+            positions: p[k * v..(k + 1) * v].to_vec(),
+            normals: if n.is_empty() {
+                Vec::new()
+            } else {
+                n[k * v..(k + 1) * v].to_vec()
+            },
+        })
+        .collect();
+    let base = mesh.inner.clone();
+    let out = py
+        .detach(|| {
+            let targets = d::MorphTargets::from_dense(v, &dense)?;
+            d::morph_mesh(&base, &targets, &w)
+        })
+        .map_err(deform_error)?;
+    Ok(Mesh {
+        inner: Arc::new(out),
+    })
+}

@@ -274,6 +274,8 @@ pub(crate) type MeshEntry = (String, Py<Mesh>, Option<usize>, Option<Py<SkinWeig
 pub(crate) struct Gltf {
     pub(crate) skins: Vec<Py<GltfSkin>>,
     pub(crate) meshes: Vec<MeshEntry>,
+    /// Each mesh's morph targets and default weights.
+    pub(crate) morphs: Vec<(Vec<osteon::io::gltf::MorphTarget>, Vec<f32>)>,
     pub(crate) warnings: Vec<String>,
 }
 
@@ -310,6 +312,47 @@ impl Gltf {
                 )
             })
             .collect()
+    }
+
+    /// morph_targets(mesh=0) -> (positions (T, V, 3), normals (T, V, 3) or None): the
+    /// mesh's morph target deltas (T = 0 without targets).
+    #[pyo3(signature = (mesh=0))]
+    fn morph_targets<'py>(
+        &self,
+        py: Python<'py>,
+        mesh: usize,
+    ) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
+        let (targets, _) = self.morphs.get(mesh).ok_or_else(|| {
+            PyIndexError::new_err(format!("mesh {mesh} of {}", self.morphs.len()))
+        })?;
+        let v = self.meshes[mesh].1.get().inner.num_vertices();
+        let pos: Vec<Vec3> = targets
+            .iter()
+            .flat_map(|t| t.positions.iter().copied())
+            .collect();
+        let normals = targets.iter().all(|t| t.normals.len() == v) && !targets.is_empty();
+        let nrm = normals.then(|| {
+            let n: Vec<Vec3> = targets
+                .iter()
+                .flat_map(|t| t.normals.iter().copied())
+                .collect();
+            vec3_array(py, &n, &[targets.len(), v])
+        });
+        Ok((vec3_array(py, &pos, &[targets.len(), v]), nrm))
+    }
+
+    /// morph_weights(mesh=0) -> (T,): the mesh's default morph weights (zeros where
+    /// the file gives none).
+    #[pyo3(signature = (mesh=0))]
+    fn morph_weights<'py>(&self, py: Python<'py>, mesh: usize) -> PyResult<Bound<'py, PyAny>> {
+        let (targets, w) = self.morphs.get(mesh).ok_or_else(|| {
+            PyIndexError::new_err(format!("mesh {mesh} of {}", self.morphs.len()))
+        })?;
+        let mut out = vec![0f32; targets.len()];
+        for (o, x) in out.iter_mut().zip(w) {
+            *o = *x;
+        }
+        Ok(shaped(py, out, &[targets.len()], &[]))
     }
 
     /// The first mesh (the character, for most files).
@@ -350,6 +393,11 @@ pub(crate) fn read_gltf(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Gl
         .into_iter()
         .map(|s| Py::new(py, GltfSkin { inner: Arc::new(s) }))
         .collect::<PyResult<_>>()?;
+    let morphs = g
+        .meshes
+        .iter()
+        .map(|m| (m.morph_targets.clone(), m.morph_weights.clone()))
+        .collect();
     let meshes = g
         .meshes
         .into_iter()
@@ -374,6 +422,7 @@ pub(crate) fn read_gltf(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Gl
     Ok(Gltf {
         skins,
         meshes,
+        morphs,
         warnings: g.warnings,
     })
 }

@@ -104,6 +104,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let deform = PyModule::new(m.py(), "deform")?;
     deform.add_class::<deform::Lattice>()?;
     deform.add_function(wrap_pyfunction!(deform::ffd, &deform)?)?;
+    deform.add_function(wrap_pyfunction!(deform::morph, &deform)?)?;
     m.add_submodule(&deform)?;
     // osteon.dataset's core calls (the orchestration is Python's).
     let d = PyModule::new(m.py(), "_dataset")?;

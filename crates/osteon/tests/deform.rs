@@ -3,6 +3,8 @@
 //! cylinder: rest pose unchanged, a rigid palette moves it rigidly, a region lattice
 //! leaves what lies outside to plain skinning without a seam.
 
+mod common;
+
 use osteon::builtin::cylinder;
 use osteon::deform::{ffd, DeformError, Lattice, SkinnedLattice};
 use osteon::glam::{Mat3, Mat4, Quat, Vec3};
@@ -259,4 +261,64 @@ fn a_skinned_lattice_on_the_bent_cylinder() {
     }
     // Without the skinned points a region lattice says what it needs.
     assert!(region.deform(&bend, &[], &mut control, &mut out).is_err());
+}
+
+#[test]
+fn morph_targets_of_a_real_file_against_the_dense_sum() {
+    use osteon::deform::{morph_mesh, MorphTargets, SparseTarget};
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let g = osteon::io::gltf::read_gltf(dir.join("mesh/SimpleMorph.gltf")).unwrap();
+    let m = &g.meshes[0];
+    assert_eq!(m.morph_targets.len(), 2);
+    let n = m.mesh.num_vertices();
+    let t = MorphTargets::from_dense(n, &m.morph_targets).unwrap();
+    // Sparse: only the vertices a target moves.
+    for (s, d) in t.targets().iter().zip(&m.morph_targets) {
+        let moved = d.positions.iter().filter(|p| **p != Vec3::ZERO).count();
+        assert!(s.vertices.len() >= moved && s.vertices.len() <= n);
+    }
+    for w in [[0.0, 0.0], [1.0, 0.0], [0.25, 0.75], [-0.5, 2.0]] {
+        let out = morph_mesh(&m.mesh, &t, &w).unwrap();
+        for v in 0..n {
+            let mut want = m.mesh.positions[v].as_dvec3();
+            for (k, d) in m.morph_targets.iter().enumerate() {
+                want += d.positions[v].as_dvec3() * w[k] as f64;
+            }
+            assert!(
+                (out.positions[v].as_dvec3() - want).length() < 1e-6,
+                "{w:?} {v}"
+            );
+            assert!((out.normals[v].length() - 1.0).abs() < 1e-5);
+        }
+        if w == [0.0, 0.0] {
+            assert_eq!(out.positions, m.mesh.positions);
+        }
+    }
+    // Refusals: weights of another count, a vertex past the mesh, deltas missing.
+    let mut o = vec![Vec3::ZERO; n];
+    assert!(t
+        .morph(&[1.0], &m.mesh.positions, &[], &mut o, &mut [])
+        .is_err());
+    let bad = SparseTarget {
+        vertices: vec![n as u32],
+        positions: vec![Vec3::X],
+        normals: vec![],
+    };
+    assert!(MorphTargets::new(n, vec![bad]).is_err());
+    let short = SparseTarget {
+        vertices: vec![0, 1],
+        positions: vec![Vec3::X],
+        normals: vec![],
+    };
+    assert!(MorphTargets::new(n, vec![short]).is_err());
+    // The weights track of its animation: at each key, the key's weights.
+    let tr = &g.morph_animations[0].tracks[0];
+    for (k, &time) in tr.times.iter().enumerate() {
+        let w = osteon::deform::morph::weights_at(&g, 0, Some(&g.morph_animations[0].name), time);
+        let key = &tr.values[k * tr.targets..(k + 1) * tr.targets];
+        assert_eq!(w, key.to_vec(), "key {k}");
+    }
+    assert_eq!(osteon::deform::morph::weights_at(&g, 0, None, 0.0).len(), 2);
 }

@@ -1,5 +1,6 @@
 //! Ways to move a surface besides skinning, one method a file with its equation in
 //! the doc comment:
+//! - [`morph`]: blend shapes (morph targets), sparse, before skinning;
 //! - [`ffd`]: free-form deformation (Sederberg and Parry 1986), a lattice's control
 //!   points moving every point inside it by the trivariate Bernstein form;
 //! - [`skinned_lattice`]: skinning + FFD: the lattice's control points skinned to the
@@ -7,9 +8,11 @@
 //!   character, or a region lattice around a joint blended into plain skinning).
 
 pub mod ffd;
+pub mod morph;
 pub mod skinned_lattice;
 
 pub use ffd::{ffd, Embedding, Lattice};
+pub use morph::{morph_mesh, MorphTargets, SparseTarget};
 pub use skinned_lattice::SkinnedLattice;
 
 use glam::Vec3;
