@@ -613,96 +613,123 @@ pub fn skin(
             output.display()
         ));
     }
-    let g = read_character_file(path)?;
-    let Some((asset, skin)) = g.character() else {
-        return Err(format!("{}: no skinned mesh in this glTF file", path.display()).into());
-    };
-    let rig = asset
-        .rig(skin)
-        .ok_or_else(|| format!("{}: the skinned mesh has no weights", path.display()))?;
+    let g = read_gltf(path)?;
+    if g.meshes.is_empty() {
+        return Err(format!("{}: no mesh in this glTF file", path.display()).into());
+    }
     let method = match method {
         SkinMethod::Lbs => osteon::skin::Method::Lbs,
         SkinMethod::Dqs => osteon::skin::Method::Dqs,
     };
+    // The animations by name: the skins' clips and the morph weight animations.
+    let mut names: Vec<&str> = Vec::new();
+    for a in g
+        .skins
+        .iter()
+        .flat_map(|s| &s.animations)
+        .map(|a| a.name.as_str())
+        .chain(g.morph_animations.iter().map(|a| a.name.as_str()))
+    {
+        if !names.contains(&a) {
+            names.push(a);
+        }
+    }
+    let anim: Option<&str> = match clip {
+        Some("none") => None,
+        Some(k) => Some(
+            k.parse::<usize>()
+                .ok()
+                .and_then(|i| names.get(i).copied())
+                .or_else(|| names.iter().copied().find(|n| *n == k))
+                .ok_or_else(|| {
+                    format!(
+                        "{}: no animation {k:?} (animations: {names:?})",
+                        path.display()
+                    )
+                })?,
+        ),
+        None => names.first().copied(),
+    };
+    // The clip that times the animation: the first skin's of that name.
+    let timing = anim.and_then(|a| {
+        g.skins
+            .iter()
+            .flat_map(|s| &s.animations)
+            .find(|x| x.name == a)
+    });
+    let duration = anim.map_or(0.0, |a| {
+        let tracks = g
+            .morph_animations
+            .iter()
+            .filter(|m| m.name == a)
+            .flat_map(|m| &m.tracks);
+        tracks
+            .filter_map(|t| t.times.last().copied())
+            .fold(timing.map_or(0.0, |c| c.clip.duration()), f64::max)
+    });
     let lattice = match divisions {
-        Some(d) => Some(osteon::deform::SkinnedLattice::around_rig(&rig, d)?),
+        Some(d) => {
+            let Some((asset, sk)) = g.character() else {
+                return Err(format!("{}: --ffd needs a skinned mesh", path.display()).into());
+            };
+            let rig = asset
+                .rig(sk)
+                .ok_or_else(|| format!("{}: the skinned mesh has no weights", path.display()))?;
+            Some((
+                osteon::deform::SkinnedLattice::around_rig(&rig, d)?,
+                rig,
+                sk,
+            ))
+        }
         None => None,
     };
-    let anim = match clip {
-        Some(k) => Some(
-            skin.animation(k)
-                .ok_or_else(|| format!("{}: no animation {k:?}", path.display()))?,
-        ),
-        None => skin.animations.first(),
-    };
-    // Blend shapes first (the clip's weights track at the time, else the mesh's
-    // default weights), then skinning.
-    let mesh_index = g
-        .meshes
-        .iter()
-        .position(|m| std::ptr::eq(m, asset))
-        .expect("the character is one of the file's meshes");
-    let morphs = match asset.morph_targets.is_empty() {
-        true => None,
-        false => Some(osteon::deform::MorphTargets::from_dense(
-            asset.mesh.num_vertices(),
-            &asset.morph_targets,
-        )?),
-    };
-    let anim_name = anim.map(|a| a.name.as_str());
-    // The mesh in a pose at time t: morphed, then skinned, or following the skinned
-    // lattice.
-    let deform = |pose: osteon::PoseRef<'_>, t: f64| -> Result<osteon::Mesh> {
-        let (morphed, rebound);
-        let (rig, lattice) = match &morphs {
-            Some(m) => {
-                let w = osteon::deform::morph::weights_at(&g, mesh_index, anim_name, t);
-                morphed = osteon::deform::morph_mesh(&asset.mesh, m, &w)?;
-                rebound = lattice.as_ref().map(|l| l.rebind(&morphed.positions));
-                let r = osteon::skin::Rig {
-                    mesh: &morphed,
-                    ..rig
-                };
-                (r, rebound.as_ref())
+    // The scene at time t: every mesh morphed then placed (skinned, under its joint,
+    // or at its node); with --ffd the character through its skinned lattice.
+    let at = |t: f64| -> Result<osteon::Mesh> {
+        Ok(match &lattice {
+            Some((l, rig, sk)) => {
+                let mut pose = Pose::rest(&sk.skeleton);
+                if let Some(a) = anim.and_then(|a| sk.animations.iter().find(|x| x.name == a)) {
+                    a.clip
+                        .sample(t.min(a.clip.duration()), Wrap::Clamp, &mut pose)?;
+                }
+                l.deform_rig(rig, pose.as_ref())?
             }
-            None => (rig, lattice.as_ref()),
-        };
-        Ok(match lattice {
-            Some(l) => l.deform_rig(&rig, pose)?,
-            None => rig.deform(pose, method)?,
+            None => osteon::deform::scene::scene_mesh(&g, anim, t, method)?,
         })
     };
-    let Some(anim) = anim else {
-        // No animation: the bind pose.
-        let pose = Pose::rest(&skin.skeleton);
-        osteon::io::obj::write_obj(output, &deform(pose.as_ref(), 0.0)?)?;
-        eprintln!(
-            "wrote {} (bind pose: the file has no animation)",
-            output.display()
-        );
+    let Some(name) = anim else {
+        osteon::io::obj::write_obj(output, &at(0.0)?)?;
+        eprintln!("wrote {} (rest pose: no animation)", output.display());
         return Ok(0);
     };
-    let c = &anim.clip;
     if frames {
+        let Some(timing) = timing else {
+            return usage(format!(
+                "--frames: '{name}' animates no skin (no frames to step through); use --time"
+            ));
+        };
+        let c = &timing.clip;
         std::fs::create_dir_all(output).map_err(|e| format!("{}: {e}", output.display()))?;
         for f in 0..c.num_frames() {
-            let mesh = deform(c.frame(f), f as f64 * c.frame_time())?;
+            let mesh = at(f as f64 * c.frame_time())?;
             osteon::io::obj::write_obj(output.join(format!("frame_{f:04}.obj")), &mesh)?;
         }
         eprintln!(
-            "wrote {} frames of '{}' to {}",
+            "wrote {} frames of '{name}' to {}",
             c.num_frames(),
-            anim.name,
             output.display()
         );
         return Ok(0);
     }
-    c.check_time(time)
-        .map_err(|e| format!("'{}': {e}", anim.name))?;
-    let mut pose = Pose::identity(skin.skeleton.len());
-    c.sample(time, Wrap::Clamp, &mut pose)?;
-    osteon::io::obj::write_obj(output, &deform(pose.as_ref(), time)?)?;
-    eprintln!("wrote {}: '{}' at {time} s", output.display(), anim.name);
+    if !(0.0..=duration + 1e-9).contains(&time) {
+        return Err(format!(
+            "'{name}': time {time} s is outside the animation (0 to {duration} s)"
+        )
+        .into());
+    }
+    osteon::io::obj::write_obj(output, &at(time)?)?;
+    eprintln!("wrote {}: '{name}' at {time} s", output.display());
     Ok(0)
 }
 

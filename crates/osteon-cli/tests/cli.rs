@@ -1520,3 +1520,59 @@ fn skin_with_a_lattice() {
         assert_eq!(osteon(&a).status.code(), Some(2), "{bad:?}");
     }
 }
+
+#[test]
+fn skin_writes_every_mesh_of_the_scene() {
+    let (Some(robot), Some(morph)) = (
+        shared("mesh/RobotExpressive.glb"),
+        shared("mesh/SimpleMorph.gltf"),
+    ) else {
+        return;
+    };
+    let d = scratch("skin-scene");
+    let count = |p: &std::path::Path| {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .count()
+    };
+    let g = osteon::io::gltf::read_gltf(&robot).unwrap();
+    let all: usize = g.meshes.iter().map(|m| m.mesh.num_vertices()).sum();
+    for args in [
+        &["--clip", "Wave", "--time", "1.0"][..],
+        &["--clip", "none"],
+    ] {
+        let out = d.join("robot.obj");
+        let mut a = vec!["skin", robot.as_str(), "-o", out.to_str().unwrap()];
+        a.extend_from_slice(args);
+        let o = osteon(&a);
+        assert!(o.status.success(), "{:?}", text(&o));
+        assert_eq!(
+            count(&out),
+            all,
+            "{args:?}: every mesh, the head and hands included"
+        );
+    }
+    // A mesh with morph targets and no skin: written, morphed at the time.
+    let out = d.join("morph.obj");
+    let o = osteon(&[
+        "skin",
+        morph.as_str(),
+        "--time",
+        "0.5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{:?}", text(&o));
+    assert_eq!(count(&out), 3);
+    // --frames needs a skin's clip to step through.
+    let o = osteon(&[
+        "skin",
+        morph.as_str(),
+        "--frames",
+        "-o",
+        d.join("f").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
+}

@@ -322,3 +322,57 @@ fn morph_targets_of_a_real_file_against_the_dense_sum() {
     }
     assert_eq!(osteon::deform::morph::weights_at(&g, 0, None, 0.0).len(), 2);
 }
+
+#[test]
+fn a_scene_at_rest_puts_each_mesh_where_its_node_is() {
+    // RobotExpressive: two skinned hands and twelve rigid pieces under joints (the
+    // head has the morph targets). At the rest pose, a rigid piece placed through its
+    // joint's forward kinematics lands where the file's node hierarchy puts it.
+    use osteon::deform::scene::scene_mesh;
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let g = osteon::io::gltf::read_gltf(dir.join("mesh/RobotExpressive.glb")).unwrap();
+    let rest = scene_mesh(&g, None, 0.0, osteon::skin::Method::Lbs).unwrap();
+    let mut first = 0;
+    let mut rigid = 0;
+    for m in &g.meshes {
+        let n = m.mesh.num_vertices();
+        let here = &rest.positions[first..first + n];
+        if m.parent_joint.is_some() && m.skin.is_none() {
+            rigid += 1;
+            let morphs = osteon::deform::MorphTargets::from_dense(n, &m.morph_targets).unwrap();
+            let base = if m.morph_targets.is_empty() {
+                m.mesh.positions.clone()
+            } else {
+                osteon::deform::morph_mesh(&m.mesh, &morphs, &m.morph_weights)
+                    .unwrap()
+                    .positions
+            };
+            for (p, q) in base.iter().zip(here) {
+                let want = m.transform.transform_point3(*p);
+                assert!(
+                    (want - *q).length() < 1e-4 * (1.0 + want.length()),
+                    "{}: {want} vs {q}",
+                    m.name
+                );
+            }
+        }
+        first += n;
+    }
+    assert_eq!(first, rest.num_vertices());
+    assert!(rigid >= 10, "{rigid} rigid meshes");
+    // A morph-only mesh at a time of its animation: base + weights . deltas, at its node.
+    let s = osteon::io::gltf::read_gltf(dir.join("mesh/SimpleMorph.gltf")).unwrap();
+    let name = s.morph_animations[0].name.clone();
+    let m = &s.meshes[0];
+    let at = scene_mesh(&s, Some(&name), 0.5, osteon::skin::Method::Lbs).unwrap();
+    let w = osteon::deform::morph::weights_at(&s, 0, Some(&name), 0.5);
+    for v in 0..m.mesh.num_vertices() {
+        let mut p = m.mesh.positions[v];
+        for (k, t) in m.morph_targets.iter().enumerate() {
+            p += t.positions[v] * w[k];
+        }
+        assert!((m.transform.transform_point3(p) - at.positions[v]).length() < 1e-5);
+    }
+}

@@ -1,6 +1,7 @@
 //! Ways to move a surface besides skinning, one method a file with its equation in
 //! the doc comment:
-//! - [`morph`]: blend shapes (morph targets), sparse, before skinning;
+//! - [`morph`]: blend shapes (morph targets), sparse, before skinning; [`scene`]: a
+//!   glTF scene's meshes at a time, morphed and placed, in world space;
 //! - [`ffd`]: free-form deformation (Sederberg and Parry 1986), a lattice's control
 //!   points moving every point inside it by the trivariate Bernstein form;
 //! - [`skinned_lattice`]: skinning + FFD: the lattice's control points skinned to the
@@ -9,6 +10,7 @@
 
 pub mod ffd;
 pub mod morph;
+pub mod scene;
 pub mod skinned_lattice;
 
 pub use ffd::{ffd, Embedding, Lattice};
