@@ -31,7 +31,9 @@ from ._osteon import (
     read_bvh,
     read_gltf,
     read_obj,
+    read_pc2,
     write_gltf,
+    write_pc2,
 )
 from . import dataset, deform, ik, motion, rig, skin
 

@@ -66,3 +66,26 @@ def test_morph_targets_of_a_real_file(data_dir):
         osteon.deform.morph(mesh, w, pos[:, :-1])
     with pytest.raises(ValueError, match="weights"):
         osteon.deform.morph(mesh, np.zeros((2, 2), np.float32), pos)
+
+
+def test_pc2_as_the_format_says(tmp_path):
+    import struct
+
+    rng = np.random.default_rng(1)
+    pos = rng.normal(size=(4, 5, 3)).astype(np.float32)
+    p = tmp_path / "a.pc2"
+    osteon.write_pc2(str(p), pos, start=2.0, rate=0.5)
+    b = p.read_bytes()
+    # char[12], int32 version, int32 points, float start, float rate, int32 samples.
+    magic, version, points, start, rate, samples = struct.unpack("<12siiffi", b[:32])
+    assert (magic, version, points, start, rate, samples) == (b"POINTCACHE2\0", 1, 5, 2.0, 0.5, 4)
+    np.testing.assert_array_equal(np.frombuffer(b[32:], "<f4").reshape(4, 5, 3), pos)
+    # A file made by hand reads back.
+    q = tmp_path / "b.pc2"
+    q.write_bytes(struct.pack("<12siiffi", b"POINTCACHE2\0", 1, 2, 0.0, 1.0, 1) + struct.pack("<6f", *range(6)))
+    got, s, r = osteon.read_pc2(str(q))
+    assert got.shape == (1, 2, 3) and (s, r) == (0.0, 1.0)
+    np.testing.assert_array_equal(got.ravel(), np.arange(6, dtype=np.float32))
+    q.write_bytes(b[:40])
+    with pytest.raises(ValueError, match="need"):
+        osteon.read_pc2(str(q))

@@ -621,52 +621,11 @@ pub fn skin(
         SkinMethod::Lbs => osteon::skin::Method::Lbs,
         SkinMethod::Dqs => osteon::skin::Method::Dqs,
     };
-    // The animations by name: the skins' clips and the morph weight animations.
-    let mut names: Vec<&str> = Vec::new();
-    for a in g
-        .skins
-        .iter()
-        .flat_map(|s| &s.animations)
-        .map(|a| a.name.as_str())
-        .chain(g.morph_animations.iter().map(|a| a.name.as_str()))
-    {
-        if !names.contains(&a) {
-            names.push(a);
-        }
-    }
-    let anim: Option<&str> = match clip {
-        Some("none") => None,
-        Some(k) => Some(
-            k.parse::<usize>()
-                .ok()
-                .and_then(|i| names.get(i).copied())
-                .or_else(|| names.iter().copied().find(|n| *n == k))
-                .ok_or_else(|| {
-                    format!(
-                        "{}: no animation {k:?} (animations: {names:?})",
-                        path.display()
-                    )
-                })?,
-        ),
-        None => names.first().copied(),
-    };
-    // The clip that times the animation: the first skin's of that name.
-    let timing = anim.and_then(|a| {
-        g.skins
-            .iter()
-            .flat_map(|s| &s.animations)
-            .find(|x| x.name == a)
-    });
-    let duration = anim.map_or(0.0, |a| {
-        let tracks = g
-            .morph_animations
-            .iter()
-            .filter(|m| m.name == a)
-            .flat_map(|m| &m.tracks);
-        tracks
-            .filter_map(|t| t.times.last().copied())
-            .fold(timing.map_or(0.0, |c| c.clip.duration()), f64::max)
-    });
+    let Picked {
+        name: anim,
+        timing,
+        duration,
+    } = pick_animation(&g, clip, path)?;
     let lattice = match divisions {
         Some(d) => {
             let Some((asset, sk)) = g.character() else {
@@ -730,6 +689,136 @@ pub fn skin(
     }
     osteon::io::obj::write_obj(output, &at(time)?)?;
     eprintln!("wrote {}: '{name}' at {time} s", output.display());
+    Ok(0)
+}
+
+/// An animation of a glTF scene as `--clip` names it (a name, an index, `none`; by
+/// default the first): its name, the first skin's clip of that name (which times
+/// it), and its duration (the longest of its clips and weights tracks).
+struct Picked<'g> {
+    name: Option<&'g str>,
+    timing: Option<&'g osteon::io::gltf::Animation>,
+    duration: f64,
+}
+
+fn pick_animation<'g>(g: &'g Gltf, clip: Option<&str>, path: &Path) -> Result<Picked<'g>> {
+    // The animations by name: the skins' clips and the morph weight animations.
+    let mut names: Vec<&str> = Vec::new();
+    let all = g
+        .skins
+        .iter()
+        .flat_map(|s| &s.animations)
+        .map(|a| a.name.as_str())
+        .chain(g.morph_animations.iter().map(|a| a.name.as_str()));
+    for a in all {
+        if !names.contains(&a) {
+            names.push(a);
+        }
+    }
+    let anim: Option<&str> = match clip {
+        Some("none") => None,
+        Some(k) => Some(
+            k.parse::<usize>()
+                .ok()
+                .and_then(|i| names.get(i).copied())
+                .or_else(|| names.iter().copied().find(|n| *n == k))
+                .ok_or_else(|| {
+                    format!(
+                        "{}: no animation {k:?} (animations: {names:?})",
+                        path.display()
+                    )
+                })?,
+        ),
+        None => names.first().copied(),
+    };
+    let timing = anim.and_then(|a| {
+        g.skins
+            .iter()
+            .flat_map(|s| &s.animations)
+            .find(|x| x.name == a)
+    });
+    let duration = anim.map_or(0.0, |a| {
+        g.morph_animations
+            .iter()
+            .filter(|m| m.name == a)
+            .flat_map(|m| &m.tracks)
+            .filter_map(|t| t.times.last().copied())
+            .fold(timing.map_or(0.0, |c| c.clip.duration()), f64::max)
+    });
+    Ok(Picked {
+        name: anim,
+        timing,
+        duration,
+    })
+}
+
+/// A scene's animation as a mesh sequence: a PC2 point cache (start frame 0, sample
+/// rate 1, sample k at time k / fps) or a folder of OBJ files, every mesh as `skin`
+/// writes them.
+pub fn bake(
+    path: &Path,
+    clip: Option<&str>,
+    fps: Option<f64>,
+    method: SkinMethod,
+    output: &Path,
+) -> Result<u8> {
+    if !is_gltf(path) {
+        return usage(format!(
+            "{}: bake reads a glTF scene (.glb or .gltf)",
+            path.display()
+        ));
+    }
+    let pc2 = has_ext(output, &["pc2"]);
+    if !pc2 && output.extension().is_some() {
+        return usage(format!(
+            "{}: bake writes a PC2 point cache (-o x.pc2) or a folder of OBJ files (-o DIR)",
+            output.display()
+        ));
+    }
+    if let Some(f) = fps.filter(|f| !(f.is_finite() && *f > 0.0)) {
+        return usage(format!("--fps {f}: expected a positive frame rate"));
+    }
+    let g = read_gltf(path)?;
+    if g.meshes.is_empty() {
+        return Err(format!("{}: no mesh in this glTF file", path.display()).into());
+    }
+    let p = pick_animation(&g, clip, path)?;
+    let Some(name) = p.name else {
+        return usage("bake needs an animation (--clip none has none)");
+    };
+    let fps = fps.unwrap_or_else(|| p.timing.map_or(30.0, |a| a.clip.fps()));
+    let samples = (p.duration * fps + 1e-6).floor() as usize + 1;
+    let method = match method {
+        SkinMethod::Lbs => osteon::skin::Method::Lbs,
+        SkinMethod::Dqs => osteon::skin::Method::Dqs,
+    };
+    let at = |k: usize| {
+        osteon::deform::scene::scene_mesh(&g, Some(name), (k as f64 / fps).min(p.duration), method)
+    };
+    if pc2 {
+        let mut cache = osteon::io::pc2::PointCache {
+            start: 0.0,
+            rate: 1.0,
+            points: 0,
+            positions: Vec::new(),
+        };
+        for k in 0..samples {
+            let m = at(k)?;
+            cache.points = m.num_vertices();
+            cache.positions.extend(m.positions);
+        }
+        osteon::io::pc2::write_pc2(output, &cache)?;
+    } else {
+        std::fs::create_dir_all(output).map_err(|e| format!("{}: {e}", output.display()))?;
+        for k in 0..samples {
+            osteon::io::obj::write_obj(output.join(format!("frame_{k:04}.obj")), &at(k)?)?;
+        }
+    }
+    eprintln!(
+        "wrote {}: '{name}', {samples} samples at {fps} fps ({:.3} s)",
+        output.display(),
+        p.duration
+    );
     Ok(0)
 }
 

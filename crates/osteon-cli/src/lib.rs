@@ -219,6 +219,22 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// A glTF scene's animation as a mesh sequence: a PC2 point cache (-o OUT.pc2:
+    /// start frame 0, sample rate 1, sample k at time k / fps) or a folder of OBJ files
+    /// (-o DIR: frame_0000.obj, ...), every mesh as skin writes them.
+    Bake {
+        file: PathBuf,
+        /// The animation, by name or index (default: the first).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Samples a second (default: the clip's own rate).
+        #[arg(long)]
+        fps: Option<f64>,
+        #[arg(long, value_enum, default_value_t = SkinMethod::Lbs)]
+        method: SkinMethod,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Rig a mesh to a skeleton (weights by bone heat or distance) and write glTF.
     Rig {
         /// The mesh (OBJ or glTF) and the skeleton (BVH or glTF), in the same pose; with
@@ -557,6 +573,13 @@ where
             ffd.as_deref(),
             &output,
         ),
+        Command::Bake {
+            file,
+            clip,
+            fps,
+            method,
+            output,
+        } => commands::bake(&file, clip.as_deref(), fps, method, &output),
         Command::Validate { files, read } => commands::validate(&files, &read),
         Command::Rig {
             inputs,

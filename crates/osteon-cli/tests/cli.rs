@@ -1576,3 +1576,63 @@ fn skin_writes_every_mesh_of_the_scene() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
 }
+
+#[test]
+fn bake_a_clip_as_a_point_cache_or_obj_files() {
+    let Some(fox) = shared("mesh/Fox.glb") else {
+        return;
+    };
+    let d = scratch("bake");
+    let pc2 = d.join("walk.pc2");
+    let o = osteon(&["bake", &fox, "--clip", "Walk", "-o", pc2.to_str().unwrap()]);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let c = osteon::io::pc2::read_pc2(&pc2).unwrap();
+    // 0.708 s at the clip's 24 fps: 18 samples of the fox's 1728 vertices.
+    assert_eq!(
+        (c.samples(), c.points, c.start, c.rate),
+        (18, 1728, 0.0, 1.0)
+    );
+    // Sample k is the scene at k / 24 s, as skin writes it.
+    let obj = d.join("at.obj");
+    let t = format!("{}", 7.0 / 24.0);
+    assert!(osteon(&[
+        "skin",
+        &fox,
+        "--clip",
+        "Walk",
+        "--time",
+        &t,
+        "-o",
+        obj.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let m = osteon::io::obj::read_obj(&obj).unwrap();
+    for (a, b) in m.positions.iter().zip(c.sample(7)) {
+        assert!((*a - *b).length() < 1e-3, "{a} vs {b}");
+    }
+    // OBJ files at another rate.
+    let dir = d.join("frames");
+    assert!(osteon(&[
+        "bake",
+        &fox,
+        "--clip",
+        "Walk",
+        "--fps",
+        "10",
+        "-o",
+        dir.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 8);
+    for bad in [
+        &["-o", "x.obj"][..],
+        &["--fps", "0", "-o", "x.pc2"],
+        &["--clip", "none", "-o", "x.pc2"],
+    ] {
+        let mut a = vec!["bake", fox.as_str()];
+        a.extend_from_slice(bad);
+        assert_eq!(osteon(&a).status.code(), Some(2), "{bad:?}");
+    }
+}

@@ -75,6 +75,8 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(read_obj, m)?)?;
     m.add_function(wrap_pyfunction!(write_gltf, m)?)?;
+    m.add_function(wrap_pyfunction!(deform::read_pc2, m)?)?;
+    m.add_function(wrap_pyfunction!(deform::write_pc2, m)?)?;
     // osteon.skin: the skinning kernels.
     let skin = PyModule::new(m.py(), "skin")?;
     skin.add_function(wrap_pyfunction!(lbs, &skin)?)?;

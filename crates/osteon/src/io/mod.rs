@@ -1,4 +1,5 @@
-//! Reading and writing files: BVH motion capture, OBJ meshes, glTF 2.0.
+//! Reading and writing files: BVH motion capture, OBJ meshes, glTF 2.0, PC2 point
+//! caches.
 
 pub mod atomic;
 pub mod bvh;
@@ -6,6 +7,7 @@ mod error;
 pub mod gltf;
 pub mod number;
 pub mod obj;
+pub mod pc2;
 pub mod png;
 
 pub use error::{Error, ParseError};
