@@ -31,6 +31,7 @@ from ._osteon import (
     read_bvh,
     read_gltf,
     read_obj,
+    read_obj_sequence,
     read_pc2,
     write_gltf,
     write_pc2,

@@ -89,3 +89,24 @@ def test_pc2_as_the_format_says(tmp_path):
     q.write_bytes(b[:40])
     with pytest.raises(ValueError, match="need"):
         osteon.read_pc2(str(q))
+
+
+def test_obj_sequence(tmp_path):
+    mesh = osteon.rig.body(osteon.example("walker").skeleton, resolution=24)
+    paths = []
+    for k in range(3):
+        p = tmp_path / f"frame_{k:04d}.obj"
+        moved = osteon.Mesh(mesh.positions + np.float32(0.1 * k), mesh.faces)
+        _write_obj(p, moved)
+        paths.append(str(p))
+    m, seq = osteon.read_obj_sequence(paths)
+    assert seq.shape == (3, len(mesh.positions), 3)
+    np.testing.assert_allclose(seq[2] - seq[0], 0.2, atol=1e-5)
+
+
+def _write_obj(path, mesh):
+    with open(path, "w") as f:
+        for p in mesh.positions:
+            f.write(f"v {float(p[0])!r} {float(p[1])!r} {float(p[2])!r}\n")
+        for t in mesh.faces + 1:
+            f.write(f"f {t[0]} {t[1]} {t[2]}\n")

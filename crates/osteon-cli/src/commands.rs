@@ -220,9 +220,30 @@ pub fn info(path: &Path, r: &ReadArgs) -> Result<u8> {
     if is_obj(path) {
         return obj_info(path);
     }
+    if has_ext(path, &["pc2"]) {
+        let c = osteon::io::pc2::read_pc2(path)?;
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "{}", path.display())?;
+        writeln!(
+            out,
+            "point cache: {} samples of {} points, from frame {} every {} frame(s)",
+            c.samples(),
+            c.points,
+            c.start,
+            c.rate
+        )?;
+        if let Some(&first) = c.positions.first() {
+            let (lo, hi) = c
+                .positions
+                .iter()
+                .fold((first, first), |(a, b), &p| (a.min(p), b.max(p)));
+            writeln!(out, "bounds {} to {}", fmt_vec(lo), fmt_vec(hi))?;
+        }
+        return Ok(0);
+    }
     if !is_bvh(path) {
         return usage(format!(
-            "{}: info reads BVH, glTF (.glb, .gltf) and OBJ files",
+            "{}: info reads BVH, glTF (.glb, .gltf), OBJ and PC2 files",
             path.display()
         ));
     }

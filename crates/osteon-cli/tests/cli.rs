@@ -1626,6 +1626,64 @@ fn bake_a_clip_as_a_point_cache_or_obj_files() {
     .status
     .success());
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 8);
+    // The OBJ files read back as a sequence: the PC2 of the same rate, point for point.
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let (mesh, seq) = osteon::io::pc2::read_obj_sequence(&files).unwrap();
+    assert_eq!((mesh.num_vertices(), seq.samples()), (1728, 8));
+    let pc10 = d.join("walk10.pc2");
+    assert!(osteon(&[
+        "bake",
+        &fox,
+        "--clip",
+        "Walk",
+        "--fps",
+        "10",
+        "-o",
+        pc10.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert_eq!(
+        osteon::io::pc2::read_pc2(&pc10).unwrap().positions,
+        seq.positions
+    );
+    let info = osteon(&["info", pc10.to_str().unwrap()]);
+    assert!(
+        text(&info).0.contains("8 samples of 1728 points"),
+        "{:?}",
+        text(&info)
+    );
+    // Another mesh in the sequence: refused, naming it.
+    let robot = d.join("robot.obj");
+    assert!(osteon(&[
+        "skin",
+        &fox,
+        "--clip",
+        "none",
+        "-o",
+        robot.to_str().unwrap()
+    ])
+    .status
+    .success());
+    std::fs::write(
+        &robot,
+        std::fs::read_to_string(&robot)
+            .unwrap()
+            .replacen("f ", "# f ", 1),
+    )
+    .unwrap();
+    files.push(robot);
+    let err = osteon::io::pc2::read_obj_sequence(&files)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("not the same mesh") && err.contains("robot.obj"),
+        "{err}"
+    );
     for bad in [
         &["-o", "x.obj"][..],
         &["--fps", "0", "-o", "x.pc2"],

@@ -199,18 +199,31 @@ pub(crate) fn morph(
 /// read_pc2(path) -> (positions (S, P, 3), start, rate): a PC2 point cache (a mesh
 /// sequence: S samples of P points, from frame `start`, `rate` frames apart).
 #[pyfunction]
-pub(crate) fn read_pc2<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<(Bound<'py, PyAny>, f32, f32)> {
+pub(crate) fn read_pc2<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+) -> PyResult<(Bound<'py, PyAny>, f32, f32)> {
     let c = py
         .detach(|| osteon::io::pc2::read_pc2(&path))
         .map_err(|e| io_error(py, e))?;
-    Ok((vec3_array(py, &c.positions, &[c.samples(), c.points]), c.start, c.rate))
+    Ok((
+        vec3_array(py, &c.positions, &[c.samples(), c.points]),
+        c.start,
+        c.rate,
+    ))
 }
 
 /// write_pc2(path, positions, start=0.0, rate=1.0): `positions` (S, P, 3) as a PC2
 /// point cache (what Blender's Mesh Cache modifier and 3ds Max read).
 #[pyfunction]
 #[pyo3(signature = (path, positions, start=0.0, rate=1.0))]
-pub(crate) fn write_pc2(py: Python<'_>, path: std::path::PathBuf, positions: &Bound<'_, PyAny>, start: f32, rate: f32) -> PyResult<()> {
+pub(crate) fn write_pc2(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    positions: &Bound<'_, PyAny>,
+    start: f32,
+    rate: f32,
+) -> PyResult<()> {
     let (v, shape) = float_array(positions, "positions", "(S, P, 3)", 3, &[3])?;
     if !(start.is_finite() && rate.is_finite()) {
         return Err(PyValueError::new_err("start and rate must be finite"));
@@ -221,5 +234,22 @@ pub(crate) fn write_pc2(py: Python<'_>, path: std::path::PathBuf, positions: &Bo
         points: shape[1],
         positions: vec3s_from(&v, "positions")?,
     };
-    py.detach(|| osteon::io::pc2::write_pc2(&path, &c)).map_err(|e| io_error(py, e))
+    py.detach(|| osteon::io::pc2::write_pc2(&path, &c))
+        .map_err(|e| io_error(py, e))
+}
+
+/// read_obj_sequence(paths) -> (Mesh, positions (S, P, 3)): numbered OBJ files as a
+/// mesh sequence (the first file's mesh, every file's points; all must be that mesh).
+#[pyfunction]
+pub(crate) fn read_obj_sequence<'py>(
+    py: Python<'py>,
+    paths: Vec<std::path::PathBuf>,
+) -> PyResult<(Mesh, Bound<'py, PyAny>)> {
+    let (m, c) = py
+        .detach(|| osteon::io::pc2::read_obj_sequence(&paths))
+        .map_err(|e| io_error(py, e))?;
+    Ok((
+        Mesh { inner: Arc::new(m) },
+        vec3_array(py, &c.positions, &[c.samples(), c.points]),
+    ))
 }

@@ -77,6 +77,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(write_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(deform::read_pc2, m)?)?;
     m.add_function(wrap_pyfunction!(deform::write_pc2, m)?)?;
+    m.add_function(wrap_pyfunction!(deform::read_obj_sequence, m)?)?;
     // osteon.skin: the skinning kernels.
     let skin = PyModule::new(m.py(), "skin")?;
     skin.add_function(wrap_pyfunction!(lbs, &skin)?)?;

@@ -45,6 +45,53 @@ fn invalid(path: Option<&Path>, message: String) -> Error {
     }
 }
 
+/// A sequence of OBJ files (one a frame, in the order given) as a cache: every file
+/// must have the first one's vertices and triangles (a mesh sequence moves points, it
+/// does not change the mesh). Start frame 0, one frame a file.
+pub fn read_obj_sequence(
+    paths: &[std::path::PathBuf],
+) -> Result<(crate::mesh::Mesh, PointCache), Error> {
+    let Some(first) = paths.first() else {
+        return Err(invalid(
+            None,
+            "an OBJ sequence needs at least one file".into(),
+        ));
+    };
+    let mesh = super::obj::read_obj(first)?;
+    let mut positions = Vec::with_capacity(paths.len() * mesh.num_vertices());
+    for p in paths {
+        let m = if p == first {
+            mesh.clone()
+        } else {
+            super::obj::read_obj(p)?
+        };
+        if m.num_vertices() != mesh.num_vertices() || m.indices != mesh.indices {
+            return Err(invalid(
+                Some(p),
+                format!(
+                    "{} vertices and {} triangles, where {} has {} and {}: not the same mesh",
+                    m.num_vertices(),
+                    m.num_triangles(),
+                    first.display(),
+                    mesh.num_vertices(),
+                    mesh.num_triangles()
+                ),
+            ));
+        }
+        positions.extend(m.positions);
+    }
+    let points = mesh.num_vertices();
+    Ok((
+        mesh,
+        PointCache {
+            start: 0.0,
+            rate: 1.0,
+            points,
+            positions,
+        },
+    ))
+}
+
 /// Reads a PC2 file.
 pub fn read_pc2(path: impl AsRef<Path>) -> Result<PointCache, Error> {
     let path = path.as_ref();
