@@ -182,6 +182,7 @@ pub(crate) fn morph(
             } else {
                 n[k * v..(k + 1) * v].to_vec()
             },
+            tangents: Vec::new(),
         })
         .collect();
     let base = mesh.inner.clone();

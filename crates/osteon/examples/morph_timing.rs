@@ -35,6 +35,7 @@ fn main() {
                 normals: (0..moved)
                     .map(|_| Vec3::new(r(), r(), r()) * 0.01)
                     .collect(),
+                tangents: Vec::new(),
             }
         })
         .collect();

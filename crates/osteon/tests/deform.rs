@@ -10,25 +10,11 @@ use osteon::deform::{ffd, DeformError, Lattice, SkinnedLattice};
 use osteon::glam::{Mat3, Mat4, Quat, Vec3};
 use osteon::skin::{lbs, NormalMode};
 
-/// Deterministic xorshift, uniform in [0, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Rng {
-        Rng(seed * 2654435761 + 1)
-    }
-
-    fn f32(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
+use common::Rng;
 
 fn points(rng: &mut Rng, n: usize, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
     (0..n)
-        .map(|_| lo + (hi - lo) * Vec3::new(rng.f32(), rng.f32(), rng.f32()))
+        .map(|_| lo + (hi - lo) * Vec3::new(rng.next(), rng.next(), rng.next()))
         .collect()
 }
 
@@ -61,7 +47,7 @@ fn naive(p: Vec3, l: &Lattice, control: &[Vec3]) -> [f64; 3] {
 
 #[test]
 fn the_rest_lattice_gives_every_point_back_and_affine_maps_carry_over() {
-    let mut rng = Rng::new(7);
+    let mut rng = Rng(18581050328);
     let (lo, hi) = (Vec3::new(-1.0, 0.5, -2.0), Vec3::new(2.0, 3.0, 1.5));
     let pts = points(&mut rng, 500, lo, hi);
     for divisions in [[1, 1, 1], [2, 3, 4], [5, 1, 2], [4, 4, 4]] {
@@ -89,13 +75,13 @@ fn the_rest_lattice_gives_every_point_back_and_affine_maps_carry_over() {
 
 #[test]
 fn any_lattice_against_the_bernstein_sum_in_f64() {
-    let mut rng = Rng::new(11);
+    let mut rng = Rng(29198793372);
     let (lo, hi) = (Vec3::splat(-1.0), Vec3::new(1.0, 2.0, 0.5));
     let l = Lattice::new(lo, hi, [2, 3, 4]).unwrap();
     let control: Vec<Vec3> = l
         .rest_control()
         .iter()
-        .map(|&c| c + Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5) * 0.6)
+        .map(|&c| c + Vec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.6)
         .collect();
     let pts = points(&mut rng, 400, lo, hi);
     let shape = [3, 4, 5];
@@ -305,12 +291,14 @@ fn morph_targets_of_a_real_file_against_the_dense_sum() {
         vertices: vec![n as u32],
         positions: vec![Vec3::X],
         normals: vec![],
+        tangents: vec![],
     };
     assert!(MorphTargets::new(n, vec![bad]).is_err());
     let short = SparseTarget {
         vertices: vec![0, 1],
         positions: vec![Vec3::X],
         normals: vec![],
+        tangents: vec![],
     };
     assert!(MorphTargets::new(n, vec![short]).is_err());
     // The weights track of its animation: at each key, the key's weights.
@@ -374,5 +362,55 @@ fn a_scene_at_rest_puts_each_mesh_where_its_node_is() {
             p += t.positions[v] * w[k];
         }
         assert!((m.transform.transform_point3(p) - at.positions[v]).length() < 1e-5);
+    }
+}
+
+#[test]
+fn tangent_deltas_read_morphed_and_written_back() {
+    // SimpleMorph given tangents and tangent deltas, written and read back (the
+    // Khronos validator checks the file), then morphed: xyz = normalize(t0 + w dt),
+    // the handedness kept.
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let mut g = osteon::io::gltf::read_gltf(dir.join("mesh/SimpleMorph.gltf")).unwrap();
+    let n = g.meshes[0].mesh.num_vertices();
+    let mut rng = Rng(99);
+    g.meshes[0].mesh.tangents = (0..n)
+        .map(|_| rng.vec(1.0).normalize().extend(-1.0))
+        .collect();
+    for t in &mut g.meshes[0].morph_targets {
+        t.tangents = (0..n).map(|_| rng.vec(0.3)).collect();
+    }
+    let want: Vec<Vec<Vec3>> = g.meshes[0]
+        .morph_targets
+        .iter()
+        .map(|t| t.tangents.clone())
+        .collect();
+    let out = common::scratch("tangent-deltas").join("m.gltf");
+    osteon::io::gltf::write_gltf_document(&out, &g).unwrap();
+    common::check_with_other_tools(std::slice::from_ref(&out));
+    let back = osteon::io::gltf::read_gltf(&out).unwrap();
+    let m = &back.meshes[0];
+    for (t, w) in m.morph_targets.iter().zip(&want) {
+        for (a, b) in t.tangents.iter().zip(w) {
+            assert!((*a - *b).length() < 1e-6);
+        }
+    }
+    let targets = osteon::deform::MorphTargets::from_dense(n, &m.morph_targets).unwrap();
+    let w = [0.4f32, 0.8];
+    let morphed = osteon::deform::morph_mesh(&m.mesh, &targets, &w).unwrap();
+    for v in 0..n {
+        let t0 = m.mesh.tangents[v];
+        let mut x = t0.truncate().as_dvec3();
+        for (k, t) in m.morph_targets.iter().enumerate() {
+            x += t.tangents[v].as_dvec3() * w[k] as f64;
+        }
+        let got = morphed.tangents[v];
+        assert!(
+            (got.truncate().as_dvec3() - x.normalize()).length() < 1e-5,
+            "{v}"
+        );
+        assert_eq!(got.w, t0.w);
     }
 }

@@ -12,7 +12,7 @@
 
 use super::DeformError;
 use crate::io::gltf::MorphTarget;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// One target: the vertices it moves and their deltas.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -21,6 +21,8 @@ pub struct SparseTarget {
     pub positions: Vec<Vec3>,
     /// Normal deltas, one per listed vertex, or empty (the target leaves normals).
     pub normals: Vec<Vec3>,
+    /// Tangent deltas (x, y, z), one per listed vertex, or empty.
+    pub tangents: Vec<Vec3>,
 }
 
 /// A mesh's morph targets, sparse.
@@ -39,6 +41,7 @@ impl MorphTargets {
         for t in dense {
             if t.positions.len() != vertices
                 || !(t.normals.is_empty() || t.normals.len() == vertices)
+                || !(t.tangents.is_empty() || t.tangents.len() == vertices)
             {
                 return Err(DeformError::Length {
                     what: "morph target deltas",
@@ -49,11 +52,15 @@ impl MorphTargets {
             let mut s = SparseTarget::default();
             for v in 0..vertices {
                 let dn = t.normals.get(v).copied().unwrap_or(Vec3::ZERO);
-                if t.positions[v] != Vec3::ZERO || dn != Vec3::ZERO {
+                let dt = t.tangents.get(v).copied().unwrap_or(Vec3::ZERO);
+                if t.positions[v] != Vec3::ZERO || dn != Vec3::ZERO || dt != Vec3::ZERO {
                     s.vertices.push(v as u32);
                     s.positions.push(t.positions[v]);
                     if !t.normals.is_empty() {
                         s.normals.push(dn);
+                    }
+                    if !t.tangents.is_empty() {
+                        s.tangents.push(dt);
                     }
                 }
             }
@@ -67,6 +74,7 @@ impl MorphTargets {
         for t in &targets {
             if t.positions.len() != t.vertices.len()
                 || !(t.normals.is_empty() || t.normals.len() == t.vertices.len())
+                || !(t.tangents.is_empty() || t.tangents.len() == t.vertices.len())
             {
                 return Err(DeformError::Length {
                     what: "deltas of a sparse target",
@@ -172,8 +180,52 @@ impl MorphTargets {
     }
 }
 
+impl MorphTargets {
+    /// Tangents `(x, y, z, w)` morphed: `xyz = normalize(t0 + Σ w_t Δt_t)`, the
+    /// handedness `w` kept. No allocation.
+    pub fn morph_tangents(
+        &self,
+        weights: &[f32],
+        tangents: &[Vec4],
+        out: &mut [Vec4],
+    ) -> Result<(), DeformError> {
+        for (what, found, expected) in [
+            ("morph weights", weights.len(), self.targets.len()),
+            ("tangents", tangents.len(), self.vertices),
+            ("output tangents", out.len(), self.vertices),
+        ] {
+            if found != expected {
+                return Err(DeformError::Length {
+                    what,
+                    expected,
+                    found,
+                });
+            }
+        }
+        out.copy_from_slice(tangents);
+        let active = || {
+            self.targets
+                .iter()
+                .zip(weights)
+                .filter(|(t, &w)| w != 0.0 && !t.tangents.is_empty())
+        };
+        for (t, &w) in active() {
+            for (&v, &d) in t.vertices.iter().zip(&t.tangents) {
+                out[v as usize] += (d * w).extend(0.0);
+            }
+        }
+        for (t, _) in active() {
+            for &v in &t.vertices {
+                let (m, b) = (out[v as usize], tangents[v as usize]);
+                out[v as usize] = m.truncate().normalize_or(b.truncate()).extend(b.w);
+            }
+        }
+        Ok(())
+    }
+}
+
 /// `mesh` morphed by `weights`: positions and normals (computed first when the mesh
-/// has none).
+/// has none), and tangents when it has them.
 pub fn morph_mesh(
     mesh: &crate::mesh::Mesh,
     targets: &MorphTargets,
@@ -191,6 +243,9 @@ pub fn morph_mesh(
         &mut out.positions,
         &mut out.normals,
     )?;
+    if base.tangents.len() == base.positions.len() {
+        targets.morph_tangents(weights, &base.tangents, &mut out.tangents)?;
+    }
     Ok(out)
 }
 

@@ -65,6 +65,8 @@ pub struct Animation {
 pub struct MorphTarget {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
+    /// TANGENT deltas (x, y, z: the handedness w does not morph), or empty.
+    pub tangents: Vec<Vec3>,
 }
 
 #[derive(Debug, Clone)]

@@ -739,15 +739,17 @@ fn mesh_asset(
                         None => Ok(vec![Vec3::ZERO; nv]),
                     }
                 };
-                let (dp, dn) = (get("POSITION")?, get("NORMAL")?);
+                let (dp, dn, dt) = (get("POSITION")?, get("NORMAL")?, get("TANGENT")?);
                 if pi == 0 {
                     targets.push(MorphTarget {
                         positions: dp,
                         normals: dn,
+                        tangents: dt,
                     });
                 } else if let Some(target) = targets.get_mut(ti) {
                     target.positions.extend(dp);
                     target.normals.extend(dn);
+                    target.tangents.extend(dt);
                 }
             }
         }
@@ -773,6 +775,12 @@ fn mesh_asset(
         mesh.tangents.clear();
     }
     targets.retain(|t| t.positions.len() == mesh.positions.len());
+    // Tangent deltas only where the mesh has tangents and some delta is not zero.
+    for t in &mut targets {
+        if mesh.tangents.is_empty() || t.tangents.iter().all(|d| *d == Vec3::ZERO) {
+            t.tangents.clear();
+        }
+    }
     let weights = match skin {
         Some((_, layout)) if influences.len() == mesh.positions.len() && !influences.is_empty() => {
             let k = influences

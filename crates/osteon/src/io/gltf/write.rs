@@ -437,6 +437,9 @@ fn mesh_object(
                 if t.normals.len() == v && t.normals.iter().any(|n| *n != Vec3::ZERO) {
                     o["NORMAL"] = json!(b.floats(&vec3s(&t.normals[lo..hi]), 3, "VEC3", Some(ARRAY_BUFFER), false));
                 }
+                if t.tangents.len() == v && attrs.get("TANGENT").is_some() {
+                    o["TANGENT"] = json!(b.floats(&vec3s(&t.tangents[lo..hi]), 3, "VEC3", Some(ARRAY_BUFFER), false));
+                }
                 o
             })
             .collect();
