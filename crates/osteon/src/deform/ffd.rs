@@ -176,7 +176,23 @@ impl Embedding {
             });
         }
         let width = a + b + c;
-        for (o, w) in out.iter_mut().zip(self.basis.chunks_exact(width)) {
+        let blocks = self.len() / LANES;
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_avx2() {
+            // SAFETY: AVX2 and FMA were detected.
+            unsafe {
+                deform_lanes_avx2(&self.basis, self.shape, control, &mut out[..blocks * LANES])
+            };
+        } else {
+            deform_lanes(&self.basis, self.shape, control, &mut out[..blocks * LANES]);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        deform_lanes(&self.basis, self.shape, control, &mut out[..blocks * LANES]);
+        // The rest one at a time.
+        for (o, w) in out[blocks * LANES..]
+            .iter_mut()
+            .zip(self.basis[blocks * LANES * width..].chunks_exact(width))
+        {
             let (bx, rest) = w.split_at(a);
             let (by, bz) = rest.split_at(b);
             let mut p = Vec3::ZERO;
@@ -195,6 +211,120 @@ impl Embedding {
             *o = p;
         }
         Ok(())
+    }
+}
+
+/// Points side by side in the sums (vector lanes).
+const LANES: usize = 8;
+
+/// Control points a lattice may have along an axis (divisions up to 32).
+const MAX_AXIS: usize = 33;
+
+/// [`deform_lanes`] with the sums in AVX2 registers: each control point broadcast,
+/// multiply-adds over the eight lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn deform_lanes_avx2(basis: &[f32], shape: [usize; 3], control: &[Vec3], out: &mut [Vec3]) {
+    use std::arch::x86_64::*;
+    let [a, b, c] = shape;
+    let width = a + b + c;
+    let mut t = [[0f32; LANES]; 3 * MAX_AXIS];
+    let mut res = [[0f32; LANES]; 3];
+    for (block, o) in out.chunks_exact_mut(LANES).enumerate() {
+        let w = &basis[block * LANES * width..(block + 1) * LANES * width];
+        // The block's basis values lane by lane: t[m][lane], m over x, then y, then z.
+        for lane in 0..LANES {
+            for (m, &v) in w[lane * width..(lane + 1) * width].iter().enumerate() {
+                t[m][lane] = v;
+            }
+        }
+        // SAFETY: t rows are 8 floats; loads and stores are unaligned.
+        let row = |m: usize| _mm256_loadu_ps(t[m].as_ptr());
+        let mut acc = [_mm256_setzero_ps(); 3];
+        for i in 0..a {
+            let mut ai = [_mm256_setzero_ps(); 3];
+            for j in 0..b {
+                let cps = &control[(i * b + j) * c..(i * b + j + 1) * c];
+                let mut aj = [_mm256_setzero_ps(); 3];
+                for (k, q) in cps.iter().enumerate() {
+                    let wk = row(a + b + k);
+                    aj[0] = _mm256_fmadd_ps(_mm256_set1_ps(q.x), wk, aj[0]);
+                    aj[1] = _mm256_fmadd_ps(_mm256_set1_ps(q.y), wk, aj[1]);
+                    aj[2] = _mm256_fmadd_ps(_mm256_set1_ps(q.z), wk, aj[2]);
+                }
+                let wj = row(a + j);
+                for d in 0..3 {
+                    ai[d] = _mm256_fmadd_ps(aj[d], wj, ai[d]);
+                }
+            }
+            let wi = row(i);
+            for d in 0..3 {
+                acc[d] = _mm256_fmadd_ps(ai[d], wi, acc[d]);
+            }
+        }
+        for d in 0..3 {
+            _mm256_storeu_ps(res[d].as_mut_ptr(), acc[d]);
+        }
+        for (l, p) in o.iter_mut().enumerate() {
+            *p = Vec3::new(res[0][l], res[1][l], res[2][l]);
+        }
+    }
+}
+
+/// [`Embedding::deform`] eight points at a time (`out.len()` a multiple of eight):
+/// each point's Bernstein values laid lane by lane, the same three contractions on
+/// eight lanes, each control point broadcast (the portable form of
+/// `deform_lanes_avx2`).
+fn deform_lanes(basis: &[f32], shape: [usize; 3], control: &[Vec3], out: &mut [Vec3]) {
+    let [a, b, c] = shape;
+    let width = a + b + c;
+    type L = [f32; LANES];
+    let mut bx = [[0f32; LANES]; MAX_AXIS];
+    let mut by = [[0f32; LANES]; MAX_AXIS];
+    let mut bz = [[0f32; LANES]; MAX_AXIS];
+    for (block, o) in out.chunks_exact_mut(LANES).enumerate() {
+        let w = &basis[block * LANES * width..(block + 1) * LANES * width];
+        for lane in 0..LANES {
+            let p = &w[lane * width..(lane + 1) * width];
+            for i in 0..a {
+                bx[i][lane] = p[i];
+            }
+            for j in 0..b {
+                by[j][lane] = p[a + j];
+            }
+            for k in 0..c {
+                bz[k][lane] = p[a + b + k];
+            }
+        }
+        let mut acc: [L; 3] = [[0.0; LANES]; 3];
+        for i in 0..a {
+            let mut ai: [L; 3] = [[0.0; LANES]; 3];
+            for j in 0..b {
+                let row = &control[(i * b + j) * c..(i * b + j + 1) * c];
+                let mut aj: [L; 3] = [[0.0; LANES]; 3];
+                for (k, q) in row.iter().enumerate() {
+                    let wk = &bz[k];
+                    for l in 0..LANES {
+                        aj[0][l] += q.x * wk[l];
+                        aj[1][l] += q.y * wk[l];
+                        aj[2][l] += q.z * wk[l];
+                    }
+                }
+                for d in 0..3 {
+                    for l in 0..LANES {
+                        ai[d][l] += aj[d][l] * by[j][l];
+                    }
+                }
+            }
+            for d in 0..3 {
+                for l in 0..LANES {
+                    acc[d][l] += ai[d][l] * bx[i][l];
+                }
+            }
+        }
+        for (l, p) in o.iter_mut().enumerate() {
+            *p = Vec3::new(acc[0][l], acc[1][l], acc[2][l]);
+        }
     }
 }
 
@@ -219,6 +349,41 @@ pub fn ffd(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lane_paths_equal_the_point_by_point_sum() {
+        let l = Lattice::new(Vec3::ZERO, Vec3::new(1.0, 2.0, 1.5), [2, 3, 1]).unwrap();
+        let pts: Vec<Vec3> = (0..37)
+            .map(|i| {
+                Vec3::new(
+                    (i as f32 * 0.37).fract(),
+                    (i as f32 * 0.61).fract() * 2.0,
+                    (i as f32 * 0.13).fract() * 1.5,
+                )
+            })
+            .collect();
+        let control: Vec<Vec3> = l
+            .rest_control()
+            .iter()
+            .enumerate()
+            .map(|(i, c)| *c + Vec3::splat((i % 5) as f32 * 0.05))
+            .collect();
+        let e = l.embed(&pts);
+        let mut all = vec![Vec3::ZERO; pts.len()];
+        e.deform(&control, &mut all).unwrap();
+        // One point at a time: the tail path on every point.
+        for (p, want) in pts.iter().zip(&all) {
+            let one = l.embed(std::slice::from_ref(p));
+            let mut o = [Vec3::ZERO];
+            one.deform(&control, &mut o).unwrap();
+            assert!((o[0] - *want).length() < 1e-5);
+        }
+        let mut lanes = vec![Vec3::ZERO; 32];
+        deform_lanes(&e.basis, e.shape, &control, &mut lanes);
+        for (a, b) in lanes.iter().zip(&all) {
+            assert!((*a - *b).length() < 1e-5);
+        }
+    }
 
     #[test]
     fn bernstein_values_sum_to_one_and_match_the_closed_form() {
