@@ -665,17 +665,13 @@ pub fn skin(
     };
     // The scene at time t: every mesh morphed then placed (skinned, under its joint,
     // or at its node); with --ffd the character through its skinned lattice.
+    let scene = osteon::deform::scene::Scene::new(&g)?;
     let at = |t: f64| -> Result<osteon::Mesh> {
         Ok(match &lattice {
             Some((l, rig, sk)) => {
-                let mut pose = Pose::rest(&sk.skeleton);
-                if let Some(a) = anim.and_then(|a| sk.animations.iter().find(|x| x.name == a)) {
-                    a.clip
-                        .sample(t.min(a.clip.duration()), Wrap::Clamp, &mut pose)?;
-                }
-                l.deform_rig(rig, pose.as_ref())?
+                l.deform_rig(rig, osteon::deform::scene::pose_of(sk, anim, t).as_ref())?
             }
-            None => osteon::deform::scene::scene_mesh(&g, anim, t, method)?,
+            None => scene.mesh_at(anim, t, method)?,
         })
     };
     let Some(name) = anim else {
@@ -813,9 +809,8 @@ pub fn bake(
         SkinMethod::Lbs => osteon::skin::Method::Lbs,
         SkinMethod::Dqs => osteon::skin::Method::Dqs,
     };
-    let at = |k: usize| {
-        osteon::deform::scene::scene_mesh(&g, Some(name), (k as f64 / fps).min(p.duration), method)
-    };
+    let scene = osteon::deform::scene::Scene::new(&g)?;
+    let at = |k: usize| scene.mesh_at(Some(name), (k as f64 / fps).min(p.duration), method);
     if pc2 {
         let mut cache = osteon::io::pc2::PointCache {
             start: 0.0,

@@ -16,7 +16,7 @@ use glam::{Mat3, Mat4, Vec3};
 
 /// A skin's pose at time `t` of the animation named `animation` (clamped to the
 /// clip), or its rest pose without one or when the skin has no such animation.
-fn pose_of(skin: &Skin, animation: Option<&str>, t: f64) -> Pose {
+pub fn pose_of(skin: &Skin, animation: Option<&str>, t: f64) -> Pose {
     let mut pose = Pose::rest(&skin.skeleton);
     if let Some(a) = animation.and_then(|a| skin.animations.iter().find(|x| x.name == a)) {
         let c = &a.clip;
@@ -27,62 +27,94 @@ fn pose_of(skin: &Skin, animation: Option<&str>, t: f64) -> Pose {
     pose
 }
 
-/// Every mesh of `g` at time `t` of `animation`, in world space, one after the other
-/// in one mesh (positions, normals, triangles; UVs when every mesh has them).
+/// A glTF scene ready to pose: each mesh's morph targets made sparse once, for every
+/// time it is posed at (a bake poses it at every sample).
+pub struct Scene<'g> {
+    pub gltf: &'g Gltf,
+    morphs: Vec<Option<MorphTargets>>,
+}
+
+impl<'g> Scene<'g> {
+    pub fn new(gltf: &'g Gltf) -> Result<Scene<'g>, DeformError> {
+        let morphs = gltf
+            .meshes
+            .iter()
+            .map(|m| {
+                (!m.morph_targets.is_empty())
+                    .then(|| MorphTargets::from_dense(m.mesh.num_vertices(), &m.morph_targets))
+                    .transpose()
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Scene { gltf, morphs })
+    }
+
+    /// Every mesh at time `t` of `animation`, in world space, one after the other in
+    /// one mesh (positions, normals, triangles; UVs when every mesh has them).
+    pub fn mesh_at(
+        &self,
+        animation: Option<&str>,
+        t: f64,
+        method: Method,
+    ) -> Result<Mesh, DeformError> {
+        let g = self.gltf;
+        let mut out = Mesh::default();
+        let all_uvs = g
+            .meshes
+            .iter()
+            .all(|m| m.mesh.uvs.len() == m.mesh.num_vertices());
+        for (i, (asset, morphs)) in g.meshes.iter().zip(&self.morphs).enumerate() {
+            let base = match morphs {
+                Some(targets) => morph_mesh(&asset.mesh, targets, &weights_at(g, i, animation, t))?,
+                None => {
+                    let mut m = asset.mesh.clone();
+                    if m.normals.len() != m.positions.len() {
+                        m.compute_normals();
+                    }
+                    m
+                }
+            };
+            let placed = match (asset.skin.and_then(|s| g.skins.get(s)), &asset.parent_joint) {
+                (Some(skin), _) if asset.weights.is_some() => {
+                    let rig = crate::skin::Rig {
+                        mesh: &base,
+                        ..asset.rig(skin).expect("a skinned mesh with weights")
+                    };
+                    rig.deform(pose_of(skin, animation, t).as_ref(), method)?
+                }
+                (_, Some(pj)) if pj.skin < g.skins.len() => {
+                    let skin = &g.skins[pj.skin];
+                    let mut model = vec![Mat4::IDENTITY; skin.skeleton.len()];
+                    forward_kinematics(
+                        &skin.skeleton,
+                        pose_of(skin, animation, t).as_ref(),
+                        &mut model,
+                    )
+                    .expect("a pose of the skin's skeleton");
+                    transformed(base, skin.root_transform * model[pj.joint] * pj.local)
+                }
+                _ => transformed(base, asset.transform),
+            };
+            let first = out.positions.len() as u32;
+            out.positions.extend(&placed.positions);
+            out.normals.extend(&placed.normals);
+            if all_uvs {
+                out.uvs.extend(&placed.uvs);
+            }
+            out.indices
+                .extend(placed.indices.iter().map(|&k| k + first));
+        }
+        Ok(out)
+    }
+}
+
+/// Every mesh of `g` at time `t` of `animation` ([`Scene::mesh_at`], once).
 pub fn scene_mesh(
     g: &Gltf,
     animation: Option<&str>,
     t: f64,
     method: Method,
 ) -> Result<Mesh, DeformError> {
-    let mut out = Mesh::default();
-    let all_uvs = g
-        .meshes
-        .iter()
-        .all(|m| m.mesh.uvs.len() == m.mesh.num_vertices());
-    for (i, asset) in g.meshes.iter().enumerate() {
-        let base = if asset.morph_targets.is_empty() {
-            let mut m = asset.mesh.clone();
-            if m.normals.len() != m.positions.len() {
-                m.compute_normals();
-            }
-            m
-        } else {
-            let targets =
-                MorphTargets::from_dense(asset.mesh.num_vertices(), &asset.morph_targets)?;
-            morph_mesh(&asset.mesh, &targets, &weights_at(g, i, animation, t))?
-        };
-        let placed = match (asset.skin.and_then(|s| g.skins.get(s)), &asset.parent_joint) {
-            (Some(skin), _) if asset.weights.is_some() => {
-                let rig = crate::skin::Rig {
-                    mesh: &base,
-                    ..asset.rig(skin).expect("a skinned mesh with weights")
-                };
-                rig.deform(pose_of(skin, animation, t).as_ref(), method)?
-            }
-            (_, Some(pj)) if pj.skin < g.skins.len() => {
-                let skin = &g.skins[pj.skin];
-                let mut model = vec![Mat4::IDENTITY; skin.skeleton.len()];
-                forward_kinematics(
-                    &skin.skeleton,
-                    pose_of(skin, animation, t).as_ref(),
-                    &mut model,
-                )
-                .expect("a pose of the skin's skeleton");
-                transformed(base, skin.root_transform * model[pj.joint] * pj.local)
-            }
-            _ => transformed(base, asset.transform),
-        };
-        let first = out.positions.len() as u32;
-        out.positions.extend(&placed.positions);
-        out.normals.extend(&placed.normals);
-        if all_uvs {
-            out.uvs.extend(&placed.uvs);
-        }
-        out.indices
-            .extend(placed.indices.iter().map(|&k| k + first));
-    }
-    Ok(out)
+    Scene::new(g)?.mesh_at(animation, t, method)
 }
 
 /// `m` moved by `world`: positions by it, normals by its inverse transpose.

@@ -93,20 +93,6 @@ impl SkinnedLattice {
         Self::new(lattice, weights, points, region)
     }
 
-    /// The same lattice and control point weights with other points embedded (a
-    /// mesh morphed before it is skinned).
-    pub fn rebind(&self, points: &[Vec3]) -> SkinnedLattice {
-        let mut out = Self::new(
-            self.lattice,
-            self.weights.clone(),
-            points,
-            self.blend.is_some(),
-        )
-        .expect("the same lattice and weights as before");
-        out.rest = self.rest.clone();
-        out
-    }
-
     /// The rest control points.
     pub fn rest_control(&self) -> &[Vec3] {
         &self.rest
