@@ -6,7 +6,7 @@
 use crate::commands::{options, usage, Result};
 use crate::ReadArgs;
 use osteon::dataset::manifest::Status;
-use osteon::dataset::{self, Feature, Options, Scale};
+use osteon::dataset::{self, Options};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -26,35 +26,17 @@ pub struct DatasetArgs<'a> {
 
 /// The options the flags ask for.
 fn dataset_options(a: &DatasetArgs<'_>, r: &ReadArgs) -> Result<Options> {
-    let features = match a.features {
-        Some(f) => Feature::parse_list(f).or_else(|m| usage(format!("--features: {m}")))?,
-        None => Feature::DEFAULT.to_vec(),
-    };
-    let scale = match (a.scale, a.units) {
-        (Some(s), _) => Scale::Fixed(s),
-        (None, Some("auto")) => Scale::Auto,
-        (None, Some(u)) => match dataset::file::unit_scale(u) {
-            Some(s) => Scale::Fixed(s),
-            None => {
-                return usage(format!(
-                    "--units {u}: expected auto or one of {}",
-                    dataset::file::unit_names().join(", ")
-                ))
-            }
-        },
-        (None, None) => Scale::Fixed(1.0),
-    };
-    let window = a.window.map(|w| (w, a.stride.unwrap_or(w)));
-    let o = Options {
-        features,
-        fps: a.fps,
-        scale,
-        window,
-        chunk_frames: a.chunk_frames,
-        read: options(r),
-    };
-    o.validate().or_else(usage)?;
-    Ok(o)
+    Options::from_flags(
+        a.features,
+        a.fps,
+        a.scale,
+        a.units,
+        a.window,
+        a.stride,
+        a.chunk_frames,
+        options(r),
+    )
+    .or_else(|m| usage(format!("--{m}")))
 }
 
 pub fn dataset(a: &DatasetArgs<'_>, r: &ReadArgs) -> Result<u8> {

@@ -49,22 +49,6 @@ pub(crate) fn _dataset_options(
     positions: &str,
     lenient: bool,
 ) -> PyResult<String> {
-    let features = match features {
-        Some(f) => ds::Feature::parse_list(f).map_err(PyValueError::new_err)?,
-        None => ds::Feature::DEFAULT.to_vec(),
-    };
-    let scale = match (scale, units) {
-        (Some(_), Some(_)) => return Err(PyValueError::new_err("give scale or units, not both")),
-        (Some(s), None) => ds::Scale::Fixed(s),
-        (None, Some("auto")) => ds::Scale::Auto,
-        (None, Some(u)) => ds::Scale::Fixed(ds::file::unit_scale(u).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "units {u:?}: expected \"auto\" or one of {}",
-                ds::file::unit_names().join(", ")
-            ))
-        })?),
-        (None, None) => ds::Scale::Fixed(1.0),
-    };
     let mut read = if lenient {
         ReadOptions::lenient()
     } else {
@@ -79,18 +63,17 @@ pub(crate) fn _dataset_options(
             ))
         }
     };
-    if stride.is_some() && window.is_none() {
-        return Err(PyValueError::new_err("stride needs a window"));
-    }
-    let o = Options {
+    let o = Options::from_flags(
         features,
         fps,
         scale,
-        window: window.map(|w| (w, stride.unwrap_or(w))),
+        units,
+        window,
+        stride,
         chunk_frames,
         read,
-    };
-    o.validate().map_err(PyValueError::new_err)?;
+    )
+    .map_err(PyValueError::new_err)?;
     Ok(o.to_json().to_string())
 }
 

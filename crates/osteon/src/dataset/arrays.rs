@@ -82,6 +82,11 @@ impl Feature {
         }
     }
 
+    /// The feature of a store's array name.
+    pub fn from_name(name: &str) -> Option<Feature> {
+        Feature::ALL.into_iter().find(|f| f.name() == name)
+    }
+
     /// A comma-separated list of names (`positions` is both kinds, `all` every one),
     /// in the store's order, each once.
     pub fn parse_list(s: &str) -> Result<Vec<Feature>, String> {
@@ -90,8 +95,8 @@ impl Feature {
             match word {
                 "all" => out.extend(Feature::ALL),
                 "positions" => out.extend([Feature::PositionsWorld, Feature::PositionsLocal]),
-                _ => match Feature::ALL.iter().find(|f| f.name() == word) {
-                    Some(&f) => out.push(f),
+                _ => match Feature::from_name(word) {
+                    Some(f) => out.push(f),
                     None => {
                         let names: Vec<&str> = Feature::ALL.iter().map(|f| f.name()).collect();
                         return Err(format!(
@@ -299,6 +304,42 @@ impl ClipArrays {
             moments: Vec::new(),
         }
     }
+}
+
+/// A clip's moments as JSON, `[[feature, n, mean, M2], ...]` (f64 in the shortest
+/// form that reads back the same bits): how they travel between processes.
+pub fn moments_to_json(m: &[(Feature, Moments)]) -> serde_json::Value {
+    serde_json::Value::Array(
+        m.iter()
+            .map(|(f, x)| serde_json::json!([f.name(), x.n, x.mean, x.m2]))
+            .collect(),
+    )
+}
+
+/// The inverse of [`moments_to_json`].
+pub fn moments_from_json(v: &serde_json::Value) -> Result<Vec<(Feature, Moments)>, String> {
+    let bad = || "not a clip's moments".to_string();
+    let f64s = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(serde_json::Value::as_f64).collect())
+            .unwrap_or_default()
+    };
+    v.as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|m| {
+            let f = m[0].as_str().and_then(Feature::from_name).ok_or_else(bad)?;
+            let n = m[1].as_u64().ok_or_else(bad)?;
+            Ok((
+                f,
+                Moments {
+                    n,
+                    mean: f64s(&m[2]),
+                    m2: f64s(&m[3]),
+                },
+            ))
+        })
+        .collect()
 }
 
 /// Each joint's rotations made hemisphere-continuous over the frames.

@@ -4,7 +4,6 @@
 //! bytes after it.
 
 use super::arrays::{ClipArrays, Feature, Values};
-use super::stats::Moments;
 use super::Options;
 use crate::clip::Clip;
 use crate::io::bvh::parse_bvh;
@@ -288,12 +287,7 @@ impl FileResult {
                                 json!([f.name(), if arrays { b.len() } else { 0 }])
                             })
                             .collect();
-                        let moments: Vec<Value> = c
-                            .arrays
-                            .moments
-                            .iter()
-                            .map(|(f, m)| json!([f.name(), m.n, m.mean, m.m2]))
-                            .collect();
+                        let moments = super::arrays::moments_to_json(&c.arrays.moments);
                         json!({
                             "animation": c.animation, "names": c.names, "parents": c.parents,
                             "offsets": c.offsets.iter().flatten().map(|&x| x as f64).collect::<Vec<f64>>(),
@@ -337,12 +331,8 @@ impl FileResult {
             Value::Array(clips) => {
                 let mut out = Vec::new();
                 for c in clips {
-                    let feature = |v: &Value| {
-                        Feature::ALL
-                            .into_iter()
-                            .find(|f| Some(f.name()) == v.as_str())
-                            .ok_or_else(bad)
-                    };
+                    let feature =
+                        |v: &Value| v.as_str().and_then(Feature::from_name).ok_or_else(bad);
                     let mut arrays = Vec::new();
                     for a in c["arrays"].as_array().ok_or_else(bad)? {
                         let len = a[1].as_u64().ok_or_else(bad)? as usize;
@@ -351,17 +341,7 @@ impl FileResult {
                         arrays.push((f, Values::from_bytes(f, here)));
                         tail = rest;
                     }
-                    let mut moments = Vec::new();
-                    for m in c["moments"].as_array().ok_or_else(bad)? {
-                        moments.push((
-                            feature(&m[0])?,
-                            Moments {
-                                n: m[1].as_u64().ok_or_else(bad)?,
-                                mean: f64s(&m[2]),
-                                m2: f64s(&m[3]),
-                            },
-                        ));
-                    }
+                    let moments = super::arrays::moments_from_json(&c["moments"])?;
                     let offsets = f64s(&c["offsets"])
                         .chunks_exact(3)
                         .map(|o| [o[0] as f32, o[1] as f32, o[2] as f32])

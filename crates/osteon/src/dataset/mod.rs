@@ -129,6 +129,51 @@ impl Options {
         Ok(o)
     }
 
+    /// The options as a user gives them: features by name (none: the defaults), a
+    /// scale or units (`auto`, or one of [`file::unit_names`]; not both), windows with
+    /// a stride (default: the window), checked.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_flags(
+        features: Option<&str>,
+        fps: Option<f64>,
+        scale: Option<f64>,
+        units: Option<&str>,
+        window: Option<usize>,
+        stride: Option<usize>,
+        chunk_frames: usize,
+        read: ReadOptions,
+    ) -> Result<Options, String> {
+        let features = match features {
+            Some(f) => Feature::parse_list(f).map_err(|m| format!("features: {m}"))?,
+            None => Feature::DEFAULT.to_vec(),
+        };
+        let scale = match (scale, units) {
+            (Some(_), Some(_)) => return Err("give a scale or units, not both".into()),
+            (Some(s), None) => Scale::Fixed(s),
+            (None, Some("auto")) => Scale::Auto,
+            (None, Some(u)) => Scale::Fixed(file::unit_scale(u).ok_or_else(|| {
+                format!(
+                    "units {u}: expected auto or one of {}",
+                    file::unit_names().join(", ")
+                )
+            })?),
+            (None, None) => Scale::Fixed(1.0),
+        };
+        if stride.is_some() && window.is_none() {
+            return Err("a stride needs a window".into());
+        }
+        let o = Options {
+            features,
+            fps,
+            scale,
+            window: window.map(|w| (w, stride.unwrap_or(w))),
+            chunk_frames,
+            read,
+        };
+        o.validate()?;
+        Ok(o)
+    }
+
     /// Checks the values a user gives.
     pub fn validate(&self) -> Result<(), String> {
         if let Some(f) = self.fps {

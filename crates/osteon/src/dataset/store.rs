@@ -856,52 +856,22 @@ impl WriteTask {
     }
 }
 
-/// Clips' moments as JSON (f64 in the shortest form that reads back the same bits).
+/// Clips' moments as JSON, `[[index in the group, moments], ...]`.
 pub fn moments_to_json(m: &[(usize, ClipMoments)]) -> Value {
     Value::Array(
         m.iter()
-            .map(|(i, ms)| {
-                json!([
-                    i,
-                    ms.iter()
-                        .map(|(f, x)| json!([f.name(), x.n, x.mean, x.m2]))
-                        .collect::<Vec<_>>()
-                ])
-            })
+            .map(|(i, ms)| json!([i, super::arrays::moments_to_json(ms)]))
             .collect(),
     )
 }
 
 pub fn moments_from_json(v: &Value) -> Result<Vec<(usize, ClipMoments)>, String> {
     let bad = || "not dataset moments".to_string();
-    let f64s = |v: &Value| -> Vec<f64> {
-        v.as_array()
-            .map(|a| a.iter().filter_map(Value::as_f64).collect())
-            .unwrap_or_default()
-    };
     v.as_array()
         .ok_or_else(bad)?
         .iter()
         .map(|e| {
-            let ms = e[1]
-                .as_array()
-                .ok_or_else(bad)?
-                .iter()
-                .map(|m| {
-                    let f = Feature::ALL
-                        .into_iter()
-                        .find(|f| Some(f.name()) == m[0].as_str())
-                        .ok_or_else(bad)?;
-                    Ok((
-                        f,
-                        Moments {
-                            n: m[1].as_u64().ok_or_else(bad)?,
-                            mean: f64s(&m[2]),
-                            m2: f64s(&m[3]),
-                        },
-                    ))
-                })
-                .collect::<Result<Vec<_>, String>>()?;
+            let ms = super::arrays::moments_from_json(&e[1])?;
             Ok((e[0].as_u64().ok_or_else(bad)? as usize, ms))
         })
         .collect()
