@@ -638,10 +638,7 @@ pub fn skin(
     if g.meshes.is_empty() {
         return Err(format!("{}: no mesh in this glTF file", path.display()).into());
     }
-    let method = match method {
-        SkinMethod::Lbs => osteon::skin::Method::Lbs,
-        SkinMethod::Dqs => osteon::skin::Method::Dqs,
-    };
+    let method = osteon::skin::Method::from(method);
     let Picked {
         name: anim,
         timing,
@@ -805,10 +802,7 @@ pub fn bake(
     };
     let fps = fps.unwrap_or_else(|| p.timing.map_or(30.0, |a| a.clip.fps()));
     let samples = (p.duration * fps + 1e-6).floor() as usize + 1;
-    let method = match method {
-        SkinMethod::Lbs => osteon::skin::Method::Lbs,
-        SkinMethod::Dqs => osteon::skin::Method::Dqs,
-    };
+    let method = osteon::skin::Method::from(method);
     let scene = osteon::deform::scene::Scene::new(&g)?;
     let at = |k: usize| scene.mesh_at(Some(name), (k as f64 / fps).min(p.duration), method);
     if pc2 {

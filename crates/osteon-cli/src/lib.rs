@@ -75,6 +75,15 @@ pub enum SkinMethod {
     Dqs,
 }
 
+impl From<SkinMethod> for osteon::skin::Method {
+    fn from(m: SkinMethod) -> Self {
+        match m {
+            SkinMethod::Lbs => osteon::skin::Method::Lbs,
+            SkinMethod::Dqs => osteon::skin::Method::Dqs,
+        }
+    }
+}
+
 #[derive(ValueEnum, Clone, Copy, Debug)]
 pub enum Example {
     /// The 4-joint robot arm of the lecture (arm, forearm, two gripper fingers).
