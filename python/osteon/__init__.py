@@ -33,6 +33,7 @@ from ._osteon import (
     read_obj,
     read_obj_sequence,
     read_pc2,
+    read_sequence,
     write_gltf,
     write_pc2,
 )

@@ -14,6 +14,12 @@ Blend shapes (morph targets), before skinning as glTF orders them:
     g = osteon.read_gltf("face.glb")
     deltas, normal_deltas = g.morph_targets(0)                # (T, V, 3) each
     face = osteon.deform.morph(g.meshes[0][1], g.morph_weights(0) * 0 + 0.5, deltas, normal_deltas)
+
+Back from a mesh sequence to a rig (smooth skinning decomposition with rigid bones):
+
+    mesh, frames, fps = osteon.read_sequence("walk.pc2")      # or a folder of OBJ, or a .glb animation
+    weights, transforms, centres, rms = osteon.deform.fit_rig(rest_points, frames, bones=24)
+    # frames[t, i] ~ sum_j w_ij transforms[t, j] @ rest[i]; `osteon fit-rig` writes it as glTF
 """
 
 from ._osteon import deform as _deform
@@ -21,3 +27,4 @@ from ._osteon import deform as _deform
 Lattice = _deform.Lattice
 ffd = _deform.ffd
 morph = _deform.morph
+fit_rig = _deform.fit_rig

@@ -3,7 +3,7 @@ from typing import Optional, Tuple
 import numpy as np
 import numpy.typing as npt
 
-from ._osteon import Mesh
+from ._osteon import Mesh, SkinWeights
 
 class Lattice:
     def __init__(self, box_min: npt.ArrayLike, box_max: npt.ArrayLike, divisions: Tuple[int, int, int]) -> None: ...
@@ -25,3 +25,6 @@ def ffd(
 def morph(
     mesh: "Mesh", weights: npt.ArrayLike, positions: npt.ArrayLike, normals: Optional[npt.ArrayLike] = None
 ) -> "Mesh": ...
+def fit_rig(
+    rest: npt.ArrayLike, frames: npt.ArrayLike, bones: int, influences: int = 4, iterations: int = 30
+) -> Tuple["SkinWeights", npt.NDArray[np.float32], npt.NDArray[np.float32], float]: ...

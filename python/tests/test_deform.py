@@ -110,3 +110,54 @@ def _write_obj(path, mesh):
             f.write(f"v {float(p[0])!r} {float(p[1])!r} {float(p[2])!r}\n")
         for t in mesh.faces + 1:
             f.write(f"f {t[0]} {t[1]} {t[2]}\n")
+
+
+def test_fit_rig_finds_known_bones_and_reads_sequences(tmp_path):
+    """Three bones move a bar; the fitted rig, rebuilt here in numpy from its weights
+    and matrices, gives the frames back."""
+    rng = np.random.default_rng(11)
+    n, f = 240, 16
+    rest = rng.random((n, 3)).astype(np.float32) * np.array([3.0, 0.4, 0.4], np.float32)
+    # Bones along x, their neighbours blended over half a unit about x = 1 and x = 2,
+    # as a skin blends an elbow.
+    x = rest[:, 0]
+    ramp = lambda c: np.clip((x - c) / 0.5 + 0.5, 0, 1)  # noqa: E731
+    dense = np.stack([1 - ramp(1), ramp(1) - ramp(2), ramp(2)], 1)
+
+    def rot(axis, angle):
+        axis = axis / np.linalg.norm(axis)
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+    mats = np.zeros((f, 3, 4, 4))
+    for t in range(f):
+        for j in range(3):
+            m = np.eye(4)
+            m[:3, :3] = rot(rng.normal(size=3), 0.8 * np.sin(0.3 * t + j))
+            m[:3, 3] = rng.normal(0, 0.2, 3) + [0, 0.1 * t, 0]
+            mats[t, j] = m
+    hom = np.c_[rest.astype(np.float64), np.ones(n)]
+    frames = np.einsum("ij,tjab,ib->tia", dense, mats, hom)[..., :3].astype(np.float32)
+    weights, transforms, centres, rms = osteon.deform.fit_rig(rest, frames, 3)
+    assert transforms.shape == (f, 3, 4, 4) and centres.shape == (3, 3)
+    j, w = weights.joints, weights.weights
+    rebuilt = np.zeros((f, n, 3))
+    for k in range(j.shape[1]):
+        m = transforms[:, j[:, k]]  # (F, N, 4, 4)
+        rebuilt += w[None, :, k, None] * np.einsum("tnab,nb->tna", m, hom)[..., :3]
+    err = np.sqrt(((rebuilt - frames) ** 2).sum(-1).mean())
+    assert abs(err - rms) < 1e-5
+    diag = np.linalg.norm(rest.max(0) - rest.min(0))
+    assert err < 0.005 * diag, err / diag
+    # Each fitted bone's matrices are rigid.
+    r = transforms[..., :3, :3]
+    np.testing.assert_allclose(r @ np.swapaxes(r, -1, -2), np.broadcast_to(np.eye(3), r.shape), atol=1e-5)
+    # A PC2 file reads back as a sequence (points only, no mesh, no rate).
+    osteon.write_pc2(tmp_path / "bar.pc2", frames)
+    mesh, back, fps = osteon.read_sequence(tmp_path / "bar.pc2")
+    assert mesh is None and fps is None
+    np.testing.assert_array_equal(back, frames)
+    with pytest.raises(ValueError, match="bones"):
+        osteon.deform.fit_rig(rest, frames, n + 1)
+    with pytest.raises(ValueError, match=r"\(F, 240, 3\)"):
+        osteon.deform.fit_rig(rest, frames[:, :10], 3)

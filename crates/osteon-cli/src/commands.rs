@@ -639,11 +639,12 @@ pub fn skin(
         return Err(format!("{}: no mesh in this glTF file", path.display()).into());
     }
     let method = osteon::skin::Method::from(method);
+    let scene = osteon::deform::scene::Scene::new(&g)?;
     let Picked {
         name: anim,
         timing,
         duration,
-    } = pick_animation(&g, clip, path)?;
+    } = pick_animation(&scene, clip, path)?;
     let lattice = match divisions {
         Some(d) => {
             let Some((asset, sk)) = g.character() else {
@@ -662,7 +663,6 @@ pub fn skin(
     };
     // The scene at time t: every mesh morphed then placed (skinned, under its joint,
     // or at its node); with --ffd the character through its skinned lattice.
-    let scene = osteon::deform::scene::Scene::new(&g)?;
     let at = |t: f64| -> Result<osteon::Mesh> {
         Ok(match &lattice {
             Some((l, rig, sk)) => {
@@ -715,60 +715,24 @@ struct Picked<'g> {
     duration: f64,
 }
 
-fn pick_animation<'g>(g: &'g Gltf, clip: Option<&str>, path: &Path) -> Result<Picked<'g>> {
-    // The animations by name: the skins' clips and the morph weight animations.
-    let mut names: Vec<&str> = Vec::new();
-    let all = g
-        .skins
-        .iter()
-        .flat_map(|s| &s.animations)
-        .map(|a| a.name.as_str())
-        .chain(g.morph_animations.iter().map(|a| a.name.as_str()));
-    for a in all {
-        if !names.contains(&a) {
-            names.push(a);
-        }
-    }
-    let anim: Option<&str> = match clip {
-        Some("none") => None,
-        Some(k) => Some(
-            k.parse::<usize>()
-                .ok()
-                .and_then(|i| names.get(i).copied())
-                .or_else(|| names.iter().copied().find(|n| *n == k))
-                .ok_or_else(|| {
-                    format!(
-                        "{}: no animation {k:?} (animations: {names:?})",
-                        path.display()
-                    )
-                })?,
-        ),
-        None => names.first().copied(),
-    };
-    let timing = anim.and_then(|a| {
-        g.skins
-            .iter()
-            .flat_map(|s| &s.animations)
-            .find(|x| x.name == a)
-    });
-    let duration = anim.map_or(0.0, |a| {
-        g.morph_animations
-            .iter()
-            .filter(|m| m.name == a)
-            .flat_map(|m| &m.tracks)
-            .filter_map(|t| t.times.last().copied())
-            .fold(timing.map_or(0.0, |c| c.clip.duration()), f64::max)
-    });
+fn pick_animation<'g>(
+    scene: &osteon::deform::scene::Scene<'g>,
+    clip: Option<&str>,
+    path: &Path,
+) -> Result<Picked<'g>> {
+    let name = scene
+        .pick(clip)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(Picked {
-        name: anim,
-        timing,
-        duration,
+        name,
+        timing: name.and_then(|n| scene.timing(n)),
+        duration: name.map_or(0.0, |n| scene.duration(n)),
     })
 }
 
 /// A scene's animation as a mesh sequence: a PC2 point cache (start frame 0, sample
-/// rate 1, sample k at time k / fps) or a folder of OBJ files, every mesh as `skin`
-/// writes them.
+/// rate 1, sample k at time k / fps), a glTF morph animation, or a folder of OBJ files,
+/// every mesh as `skin` writes them.
 pub fn bake(
     path: &Path,
     clip: Option<&str>,
@@ -776,16 +740,16 @@ pub fn bake(
     method: SkinMethod,
     output: &Path,
 ) -> Result<u8> {
+    use osteon::deform::sequence::{sample_count, write_sequence, SequenceFormat};
     if !is_gltf(path) {
         return usage(format!(
             "{}: bake reads a glTF scene (.glb or .gltf)",
             path.display()
         ));
     }
-    let pc2 = has_ext(output, &["pc2"]);
-    if !pc2 && output.extension().is_some() {
+    if SequenceFormat::of(output).is_none() {
         return usage(format!(
-            "{}: bake writes a PC2 point cache (-o x.pc2) or a folder of OBJ files (-o DIR)",
+            "{}: bake writes a PC2 point cache (-o x.pc2), a glTF morph animation (-o x.glb) or a folder of OBJ files (-o DIR)",
             output.display()
         ));
     }
@@ -796,38 +760,111 @@ pub fn bake(
     if g.meshes.is_empty() {
         return Err(format!("{}: no mesh in this glTF file", path.display()).into());
     }
-    let p = pick_animation(&g, clip, path)?;
+    let scene = osteon::deform::scene::Scene::new(&g)?;
+    let p = pick_animation(&scene, clip, path)?;
     let Some(name) = p.name else {
         return usage("bake needs an animation (--clip none has none)");
     };
-    let fps = fps.unwrap_or_else(|| p.timing.map_or(30.0, |a| a.clip.fps()));
-    let samples = (p.duration * fps + 1e-6).floor() as usize + 1;
+    let fps = fps.unwrap_or_else(|| scene.fps(name));
+    let samples = sample_count(p.duration, fps);
     let method = osteon::skin::Method::from(method);
-    let scene = osteon::deform::scene::Scene::new(&g)?;
-    let at = |k: usize| scene.mesh_at(Some(name), (k as f64 / fps).min(p.duration), method);
-    if pc2 {
-        let mut cache = osteon::io::pc2::PointCache {
-            start: 0.0,
-            rate: 1.0,
-            points: 0,
-            positions: Vec::new(),
-        };
-        for k in 0..samples {
-            let m = at(k)?;
-            cache.points = m.num_vertices();
-            cache.positions.extend(m.positions);
-        }
-        osteon::io::pc2::write_pc2(output, &cache)?;
-    } else {
-        std::fs::create_dir_all(output).map_err(|e| format!("{}: {e}", output.display()))?;
-        for k in 0..samples {
-            osteon::io::obj::write_obj(output.join(format!("frame_{k:04}.obj")), &at(k)?)?;
-        }
-    }
+    write_sequence(output, fps, samples, |k| {
+        scene.mesh_at(Some(name), (k as f64 / fps).min(p.duration), method)
+    })?;
     eprintln!(
         "wrote {}: '{name}', {samples} samples at {fps} fps ({:.3} s)",
         output.display(),
         p.duration
+    );
+    Ok(0)
+}
+
+pub struct FitRigArgs<'a> {
+    pub sequence: &'a Path,
+    pub bones: usize,
+    pub rest: Option<&'a Path>,
+    pub influences: usize,
+    pub iterations: usize,
+    pub clip: Option<&'a str>,
+    pub fps: Option<f64>,
+    pub output: &'a Path,
+}
+
+/// A skinned rig fitted to a mesh sequence, written as glTF: the rest mesh skinned to
+/// bones at their centres, the sequence as the bones' clip.
+pub fn fit_rig(a: &FitRigArgs<'_>) -> Result<u8> {
+    use osteon::deform::sequence::read_sequence;
+    if !is_gltf(a.output) {
+        return usage(format!(
+            "{}: fit-rig writes glTF (-o x.glb or x.gltf)",
+            a.output.display()
+        ));
+    }
+    if let Some(f) = a.fps.filter(|f| !(f.is_finite() && *f > 0.0)) {
+        return usage(format!("--fps {f}: expected a positive frame rate"));
+    }
+    let start = std::time::Instant::now();
+    let seq = read_sequence(a.sequence, a.clip, a.fps)?;
+    let rest = match a.rest {
+        Some(p) if is_obj(p) => osteon::io::obj::read_obj(p)?,
+        Some(p) if is_gltf(p) => {
+            let g = read_gltf(p)?;
+            osteon::deform::scene::scene_mesh(&g, None, 0.0, osteon::skin::Method::Lbs)?
+        }
+        Some(p) => return usage(format!("{}: --rest reads an OBJ or glTF mesh", p.display())),
+        None => match &seq.mesh {
+            Some(m) => m.clone(),
+            None => {
+                return usage(format!(
+                    "{}: a PC2 file holds points only: give the mesh with --rest MESH.obj",
+                    a.sequence.display()
+                ))
+            }
+        },
+    };
+    if rest.num_vertices() != seq.frames.points {
+        return Err(format!(
+            "{}: {} points a frame, where the rest mesh has {} vertices",
+            a.sequence.display(),
+            seq.frames.points,
+            rest.num_vertices()
+        )
+        .into());
+    }
+    let options = osteon::deform::FitOptions {
+        bones: a.bones,
+        influences: a.influences,
+        iterations: a.iterations,
+        ..osteon::deform::FitOptions::new(a.bones)
+    };
+    let fit = osteon::deform::fit_rig(&rest.positions, &seq.frames.positions, &options)?;
+    let fps = a.fps.or(seq.fps).unwrap_or(30.0);
+    let (skeleton, clip, inverse_bind) = fit.skeleton_clip(fps)?;
+    let mut mesh = rest;
+    if mesh.normals.len() != mesh.positions.len() {
+        mesh.compute_normals();
+    }
+    let clips = [("fit", &clip)];
+    osteon::io::gltf::write_gltf(
+        a.output,
+        &osteon::io::gltf::GltfOutput {
+            mesh: Some((&mesh, &fit.weights)),
+            inverse_bind: Some(&inverse_bind),
+            ..osteon::io::gltf::GltfOutput::skeleton(&skeleton, &clips)
+        },
+    )?;
+    let diag = mesh.diagonal() as f64;
+    println!(
+        "{}: {} bones fitted to {} frames of {} points in {} rounds ({:.2} s): rms error {:.6} ({:.4} % of the {:.4} diagonal)",
+        a.output.display(),
+        a.bones,
+        fit.frames(),
+        seq.frames.points,
+        fit.rms_history.len() - 1,
+        start.elapsed().as_secs_f64(),
+        fit.rms(),
+        100.0 * fit.rms() / diag.max(f64::MIN_POSITIVE),
+        diag
     );
     Ok(0)
 }

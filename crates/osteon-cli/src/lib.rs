@@ -244,6 +244,36 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Fit a skinned rig to a mesh sequence (smooth skinning decomposition with rigid
+    /// bones, Le and Deng 2012): bones, their motion and sparse weights, as glTF.
+    FitRig {
+        /// The sequence: a PC2 point cache (.pc2), a folder of OBJ files, or a glTF
+        /// animation (.glb, .gltf; a skinned character reads as its bake).
+        sequence: PathBuf,
+        /// Bones to find.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        bones: u16,
+        /// The mesh at rest (OBJ, or a glTF scene in its rest pose): its triangles,
+        /// and its points as the bind pose. Default: the sequence's first frame (a PC2
+        /// file, which has no triangles, needs it).
+        #[arg(long)]
+        rest: Option<PathBuf>,
+        /// Most bones a vertex follows.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(1..=8))]
+        influences: u8,
+        /// Rounds of weights then transforms after the initial clustering.
+        #[arg(long, default_value_t = 30)]
+        iterations: usize,
+        /// The glTF input's animation, by name or index (default: the first).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Frames a second of the sequence (default: a glTF's own rate, else 30).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Output glTF (.glb or .gltf).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Rig a mesh to a skeleton (weights by bone heat or distance) and write glTF.
     Rig {
         /// The mesh (OBJ or glTF) and the skeleton (BVH or glTF), in the same pose; with
@@ -589,6 +619,25 @@ where
             method,
             output,
         } => commands::bake(&file, clip.as_deref(), fps, method, &output),
+        Command::FitRig {
+            sequence,
+            bones,
+            rest,
+            influences,
+            iterations,
+            clip,
+            fps,
+            output,
+        } => commands::fit_rig(&commands::FitRigArgs {
+            sequence: &sequence,
+            bones: bones as usize,
+            rest: rest.as_deref(),
+            influences: influences as usize,
+            iterations,
+            clip: clip.as_deref(),
+            fps,
+            output: &output,
+        }),
         Command::Validate { files, read } => commands::validate(&files, &read),
         Command::Rig {
             inputs,

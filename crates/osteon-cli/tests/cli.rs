@@ -1694,3 +1694,81 @@ fn bake_a_clip_as_a_point_cache_or_obj_files() {
         assert_eq!(osteon(&a).status.code(), Some(2), "{bad:?}");
     }
 }
+
+#[test]
+fn fit_rig_gives_a_baked_character_back_as_a_skinned_gltf() {
+    let Some(fox) = shared("mesh/Fox.glb") else {
+        return;
+    };
+    let d = scratch("fit-rig");
+    let seq = d.join("walk.glb");
+    let o = osteon(&["bake", &fox, "--clip", "Walk", "-o", seq.to_str().unwrap()]);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let out = d.join("fit.glb");
+    let o = osteon(&[
+        "fit-rig",
+        seq.to_str().unwrap(),
+        "--bones",
+        "24",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stderr}");
+    // "... rms error E (P % of the D diagonal)"
+    let pct: f64 = stdout
+        .split(" % of the")
+        .next()
+        .and_then(|s| s.rsplit('(').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no percentage in {stdout:?}"));
+    assert!(pct < 0.5, "{stdout}");
+    let g = osteon::io::gltf::read_gltf(&out).unwrap();
+    assert_eq!(g.skins[0].skeleton.len(), 24);
+    assert_eq!(g.skins[0].animations[0].clip.num_frames(), 18);
+    // The fitted rig bakes back to the sequence it came from.
+    let back = d.join("back.pc2");
+    assert!(
+        osteon(&["bake", out.to_str().unwrap(), "-o", back.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let a = osteon::io::pc2::read_pc2(&back).unwrap();
+    let pc2 = d.join("walk.pc2");
+    assert!(
+        osteon(&["bake", &fox, "--clip", "Walk", "-o", pc2.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let b = osteon::io::pc2::read_pc2(&pc2).unwrap();
+    assert_eq!(a.samples(), b.samples());
+    let rms = (a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(x, y)| (*x - *y).length_squared() as f64)
+        .sum::<f64>()
+        / a.positions.len() as f64)
+        .sqrt();
+    assert!(rms < 0.005 * 183.0, "{rms}");
+    // A point cache has no triangles: --rest gives them, or the command says so.
+    let o = osteon(&[
+        "fit-rig",
+        pc2.to_str().unwrap(),
+        "--bones",
+        "4",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("--rest"), "{:?}", text(&o));
+    let o = osteon(&[
+        "fit-rig",
+        seq.to_str().unwrap(),
+        "--bones",
+        "4",
+        "-o",
+        d.join("x.obj").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -254,3 +254,72 @@ pub(crate) fn read_obj_sequence<'py>(
         vec3_array(py, &c.positions, &[c.samples(), c.points]),
     ))
 }
+
+/// fit_rig(rest, frames, bones, influences=4, iterations=30) -> (weights, transforms,
+/// centres, rms): a skinned rig fitted to a mesh sequence (smooth skinning
+/// decomposition with rigid bones, Le and Deng 2012). `rest` (N, 3) the bind pose,
+/// `frames` (F, N, 3) the sequence; `weights` a SkinWeights over the bones,
+/// `transforms` (F, B, 4, 4) each bone's rigid skinning matrix a frame (rest to
+/// frame: `frames[t, i] ~ sum_j w_ij transforms[t, j] @ rest[i]`), `centres` (B, 3)
+/// each bone's centre at rest, `rms` the root mean square error.
+#[pyfunction]
+#[pyo3(signature = (rest, frames, bones, influences=4, iterations=30))]
+pub(crate) fn fit_rig<'py>(
+    py: Python<'py>,
+    rest: &Bound<'py, PyAny>,
+    frames: &Bound<'py, PyAny>,
+    bones: usize,
+    influences: usize,
+    iterations: usize,
+) -> PyResult<(SkinWeights, Bound<'py, PyAny>, Bound<'py, PyAny>, f64)> {
+    let r = points_arg(rest, "rest")?;
+    let n = r.len();
+    let (f, shape) = float_array(frames, "frames", &format!("(F, {n}, 3)"), 3, &[n, 3])?;
+    let f = vec3s_from(&f, "frames")?;
+    let options = d::FitOptions {
+        influences,
+        iterations,
+        ..d::FitOptions::new(bones)
+    };
+    let fit = py
+        .detach(|| d::fit_rig(&r, &f, &options))
+        .map_err(deform_error)?;
+    let palettes: Vec<Mat4> = (0..fit.frames()).flat_map(|t| fit.palette(t)).collect();
+    Ok((
+        SkinWeights {
+            inner: Arc::new(fit.weights.clone()),
+        },
+        mat_array(py, &palettes, &[shape[0], bones]),
+        vec3_array(py, &fit.centres, &[bones]),
+        fit.rms(),
+    ))
+}
+
+/// read_sequence(path, animation=None, fps=None) -> (Mesh or None, positions (F, N, 3),
+/// fps or None): a mesh sequence from a PC2 file (points only: no mesh), a folder of
+/// OBJ files (in the order of the numbers in their names), or a glTF animation
+/// (every mesh placed as `osteon skin` places it, sampled at `fps` or its own rate).
+#[pyfunction]
+#[pyo3(signature = (path, animation=None, fps=None))]
+pub(crate) fn read_sequence<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    animation: Option<String>,
+    fps: Option<f64>,
+) -> PyResult<(Option<Mesh>, Bound<'py, PyAny>, Option<f64>)> {
+    let s = py
+        .detach(|| d::sequence::read_sequence(&path, animation.as_deref(), fps))
+        .map_err(|e| match e {
+            d::sequence::SequenceError::Io(e) => io_error(py, e),
+            e => value_error(e),
+        })?;
+    Ok((
+        s.mesh.map(|m| Mesh { inner: Arc::new(m) }),
+        vec3_array(
+            py,
+            &s.frames.positions,
+            &[s.frames.samples(), s.frames.points],
+        ),
+        s.fps,
+    ))
+}

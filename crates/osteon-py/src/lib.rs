@@ -78,6 +78,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(deform::read_pc2, m)?)?;
     m.add_function(wrap_pyfunction!(deform::write_pc2, m)?)?;
     m.add_function(wrap_pyfunction!(deform::read_obj_sequence, m)?)?;
+    m.add_function(wrap_pyfunction!(deform::read_sequence, m)?)?;
     // osteon.skin: the skinning kernels.
     let skin = PyModule::new(m.py(), "skin")?;
     skin.add_function(wrap_pyfunction!(lbs, &skin)?)?;
@@ -108,6 +109,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     deform.add_class::<deform::Lattice>()?;
     deform.add_function(wrap_pyfunction!(deform::ffd, &deform)?)?;
     deform.add_function(wrap_pyfunction!(deform::morph, &deform)?)?;
+    deform.add_function(wrap_pyfunction!(deform::fit_rig, &deform)?)?;
     m.add_submodule(&deform)?;
     // osteon.dataset's core calls (the orchestration is Python's).
     let d = PyModule::new(m.py(), "_dataset")?;

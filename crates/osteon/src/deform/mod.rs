@@ -2,20 +2,27 @@
 //! the doc comment:
 //! - [`morph`]: blend shapes (morph targets), sparse, before skinning; [`scene`]: a
 //!   glTF scene's meshes at a time, morphed and placed, in world space;
+//! - [`sequence`]: mesh sequences (PC2, OBJ folders, glTF morph animation) read and
+//!   written, any glTF animation baked to one;
 //! - [`ffd`]: free-form deformation (Sederberg and Parry 1986), a lattice's control
 //!   points moving every point inside it by the trivariate Bernstein form;
 //! - [`skinned_lattice`]: skinning + FFD: the lattice's control points skinned to the
 //!   skeleton, the mesh following the deformed lattice (one lattice around a
-//!   character, or a region lattice around a joint blended into plain skinning).
+//!   character, or a region lattice around a joint blended into plain skinning);
+//! - [`ssdr`]: the way back from a mesh sequence to a skinned rig (Smooth Skinning
+//!   Decomposition with Rigid bones, Le and Deng 2012).
 
 pub mod ffd;
 pub mod morph;
 pub mod scene;
+pub mod sequence;
 pub mod skinned_lattice;
+pub mod ssdr;
 
 pub use ffd::{ffd, Embedding, Lattice};
 pub use morph::{morph_mesh, MorphTargets, SparseTarget};
 pub use skinned_lattice::SkinnedLattice;
+pub use ssdr::{fit_rig, FitOptions, FittedRig};
 
 use glam::Vec3;
 
@@ -33,6 +40,8 @@ pub enum DeformError {
         expected: usize,
         found: usize,
     },
+    #[error("{0}")]
+    Fit(String),
     #[error("{0}")]
     Skin(#[from] crate::skin::SkinError),
     #[error("{0}")]

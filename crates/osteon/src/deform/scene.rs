@@ -48,6 +48,88 @@ impl<'g> Scene<'g> {
         Ok(Scene { gltf, morphs })
     }
 
+    /// The scene's animations by name, in file order: the skins' clips and the morph
+    /// weight animations (an animation that moves both is named once).
+    pub fn animations(&self) -> Vec<&'g str> {
+        let g = self.gltf;
+        let mut names: Vec<&str> = Vec::new();
+        let all = g
+            .skins
+            .iter()
+            .flat_map(|s| &s.animations)
+            .map(|a| a.name.as_str())
+            .chain(g.morph_animations.iter().map(|a| a.name.as_str()));
+        for a in all {
+            if !names.contains(&a) {
+                names.push(a);
+            }
+        }
+        names
+    }
+
+    /// The animation `key` names (an index, else a name; `none`: no animation; `None`: the
+    /// first, if any). `Err` lists the animations there are.
+    pub fn pick(&self, key: Option<&str>) -> Result<Option<&'g str>, String> {
+        let names = self.animations();
+        match key {
+            Some("none") => Ok(None),
+            Some(k) => k
+                .parse::<usize>()
+                .ok()
+                .and_then(|i| names.get(i).copied())
+                .or_else(|| names.iter().copied().find(|n| *n == k))
+                .map(Some)
+                .ok_or_else(|| format!("no animation {k:?} (animations: {names:?})")),
+            None => Ok(names.first().copied()),
+        }
+    }
+
+    /// The first skin clip of animation `name`: what times it.
+    pub fn timing(&self, name: &str) -> Option<&'g crate::io::gltf::Animation> {
+        self.gltf
+            .skins
+            .iter()
+            .flat_map(|s| &s.animations)
+            .find(|x| x.name == name)
+    }
+
+    /// How long animation `name` lasts: the longest of its clips and weights tracks.
+    pub fn duration(&self, name: &str) -> f64 {
+        self.gltf
+            .morph_animations
+            .iter()
+            .filter(|m| m.name == name)
+            .flat_map(|m| &m.tracks)
+            .filter_map(|t| t.times.last().copied())
+            .fold(
+                self.timing(name).map_or(0.0, |c| c.clip.duration()),
+                f64::max,
+            )
+    }
+
+    /// Animation `name`'s own rate: its skin clip's frame rate; for weights alone,
+    /// the keys' spacing when even (a sequence stored as morph targets); else 30.
+    pub fn fps(&self, name: &str) -> f64 {
+        if let Some(a) = self.timing(name) {
+            return a.clip.fps();
+        }
+        let even = self
+            .gltf
+            .morph_animations
+            .iter()
+            .filter(|m| m.name == name)
+            .flat_map(|m| &m.tracks)
+            .find_map(|t| {
+                let dt = t.times.get(1).map(|&b| b - t.times[0])?;
+                let even = dt > 0.0
+                    && t.times
+                        .windows(2)
+                        .all(|w| ((w[1] - w[0]) - dt).abs() <= 1e-6 * dt.max(1e-3) + 1e-6);
+                even.then(|| 1.0 / dt)
+            });
+        even.unwrap_or(30.0)
+    }
+
     /// Every mesh at time `t` of `animation`, in world space, one after the other in
     /// one mesh (positions, normals, triangles; UVs when every mesh has them).
     pub fn mesh_at(

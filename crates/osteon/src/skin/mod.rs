@@ -11,7 +11,7 @@ pub mod lbs;
 mod palette;
 mod simd;
 #[cfg(test)]
-mod testing;
+pub(crate) mod testing;
 mod weights;
 
 pub use deform::{Method, Rig};

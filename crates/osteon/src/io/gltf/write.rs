@@ -316,9 +316,24 @@ fn vec3s(v: &[Vec3]) -> Vec<f32> {
     v.iter().flat_map(|p| p.to_array()).collect()
 }
 
+/// Whether a skeleton is written with a node above its roots: for its root transform,
+/// or because a skin's joints must have a common root and it has several.
+fn has_root_node(part: &SkeletonPart<'_>) -> bool {
+    part.root_transform != Mat4::IDENTITY || part.skeleton.roots().nth(1).is_some()
+}
+
+/// The skin's `skeleton` node: the common root of a skeleton part from node `base`.
+fn common_root(part: &SkeletonPart<'_>, base: usize) -> usize {
+    let sk = part.skeleton;
+    if has_root_node(part) {
+        base + sk.len()
+    } else {
+        base + sk.roots().next().unwrap_or(0)
+    }
+}
+
 /// The nodes of a skeleton from node index `base`: its joints in order, then a node
-/// above its roots when `root_transform` is not the identity. Returns the nodes to list
-/// in the scene.
+/// above its roots when [`has_root_node`]. Returns the nodes to list in the scene.
 fn skeleton_nodes(part: &SkeletonPart<'_>, base: usize, nodes: &mut Vec<Value>) -> Vec<usize> {
     let sk = part.skeleton;
     for i in 0..sk.len() {
@@ -340,7 +355,7 @@ fn skeleton_nodes(part: &SkeletonPart<'_>, base: usize, nodes: &mut Vec<Value>) 
         nodes.push(n);
     }
     let roots: Vec<usize> = sk.roots().map(|r| base + r).collect();
-    if part.root_transform == Mat4::IDENTITY {
+    if !has_root_node(part) {
         return roots;
     }
     let mut root = json!({ "name": "root", "children": roots });
@@ -661,7 +676,7 @@ fn encode(d: &Document<'_>, glb: bool) -> Result<Vec<u8>, String> {
         let sk = part.skeleton;
         let j = sk.len();
         let base = bases[s.skeleton];
-        let mut o = json!({ "joints": (base..base + j).collect::<Vec<_>>(), "skeleton": base + sk.roots().next().unwrap_or(0) });
+        let mut o = json!({ "joints": (base..base + j).collect::<Vec<_>>(), "skeleton": common_root(part, base) });
         let used = d
             .meshes
             .iter()
@@ -767,7 +782,7 @@ fn encode(d: &Document<'_>, glb: bool) -> Result<Vec<u8>, String> {
         if !skinned[k] {
             let sk = part.skeleton;
             let base = bases[k];
-            skins.push(json!({ "joints": (base..base + sk.len()).collect::<Vec<_>>(), "skeleton": base + sk.roots().next().unwrap_or(0) }));
+            skins.push(json!({ "joints": (base..base + sk.len()).collect::<Vec<_>>(), "skeleton": common_root(part, base) }));
         }
         for (name, clip) in &part.clips {
             if !clip.skeleton().same_hierarchy(part.skeleton) {
