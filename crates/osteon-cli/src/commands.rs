@@ -950,8 +950,8 @@ impl std::fmt::Display for WarningText<'_> {
 }
 
 pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
-    if png.is_some() && !matches!(name, Example::Twist | Example::Lattice) {
-        return usage("--png is a picture of the twist and lattice examples");
+    if png.is_some() && !matches!(name, Example::Twist | Example::Lattice | Example::Wrinkles) {
+        return usage("--png is a picture of the twist, lattice and wrinkles examples");
     }
     if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
         return usage(format!("{}: --png writes a .png file", p.display()));
@@ -960,25 +960,31 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
         Example::Twist => return twist(output, png),
-        Example::Lattice => {
+        Example::Lattice | Example::Wrinkles => {
             if !is_obj(output) {
                 return usage(format!(
-                    "{}: the lattice example is OBJ (.obj)",
-                    output.display()
+                    "{}: the {} example is OBJ (.obj)",
+                    output.display(),
+                    format!("{name:?}").to_lowercase()
                 ));
             }
-            let (picture, mesh) = osteon::builtin::lattice_picture();
+            let ((picture, mesh), what, sides) = match name {
+                Example::Lattice => (
+                    osteon::builtin::lattice_picture(),
+                    "the cylinder bent 90 degrees through a 2x6x2 lattice",
+                    "LBS (left) and the skinned lattice (right)",
+                ),
+                _ => (
+                    osteon::builtin::wrinkle_picture(),
+                    "the cylinder bent 60 degrees with wrinkles inside the bend",
+                    "LBS without (left) and with wrinkles (right)",
+                ),
+            };
             osteon::io::obj::write_obj(output, &mesh)?;
-            eprintln!(
-                "wrote {}: the cylinder bent 90 degrees through a 2x6x2 lattice",
-                output.display()
-            );
+            eprintln!("wrote {}: {what}", output.display());
             if let Some(p) = png {
                 osteon::io::atomic::write_atomic(p, |w| w.write_all(&picture))?;
-                eprintln!(
-                    "wrote {}: LBS (left) and the skinned lattice (right)",
-                    p.display()
-                );
+                eprintln!("wrote {}: {sides}", p.display());
             }
             return Ok(0);
         }

@@ -96,6 +96,9 @@ pub enum Example {
     /// The cylinder bent 90 degrees through a skinned lattice of 2x6x2 cells (OBJ);
     /// --png: LBS (left) against the lattice (right).
     Lattice,
+    /// The cylinder bent 60 degrees by LBS with dynamic wrinkles across the inside of
+    /// the bend (OBJ); --png: without (left) and with (right).
+    Wrinkles,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

@@ -7,7 +7,7 @@ mod walker;
 
 pub use cylinder::{cylinder, SkinnedCylinder};
 pub use robot::robot;
-pub use twist_picture::{lattice_picture, twist_picture};
+pub use twist_picture::{lattice_picture, twist_picture, wrinkle_picture};
 pub use walker::walker;
 
 use crate::channels::ChannelLayout;

@@ -89,13 +89,64 @@ pub fn lattice_picture() -> (Vec<u8>, crate::mesh::Mesh) {
     )
 }
 
+/// The cylinder bent 60 degrees at its middle joint by LBS, without (left) and with
+/// (right) dynamic wrinkles across the inside of the bend ([`crate::deform::wrinkles`]:
+/// five folds on a curve placed automatically), seen from the inside of the bend, as
+/// PNG bytes, and the wrinkled mesh.
+pub fn wrinkle_picture() -> (Vec<u8>, crate::mesh::Mesh) {
+    // The camera turned toward the inside of the bend.
+    const TILT: f32 = 1.2;
+    const BEND: f32 = 60.0;
+    use crate::deform::wrinkles::{across_joint, Wrinkles};
+    let c = cylinder(161, 64);
+    let pal = c.palette(Quat::from_rotation_z(BEND.to_radians()));
+    let v = c.mesh.num_vertices();
+    let (mut pl, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    lbs(
+        &pal,
+        &c.weights,
+        &c.mesh.positions,
+        &c.mesh.normals,
+        &mut pl,
+        &mut n,
+        NormalMode::Cofactor,
+    )
+    .expect("the cylinder's palette, weights and buffers agree");
+    let joints = crate::rig::rest_positions(&c.skeleton);
+    // A bend about +Z folds the cylinder on its -X side.
+    let wrinkle = across_joint(&c.mesh, &c.skeleton, &joints, 1, -Vec3::X, 5)
+        .expect("the cylinder's middle joint has bones on both sides");
+    let w = Wrinkles::new(&c.mesh.positions, &[wrinkle]).expect("a path on the cylinder");
+    let mut pw = pl.clone();
+    w.apply(&mut pw, &n)
+        .expect("buffers sized for the cylinder");
+    let mut mesh = c.mesh.clone();
+    mesh.positions = pw.clone();
+    mesh.compute_normals();
+    (
+        draw_tilted(&c, [&pl, &pw], Vec3::new(-0.3, 0.8, 0.0), 170.0, TILT),
+        mesh,
+    )
+}
+
 /// Two deformations of the cylinder side by side, `centre` in the middle of each half,
 /// `scale` pixels a unit.
 fn draw(c: &super::SkinnedCylinder, sides: [&[Vec3]; 2], centre: Vec3, scale: f32) -> Vec<u8> {
+    draw_tilted(c, sides, centre, scale, 0.35)
+}
+
+/// [`draw`] with the camera tilted by `tilt` radians about the screen's horizontal.
+fn draw_tilted(
+    c: &super::SkinnedCylinder,
+    sides: [&[Vec3]; 2],
+    centre: Vec3,
+    scale: f32,
+    tilt: f32,
+) -> Vec<u8> {
     let mut rgb = vec![[245u8, 245, 240]; W * H];
     let mut depth = vec![f32::INFINITY; W * H];
     // The cylinder lies along X on screen: world Y becomes screen X.
-    let view = Mat4::from_rotation_x(0.35) * Mat4::from_rotation_z(-std::f32::consts::FRAC_PI_2);
+    let view = Mat4::from_rotation_x(tilt) * Mat4::from_rotation_z(-std::f32::consts::FRAC_PI_2);
     for (k, positions) in sides.iter().enumerate() {
         let cx = if k == 0 {
             W as f32 * 0.25

@@ -9,6 +9,8 @@
 //! - [`skinned_lattice`]: skinning + FFD: the lattice's control points skinned to the
 //!   skeleton, the mesh following the deformed lattice (one lattice around a
 //!   character, or a region lattice around a joint blended into plain skinning);
+//! - [`wrinkles`]: dynamic wrinkles (Larboulette and Cani 2004), folds that rise
+//!   where the skin is compressed so that a curve across them keeps its rest length;
 //! - [`ssdr`]: the way back from a mesh sequence to a skinned rig (Smooth Skinning
 //!   Decomposition with Rigid bones, Le and Deng 2012).
 
@@ -18,11 +20,13 @@ pub mod scene;
 pub mod sequence;
 pub mod skinned_lattice;
 pub mod ssdr;
+pub mod wrinkles;
 
 pub use ffd::{ffd, Embedding, Lattice};
 pub use morph::{morph_mesh, MorphTargets, SparseTarget};
 pub use skinned_lattice::SkinnedLattice;
 pub use ssdr::{fit_rig, FitOptions, FittedRig};
+pub use wrinkles::{Wrinkle, Wrinkles};
 
 use glam::Vec3;
 
