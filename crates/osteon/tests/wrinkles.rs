@@ -218,7 +218,7 @@ fn the_curve_placed_across_the_joint_runs_over_the_inside_of_the_bend() {
     );
     assert_eq!(wr.waves, 3);
     // And it wrinkles the bent cylinder as the hand-made one does.
-    let w = Wrinkles::new(&c.mesh.positions, &[wr.clone()]).unwrap();
+    let w = Wrinkles::new(&c.mesh.positions, std::slice::from_ref(&wr)).unwrap();
     let (mut p, n) = skinned(&c, Quat::from_rotation_z(1.2));
     let h = w.apply(&mut p, &n).unwrap()[0];
     assert!(h > 0.0);
