@@ -20,6 +20,10 @@ Back from a mesh sequence to a rig (smooth skinning decomposition with rigid bon
     mesh, frames, fps = osteon.read_sequence("walk.pc2")      # or a folder of OBJ, or a .glb animation
     weights, transforms, centres, rms = osteon.deform.fit_rig(rest_points, frames, bones=24)
     # frames[t, i] ~ sum_j w_ij transforms[t, j] @ rest[i]; `osteon fit-rig` writes it as glTF
+
+Dynamic wrinkles (Larboulette and Cani 2004) on a skinned mesh, along a curve of vertices:
+
+    moved, amplitude = osteon.deform.wrinkle(rest, skinned, normals, path, radius=0.05, waves=3)
 """
 
 from ._osteon import deform as _deform
@@ -28,3 +32,4 @@ Lattice = _deform.Lattice
 ffd = _deform.ffd
 morph = _deform.morph
 fit_rig = _deform.fit_rig
+wrinkle = _deform.wrinkle

@@ -1,4 +1,4 @@
-from typing import Optional, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -28,3 +28,11 @@ def morph(
 def fit_rig(
     rest: npt.ArrayLike, frames: npt.ArrayLike, bones: int, influences: int = 4, iterations: int = 30
 ) -> Tuple["SkinWeights", npt.NDArray[np.float32], npt.NDArray[np.float32], float]: ...
+def wrinkle(
+    rest: npt.ArrayLike,
+    positions: npt.ArrayLike,
+    normals: npt.ArrayLike,
+    path: Sequence[int],
+    radius: float,
+    waves: int = 3,
+) -> Tuple[npt.NDArray[np.float32], float]: ...

@@ -161,3 +161,24 @@ def test_fit_rig_finds_known_bones_and_reads_sequences(tmp_path):
         osteon.deform.fit_rig(rest, frames, n + 1)
     with pytest.raises(ValueError, match=r"\(F, 240, 3\)"):
         osteon.deform.fit_rig(rest, frames[:, :10], 3)
+
+
+def test_wrinkle_keeps_the_curve_length_of_a_squeezed_strip():
+    """A strip of points squeezed along x: the folds along its middle line rise until
+    the line, measured here, is as long as at rest; nothing moves far from it."""
+    xs, ys = np.linspace(0, 1, 41), np.linspace(-0.2, 0.2, 9)
+    rest = np.array([[x, y, 0.0] for y in ys for x in xs], np.float32)
+    path = [4 * 41 + i for i in range(41)]  # the middle row, y = 0
+    normals = np.tile(np.array([0, 0, 1], np.float32), (len(rest), 1))
+    squeezed = rest * np.array([0.8, 1, 1], np.float32)
+    moved, h = osteon.deform.wrinkle(rest, squeezed, normals, path, radius=0.1, waves=2)
+    line = moved[path].astype(np.float64)
+    length = np.linalg.norm(np.diff(line, axis=0), axis=1).sum()
+    assert h > 0 and abs(length - 1.0) < 0.01
+    far = np.abs(rest[:, 1]) > 0.1 + 1e-6
+    np.testing.assert_array_equal(moved[far], squeezed[far])
+    np.testing.assert_array_equal(moved[:, :2], squeezed[:, :2])  # along the normals only
+    same, h0 = osteon.deform.wrinkle(rest, rest, normals, path, radius=0.1)
+    assert h0 == 0 and np.array_equal(same, rest)
+    with pytest.raises(ValueError, match="folds"):
+        osteon.deform.wrinkle(rest, squeezed, normals, path, radius=0.1, waves=20)

@@ -599,6 +599,7 @@ pub fn convert_many(
     Ok(if failed.is_empty() { 0 } else { 1 })
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn skin(
     path: &Path,
     clip: Option<&str>,
@@ -606,6 +607,7 @@ pub fn skin(
     frames: bool,
     method: SkinMethod,
     ffd: Option<&str>,
+    wrinkles: Option<&str>,
     output: &Path,
 ) -> Result<u8> {
     let divisions = match ffd {
@@ -663,13 +665,22 @@ pub fn skin(
     };
     // The scene at time t: every mesh morphed then placed (skinned, under its joint,
     // or at its node); with --ffd the character through its skinned lattice.
+    let wrinkles = match wrinkles {
+        None => None,
+        Some(spec) => Some(scene_wrinkles(&scene, spec, anim, timing, path)?),
+    };
     let at = |t: f64| -> Result<osteon::Mesh> {
-        Ok(match &lattice {
+        let mut m = match &lattice {
             Some((l, rig, sk)) => {
                 l.deform_rig(rig, osteon::deform::scene::pose_of(sk, anim, t).as_ref())?
             }
             None => scene.mesh_at(anim, t, method)?,
-        })
+        };
+        if let Some(w) = &wrinkles {
+            w.apply(&mut m.positions, &m.normals)?;
+            m.compute_normals();
+        }
+        Ok(m)
     };
     let Some(name) = anim else {
         osteon::io::obj::write_obj(output, &at(0.0)?)?;
@@ -704,6 +715,53 @@ pub fn skin(
     osteon::io::obj::write_obj(output, &at(time)?)?;
     eprintln!("wrote {}: '{name}' at {time} s", output.display());
     Ok(0)
+}
+
+/// `skin --wrinkles SPEC` (`auto`, or a JSON file) bound to the scene's rest mesh:
+/// the character's skeleton places them, its clip gives the bends.
+fn scene_wrinkles(
+    scene: &osteon::deform::scene::Scene<'_>,
+    spec: &str,
+    anim: Option<&str>,
+    timing: Option<&osteon::io::gltf::Animation>,
+    path: &Path,
+) -> Result<osteon::deform::Wrinkles> {
+    let g = scene.gltf;
+    let Some((_, skin)) = g.character() else {
+        return Err(format!("{}: --wrinkles needs a skinned mesh", path.display()).into());
+    };
+    let text = if spec == "auto" {
+        spec.to_string()
+    } else {
+        std::fs::read_to_string(spec).map_err(|e| format!("--wrinkles {spec}: {e}"))?
+    };
+    let rest = scene.mesh_at(None, 0.0, osteon::skin::Method::Lbs)?;
+    let joints: Vec<osteon::glam::Vec3> = osteon::rig::rest_positions(&skin.skeleton)
+        .iter()
+        .map(|&p| skin.root_transform.transform_point3(p))
+        .collect();
+    let clip = timing.filter(|_| anim.is_some()).map(|a| &a.clip);
+    let list = osteon::deform::wrinkles::from_spec(
+        &text,
+        &rest,
+        &skin.skeleton,
+        &joints,
+        skin.root_transform,
+        clip,
+    )
+    .map_err(|e| {
+        format!(
+            "{}: {e}",
+            if spec == "auto" {
+                path.display().to_string()
+            } else {
+                spec.to_string()
+            }
+        )
+    })?;
+    let w = osteon::deform::Wrinkles::new(&rest.positions, &list)?;
+    eprintln!("{} wrinkle(s) placed", w.len());
+    Ok(w)
 }
 
 /// An animation of a glTF scene as `--clip` names it (a name, an index, `none`; by

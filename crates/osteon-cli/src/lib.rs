@@ -227,13 +227,19 @@ enum Command {
         /// mesh following the lattice (e.g. 2x6x2).
         #[arg(long, conflicts_with = "method")]
         ffd: Option<String>,
+        /// Dynamic wrinkles: `auto` (across the inside of every elbow and knee, by
+        /// name, that bends in the clip) or a JSON file ({"wrinkles": [{"joint":
+        /// "LeftForeArm", "waves": 3}, {"path": [vertices], "radius": r}]}).
+        #[arg(long, conflicts_with = "ffd")]
+        wrinkles: Option<String>,
         /// Output OBJ file (.obj), or with --frames the folder of one OBJ a frame.
         #[arg(short, long)]
         output: PathBuf,
     },
     /// A glTF scene's animation as a mesh sequence: a PC2 point cache (-o OUT.pc2:
-    /// start frame 0, sample rate 1, sample k at time k / fps) or a folder of OBJ files
-    /// (-o DIR: frame_0000.obj, ...), every mesh as skin writes them.
+    /// start frame 0, sample rate 1, sample k at time k / fps), a glTF morph-target
+    /// animation (-o OUT.glb: a target a frame) or a folder of OBJ files (-o DIR:
+    /// frame_0000.obj, ...), every mesh as skin writes them.
     Bake {
         file: PathBuf,
         /// The animation, by name or index (default: the first).
@@ -605,6 +611,7 @@ where
             frames,
             method,
             ffd,
+            wrinkles,
             output,
         } => commands::skin(
             &file,
@@ -613,6 +620,7 @@ where
             frames,
             method,
             ffd.as_deref(),
+            wrinkles.as_deref(),
             &output,
         ),
         Command::Bake {

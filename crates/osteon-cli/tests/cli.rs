@@ -1772,3 +1772,41 @@ fn fit_rig_gives_a_baked_character_back_as_a_skinned_gltf() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn skin_raises_wrinkles_inside_the_bends() {
+    let Some(fox) = shared("mesh/Fox.glb") else {
+        return;
+    };
+    let d = scratch("wrinkles");
+    let (plain, wrinkled) = (d.join("plain.obj"), d.join("wrinkled.obj"));
+    let run = |extra: &[&str], out: &PathBuf| {
+        let mut a = vec!["skin", fox.as_str(), "--clip", "Walk", "--time", "0.3"];
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["-o", out.to_str().unwrap()]);
+        osteon(&a)
+    };
+    assert!(run(&[], &plain).status.success());
+    let o = run(&["--wrinkles", "auto"], &wrinkled);
+    assert!(o.status.success(), "{:?}", text(&o));
+    assert!(text(&o).1.contains("wrinkle(s) placed"));
+    let (a, b) = (
+        osteon::io::obj::read_obj(&plain).unwrap(),
+        osteon::io::obj::read_obj(&wrinkled).unwrap(),
+    );
+    assert_eq!(a.num_vertices(), b.num_vertices());
+    let moved = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .filter(|(x, y)| x != y)
+        .count();
+    // Some vertices about the knees and elbows, far from all of them.
+    assert!(moved > 0 && moved < a.num_vertices() / 4, "{moved} moved");
+    // A JSON file that does not parse names where.
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, "{\"wrinkles\": [\n  {\"joint\": }]}").unwrap();
+    let o = run(&["--wrinkles", bad.to_str().unwrap()], &wrinkled);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("line 2, column"), "{:?}", text(&o));
+}

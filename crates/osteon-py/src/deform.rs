@@ -323,3 +323,39 @@ pub(crate) fn read_sequence<'py>(
         s.fps,
     ))
 }
+
+/// wrinkle(rest, positions, normals, path, radius, waves=3) -> (positions, amplitude):
+/// dynamic wrinkles (Larboulette and Cani 2004) on a deformed mesh: `path` the
+/// vertices of a curve across the folds (K,), `rest` (N, 3) the rest mesh they
+/// number, `positions` and `normals` (N, 3) the deformed mesh; the folds rise along
+/// the normals just enough that the curve keeps its rest length (amplitude 0 where it
+/// is not compressed), within `radius` of the curve at rest.
+#[pyfunction]
+#[pyo3(signature = (rest, positions, normals, path, radius, waves=3))]
+pub(crate) fn wrinkle<'py>(
+    py: Python<'py>,
+    rest: &Bound<'py, PyAny>,
+    positions: &Bound<'py, PyAny>,
+    normals: &Bound<'py, PyAny>,
+    path: Vec<u32>,
+    radius: f32,
+    waves: usize,
+) -> PyResult<(Bound<'py, PyAny>, f32)> {
+    let r = points_arg(rest, "rest")?;
+    let mut p = points_arg(positions, "positions")?;
+    let n = points_arg(normals, "normals")?;
+    let h = py
+        .detach(|| {
+            let w = d::Wrinkles::new(
+                &r,
+                &[d::Wrinkle {
+                    path,
+                    waves,
+                    radius,
+                }],
+            )?;
+            w.apply(&mut p, &n)
+        })
+        .map_err(deform_error)?;
+    Ok((vec3_array(py, &p, &[p.len()]), h[0]))
+}

@@ -110,6 +110,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     deform.add_function(wrap_pyfunction!(deform::ffd, &deform)?)?;
     deform.add_function(wrap_pyfunction!(deform::morph, &deform)?)?;
     deform.add_function(wrap_pyfunction!(deform::fit_rig, &deform)?)?;
+    deform.add_function(wrap_pyfunction!(deform::wrinkle, &deform)?)?;
     m.add_submodule(&deform)?;
     // osteon.dataset's core calls (the orchestration is Python's).
     let d = PyModule::new(m.py(), "_dataset")?;

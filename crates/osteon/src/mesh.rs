@@ -210,6 +210,31 @@ impl Mesh {
 
     /// Length of the bounding box's diagonal (0 for an empty mesh): the scale that
     /// tolerances are relative to.
+    /// Vertices at the same place (closer than `fraction` of the diagonal, by
+    /// quantised positions) taken as one: each vertex's welded number (numbered in
+    /// order of first appearance), and how many there are. Seams split a surface's
+    /// vertices (texture coordinates, flat normals); a walk over its edges needs them
+    /// joined.
+    pub fn weld(&self, fraction: f64) -> (Vec<u32>, usize) {
+        let q = (fraction * self.diagonal().max(f32::MIN_POSITIVE) as f64).max(f64::MIN_POSITIVE);
+        let mut ids: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::new();
+        let rep = self
+            .positions
+            .iter()
+            .map(|p| {
+                let p = p.as_dvec3();
+                let key = [
+                    (p.x / q).round() as i64,
+                    (p.y / q).round() as i64,
+                    (p.z / q).round() as i64,
+                ];
+                let next = ids.len() as u32;
+                *ids.entry(key).or_insert(next)
+            })
+            .collect();
+        (rep, ids.len())
+    }
+
     pub fn diagonal(&self) -> f32 {
         self.bounds().map_or(0.0, |(lo, hi)| (hi - lo).length())
     }

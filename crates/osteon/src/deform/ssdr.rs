@@ -234,7 +234,24 @@ pub fn fit_rig(
         n,
         f: frames.len() / n,
     };
-    let (labels, mut transforms) = seq.cluster(b);
+    // Clustering compares trajectories at a few frames: it runs on those alone, then
+    // each cluster's transforms are fitted at every frame.
+    let sub = seq.cluster_frames();
+    let few: Vec<Vec3> = sub
+        .iter()
+        .flat_map(|&t| frames[t * n..(t + 1) * n].iter().copied())
+        .collect();
+    let (labels, _) = Sequence {
+        rest: seq.rest.clone(),
+        frames: &few,
+        n,
+        f: sub.len(),
+    }
+    .cluster(b);
+    let mut transforms = vec![Rigid::IDENTITY; seq.f * b];
+    for j in 0..b {
+        seq.fit_bone(&labels, j, &mut transforms, b, true);
+    }
     let mut weights = SkinWeights::from_influences(
         options.influences,
         b,
@@ -291,7 +308,7 @@ pub fn fit_rig(
 
 /// Frames used to compare trajectories when clustering (every frame of a short
 /// sequence; evenly spread ones of a long one).
-const CLUSTER_FRAMES: usize = 48;
+const CLUSTER_FRAMES: usize = 24;
 
 struct Sequence<'a> {
     rest: Vec<DVec3>,
@@ -483,7 +500,7 @@ impl Sequence<'_> {
         for count in 1..b {
             self.split_worst(&mut labels, &mut transforms, b, count, &sub);
         }
-        let mut total = self.reassign(&mut labels, &mut transforms, b, &sub);
+        let mut total = self.reassign(&mut labels, &mut transforms, b, &sub, 8);
         // Split and merge: the bone that costs least to lose (its vertices to their
         // second best bones) takes half of the bone that carries its vertices worst,
         // kept when the whole carries better. Splitting in order leaves one bone over
@@ -531,7 +548,7 @@ impl Sequence<'_> {
                 }
             }
             self.split(&mut labels, &mut transforms, b, worst, cheap, &sub);
-            let t = self.reassign(&mut labels, &mut transforms, b, &sub);
+            let t = self.reassign(&mut labels, &mut transforms, b, &sub, 3);
             if t < total * (1.0 - 1e-6) {
                 total = t;
             } else {
@@ -561,8 +578,9 @@ impl Sequence<'_> {
         transforms: &mut [Rigid],
         b: usize,
         sub: &[usize],
+        rounds: usize,
     ) -> f64 {
-        for _ in 0..8 {
+        for _ in 0..rounds {
             let mats = self.matrices(transforms, b, sub);
             let errors = self.errors(&mats, sub, b);
             let best: Vec<usize> = (0..self.n)

@@ -38,6 +38,8 @@ struct Influence {
     vertex: u32,
     /// `g(s) f(d / r)`.
     weight: f32,
+    /// The vertices at its place (a seam's copies) share one normal: their sum's.
+    group: u32,
 }
 
 /// Wrinkles bound to a rest mesh: each one's rest length, the profile at its points,
@@ -51,6 +53,9 @@ pub struct Wrinkles {
 #[derive(Debug, Clone)]
 struct Bound {
     path: Vec<u32>,
+    /// The group (see [`Influence::group`]) of each point of the path.
+    path_groups: Vec<u32>,
+    groups: usize,
     /// `g(s_k)` at the curve's points.
     profile: Vec<f32>,
     rest_length: f64,
@@ -76,6 +81,11 @@ impl Wrinkles {
     /// at least, of the mesh, and as many points as folds need to show (four a fold).
     pub fn new(rest: &[Vec3], wrinkles: &[Wrinkle]) -> Result<Wrinkles, DeformError> {
         let mut out = Vec::with_capacity(wrinkles.len());
+        let (weld, _) = crate::mesh::Mesh {
+            positions: rest.to_vec(),
+            ..Default::default()
+        }
+        .weld(1e-6);
         for (w, wr) in wrinkles.iter().enumerate() {
             let bad = |m: String| DeformError::Fit(format!("wrinkle {w}: {m}"));
             if let Some(&v) = wr.path.iter().find(|&&v| v as usize >= rest.len()) {
@@ -126,15 +136,25 @@ impl Wrinkles {
                         best = (d, s[k] + (s[k + 1] - s[k]) * t);
                     }
                 }
-                let weight = profile(wr.waves, best.1) * falloff(best.0 / wr.radius);
-                if weight > 0.0 {
+                let fall = falloff(best.0 / wr.radius);
+                if fall > 0.0 {
                     region.push(Influence {
                         vertex: v as u32,
-                        weight,
+                        weight: profile(wr.waves, best.1) * fall,
+                        group: weld[v],
                     });
                 }
             }
+            // Groups renumbered within the region (the path lies in it: distance 0).
+            let mut local = std::collections::HashMap::new();
+            for i in &mut region {
+                let next = local.len() as u32;
+                i.group = *local.entry(i.group).or_insert(next);
+            }
+            let path_groups = wr.path.iter().map(|&v| local[&weld[v as usize]]).collect();
             out.push(Bound {
+                path_groups,
+                groups: local.len(),
                 path: wr.path.clone(),
                 profile: s.iter().map(|&x| profile(wr.waves, x)).collect(),
                 rest_length: length,
@@ -166,21 +186,26 @@ impl Wrinkles {
         Ok(self
             .wrinkles
             .iter()
-            .map(|w| amplitude(w, positions, normals))
+            .map(|w| amplitude(w, positions, &w.normals(normals)))
             .collect())
     }
 
     /// Raises the wrinkles on the deformed mesh: `positions` moved along `normals`
-    /// (both the skinned mesh's), in place. Returns each wrinkle's amplitude.
+    /// (both the skinned mesh's; copies of a vertex along a seam move along their
+    /// normals' mean, so that the seam stays closed), in place. Returns each
+    /// wrinkle's amplitude.
     pub fn apply(&self, positions: &mut [Vec3], normals: &[Vec3]) -> Result<Vec<f32>, DeformError> {
-        let h = self.amplitudes(positions, normals)?;
-        for (w, &a) in self.wrinkles.iter().zip(&h) {
+        self.check(positions, normals)?;
+        let mut h = Vec::with_capacity(self.wrinkles.len());
+        for w in &self.wrinkles {
+            let n = w.normals(normals);
+            let a = amplitude(w, positions, &n);
             if a > 0.0 {
                 for i in &w.region {
-                    let v = i.vertex as usize;
-                    positions[v] += normals[v] * (a * i.weight);
+                    positions[i.vertex as usize] += n[i.group as usize] * (a * i.weight);
                 }
             }
+            h.push(a);
         }
         Ok(h)
     }
@@ -199,11 +224,26 @@ impl Wrinkles {
     }
 }
 
-/// The length of wrinkle `w`'s curve raised by `h`.
+impl Bound {
+    /// The unit normal of each of the region's groups: its vertices' normals summed.
+    fn normals(&self, normals: &[Vec3]) -> Vec<Vec3> {
+        let mut n = vec![Vec3::ZERO; self.groups];
+        for i in &self.region {
+            n[i.group as usize] += normals[i.vertex as usize];
+        }
+        for x in &mut n {
+            *x = x.normalize_or_zero();
+        }
+        n
+    }
+}
+
+/// The length of wrinkle `w`'s curve raised by `h`, `normals` its groups'.
 fn raised_length(w: &Bound, positions: &[Vec3], normals: &[Vec3], h: f64) -> f64 {
     let at = |k: usize| {
         let v = w.path[k] as usize;
-        positions[v].as_dvec3() + normals[v].as_dvec3() * (h * w.profile[k] as f64)
+        let n = normals[w.path_groups[k] as usize];
+        positions[v].as_dvec3() + n.as_dvec3() * (h * w.profile[k] as f64)
     };
     (1..w.path.len())
         .map(|k| (at(k) - at(k - 1)).length())
@@ -281,24 +321,22 @@ pub fn across_joint(
         m.compute_normals();
         normals = m.normals;
     }
-    // Ends: the vertex farthest toward the inside near each end of the reach.
-    let end = |centre: Vec3, axis: Vec3| -> Option<u32> {
+    // Ends: where a ray from each end of the reach toward the inside leaves the limb,
+    // as the vertex nearest to that ray (within a few reaches of the bone, so that
+    // the chest an elbow folds toward is not taken for the arm).
+    let end = |centre: Vec3| -> Option<u32> {
         mesh.positions
             .iter()
             .enumerate()
-            .filter(|(_, &p)| {
-                let along = (p - centre).dot(axis);
-                let across = (p - centre - axis * along).length();
-                along.abs() < 0.35 * reach && across < 4.0 * reach
+            .filter_map(|(i, &p)| {
+                let t = (p - centre).dot(inside);
+                let off = (p - centre - inside * t).length();
+                (t > 0.0 && t < 4.0 * reach).then_some((i, off))
             })
-            .max_by(|a, b| {
-                (*a.1 - centre)
-                    .dot(inside)
-                    .total_cmp(&(*b.1 - centre).dot(inside))
-            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i as u32)
     };
-    let (Some(a), Some(b)) = (end(pj - up * reach, up), end(pj + down * reach, down)) else {
+    let (Some(a), Some(b)) = (end(pj - up * reach), end(pj + down * reach)) else {
         return Err(bad("no vertex of the mesh near the joint".into()));
     };
     let path = shortest_path(mesh, &normals, a, b, inside)
@@ -328,15 +366,27 @@ fn shortest_path(
 ) -> Option<Vec<u32>> {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
+    // Over the welded surface (seams joined), each welded vertex standing for its
+    // first copy.
+    let (weld, count) = mesh.weld(1e-6);
+    let mut first = vec![u32::MAX; count];
+    for (v, &w) in weld.iter().enumerate().rev() {
+        first[w as usize] = v as u32;
+    }
     let n = mesh.num_vertices();
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
     for t in mesh.triangles() {
+        let t = t.map(|v| first[weld[v as usize] as usize]);
         for k in 0..3 {
             let (x, y) = (t[k], t[(k + 1) % 3]);
             adj[x as usize].push(y);
             adj[y as usize].push(x);
         }
     }
+    let (a, b) = (
+        first[weld[a as usize] as usize],
+        first[weld[b as usize] as usize],
+    );
     let charge = |v: usize| 1.0 + 4.0 * (1.0 - normals[v].dot(inside).clamp(-1.0, 1.0)) as f64;
     let mut dist = vec![f64::INFINITY; n];
     let mut from = vec![u32::MAX; n];
@@ -428,4 +478,117 @@ pub fn bend_direction(
     })
     .to_scale_rotation_translation();
     best.1.map(|d| r * d)
+}
+
+/// Whether a joint's name is an elbow's or a knee's, as capture and rigs name them
+/// (`LeftForeArm`, `LowerArm.L`, `lower_leg`, `RightKnee`, `b_LeftLeg02`, ...).
+pub fn is_elbow_or_knee(name: &str) -> bool {
+    let n: String = name
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .collect::<String>()
+        .to_ascii_lowercase();
+    [
+        "forearm", "lowerarm", "elbow", "knee", "shin", "calf", "lowerleg", "leg02", "leg2",
+    ]
+    .iter()
+    .any(|p| n.contains(p))
+}
+
+/// Wrinkles of a skinned character from a spec: `"auto"` (a curve across the inside
+/// of every elbow and knee, by name, that bends in `clip`), or a JSON document
+/// `{"wrinkles": [{"joint": "LeftForeArm", "waves": 3}, {"path": [12, 40, ...],
+/// "waves": 2, "radius": 0.03}]}`: curves across named joints placed as
+/// [`across_joint`] places them (their `radius` optional), or given as vertex paths.
+/// `mesh` is the rest mesh the paths number, `joints` the skeleton's rest positions
+/// in its space, `root` the transform above the skeleton.
+pub fn from_spec(
+    spec: &str,
+    mesh: &crate::mesh::Mesh,
+    skeleton: &Skeleton,
+    joints: &[Vec3],
+    root: glam::Mat4,
+    clip: Option<&crate::Clip>,
+) -> Result<Vec<Wrinkle>, DeformError> {
+    let bad = |m: String| DeformError::Fit(format!("wrinkles: {m}"));
+    let across = |j: usize, waves: usize| -> Result<Wrinkle, DeformError> {
+        let clip =
+            clip.ok_or_else(|| bad(format!("{} bends in no clip (give one)", skeleton.name(j))))?;
+        let inside = bend_direction(skeleton, root, clip, j)
+            .ok_or_else(|| bad(format!("{} does not bend in the clip", skeleton.name(j))))?;
+        across_joint(mesh, skeleton, joints, j, inside, waves)
+    };
+    if spec.trim() == "auto" {
+        // Every elbow and knee that bends and whose inside the mesh lets a curve
+        // cross (a robot's separate limb pieces do not): the others skipped.
+        let placed: Vec<Wrinkle> = (0..skeleton.len())
+            .filter(|&j| is_elbow_or_knee(skeleton.name(j)))
+            .filter(|&j| clip.is_some_and(|c| bend_direction(skeleton, root, c, j).is_some()))
+            .filter_map(|j| across(j, 3).ok())
+            .collect();
+        if placed.is_empty() {
+            return Err(bad(
+                "no elbow or knee (by name) bends in the clip over one piece of mesh: name the joints or give paths in a JSON file".into(),
+            ));
+        }
+        return Ok(placed);
+    }
+    let doc: serde_json::Value = serde_json::from_str(spec)
+        .map_err(|e| bad(format!("line {}, column {}: {e}", e.line(), e.column())))?;
+    let list = doc
+        .get("wrinkles")
+        .and_then(|w| w.as_array())
+        .ok_or_else(|| bad("expected {\"wrinkles\": [...]}".into()))?;
+    list.iter()
+        .enumerate()
+        .map(|(k, w)| {
+            let at = |m: &str| bad(format!("wrinkles[{k}]: {m}"));
+            let waves = match w.get("waves") {
+                None => 3,
+                Some(v) => v
+                    .as_u64()
+                    .filter(|&x| x >= 1)
+                    .ok_or_else(|| at("waves: expected a whole number >= 1"))?
+                    as usize,
+            };
+            let radius = match w.get("radius") {
+                None => None,
+                Some(v) => Some(
+                    v.as_f64()
+                        .filter(|r| r.is_finite() && *r > 0.0)
+                        .ok_or_else(|| at("radius: expected a positive number"))?
+                        as f32,
+                ),
+            };
+            let mut wr = if let Some(name) = w.get("joint") {
+                let name = name
+                    .as_str()
+                    .ok_or_else(|| at("joint: expected a joint's name"))?;
+                let j = skeleton
+                    .find(name)
+                    .ok_or_else(|| at(&format!("no joint {name:?} in the skeleton")))?;
+                across(j, waves)?
+            } else if let Some(path) = w.get("path") {
+                let path = path
+                    .as_array()
+                    .and_then(|p| {
+                        p.iter()
+                            .map(|v| v.as_u64().map(|x| x as u32))
+                            .collect::<Option<Vec<u32>>>()
+                    })
+                    .ok_or_else(|| at("path: expected vertex numbers"))?;
+                Wrinkle {
+                    path,
+                    waves,
+                    radius: radius.ok_or_else(|| at("a path needs its radius"))?,
+                }
+            } else {
+                return Err(at("expected \"joint\" or \"path\""));
+            };
+            if let Some(r) = radius {
+                wr.radius = r;
+            }
+            Ok(wr)
+        })
+        .collect()
 }

@@ -177,22 +177,12 @@ pub fn heat_weights_with_progress(
     };
     let size = mesh.diagonal().max(f32::MIN_POSITIVE) as f64;
     // Weld vertices closer than a millionth of the size (quantised positions).
-    let q = 1e-6 * size;
-    let mut weld: HashMap<[i64; 3], u32> = HashMap::new();
-    let mut rep = Vec::with_capacity(mesh.num_vertices()); // original -> welded
-    let mut pos: Vec<DVec3> = Vec::new();
-    for p in &mesh.positions {
-        let p = p.as_dvec3();
-        let key = [
-            (p.x / q).round() as i64,
-            (p.y / q).round() as i64,
-            (p.z / q).round() as i64,
-        ];
-        let id = *weld.entry(key).or_insert_with(|| {
-            pos.push(p);
-            (pos.len() - 1) as u32
-        });
-        rep.push(id);
+    let (rep, welded) = mesh.weld(1e-6);
+    let mut pos: Vec<DVec3> = Vec::with_capacity(welded);
+    for (p, &id) in mesh.positions.iter().zip(&rep) {
+        if id as usize == pos.len() {
+            pos.push(p.as_dvec3());
+        }
     }
     report.welded_vertices = mesh.num_vertices() - pos.len();
     let mut tris: Vec<[u32; 3]> = mesh
