@@ -64,7 +64,22 @@ export async function clip(m, c, early = null, frames = m.clips[c].frames) {
   const j = m.joints.length, f = frames;
   const positions = new Float32Array(buf, 0, 3 * j * f);
   const palette = new Float32Array(buf, 12 * j * f, 4 * info.texels * j * f);
-  return { ...info, frames: f, partial: f < info.frames, positions, palette };
+  const t = m.mesh?.morph?.targets ?? 0;
+  const weights = info.weights && t ? new Float32Array(buf, 12 * j * f + 16 * info.texels * j * f, t * f) : null;
+  return { ...info, frames: f, partial: f < info.frames, positions, palette, weights };
+}
+
+/** The mesh's morph targets: position deltas then normal deltas, T x 3V floats each. */
+export async function morph(m) {
+  const buf = await bytes(`/api/scene/${m.id}/morph`, `${m.name}: morph targets`);
+  const t = m.mesh.morph.targets, v = m.mesh.vertices;
+  return {
+    targets: t,
+    names: m.mesh.morph.names,
+    defaults: Float32Array.from(m.mesh.morph.defaults),
+    positions: new Float32Array(buf, 0, 3 * t * v),
+    normals: new Float32Array(buf, 12 * t * v, 3 * t * v),
+  };
 }
 
 /** 26 floats a frame: local t (3), local q (4), Euler degrees (3), world matrix (16). */

@@ -4,7 +4,7 @@
 // and the frame's data come from the core.
 import * as THREE from 'three';
 import * as api from './api.js';
-import { paletteTexture, setPaletteFrame, skinMaterial, skinUniforms, skinnedGeometry } from './skinning.js';
+import { morphTexture, paletteTexture, setMorphWeights, setPaletteFrame, skinMaterial, skinUniforms, skinnedGeometry } from './skinning.js';
 import { SkeletonView } from './skeleton.js';
 import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
@@ -75,10 +75,14 @@ async function addScene(id) {
   // Frame 0 alone first, to draw at once; the whole clip takes its place when in.
   const firstClip = api.clip(meta, 0, early.first, 1);
   const mesh = meta.mesh ? await api.mesh(meta, early.mesh) : null;
+  const morph = meta.mesh?.morph ? await api.morph(meta) : null;
   const sc = {
     id, meta, mesh, size: 1, group: new THREE.Group(), clips: [], clipIndex: 0,
     clip: null, tex: null, views: [], geometry: mesh ? skinnedGeometry(mesh) : null,
     skel: null, frame: -1, track: null,
+    // Blend shapes: the targets on the GPU, the weights drawn, and the sliders' overrides.
+    morph, morphTex: morphTexture(morph, mesh?.vertices ?? 0), weights: morph ? morph.defaults.slice() : null,
+    overrides: new Map(),
   };
   world.add(sc.group);
   if (meta.mesh?.texture) {
@@ -195,7 +199,8 @@ function buildViews(sc, texels) {
   if (!sc.geometry) return;
   const k = sc.mesh.influences;
   for (const method of [0, 1]) {
-    const uniforms = skinUniforms(sc.tex, method);
+    const uniforms = skinUniforms(sc.tex, method, { texture: sc.morphTex, vertices: sc.morph ? sc.mesh.vertices : 0 });
+    if (sc.weights) setMorphWeights(uniforms, sc.weights);
     uniforms.osteonHeatMap.value = state.heat;
     uniforms.osteonSelected.value = sc === current() ? state.joint : -1;
     // The file's base colour (texture and factor) when it has one, else clay.
@@ -317,12 +322,64 @@ function updateScene(sc, follow) {
   const prevRoot = sc.frame >= 0 ? rootPosition(sc, sc.frame) : null;
   sc.frame = f;
   setPaletteFrame(sc.tex, sc.clip.palette, sc.meta.joints.length, sc.clip.texels, f);
+  applyMorph(sc, f);
   sc.skel.update(sc.clip.positions, f);
   if (follow && prevRoot) {
     const d = rootPosition(sc, f).sub(prevRoot);
     camera.position.add(d);
     controls.target.add(d);
   }
+}
+
+/** Frame f's morph weights (the clip's, else the mesh's defaults; a slider moved by
+ * hand holds its value) on the GPU and in the sliders. */
+function applyMorph(sc, f) {
+  if (!sc.morph) return;
+  const t = sc.morph.targets;
+  const w = sc.clip.weights ? sc.clip.weights.slice(t * f, t * (f + 1)) : sc.morph.defaults.slice();
+  for (const [k, v] of sc.overrides) w[k] = v;
+  sc.weights = w;
+  for (const v of sc.views) setMorphWeights(v.uniforms, w);
+  if (sc === current()) showWeights(sc);
+}
+
+/** The blend shape sliders of the selected scene (the first MORPH_SLIDERS targets). */
+const MORPH_SLIDERS = 64;
+function morphPanel() {
+  const sc = current(), box = $('morphs');
+  $('morph-section').hidden = !sc?.morph;
+  box.replaceChildren();
+  if (!sc?.morph) return;
+  const n = Math.min(sc.morph.targets, MORPH_SLIDERS);
+  for (let t = 0; t < n; t++) {
+    const label = document.createElement('label');
+    label.className = 'morph';
+    const input = document.createElement('input');
+    Object.assign(input, { type: 'range', min: '0', max: '1', step: '0.01' });
+    input.dataset.target = String(t);
+    input.oninput = () => setOverride(sc, t, Number(input.value));
+    input.ondblclick = () => setOverride(sc, t, null);
+    label.append(sc.morph.names[t] || `target ${t}`, input);
+    box.append(label);
+  }
+  if (sc.morph.targets > n) box.append(`(${sc.morph.targets - n} more targets without a slider)`);
+  showWeights(sc);
+}
+
+function showWeights(sc) {
+  for (const input of $('morphs').querySelectorAll('input')) {
+    const t = Number(input.dataset.target);
+    input.value = String(sc.weights[t]);
+    input.classList.toggle('held', sc.overrides.has(t));
+  }
+}
+
+/** Target t of scene sc held at w (null: back to the clip's weights). */
+function setOverride(sc, t, w) {
+  if (w === null) sc.overrides.delete(t);
+  else sc.overrides.set(t, w);
+  sc.frame = -1;
+  redraw();
 }
 
 function rootPosition(sc, f) {
@@ -508,6 +565,7 @@ function refreshUi() {
   slider.max = String(len);
   slider.step = String(sc?.clip ? sc.clip.frameTime : 0.01);
   $('side-note').hidden = state.method !== 'side';
+  morphPanel();
 }
 
 function refreshTimeline() {
@@ -709,7 +767,17 @@ window.osteon = {
   /** The skinned positions of scene i's current frame, computed by the GPU. */
   readback: (i, method) => {
     const sc = state.scenes[i];
-    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method));
+    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights));
+  },
+  /** Scene i's blend shapes: names and the weights drawn now (null without). */
+  morph: (i) => {
+    const sc = state.scenes[i];
+    return sc.morph ? { names: sc.morph.names, weights: Array.from(sc.weights) } : null;
+  },
+  /** Holds target t of scene i at weight w (null: the clip's weights again); drawn. */
+  setMorph: (i, t, w) => {
+    setOverride(state.scenes[i], t, w);
+    renderNow();
   },
   /** RGBA of the pixels at CSS coordinates [[x, y], ...], from one frame rendered now. */
   pixels: (points) => {

@@ -1,7 +1,7 @@
 // GPU read-back: runs the page's skinning GLSL (skinning.js) over a mesh with WebGL2
 // transform feedback and returns the skinned positions, so that the tests can compare
 // what the GPU draws with the core's CPU kernels.
-import { SKINNING_GLSL } from './skinning.js';
+import { SKINNING_GLSL, MORPH_GLSL, MORPH_ROW, activeWeights } from './skinning.js';
 
 function compile(gl, type, src) {
   const s = gl.createShader(type);
@@ -13,9 +13,10 @@ function compile(gl, type, src) {
 
 /**
  * Skins `mesh` (api.js arrays) with one frame's palette (4 texels J floats) on the GPU;
- * method 0 LBS, 1 DQS. Returns 3V floats.
+ * method 0 LBS, 1 DQS; morphed first by `morph` (api.morph) at `weights` when given.
+ * Returns 3V floats.
  */
-export function gpuSkin(mesh, palette, joints, texels, method) {
+export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null) {
   const gl = document.createElement('canvas').getContext('webgl2');
   if (!gl) throw new Error('no WebGL2');
   const k = mesh.influences;
@@ -32,8 +33,11 @@ ${k > 4 ? 'in vec4 osteonJoints1;\nin vec4 osteonWeights1;' : '#define osteonJoi
 out vec3 skinnedPosition;
 out vec3 skinnedNormal;
 ${SKINNING_GLSL}
+${MORPH_GLSL}
 void main() {
-  osteonSkin(position, normal, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, skinnedPosition, skinnedNormal);
+  vec3 p = position, n = normal;
+  osteonMorphed(gl_VertexID, p, n);
+  osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, skinnedPosition, skinnedNormal);
   gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
 }`;
   const fs = `#version 300 es
@@ -80,6 +84,29 @@ void main() { color = vec4(0.0); }`;
   gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonPalette'), 0);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonMethod'), method);
+  // The morph targets in the page's layout (skinning.js), texel (2 t + a) V + v.
+  const t = morph ? morph.targets : 0;
+  const rows = Math.max(1, Math.ceil((2 * t * v) / MORPH_ROW));
+  const mdata = new Float32Array(MORPH_ROW * rows * 4);
+  for (let k = 0; k < t; k++) {
+    for (let i = 0; i < v; i++) {
+      for (let c = 0; c < 3; c++) {
+        mdata[4 * (2 * k * v + i) + c] = morph.positions[3 * (k * v + i) + c];
+        mdata[4 * ((2 * k + 1) * v + i) + c] = morph.normals[3 * (k * v + i) + c];
+      }
+    }
+  }
+  const mtex = gl.createTexture();
+  gl.activeTexture(gl.TEXTURE1);
+  gl.bindTexture(gl.TEXTURE_2D, mtex);
+  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, MORPH_ROW, rows, 0, gl.RGBA, gl.FLOAT, mdata);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+  gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorph'), 1);
+  gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorphVertices'), v);
+  const active = activeWeights(morph && weights ? weights : []);
+  gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorphCount'), active.count);
+  gl.uniform4fv(gl.getUniformLocation(prog, 'osteonMorphActive'), active.pairs);
 
   const outputs = [0, 1].map((i) => {
     const b = gl.createBuffer();

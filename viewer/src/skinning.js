@@ -86,6 +86,85 @@ float osteonWeightOf(int joint, vec4 j0, vec4 w0, vec4 j1, vec4 w1) {
 }
 `;
 
+// Blend shapes before skinning (glTF's order), on the GPU: every target's deltas in one
+// float texture (texel (2 t + a) V + v, a = 0 positions, 1 normals, in rows of 4096),
+// and the weights that are not zero as (target, weight) pairs, the largest first: at
+// most MORPH_ACTIVE at a time, so that a mesh sequence (a target a frame, two weights
+// at a time) costs two fetches, not one a target.
+export const MORPH_ACTIVE = 64;
+export const MORPH_ROW = 4096;
+export const MORPH_GLSL = /* glsl */ `
+uniform highp sampler2D osteonMorph;
+uniform int osteonMorphVertices;
+uniform int osteonMorphCount;
+uniform vec4 osteonMorphActive[${MORPH_ACTIVE / 2}];
+vec3 osteonMorphTexel(int i) { return texelFetch(osteonMorph, ivec2(i % ${MORPH_ROW}, i / ${MORPH_ROW}), 0).xyz; }
+// v' = v + sum_t w_t dv_t, n' = normalize(n + sum_t w_t dn_t).
+void osteonMorphed(int vertex, inout vec3 p, inout vec3 n) {
+  if (osteonMorphCount == 0) return;
+  for (int k = 0; k < ${MORPH_ACTIVE}; k++) {
+    if (k >= osteonMorphCount) break;
+    vec4 pair = osteonMorphActive[k / 2];
+    vec2 tw = (k % 2 == 0) ? pair.xy : pair.zw;
+    int t = int(tw.x);
+    p += tw.y * osteonMorphTexel(2 * t * osteonMorphVertices + vertex);
+    n += tw.y * osteonMorphTexel((2 * t + 1) * osteonMorphVertices + vertex);
+  }
+  n = normalize(n);
+}
+`;
+
+/** The texture of a mesh's morph targets (api.morph), or a 1x1 stand-in without. */
+export function morphTexture(morph, vertices) {
+  const texels = morph ? 2 * morph.targets * vertices : 1;
+  const rows = Math.max(1, Math.ceil(texels / MORPH_ROW));
+  const width = morph ? MORPH_ROW : 1;
+  const data = new Float32Array(width * rows * 4);
+  if (morph) {
+    const put = (deltas, first) => {
+      for (let i = 0; i < deltas.length / 3; i++) {
+        const o = 4 * (first + i);
+        data[o] = deltas[3 * i]; data[o + 1] = deltas[3 * i + 1]; data[o + 2] = deltas[3 * i + 2];
+      }
+    };
+    for (let t = 0; t < morph.targets; t++) {
+      put(morph.positions.subarray(3 * t * vertices, 3 * (t + 1) * vertices), 2 * t * vertices);
+      put(morph.normals.subarray(3 * t * vertices, 3 * (t + 1) * vertices), (2 * t + 1) * vertices);
+    }
+  }
+  const tex = new THREE.DataTexture(data, width, rows, THREE.RGBAFormat, THREE.FloatType);
+  tex.magFilter = THREE.NearestFilter;
+  tex.minFilter = THREE.NearestFilter;
+  tex.generateMipmaps = false;
+  tex.needsUpdate = true;
+  return tex;
+}
+
+/**
+ * The weights that are not zero as the shader takes them: [t0, w0, t1, w1, ...] (the
+ * MORPH_ACTIVE largest), and their count.
+ */
+export function activeWeights(weights) {
+  const idx = [];
+  for (let t = 0; t < weights.length; t++) if (weights[t] !== 0) idx.push(t);
+  idx.sort((a, b) => Math.abs(weights[b]) - Math.abs(weights[a]) || a - b);
+  const pairs = new Float32Array(MORPH_ACTIVE * 2);
+  const n = Math.min(idx.length, MORPH_ACTIVE);
+  for (let k = 0; k < n; k++) {
+    pairs[2 * k] = idx[k];
+    pairs[2 * k + 1] = weights[idx[k]];
+  }
+  return { pairs, count: n };
+}
+
+/** Sets the morph uniforms of `uniforms` to `weights` (one per target). */
+export function setMorphWeights(uniforms, weights) {
+  const { pairs, count } = activeWeights(weights);
+  uniforms.osteonMorphCount.value = count;
+  const v = uniforms.osteonMorphActive.value;
+  for (let k = 0; k < v.length; k++) v[k].set(pairs[4 * k], pairs[4 * k + 1], pairs[4 * k + 2], pairs[4 * k + 3]);
+}
+
 // What a three.js vertex shader gets: the attributes, the skinned position and normal,
 // and the weight of the selected joint for the heat map.
 const VERTEX_PARS = /* glsl */ `
@@ -101,12 +180,16 @@ attribute vec4 osteonWeights1;
 uniform int osteonSelected;
 varying float osteonHeat;
 ${SKINNING_GLSL}
-// Position and normal are skinned together, once, whichever three.js asks for first.
+${MORPH_GLSL}
+// Position and normal are morphed then skinned together, once, whichever three.js asks
+// for first.
 vec3 osteonPosition, osteonNormal;
 bool osteonSkinned = false;
 void osteonRun() {
   if (osteonSkinned) return;
-  osteonSkin(position, normal, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
+  vec3 p = position, n = normal;
+  osteonMorphed(gl_VertexID, p, n);
+  osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
   osteonSkinned = true;
 }
 `;
@@ -169,13 +252,18 @@ export function skinMaterial(material, uniforms, influences, texels) {
   return material;
 }
 
-/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS). */
-export function skinUniforms(texture, method) {
+/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS); `morph` the
+ * texture of its targets and its vertex count (none: no morphs). */
+export function skinUniforms(texture, method, morph = null) {
   return {
     osteonPalette: { value: texture },
     osteonMethod: { value: method },
     osteonSelected: { value: -1 },
     osteonHeatMap: { value: false },
+    osteonMorph: { value: morph?.texture ?? null },
+    osteonMorphVertices: { value: morph?.vertices ?? 0 },
+    osteonMorphCount: { value: 0 },
+    osteonMorphActive: { value: Array.from({ length: MORPH_ACTIVE / 2 }, () => new THREE.Vector4()) },
   };
 }
 

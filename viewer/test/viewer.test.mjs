@@ -176,6 +176,72 @@ describe('viewer', { skip: skip || false }, () => {
     });
   });
 
+  it('morphs on the GPU before skinning as the core does, plays the weights, and holds a slider', async () => {
+    const shapes = path.join(dir, 'blendshapes.glb');
+    osteon('example', 'blendshapes', shapes);
+    const files = [shapes];
+    if (meshes) {
+      const seq = path.join(dir, 'fox_walk_sequence.glb');
+      osteon('bake', path.join(meshes, 'Fox.glb'), '--clip', 'Walk', '-o', seq);
+      files.push(path.join(meshes, 'SimpleMorph.gltf'), seq);
+    }
+    await withPage(browser, files, async ({ v, page }) => {
+      let compared = 0;
+      for (let s = 0; s < files.length; s++) {
+        const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
+        assert.ok(meta.mesh.morph, `${meta.name}: morph targets served`);
+        const c = meta.clips.findIndex((x) => x.weights);
+        assert.ok(c >= 0, `${meta.name}: a clip with weights`);
+        if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
+        await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c, [s, c]);
+        for (const frac of [0.2, 0.55, 1]) {
+          await scrub(page, frac * meta.clips[c].duration);
+          const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
+          const gpu = await page.evaluate((s) => window.osteon.readback(s, 0), s);
+          const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=lbs`)).arrayBuffer());
+          const b = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
+          for (let i = 0; i < cpu.length; i++) { b[i % 3] = Math.min(b[i % 3], cpu[i]); b[3 + (i % 3)] = Math.max(b[3 + (i % 3)], cpu[i]); }
+          const diag = Math.hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]);
+          let worst = 0;
+          for (let i = 0; i < cpu.length; i++) worst = Math.max(worst, Math.abs(gpu[i] - cpu[i]));
+          assert.ok(worst <= 1e-4 * diag, `${meta.name} frame ${f}: ${worst} > 1e-4 of ${diag}`);
+          compared++;
+        }
+      }
+      assert.ok(compared >= 3);
+      // The sliders: one a target, following the clip; one moved holds its target.
+      await page.locator('.scene-name').nth(0).click();
+      assert.equal(await page.locator('#morphs input').count(), 2);
+      await scrub(page, 1);
+      const before = await page.evaluate(() => window.osteon.morph(0));
+      assert.deepEqual(before.names, ['bulge', 'taper']);
+      assert.ok(Math.abs(before.weights[0] - 1) < 1e-6, `bulge at the end of the bend: ${before.weights}`);
+      await page.locator('#morphs input').nth(1).fill('0.8');
+      await page.evaluate(() => window.osteon.render());
+      const held = await page.evaluate(() => window.osteon.morph(0));
+      assert.ok(Math.abs(held.weights[1] - 0.8) < 1e-6, `taper held: ${held.weights}`);
+      await scrub(page, 0.5);
+      assert.ok(Math.abs((await page.evaluate(() => window.osteon.morph(0))).weights[1] - 0.8) < 1e-6);
+      if (meshes) {
+        // SimpleMorph (no skin): what is drawn is base + sum w_t dv_t, computed here
+        // from the served targets, with a target held by hand.
+        await page.evaluate(() => window.osteon.setMorph(1, 0, 0.25));
+        const meta = await (await fetch(`${v.url}api/scene/1`)).json();
+        const w = (await page.evaluate(() => window.osteon.morph(1))).weights;
+        assert.equal(w[0], 0.25);
+        const vcount = meta.mesh.vertices;
+        const base = new Float32Array(await (await fetch(`${v.url}api/scene/1/mesh`)).arrayBuffer(), 0, 3 * vcount);
+        const deltas = new Float32Array(await (await fetch(`${v.url}api/scene/1/morph`)).arrayBuffer(), 0, 3 * vcount * w.length);
+        const gpu = await page.evaluate(() => window.osteon.readback(1, 0));
+        for (let i = 0; i < 3 * vcount; i++) {
+          let want = base[i];
+          for (let t = 0; t < w.length; t++) want += w[t] * deltas[3 * vcount * t + i];
+          assert.ok(Math.abs(gpu[i] - want) < 1e-5, `SimpleMorph ${i}: ${gpu[i]} vs ${want}`);
+        }
+      }
+    });
+  });
+
   it('draws a generated body at once, weighted by distance, then settles on bone heat', async () => {
     const walker = path.join(dir, 'walker.bvh');
     osteon('example', 'walker', walker);

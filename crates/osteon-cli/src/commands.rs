@@ -1018,6 +1018,20 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
         Example::Robot => osteon::builtin::robot(),
         Example::Walker => osteon::builtin::walker(),
         Example::Twist => return twist(output, png),
+        Example::Blendshapes => {
+            if !is_gltf(output) {
+                return usage(format!(
+                    "{}: the blendshapes example is glTF (.glb or .gltf)",
+                    output.display()
+                ));
+            }
+            osteon::io::gltf::write_gltf_document(output, &osteon::builtin::blend_shapes())?;
+            eprintln!(
+                "wrote {}: the skinned cylinder with targets bulge and taper, weights animated with its bend",
+                output.display()
+            );
+            return Ok(0);
+        }
         Example::Lattice | Example::Wrinkles => {
             if !is_obj(output) {
                 return usage(format!(

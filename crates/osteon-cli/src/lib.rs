@@ -96,6 +96,9 @@ pub enum Example {
     /// The cylinder bent 90 degrees through a skinned lattice of 2x6x2 cells (OBJ);
     /// --png: LBS (left) against the lattice (right).
     Lattice,
+    /// The skinned cylinder with two blend shapes (bulge, taper) whose weights play
+    /// with its bend (glTF): morph, then skin.
+    Blendshapes,
     /// The cylinder bent 60 degrees by LBS with dynamic wrinkles across the inside of
     /// the bend (OBJ); --png: without (left) and with (right).
     Wrinkles,

@@ -50,6 +50,76 @@ pub struct ServedClip {
     /// Frame-major: `4 * texels * joints` floats a frame (see [`RIGID_TEXELS`]).
     pub palette: Vec<f32>,
     pub texels: usize,
+    /// Frame-major: the mesh's morph weights a frame (one per target), sampled from
+    /// the animation of the clip's name; empty when it has none (the defaults hold).
+    pub weights: Vec<f32>,
+}
+
+/// A mesh's blend shapes as the page morphs them: dense targets, their names and
+/// default weights, and the weights tracks of the file's animations.
+pub struct Morph {
+    pub names: Vec<String>,
+    pub defaults: Vec<f32>,
+    pub targets: Vec<osteon::io::gltf::MorphTarget>,
+    pub sparse: osteon::deform::MorphTargets,
+    pub tracks: Vec<(String, osteon::io::gltf::WeightsTrack)>,
+}
+
+impl Morph {
+    /// Mesh `index` of `g`'s targets, when it has some.
+    fn of(g: &Gltf, index: usize) -> Result<Option<Arc<Morph>>, String> {
+        let m = &g.meshes[index];
+        if m.morph_targets.is_empty() {
+            return Ok(None);
+        }
+        let t = m.morph_targets.len();
+        let names = m
+            .extras
+            .as_ref()
+            .and_then(|e| e.get("targetNames"))
+            .and_then(|n| n.as_array())
+            .map(|a| {
+                a.iter()
+                    .map(|x| x.as_str().unwrap_or("").to_string())
+                    .collect::<Vec<_>>()
+            })
+            .filter(|n| n.len() == t)
+            .unwrap_or_else(|| (0..t).map(|k| format!("target {k}")).collect());
+        let mut defaults = vec![0.0; t];
+        for (d, w) in defaults.iter_mut().zip(&m.morph_weights) {
+            *d = *w;
+        }
+        let tracks = g
+            .morph_animations
+            .iter()
+            .flat_map(|a| {
+                a.tracks
+                    .iter()
+                    .filter(|tr| tr.mesh == index && tr.targets == t)
+                    .map(|tr| (a.name.clone(), tr.clone()))
+            })
+            .collect();
+        Ok(Some(Arc::new(Morph {
+            names,
+            defaults,
+            sparse: osteon::deform::MorphTargets::from_dense(
+                m.mesh.num_vertices(),
+                &m.morph_targets,
+            )
+            .map_err(|e| e.to_string())?,
+            targets: m.morph_targets.clone(),
+            tracks,
+        })))
+    }
+
+    /// The weights at time `t` of the animation `name` (the defaults without one).
+    pub fn weights_at(&self, name: &str, t: f64) -> Vec<f32> {
+        let mut w = self.defaults.clone();
+        if let Some((_, tr)) = self.tracks.iter().find(|(n, _)| n == name) {
+            tr.sample(t, &mut w);
+        }
+        w
+    }
 }
 
 /// A character ready to serve.
@@ -73,6 +143,8 @@ pub struct Scene {
     /// A character steered by motion matching (`osteon view --steer`), shared by the
     /// scene's versions.
     pub steer: Option<Arc<Steering>>,
+    /// The mesh's blend shapes, morphed before skinning.
+    pub morph: Option<Arc<Morph>>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -264,6 +336,12 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
             .map(|a| (a.name.clone(), a.clip.clone()))
             .collect();
         let look = base_color(&g, &mesh);
+        let index = g
+            .meshes
+            .iter()
+            .position(|m| m.skin.is_some() && m.weights.is_some())
+            .expect("the character's mesh");
+        let morph = Morph::of(&g, index).map_err(|e| format!("{name}: {e}"))?;
         let mut scene = Scene::new(
             name,
             skin.skeleton,
@@ -274,18 +352,45 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
             notes,
         )?;
         scene.look = look;
-        return Ok(scene);
+        return Ok(scene.with_morph(morph));
     }
     if g.skins.is_empty() {
+        // A still mesh, the first with blend shapes if any (a face, a mesh sequence),
+        // playing its weights animations.
+        let index = g
+            .meshes
+            .iter()
+            .position(|m| !m.morph_targets.is_empty())
+            .unwrap_or(0);
         let mesh = g
             .meshes
-            .first()
+            .get(index)
             .ok_or_else(|| format!("{name}: no skin and no mesh to show"))?;
         let mut m = mesh.mesh.clone();
         for p in &mut m.positions {
             *p = mesh.transform.transform_point3(*p);
         }
-        return still_mesh(name, m, notes);
+        let mut morph = Morph::of(&g, index).map_err(|e| format!("{name}: {e}"))?;
+        if let Some(mo) = morph.as_mut().and_then(Arc::get_mut) {
+            // Deltas are vectors: the node's transform turns them, without its
+            // translation (normals by the inverse transpose).
+            let normal = osteon::glam::Mat3::from_mat4(mesh.transform)
+                .inverse()
+                .transpose();
+            for t in &mut mo.targets {
+                for d in &mut t.positions {
+                    *d = mesh.transform.transform_vector3(*d);
+                }
+                for d in &mut t.normals {
+                    *d = normal * *d;
+                }
+            }
+            mo.sparse = osteon::deform::MorphTargets::from_dense(m.num_vertices(), &mo.targets)
+                .map_err(|e| e.to_string())?;
+        }
+        let clips = morph.as_ref().map_or(Vec::new(), |mo| morph_clips(mo, &g));
+        let scene = still_mesh_with(name, m, clips, notes)?;
+        return Ok(scene.with_morph(morph));
     }
     let skin = first_skin(g).expect("checked above");
     let clips = skin
@@ -380,11 +485,52 @@ fn obj_character(name: String, mesh: Mesh, options: &LoadOptions) -> Result<Scen
 
 /// A mesh with nothing to move it: one joint at the origin holding every vertex.
 fn still_mesh(name: String, mesh: Mesh, notes: Vec<String>) -> Result<Scene, String> {
-    let skeleton =
-        Skeleton::new(vec![JointDef::new("root", None, Vec3::ZERO)]).map_err(|e| e.to_string())?;
+    still_mesh_with(name, mesh, vec![], notes)
+}
+
+/// The one joint a still mesh hangs on.
+fn still_skeleton() -> Skeleton {
+    Skeleton::new(vec![JointDef::new("root", None, Vec3::ZERO)]).expect("one root joint")
+}
+
+/// A still mesh on one joint, with `clips` of that joint (what times its morphs).
+fn still_mesh_with(
+    name: String,
+    mesh: Mesh,
+    clips: Vec<(String, Clip)>,
+    notes: Vec<String>,
+) -> Result<Scene, String> {
     let influences = vec![vec![(0u32, 1.0f32)]; mesh.num_vertices()];
     let weights = SkinWeights::from_influences(1, 1, influences).map_err(|e| e.to_string())?;
-    Scene::at_rest(name, skeleton, mesh, weights, vec![], notes)
+    Scene::at_rest(name, still_skeleton(), mesh, weights, clips, notes)
+}
+
+/// A still clip for each of the file's animations that moves the mesh's weights, as
+/// long as the animation, at its own rate (the viewer resamples to 60 fps).
+fn morph_clips(m: &Morph, g: &Gltf) -> Vec<(String, Clip)> {
+    let scene = osteon::deform::scene::Scene::new(g);
+    let mut out: Vec<(String, Clip)> = Vec::new();
+    for (name, _) in &m.tracks {
+        if out.iter().any(|(n, _)| n == name) {
+            continue;
+        }
+        let (duration, fps) = match &scene {
+            Ok(s) => (s.duration(name), s.fps(name)),
+            Err(_) => continue,
+        };
+        let frames = osteon::deform::sequence::sample_count(duration, fps);
+        let sk = still_skeleton();
+        let clip = Clip::new(
+            sk,
+            1.0 / fps,
+            vec![osteon::glam::Quat::IDENTITY; frames],
+            vec![Vec3::ZERO; frames],
+        );
+        if let Ok(c) = clip {
+            out.push((name.clone(), c));
+        }
+    }
+    out
 }
 
 /// An edit of one frame the page asks for (see [`Scene::posed`]).
@@ -472,6 +618,7 @@ impl Scene {
             refining: false,
             look: self.look.clone(),
             steer: self.steer.clone(),
+            morph: self.morph.clone(),
         }
     }
 
@@ -510,6 +657,7 @@ impl Scene {
             refining: false,
             look: None,
             steer: None,
+            morph: None,
         };
         let served = clips
             .into_iter()
@@ -782,11 +930,50 @@ impl Scene {
             push_texels(m, q, s, rigid, &mut palette_data);
         }
         Ok(ServedClip {
+            weights: self.frame_weights(&name, &clip),
             name,
             clip,
             positions,
             palette: palette_data,
             texels,
+        })
+    }
+
+    /// The morph weights of every frame of `clip` (named `name`), or nothing when the
+    /// mesh has no targets or the animation no weights track.
+    fn frame_weights(&self, name: &str, clip: &Clip) -> Vec<f32> {
+        match &self.morph {
+            Some(m) if m.tracks.iter().any(|(n, _)| n == name) => (0..clip.num_frames())
+                .flat_map(|f| m.weights_at(name, f as f64 * clip.frame_time()))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// This scene with blend shapes: each clip's weights sampled.
+    fn with_morph(mut self, morph: Option<Arc<Morph>>) -> Scene {
+        self.morph = morph;
+        let clips = self
+            .clips
+            .iter()
+            .map(|c| ServedClip {
+                weights: self.frame_weights(&c.name, &c.clip),
+                ..c.clone()
+            })
+            .collect();
+        self.clips = Arc::new(clips);
+        self
+    }
+
+    /// The morph weights of frame `frame` of clip `clip` (the defaults without a track).
+    pub fn weights(&self, clip: usize, frame: usize) -> Option<Vec<f32>> {
+        let m = self.morph.as_ref()?;
+        let c = self.clips.get(clip)?;
+        let t = m.defaults.len();
+        Some(if c.weights.is_empty() {
+            m.defaults.clone()
+        } else {
+            c.weights[frame * t..(frame + 1) * t].to_vec()
         })
     }
 
@@ -834,8 +1021,14 @@ impl Scene {
         if frame >= c.num_frames() {
             return None;
         }
+        let morphed = match (&self.morph, self.mesh.as_ref()) {
+            (Some(m), Some(mesh)) => Some(
+                osteon::deform::morph_mesh(mesh, &m.sparse, &self.weights(clip, frame)?).ok()?,
+            ),
+            _ => None,
+        };
         let rig = Rig {
-            mesh: self.mesh.as_ref()?,
+            mesh: morphed.as_ref().or(self.mesh.as_ref())?,
             weights: self.weights.as_ref()?,
             skeleton: &self.skeleton,
             inverse_bind: &self.inverse_bind,

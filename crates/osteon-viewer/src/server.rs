@@ -133,6 +133,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scenes", get(scenes))
         .route("/api/scene/{id}", get(scene_meta))
         .route("/api/scene/{id}/mesh", get(mesh))
+        .route("/api/scene/{id}/morph", get(morph))
         .route("/api/scene/{id}/texture", get(texture))
         .route("/api/scene/{id}/clip/{clip}", get(clip))
         .route("/api/scene/{id}/clip/{clip}/joint/{joint}", get(joint))
@@ -263,6 +264,7 @@ fn meta(id: usize, sc: &Scene) -> Value {
                 "frameTime": c.clip.frame_time(),
                 "duration": c.clip.duration(),
                 "texels": c.texels,
+                "weights": !c.weights.is_empty(),
             })
         })
         .collect();
@@ -274,6 +276,11 @@ fn meta(id: usize, sc: &Scene) -> Value {
             "uvs": m.uvs.len() == m.num_vertices(),
             "color": sc.look.as_ref().map(|l| l.factor),
             "texture": sc.look.as_ref().is_some_and(|l| l.texture.is_some()),
+            "morph": sc.morph.as_ref().map(|mo| json!({
+                "targets": mo.targets.len(),
+                "names": mo.names,
+                "defaults": mo.defaults,
+            })),
         }),
         _ => Value::Null,
     };
@@ -329,6 +336,31 @@ async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response
         return refuse(StatusCode::NOT_FOUND, "no mesh");
     };
     cached(&s, (id, mesh_key(&sc)), || encode_mesh(m, w))
+}
+
+/// The mesh's morph targets: every target's position deltas (3V f32 each), then
+/// every target's normal deltas (3V f32 each; zeros where the file gives none).
+async fn morph(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let (Some(mo), Some(m)) = (&sc.morph, &sc.mesh) else {
+        return refuse(StatusCode::NOT_FOUND, "no morph targets");
+    };
+    let v = m.num_vertices();
+    let mut out = Vec::with_capacity(mo.targets.len() * v * 24);
+    for t in &mo.targets {
+        push_f32(&mut out, t.positions.iter().flat_map(|p| p.to_array()));
+    }
+    for t in &mo.targets {
+        if t.normals.len() == v {
+            push_f32(&mut out, t.normals.iter().flat_map(|p| p.to_array()));
+        } else {
+            push_f32(&mut out, std::iter::repeat_n(0.0, 3 * v));
+        }
+    }
+    binary(out)
 }
 
 /// The base colour texture of a scene's mesh, as its file gave it (PNG, JPEG ...).
@@ -387,7 +419,8 @@ struct FramesQuery {
 }
 
 /// World joint positions of every frame (3JF f32), then the palette of every frame
-/// (4 texels J F f32); of frames `from..from + count` only, when asked.
+/// (4 texels J F f32), then the morph weights of every frame (T F f32, when the clip
+/// has them); of frames `from..from + count` only, when asked.
 async fn clip(
     State(s): State<Arc<AppState>>,
     Path((id, c)): Path<(usize, usize)>,
@@ -403,7 +436,8 @@ async fn clip(
     let frames = clip.clip.num_frames();
     let encode = |from: usize, count: usize| {
         let (p, t) = (clip.positions.len() / frames, clip.palette.len() / frames);
-        let mut out = Vec::with_capacity(count * (p + t) * 4);
+        let w = clip.weights.len() / frames;
+        let mut out = Vec::with_capacity(count * (p + t + w) * 4);
         push_f32(
             &mut out,
             clip.positions[from * p..(from + count) * p].iter().copied(),
@@ -411,6 +445,10 @@ async fn clip(
         push_f32(
             &mut out,
             clip.palette[from * t..(from + count) * t].iter().copied(),
+        );
+        push_f32(
+            &mut out,
+            clip.weights[from * w..(from + count) * w].iter().copied(),
         );
         out
     };

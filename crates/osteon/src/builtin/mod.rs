@@ -1,10 +1,12 @@
 //! Clips made by code: demos, examples and test subjects that need no file.
 
+mod blend_shapes;
 mod cylinder;
 mod robot;
 mod twist_picture;
 mod walker;
 
+pub use blend_shapes::blend_shapes;
 pub use cylinder::{cylinder, SkinnedCylinder};
 pub use robot::robot;
 pub use twist_picture::{lattice_picture, twist_picture, wrinkle_picture};
