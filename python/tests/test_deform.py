@@ -182,3 +182,32 @@ def test_wrinkle_keeps_the_curve_length_of_a_squeezed_strip():
     assert h0 == 0 and np.array_equal(same, rest)
     with pytest.raises(ValueError, match="folds"):
         osteon.deform.wrinkle(rest, squeezed, normals, path, radius=0.1, waves=20)
+
+
+def test_blend_shapes_sampled_and_the_scene_morphed_then_skinned(tmp_path):
+    """The built-in cylinder with blend shapes: weights sampled from the animation as
+    glTF interpolates them (linear between keys), and the scene at a time equal to
+    numpy's morph then LBS of the file's own arrays."""
+    path = tmp_path / "shapes.glb"
+    assert osteon.cli_main(["osteon", "example", "blendshapes", str(path)]) == 0
+    g = osteon.read_gltf(path)
+    assert list(g.morph_weights(0)) == [0.0, 0.0]
+    # Keys every 1/30 s: bulge = f / 30, taper = sin(pi f / 30); halfway between keys
+    # 14 and 15 the weights are the keys' mean.
+    w = g.morph_weights(0, "bend", 14.5 / 30)
+    np.testing.assert_allclose(w, [14.5 / 30, (np.sin(np.pi * 14 / 30) + np.sin(np.pi * 15 / 30)) / 2], atol=1e-6)
+    t = 0.6
+    got = g.scene_mesh("bend", t)
+    name, mesh, skin, weights = g.meshes[0]
+    deltas, _ = g.morph_targets(0)
+    morphed = mesh.positions.astype(np.float64) + np.einsum("t,tvc->vc", g.morph_weights(0, "bend", t), deltas)
+    sk = g.skins[skin]
+    pal = sk.palette(sk.clip("bend").sample(t)).astype(np.float64)  # (J, 4, 4)
+    hom = np.c_[morphed, np.ones(len(morphed))]
+    want = np.zeros_like(morphed)
+    for k in range(weights.joints.shape[1]):
+        m = pal[weights.joints[:, k]]
+        want += weights.weights[:, k, None] * np.einsum("vab,vb->va", m, hom)[:, :3]
+    np.testing.assert_allclose(got.positions, want, atol=1e-5)
+    with pytest.raises(ValueError, match="method"):
+        g.scene_mesh("bend", 0.1, method="cor")

@@ -277,6 +277,8 @@ pub(crate) struct Gltf {
     /// Each mesh's morph targets and default weights.
     pub(crate) morphs: Vec<(Vec<osteon::io::gltf::MorphTarget>, Vec<f32>)>,
     pub(crate) warnings: Vec<String>,
+    /// The whole file as read: what scene_mesh and the weights' sampling work on.
+    pub(crate) file: Arc<osteon::io::gltf::Gltf>,
 }
 
 #[pymethods]
@@ -341,18 +343,56 @@ impl Gltf {
         Ok((vec3_array(py, &pos, &[targets.len(), v]), nrm))
     }
 
-    /// morph_weights(mesh=0) -> (T,): the mesh's default morph weights (zeros where
-    /// the file gives none).
-    #[pyo3(signature = (mesh=0))]
-    fn morph_weights<'py>(&self, py: Python<'py>, mesh: usize) -> PyResult<Bound<'py, PyAny>> {
-        let (targets, w) = self.morphs.get(mesh).ok_or_else(|| {
-            PyIndexError::new_err(format!("mesh {mesh} of {}", self.morphs.len()))
-        })?;
-        let mut out = vec![0f32; targets.len()];
-        for (o, x) in out.iter_mut().zip(w) {
-            *o = *x;
+    /// morph_weights(mesh=0, animation=None, time=0.0) -> (T,): the mesh's morph
+    /// weights at `time` (seconds) of `animation` (its weights track sampled as glTF
+    /// interpolates it), or its default weights (zeros where the file gives none).
+    #[pyo3(signature = (mesh=0, animation=None, time=0.0))]
+    fn morph_weights<'py>(
+        &self,
+        py: Python<'py>,
+        mesh: usize,
+        animation: Option<&str>,
+        time: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if mesh >= self.morphs.len() {
+            return Err(PyIndexError::new_err(format!(
+                "mesh {mesh} of {}",
+                self.morphs.len()
+            )));
         }
-        Ok(shaped(py, out, &[targets.len()], &[]))
+        if !time.is_finite() {
+            return Err(PyValueError::new_err("time must be finite"));
+        }
+        let w = osteon::deform::morph::weights_at(&self.file, mesh, animation, time);
+        let n = w.len();
+        Ok(shaped(py, w, &[n], &[]))
+    }
+
+    /// scene_mesh(animation=None, time=0.0, method="lbs") -> Mesh: every mesh of the
+    /// scene at `time` of `animation` in world space, as `osteon skin` writes it (each
+    /// morphed, then skinned, or placed under its joint or at its node); without an
+    /// animation, the rest pose.
+    #[pyo3(signature = (animation=None, time=0.0, method="lbs"))]
+    fn scene_mesh(
+        &self,
+        py: Python<'_>,
+        animation: Option<&str>,
+        time: f64,
+        method: &str,
+    ) -> PyResult<Mesh> {
+        let method = match method {
+            "lbs" => osteon::skin::Method::Lbs,
+            "dqs" => osteon::skin::Method::Dqs,
+            m => return Err(PyValueError::new_err(format!("method {m:?}: lbs or dqs"))),
+        };
+        if !time.is_finite() {
+            return Err(PyValueError::new_err("time must be finite"));
+        }
+        let g = self.file.clone();
+        let m = py
+            .detach(|| osteon::deform::scene::scene_mesh(&g, animation, time, method))
+            .map_err(value_error)?;
+        Ok(Mesh { inner: Arc::new(m) })
     }
 
     /// The first mesh (the character, for most files).
@@ -388,6 +428,7 @@ pub(crate) fn read_gltf(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Gl
     let g = py
         .detach(|| osteon::io::gltf::read_gltf(&path))
         .map_err(|e| io_error(py, e))?;
+    let file = Arc::new(g.clone());
     let skins = g
         .skins
         .into_iter()
@@ -424,6 +465,7 @@ pub(crate) fn read_gltf(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Gl
         meshes,
         morphs,
         warnings: g.warnings,
+        file,
     })
 }
 
