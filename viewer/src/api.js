@@ -42,7 +42,9 @@ export async function mesh(m, early = null) {
   const indices = new Uint32Array(buf, at, 3 * t);
   at += 12 * t;
   const uvs = m.mesh.uvs ? f32(2 * v) : null;
-  return { vertices: v, triangles: t, influences: k, positions, normals, joints, weights, indices, uvs };
+  // Each vertex's strongest wrinkle and weight, when the scene has wrinkles.
+  const wrinkles = m.mesh.wrinkles ? f32(2 * v) : null;
+  return { vertices: v, triangles: t, influences: k, positions, normals, joints, weights, indices, uvs, wrinkles };
 }
 
 /** The mesh's base colour texture (glTF conventions: no flip, sRGB), loaded. */
@@ -65,8 +67,11 @@ export async function clip(m, c, early = null, frames = m.clips[c].frames) {
   const positions = new Float32Array(buf, 0, 3 * j * f);
   const palette = new Float32Array(buf, 12 * j * f, 4 * info.texels * j * f);
   const t = m.mesh?.morph?.targets ?? 0;
-  const weights = info.weights && t ? new Float32Array(buf, 12 * j * f + 16 * info.texels * j * f, t * f) : null;
-  return { ...info, frames: f, partial: f < info.frames, positions, palette, weights };
+  const after = 12 * j * f + 16 * info.texels * j * f;
+  const weights = info.weights && t ? new Float32Array(buf, after, t * f) : null;
+  const w = m.mesh?.wrinkles ?? 0;
+  const amplitudes = info.wrinkles && w ? new Float32Array(buf, after + (weights ? 4 * t * f : 0), w * f) : null;
+  return { ...info, frames: f, partial: f < info.frames, positions, palette, weights, amplitudes };
 }
 
 /** The mesh's morph targets: position deltas then normal deltas, T x 3V floats each. */

@@ -40,6 +40,7 @@ const state = {
   skeleton: params.get('skeleton') !== '0',
   method: params.get('method') || 'lbs', // lbs | dqs | side
   heat: false,
+  wrinkles: false,
   follow: false,
   sameSize: false,
   ikMethod: 'fabrik',
@@ -140,6 +141,12 @@ async function settleWeights(sc) {
   sc.meta = meta;
   sc.mesh = mesh;
   sc.geometry = skinnedGeometry(mesh);
+  if (meta.mesh.wrinkles) {
+    // The wrinkles' amplitudes follow the weights: the clips come again.
+    sc.clips = [];
+    sc.clip = await clipData(sc, sc.clipIndex);
+    sc.frame = -1;
+  }
   buildViews(sc, sc.tex.image.width);
   sc.settledAt = performance.now();
   layout();
@@ -323,6 +330,7 @@ function updateScene(sc, follow) {
   sc.frame = f;
   setPaletteFrame(sc.tex, sc.clip.palette, sc.meta.joints.length, sc.clip.texels, f);
   applyMorph(sc, f);
+  applyWrinkles(sc, f);
   sc.skel.update(sc.clip.positions, f);
   if (follow && prevRoot) {
     const d = rootPosition(sc, f).sub(prevRoot);
@@ -341,6 +349,16 @@ function applyMorph(sc, f) {
   sc.weights = w;
   for (const v of sc.views) setMorphWeights(v.uniforms, w);
   if (sc === current()) showWeights(sc);
+}
+
+/** Frame f's wrinkle amplitudes on the GPU, raised when the wrinkles box is ticked. */
+function applyWrinkles(sc, f) {
+  const w = sc.meta.mesh?.wrinkles ?? 0;
+  sc.amplitudes = w && sc.clip.amplitudes ? sc.clip.amplitudes.subarray(w * f, w * (f + 1)) : null;
+  for (const v of sc.views) {
+    v.uniforms.osteonWrinkles.value = state.wrinkles && !!sc.amplitudes;
+    if (sc.amplitudes) v.uniforms.osteonWrinkleAmp.value.set(sc.amplitudes.subarray(0, 16));
+  }
 }
 
 /** The blend shape sliders of the selected scene (the first MORPH_SLIDERS targets). */
@@ -565,6 +583,7 @@ function refreshUi() {
   slider.max = String(len);
   slider.step = String(sc?.clip ? sc.clip.frameTime : 0.01);
   $('side-note').hidden = state.method !== 'side';
+  $('wrinkles-label').hidden = !state.scenes.some((s) => s.meta.mesh?.wrinkles);
   morphPanel();
 }
 
@@ -592,6 +611,11 @@ function bindUi() {
   $('heat').onchange = (e) => {
     state.heat = e.target.checked;
     for (const s of state.scenes) for (const v of s.views) v.uniforms.osteonHeatMap.value = state.heat;
+    redraw();
+  };
+  $('wrinkles').onchange = (e) => {
+    state.wrinkles = e.target.checked;
+    for (const s of state.scenes) s.frame = -1;
     redraw();
   };
   $('follow').onchange = (e) => { state.follow = e.target.checked; };
@@ -767,7 +791,8 @@ window.osteon = {
   /** The skinned positions of scene i's current frame, computed by the GPU. */
   readback: (i, method) => {
     const sc = state.scenes[i];
-    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights));
+    const wrinkled = state.wrinkles ? sc.amplitudes : null;
+    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled));
   },
   /** Scene i's blend shapes: names and the weights drawn now (null without). */
   morph: (i) => {

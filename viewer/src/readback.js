@@ -1,7 +1,7 @@
 // GPU read-back: runs the page's skinning GLSL (skinning.js) over a mesh with WebGL2
 // transform feedback and returns the skinned positions, so that the tests can compare
 // what the GPU draws with the core's CPU kernels.
-import { SKINNING_GLSL, MORPH_GLSL, MORPH_ROW, activeWeights } from './skinning.js';
+import { SKINNING_GLSL, MORPH_GLSL, MORPH_ROW, WRINKLE_GLSL, activeWeights } from './skinning.js';
 
 function compile(gl, type, src) {
   const s = gl.createShader(type);
@@ -13,10 +13,10 @@ function compile(gl, type, src) {
 
 /**
  * Skins `mesh` (api.js arrays) with one frame's palette (4 texels J floats) on the GPU;
- * method 0 LBS, 1 DQS; morphed first by `morph` (api.morph) at `weights` when given.
- * Returns 3V floats.
+ * method 0 LBS, 1 DQS; morphed first by `morph` (api.morph) at `weights` when given,
+ * wrinkled after by `amplitudes` (one a wrinkle) when given. Returns 3V floats.
  */
-export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null) {
+export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null) {
   const gl = document.createElement('canvas').getContext('webgl2');
   if (!gl) throw new Error('no WebGL2');
   const k = mesh.influences;
@@ -29,15 +29,18 @@ in vec3 position;
 in vec3 normal;
 in vec4 osteonJoints0;
 in vec4 osteonWeights0;
+in vec2 osteonWrinkle;
 ${k > 4 ? 'in vec4 osteonJoints1;\nin vec4 osteonWeights1;' : '#define osteonJoints1 vec4(0.0)\n#define osteonWeights1 vec4(0.0)'}
 out vec3 skinnedPosition;
 out vec3 skinnedNormal;
 ${SKINNING_GLSL}
 ${MORPH_GLSL}
+${WRINKLE_GLSL}
 void main() {
   vec3 p = position, n = normal;
   osteonMorphed(gl_VertexID, p, n);
   osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, skinnedPosition, skinnedNormal);
+  osteonWrinkled(osteonWrinkle, skinnedNormal, skinnedPosition);
   gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
 }`;
   const fs = `#version 300 es
@@ -71,6 +74,7 @@ void main() { color = vec4(0.0); }`;
   attribute('normal', mesh.normals, 3);
   attribute('osteonJoints0', part(mesh.joints, true), 4);
   attribute('osteonWeights0', part(mesh.weights, true), 4);
+  attribute('osteonWrinkle', mesh.wrinkles ?? new Float32Array(2 * v), 2);
   if (k > 4) {
     attribute('osteonJoints1', part(mesh.joints, false), 4);
     attribute('osteonWeights1', part(mesh.weights, false), 4);
@@ -107,6 +111,8 @@ void main() { color = vec4(0.0); }`;
   const active = activeWeights(morph && weights ? weights : []);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorphCount'), active.count);
   gl.uniform4fv(gl.getUniformLocation(prog, 'osteonMorphActive'), active.pairs);
+  gl.uniform1i(gl.getUniformLocation(prog, 'osteonWrinkles'), amplitudes ? 1 : 0);
+  if (amplitudes) gl.uniform1fv(gl.getUniformLocation(prog, 'osteonWrinkleAmp'), Float32Array.from({ length: 16 }, (_, i) => amplitudes[i] ?? 0));
 
   const outputs = [0, 1].map((i) => {
     const b = gl.createBuffer();

@@ -165,11 +165,24 @@ export function setMorphWeights(uniforms, weights) {
   for (let k = 0; k < v.length; k++) v[k].set(pairs[4 * k], pairs[4 * k + 1], pairs[4 * k + 2], pairs[4 * k + 3]);
 }
 
+// Dynamic wrinkles after skinning (crates/osteon/src/deform/wrinkles.rs): the core
+// gives each wrinkle's amplitude a frame, a vertex rises along its skinned normal by
+// its strongest wrinkle's amplitude times its weight there (attribute osteonWrinkle).
+export const MAX_WRINKLES = 16;
+export const WRINKLE_GLSL = /* glsl */ `
+uniform bool osteonWrinkles;
+uniform float osteonWrinkleAmp[${MAX_WRINKLES}];
+void osteonWrinkled(vec2 wrinkle, vec3 n, inout vec3 p) {
+  if (osteonWrinkles && wrinkle.y > 0.0) p += n * (osteonWrinkleAmp[int(wrinkle.x)] * wrinkle.y);
+}
+`;
+
 // What a three.js vertex shader gets: the attributes, the skinned position and normal,
 // and the weight of the selected joint for the heat map.
 const VERTEX_PARS = /* glsl */ `
 attribute vec4 osteonJoints0;
 attribute vec4 osteonWeights0;
+attribute vec2 osteonWrinkle;
 #if OSTEON_K > 4
 attribute vec4 osteonJoints1;
 attribute vec4 osteonWeights1;
@@ -181,6 +194,7 @@ uniform int osteonSelected;
 varying float osteonHeat;
 ${SKINNING_GLSL}
 ${MORPH_GLSL}
+${WRINKLE_GLSL}
 // Position and normal are morphed then skinned together, once, whichever three.js asks
 // for first.
 vec3 osteonPosition, osteonNormal;
@@ -190,6 +204,7 @@ void osteonRun() {
   vec3 p = position, n = normal;
   osteonMorphed(gl_VertexID, p, n);
   osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
+  osteonWrinkled(osteonWrinkle, osteonNormal, osteonPosition);
   osteonSkinned = true;
 }
 `;
@@ -264,6 +279,8 @@ export function skinUniforms(texture, method, morph = null) {
     osteonMorphVertices: { value: morph?.vertices ?? 0 },
     osteonMorphCount: { value: 0 },
     osteonMorphActive: { value: Array.from({ length: MORPH_ACTIVE / 2 }, () => new THREE.Vector4()) },
+    osteonWrinkles: { value: false },
+    osteonWrinkleAmp: { value: new Float32Array(MAX_WRINKLES) },
   };
 }
 
@@ -288,6 +305,7 @@ export function skinnedGeometry(mesh) {
     g.setAttribute('osteonJoints1', split(mesh.joints, false));
     g.setAttribute('osteonWeights1', split(mesh.weights, false));
   }
+  g.setAttribute('osteonWrinkle', new THREE.BufferAttribute(mesh.wrinkles ?? new Float32Array(2 * mesh.vertices), 2));
   g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
   if (mesh.uvs) g.setAttribute('uv', new THREE.BufferAttribute(mesh.uvs, 2));
   return g;

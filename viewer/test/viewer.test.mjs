@@ -242,6 +242,34 @@ describe('viewer', { skip: skip || false }, () => {
     });
   });
 
+  it('raises wrinkles inside the bends of a walking body as the core does', async () => {
+    const walker = path.join(dir, 'wrinkle_walker.bvh');
+    osteon('example', 'walker', walker);
+    await withPage(browser, [walker], async ({ v, page }) => {
+      await page.waitForFunction(() => !window.osteon.state.scenes[0].meta.refining && window.osteon.loading() === 0, null, { timeout: 60000 });
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      assert.ok(meta.mesh.wrinkles >= 2, `${meta.mesh.wrinkles} wrinkles`);
+      assert.ok(await page.locator('#wrinkles-label').isVisible());
+      await page.locator('#wrinkles').check();
+      let raised = 0;
+      for (const frac of [0.1, 0.3, 0.5, 0.7, 0.9]) {
+        await scrub(page, frac * meta.clips[0].duration);
+        const f = await page.evaluate(() => window.osteon.frameOf(0));
+        const gpu = await page.evaluate(() => window.osteon.readback(0, 0));
+        const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/0/clip/0/skinned/${f}?method=lbs&wrinkles=1`)).arrayBuffer());
+        const plain = new Float32Array(await (await fetch(`${v.url}api/scene/0/clip/0/skinned/${f}?method=lbs`)).arrayBuffer());
+        let worst = 0, moved = 0;
+        for (let i = 0; i < cpu.length; i++) {
+          worst = Math.max(worst, Math.abs(gpu[i] - cpu[i]));
+          moved = Math.max(moved, Math.abs(cpu[i] - plain[i]));
+        }
+        assert.ok(worst <= 1e-4 * meta.bounds.max[1], `frame ${f}: ${worst}`);
+        if (moved > 1e-3 * meta.bounds.max[1]) raised++;
+      }
+      assert.ok(raised >= 1, 'the folds rise somewhere in the walk');
+    });
+  });
+
   it('draws a generated body at once, weighted by distance, then settles on bone heat', async () => {
     const walker = path.join(dir, 'walker.bvh');
     osteon('example', 'walker', walker);

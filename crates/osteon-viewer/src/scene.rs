@@ -53,6 +53,22 @@ pub struct ServedClip {
     /// Frame-major: the mesh's morph weights a frame (one per target), sampled from
     /// the animation of the clip's name; empty when it has none (the defaults hold).
     pub weights: Vec<f32>,
+    /// Frame-major: each wrinkle's amplitude a frame (see [`Wrinkling`]); empty
+    /// without wrinkles.
+    pub amplitudes: Vec<f32>,
+}
+
+/// Dynamic wrinkles across the elbows and knees (by name) that bend in a clip: the
+/// core computes each frame's amplitudes from the skinned curves alone, the page
+/// raises each vertex along its skinned normal by its strongest wrinkle's amplitude
+/// times its weight.
+pub struct Wrinkling {
+    pub wrinkles: osteon::deform::Wrinkles,
+    /// Each vertex's strongest wrinkle and weight.
+    pub strongest: Vec<(u32, f32)>,
+    /// The vertices the amplitudes need, and their weights alone.
+    needed: Vec<u32>,
+    needed_weights: SkinWeights,
 }
 
 /// A mesh's blend shapes as the page morphs them: dense targets, their names and
@@ -145,6 +161,8 @@ pub struct Scene {
     pub steer: Option<Arc<Steering>>,
     /// The mesh's blend shapes, morphed before skinning.
     pub morph: Option<Arc<Morph>>,
+    /// Wrinkles inside the bends, when the skeleton has elbows or knees that bend.
+    pub wrinkling: Option<Arc<Wrinkling>>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -352,7 +370,7 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
             notes,
         )?;
         scene.look = look;
-        return Ok(scene.with_morph(morph));
+        return Ok(scene.with_morph(morph).with_wrinkles());
     }
     if g.skins.is_empty() {
         // A still mesh, the first with blend shapes if any (a face, a mesh sequence),
@@ -421,7 +439,7 @@ fn body_character(
         mesh.num_vertices(),
         t.elapsed().as_secs_f64()
     ));
-    let mut scene = Scene::at_rest(name, skeleton, mesh, weights, clips, notes)?;
+    let mut scene = Scene::at_rest(name, skeleton, mesh, weights, clips, notes)?.with_wrinkles();
     scene.refining = true;
     Ok(scene)
 }
@@ -601,7 +619,12 @@ impl Scene {
                 Err(e) => notes.push(format!("bone heat failed ({e}): weights by distance")),
             }
         }
-        self.settled(weights, notes)
+        // The wrinkles' amplitudes follow the new weights.
+        let mut s = self.settled(weights, notes);
+        if s.wrinkling.take().is_some() {
+            s = s.with_wrinkles();
+        }
+        s
     }
 
     /// This scene with `weights` and `notes`, done refining.
@@ -619,6 +642,7 @@ impl Scene {
             look: self.look.clone(),
             steer: self.steer.clone(),
             morph: self.morph.clone(),
+            wrinkling: self.wrinkling.clone(),
         }
     }
 
@@ -658,6 +682,7 @@ impl Scene {
             look: None,
             steer: None,
             morph: None,
+            wrinkling: None,
         };
         let served = clips
             .into_iter()
@@ -930,6 +955,7 @@ impl Scene {
             push_texels(m, q, s, rigid, &mut palette_data);
         }
         Ok(ServedClip {
+            amplitudes: self.frame_amplitudes(&clip)?,
             weights: self.frame_weights(&name, &clip),
             name,
             clip,
@@ -948,6 +974,142 @@ impl Scene {
                 .collect(),
             _ => Vec::new(),
         }
+    }
+
+    /// Every frame's wrinkle amplitudes: the needed vertices skinned by the core's LBS
+    /// (the same kernel as the CPU reference), the rest left at zero.
+    fn frame_amplitudes(&self, clip: &Clip) -> Result<Vec<f32>, String> {
+        let (Some(w), Some(mesh)) = (&self.wrinkling, &self.mesh) else {
+            return Ok(Vec::new());
+        };
+        let j = self.skeleton.len();
+        let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
+        let rest: Vec<Vec3> = w
+            .needed
+            .iter()
+            .map(|&v| mesh.positions[v as usize])
+            .collect();
+        let normals: Vec<Vec3> = w.needed.iter().map(|&v| mesh.normals[v as usize]).collect();
+        let (mut p, mut n) = (vec![Vec3::ZERO; rest.len()], vec![Vec3::ZERO; rest.len()]);
+        let (mut full_p, mut full_n) = (
+            vec![Vec3::ZERO; mesh.num_vertices()],
+            vec![Vec3::ZERO; mesh.num_vertices()],
+        );
+        let mut out = Vec::with_capacity(clip.num_frames() * w.wrinkles.len());
+        for f in 0..clip.num_frames() {
+            forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
+                .map_err(|e| e.to_string())?;
+            palette(&self.root, &model, &self.inverse_bind, &mut pal).map_err(|e| e.to_string())?;
+            osteon::skin::lbs(
+                &pal,
+                &w.needed_weights,
+                &rest,
+                &normals,
+                &mut p,
+                &mut n,
+                osteon::skin::NormalMode::Cofactor,
+            )
+            .map_err(|e| e.to_string())?;
+            for (k, &v) in w.needed.iter().enumerate() {
+                full_p[v as usize] = p[k];
+                full_n[v as usize] = n[k];
+            }
+            out.extend(
+                w.wrinkles
+                    .amplitudes(&full_p, &full_n)
+                    .map_err(|e| e.to_string())?,
+            );
+        }
+        Ok(out)
+    }
+
+    /// This scene with wrinkles across its elbows and knees (by name) that bend in
+    /// its longest clip, when it has a mesh and some; each clip's amplitudes computed.
+    fn with_wrinkles(mut self) -> Scene {
+        let (Some(mesh), Some(weights)) = (&self.mesh, &self.weights) else {
+            return self;
+        };
+        let Some(longest) = self.clips.iter().max_by_key(|c| c.clip.num_frames()) else {
+            return self;
+        };
+        // The joints where the mesh was bound: the inverse bind matrices' inverses.
+        let joints: Vec<Vec3> = self
+            .inverse_bind
+            .iter()
+            .map(|m| m.inverse().w_axis.truncate())
+            .collect();
+        let Ok(mut list) = osteon::deform::wrinkles::from_spec(
+            "auto",
+            mesh,
+            &self.skeleton,
+            &joints,
+            self.root,
+            Some(&longest.clip),
+        ) else {
+            return self;
+        };
+        // As many as the page's shader holds.
+        list.truncate(16);
+        let Ok(wrinkles) = osteon::deform::Wrinkles::new(&mesh.positions, &list) else {
+            return self;
+        };
+        let needed = wrinkles.needed_vertices();
+        let Ok(needed_weights) = SkinWeights::from_influences(
+            weights.k(),
+            self.skeleton.len(),
+            needed.iter().map(|&v| {
+                weights
+                    .vertex(v as usize)
+                    .filter(|x| x.1 > 0.0)
+                    .map(|(j, x)| (j as u32, x))
+                    .collect()
+            }),
+        ) else {
+            return self;
+        };
+        let note = format!(
+            "{} wrinkle(s) across the bends (the wrinkles box raises them)",
+            wrinkles.len()
+        );
+        if !self.notes.contains(&note) {
+            self.notes.push(note);
+        }
+        self.wrinkling = Some(Arc::new(Wrinkling {
+            strongest: wrinkles.strongest(),
+            wrinkles,
+            needed,
+            needed_weights,
+        }));
+        let clips: Vec<ServedClip> = self
+            .clips
+            .iter()
+            .map(|c| ServedClip {
+                amplitudes: self.frame_amplitudes(&c.clip).unwrap_or_default(),
+                ..c.clone()
+            })
+            .collect();
+        self.clips = Arc::new(clips);
+        self
+    }
+
+    /// Frame `frame` of clip `clip` skinned on the CPU with the wrinkles raised (what
+    /// the page's wrinkles are checked against).
+    pub fn wrinkled(&self, clip: usize, frame: usize, method: Method) -> Option<Vec<Vec3>> {
+        let w = self.wrinkling.as_ref()?;
+        let c = &self.clips.get(clip)?.clip;
+        if frame >= c.num_frames() {
+            return None;
+        }
+        let rig = Rig {
+            mesh: self.mesh.as_ref()?,
+            weights: self.weights.as_ref()?,
+            skeleton: &self.skeleton,
+            inverse_bind: &self.inverse_bind,
+            root: self.root,
+        };
+        let mut m = rig.deform(c.frame(frame), method).ok()?;
+        w.wrinkles.apply(&mut m.positions, &m.normals).ok()?;
+        Some(m.positions)
     }
 
     /// This scene with blend shapes: each clip's weights sampled.

@@ -112,7 +112,17 @@ pub fn refine(state: &AppState, id: usize) {
             notes.push("bone heat failed unexpectedly: weights by distance".into());
             sc.settled(sc.weights.clone(), notes)
         });
+    let wrinkled = refined.wrinkling.is_some();
     state.slots.write().expect("no panic holds the lock")[id] = Slot::Ready(Arc::new(refined));
+    if wrinkled {
+        // The wrinkles' amplitudes in the clips followed the new weights: the clips
+        // encoded before are stale (the meshes are keyed by their weights).
+        state
+            .wire
+            .lock()
+            .expect("no panic holds the lock")
+            .retain(|&(scene, key), _| scene != id || key >= usize::MAX - 1);
+    }
 }
 
 /// The encoded bytes of `key`, made by `encode` the first time.
@@ -265,6 +275,7 @@ fn meta(id: usize, sc: &Scene) -> Value {
                 "duration": c.clip.duration(),
                 "texels": c.texels,
                 "weights": !c.weights.is_empty(),
+                "wrinkles": !c.amplitudes.is_empty(),
             })
         })
         .collect();
@@ -276,6 +287,7 @@ fn meta(id: usize, sc: &Scene) -> Value {
             "uvs": m.uvs.len() == m.num_vertices(),
             "color": sc.look.as_ref().map(|l| l.factor),
             "texture": sc.look.as_ref().is_some_and(|l| l.texture.is_some()),
+            "wrinkles": sc.wrinkling.as_ref().map_or(0, |w| w.wrinkles.len()),
             "morph": sc.morph.as_ref().map(|mo| json!({
                 "targets": mo.targets.len(),
                 "names": mo.names,
@@ -335,7 +347,8 @@ async fn mesh(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response
     let (Some(m), Some(w)) = (&sc.mesh, &sc.weights) else {
         return refuse(StatusCode::NOT_FOUND, "no mesh");
     };
-    cached(&s, (id, mesh_key(&sc)), || encode_mesh(m, w))
+    let strongest = sc.wrinkling.as_ref().map(|w| w.strongest.as_slice());
+    cached(&s, (id, mesh_key(&sc)), || encode_mesh(m, w, strongest))
 }
 
 /// The mesh's morph targets: every target's position deltas (3V f32 each), then
@@ -386,8 +399,13 @@ async fn texture(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Respo
 }
 
 /// positions, normals (3V f32), joints, weights (KV f32), indices (3T u32), then
-/// texture coordinates (2V f32) when the mesh has them.
-fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
+/// texture coordinates (2V f32) when the mesh has them, then each vertex's strongest
+/// wrinkle and weight (2V f32) when the scene has wrinkles.
+fn encode_mesh(
+    m: &osteon::Mesh,
+    w: &osteon::skin::SkinWeights,
+    wrinkles: Option<&[(u32, f32)]>,
+) -> Vec<u8> {
     let v = m.num_vertices();
     let k = influences(w.k());
     let mut out = Vec::with_capacity(v * (24 + 8 * k) + m.indices.len() * 4);
@@ -407,6 +425,9 @@ fn encode_mesh(m: &osteon::Mesh, w: &osteon::skin::SkinWeights) -> Vec<u8> {
     if m.uvs.len() == v {
         push_f32(&mut out, m.uvs.iter().flat_map(|t| t.to_array()));
     }
+    if let Some(wr) = wrinkles {
+        push_f32(&mut out, wr.iter().flat_map(|&(k, x)| [k as f32, x]));
+    }
     out
 }
 
@@ -420,7 +441,8 @@ struct FramesQuery {
 
 /// World joint positions of every frame (3JF f32), then the palette of every frame
 /// (4 texels J F f32), then the morph weights of every frame (T F f32, when the clip
-/// has them); of frames `from..from + count` only, when asked.
+/// has them), then the wrinkles' amplitudes (W F f32, when the scene has wrinkles); of
+/// frames `from..from + count` only, when asked.
 async fn clip(
     State(s): State<Arc<AppState>>,
     Path((id, c)): Path<(usize, usize)>,
@@ -437,7 +459,8 @@ async fn clip(
     let encode = |from: usize, count: usize| {
         let (p, t) = (clip.positions.len() / frames, clip.palette.len() / frames);
         let w = clip.weights.len() / frames;
-        let mut out = Vec::with_capacity(count * (p + t + w) * 4);
+        let a = clip.amplitudes.len() / frames;
+        let mut out = Vec::with_capacity(count * (p + t + w + a) * 4);
         push_f32(
             &mut out,
             clip.positions[from * p..(from + count) * p].iter().copied(),
@@ -449,6 +472,12 @@ async fn clip(
         push_f32(
             &mut out,
             clip.weights[from * w..(from + count) * w].iter().copied(),
+        );
+        push_f32(
+            &mut out,
+            clip.amplitudes[from * a..(from + count) * a]
+                .iter()
+                .copied(),
         );
         out
     };
@@ -488,6 +517,8 @@ async fn joint(
 #[derive(Deserialize)]
 struct MethodQuery {
     method: Option<String>,
+    /// 1: the wrinkles raised too.
+    wrinkles: Option<u8>,
 }
 
 /// The mesh skinned by the core on the CPU (3V f32): the reference for the GPU.
@@ -510,7 +541,12 @@ async fn skinned(
             )
         }
     };
-    match sc.skinned(c, f, method) {
+    let skinned = if q.wrinkles == Some(1) {
+        sc.wrinkled(c, f, method)
+    } else {
+        sc.skinned(c, f, method)
+    };
+    match skinned {
         Some(p) => {
             let mut out = Vec::with_capacity(p.len() * 12);
             push_f32(&mut out, p.iter().flat_map(|p| p.to_array()));

@@ -171,6 +171,41 @@ impl Wrinkles {
         self.wrinkles.len()
     }
 
+    /// Each vertex's strongest wrinkle and its `g(s) f(d / r)` there (weight 0: none):
+    /// what a GPU shader needs to raise the folds, given each frame's amplitudes.
+    pub fn strongest(&self) -> Vec<(u32, f32)> {
+        let mut out = vec![(0u32, 0.0f32); self.vertices];
+        for (k, w) in self.wrinkles.iter().enumerate() {
+            for i in &w.region {
+                let o = &mut out[i.vertex as usize];
+                if i.weight > o.1 {
+                    *o = (k as u32, i.weight);
+                }
+            }
+        }
+        out
+    }
+
+    /// The vertices the amplitudes depend on (the curves' points and their copies on
+    /// seams), sorted: [`Wrinkles::amplitudes`] reads only these of its arrays, so a
+    /// caller may deform these alone.
+    pub fn needed_vertices(&self) -> Vec<u32> {
+        let mut out = Vec::new();
+        for w in &self.wrinkles {
+            let on_path: std::collections::HashSet<u32> = w.path_groups.iter().copied().collect();
+            out.extend(
+                w.region
+                    .iter()
+                    .filter(|i| on_path.contains(&i.group))
+                    .map(|i| i.vertex),
+            );
+            out.extend(&w.path);
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
     pub fn is_empty(&self) -> bool {
         self.wrinkles.is_empty()
     }
@@ -493,6 +528,36 @@ pub fn is_elbow_or_knee(name: &str) -> bool {
     ]
     .iter()
     .any(|p| n.contains(p))
+        // CMU's LeftLeg is the shin (its thigh is LeftUpLeg).
+        || (n.ends_with("leg") && !n.contains("up"))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn elbows_and_knees_by_their_usual_names() {
+        for n in [
+            "LeftForeArm",
+            "LowerArm.L",
+            "lower_leg_r",
+            "RightKnee",
+            "b_LeftLeg02_016",
+            "LeftLeg",
+            "RightLeg",
+        ] {
+            assert!(super::is_elbow_or_knee(n), "{n}");
+        }
+        for n in [
+            "LeftUpLeg",
+            "UpperArm.L",
+            "Hips",
+            "b_LeftLeg01_015",
+            "LeftArm",
+            "Spine",
+        ] {
+            assert!(!super::is_elbow_or_knee(n), "{n}");
+        }
+    }
 }
 
 /// Wrinkles of a skinned character from a spec: `"auto"` (a curve across the inside
