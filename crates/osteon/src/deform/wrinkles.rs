@@ -532,34 +532,6 @@ pub fn is_elbow_or_knee(name: &str) -> bool {
         || (n.ends_with("leg") && !n.contains("up"))
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn elbows_and_knees_by_their_usual_names() {
-        for n in [
-            "LeftForeArm",
-            "LowerArm.L",
-            "lower_leg_r",
-            "RightKnee",
-            "b_LeftLeg02_016",
-            "LeftLeg",
-            "RightLeg",
-        ] {
-            assert!(super::is_elbow_or_knee(n), "{n}");
-        }
-        for n in [
-            "LeftUpLeg",
-            "UpperArm.L",
-            "Hips",
-            "b_LeftLeg01_015",
-            "LeftArm",
-            "Spine",
-        ] {
-            assert!(!super::is_elbow_or_knee(n), "{n}");
-        }
-    }
-}
-
 /// Wrinkles of a skinned character from a spec: `"auto"` (a curve across the inside
 /// of every elbow and knee, by name, that bends in `clip`), or a JSON document
 /// `{"wrinkles": [{"joint": "LeftForeArm", "waves": 3}, {"path": [12, 40, ...],
@@ -656,4 +628,32 @@ pub fn from_spec(
             Ok(wr)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn elbows_and_knees_by_their_usual_names() {
+        for n in [
+            "LeftForeArm",
+            "LowerArm.L",
+            "lower_leg_r",
+            "RightKnee",
+            "b_LeftLeg02_016",
+            "LeftLeg",
+            "RightLeg",
+        ] {
+            assert!(super::is_elbow_or_knee(n), "{n}");
+        }
+        for n in [
+            "LeftUpLeg",
+            "UpperArm.L",
+            "Hips",
+            "b_LeftLeg01_015",
+            "LeftArm",
+            "Spine",
+        ] {
+            assert!(!super::is_elbow_or_knee(n), "{n}");
+        }
+    }
 }
