@@ -183,7 +183,10 @@ describe('viewer', { skip: skip || false }, () => {
     if (meshes) {
       const seq = path.join(dir, 'fox_walk_sequence.glb');
       osteon('bake', path.join(meshes, 'Fox.glb'), '--clip', 'Walk', '-o', seq);
-      files.push(path.join(meshes, 'SimpleMorph.gltf'), seq);
+      // And a folder of OBJ files: a sequence too.
+      const objs = path.join(dir, 'fox_walk_obj');
+      osteon('bake', path.join(meshes, 'Fox.glb'), '--clip', 'Walk', '--fps', '12', '-o', objs);
+      files.push(path.join(meshes, 'SimpleMorph.gltf'), seq, objs);
     }
     await withPage(browser, files, async ({ v, page }) => {
       let compared = 0;

@@ -201,8 +201,19 @@ fn base_color(g: &Gltf, mesh: &osteon::io::gltf::MeshAsset) -> Option<Arc<BaseCo
 /// The most palette data a scene serves; longer clips are resampled to fit.
 const FRAME_BYTES_BUDGET: usize = 256 << 20;
 
-/// Reads `path` (BVH, glTF/GLB or OBJ) into a scene.
+/// Reads `path` (BVH, glTF/GLB or OBJ, or a folder of numbered OBJ files: a mesh
+/// sequence, played at 30 fps) into a scene.
 pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Scene, String> {
+    if path.is_dir() {
+        let seq =
+            osteon::deform::sequence::read_sequence(path, None, None).map_err(|e| e.to_string())?;
+        let g = osteon::deform::sequence::sequence_gltf(&seq, 30.0)
+            .ok_or_else(|| format!("{}: a sequence without a mesh", path.display()))?;
+        let name = path
+            .file_name()
+            .map_or("sequence".into(), |n| n.to_string_lossy().into_owned());
+        return gltf_character(name, g);
+    }
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     load(path, &bytes, path.parent(), options)
 }

@@ -267,6 +267,23 @@ pub fn write_sequence(
     Ok(())
 }
 
+/// A sequence read (with its mesh) as a glTF document of morph-target animation at
+/// `fps`, each frame's normals computed from its points: what a viewer plays. `None`
+/// for points without a mesh (PC2).
+pub fn sequence_gltf(seq: &MeshSequence, fps: f64) -> Option<Gltf> {
+    let first = seq.mesh.clone()?;
+    let n = seq.frames.points;
+    let mut normals = Vec::with_capacity(seq.frames.positions.len());
+    let mut m = first.clone();
+    for k in 0..seq.frames.samples() {
+        m.positions
+            .copy_from_slice(&seq.frames.positions[k * n..(k + 1) * n]);
+        m.compute_normals();
+        normals.extend(&m.normals);
+    }
+    Some(morph_sequence(first, &seq.frames, &normals, fps))
+}
+
 /// A sequence as a glTF document: `first` the mesh, frame k > 0 its target k − 1
 /// (position and normal deltas), one LINEAR weights track with a key a frame.
 fn morph_sequence(first: Mesh, frames: &PointCache, normals: &[Vec3], fps: f64) -> Gltf {
