@@ -70,8 +70,11 @@ export async function clip(m, c, early = null, frames = m.clips[c].frames) {
   const after = 12 * j * f + 16 * info.texels * j * f;
   const weights = info.weights && t ? new Float32Array(buf, after, t * f) : null;
   const w = m.mesh?.wrinkles ?? 0;
-  const amplitudes = info.wrinkles && w ? new Float32Array(buf, after + (weights ? 4 * t * f : 0), w * f) : null;
-  return { ...info, frames: f, partial: f < info.frames, positions, palette, weights, amplitudes };
+  const at2 = after + (weights ? 4 * t * f : 0);
+  const amplitudes = info.wrinkles && w ? new Float32Array(buf, at2, w * f) : null;
+  const l = m.mesh?.lattice ? m.mesh.lattice.divisions.reduce((a, d) => a * (d + 1), 1) : 0;
+  const control = info.lattice && l ? new Float32Array(buf, at2 + (amplitudes ? 4 * w * f : 0), 3 * l * f) : null;
+  return { ...info, frames: f, partial: f < info.frames, positions, palette, weights, amplitudes, control };
 }
 
 /** The mesh's morph targets: position deltas then normal deltas, T x 3V floats each. */

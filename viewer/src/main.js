@@ -4,7 +4,7 @@
 // and the frame's data come from the core.
 import * as THREE from 'three';
 import * as api from './api.js';
-import { morphTexture, paletteTexture, setMorphWeights, setPaletteFrame, skinMaterial, skinUniforms, skinnedGeometry } from './skinning.js';
+import { controlTexture, morphTexture, paletteTexture, setControlFrame, setMorphWeights, setPaletteFrame, skinMaterial, skinUniforms, skinnedGeometry } from './skinning.js';
 import { SkeletonView } from './skeleton.js';
 import { jointTree, jointInfo, plotChannels } from './panel.js';
 import { gpuSkin } from './readback.js';
@@ -41,6 +41,7 @@ const state = {
   method: params.get('method') || 'lbs', // lbs | dqs | side
   heat: false,
   wrinkles: false,
+  lattice: false,
   follow: false,
   sameSize: false,
   ikMethod: 'fabrik',
@@ -84,6 +85,11 @@ async function addScene(id) {
     // Blend shapes: the targets on the GPU, the weights drawn, and the sliders' overrides.
     morph, morphTex: morphTexture(morph, mesh?.vertices ?? 0), weights: morph ? morph.defaults.slice() : null,
     overrides: new Map(),
+    // The lattice (free-form deformation): its control points a frame on the GPU, and
+    // its cage drawn.
+    lattice: meta.mesh?.lattice ?? null,
+    controlTex: controlTexture(meta.mesh?.lattice ? latticeCount(meta.mesh.lattice) : 0),
+    cage: null,
   };
   world.add(sc.group);
   if (meta.mesh?.texture) {
@@ -206,7 +212,8 @@ function buildViews(sc, texels) {
   if (!sc.geometry) return;
   const k = sc.mesh.influences;
   for (const method of [0, 1]) {
-    const uniforms = skinUniforms(sc.tex, method, { texture: sc.morphTex, vertices: sc.morph ? sc.mesh.vertices : 0 });
+    const uniforms = skinUniforms(sc.tex, method, { texture: sc.morphTex, vertices: sc.morph ? sc.mesh.vertices : 0 },
+      { texture: sc.controlTex, ...(sc.lattice ?? {}) });
     if (sc.weights) setMorphWeights(uniforms, sc.weights);
     uniforms.osteonHeatMap.value = state.heat;
     uniforms.osteonSelected.value = sc === current() ? state.joint : -1;
@@ -331,6 +338,7 @@ function updateScene(sc, follow) {
   setPaletteFrame(sc.tex, sc.clip.palette, sc.meta.joints.length, sc.clip.texels, f);
   applyMorph(sc, f);
   applyWrinkles(sc, f);
+  applyLattice(sc, f);
   sc.skel.update(sc.clip.positions, f);
   if (follow && prevRoot) {
     const d = rootPosition(sc, f).sub(prevRoot);
@@ -349,6 +357,40 @@ function applyMorph(sc, f) {
   sc.weights = w;
   for (const v of sc.views) setMorphWeights(v.uniforms, w);
   if (sc === current()) showWeights(sc);
+}
+
+function latticeCount(l) {
+  return l.divisions.reduce((a, d) => a * (d + 1), 1);
+}
+
+/** Frame f's lattice control points on the GPU and in the cage, when the lattice box
+ * is ticked: the mesh follows the lattice instead of its skin. */
+function applyLattice(sc, f) {
+  if (!sc.lattice || !sc.clip.control) return;
+  const on = state.lattice;
+  for (const v of sc.views) v.uniforms.osteonFfd.value = on;
+  const count = latticeCount(sc.lattice);
+  setControlFrame(sc.controlTex, sc.clip.control, count, f);
+  if (!sc.cage) {
+    const [a, b, c] = sc.lattice.divisions.map((d) => d + 1);
+    const edges = [];
+    const id = (i, j, k) => (i * b + j) * c + k;
+    for (let i = 0; i < a; i++) for (let j = 0; j < b; j++) for (let k = 0; k < c; k++) {
+      if (i + 1 < a) edges.push(id(i, j, k), id(i + 1, j, k));
+      if (j + 1 < b) edges.push(id(i, j, k), id(i, j + 1, k));
+      if (k + 1 < c) edges.push(id(i, j, k), id(i, j, k + 1));
+    }
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * count), 3));
+    g.setIndex(edges);
+    sc.cage = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: 0xe0913a }));
+    sc.cage.frustumCulled = false;
+    sc.group.add(sc.cage);
+  }
+  sc.cage.visible = on;
+  const pos = sc.cage.geometry.attributes.position;
+  pos.array.set(sc.clip.control.subarray(3 * count * f, 3 * count * (f + 1)));
+  pos.needsUpdate = true;
 }
 
 /** Frame f's wrinkle amplitudes on the GPU, raised when the wrinkles box is ticked. */
@@ -584,6 +626,7 @@ function refreshUi() {
   slider.step = String(sc?.clip ? sc.clip.frameTime : 0.01);
   $('side-note').hidden = state.method !== 'side';
   $('wrinkles-label').hidden = !state.scenes.some((s) => s.meta.mesh?.wrinkles);
+  $('lattice-label').hidden = !state.scenes.some((s) => s.meta.mesh?.lattice);
   morphPanel();
 }
 
@@ -611,6 +654,11 @@ function bindUi() {
   $('heat').onchange = (e) => {
     state.heat = e.target.checked;
     for (const s of state.scenes) for (const v of s.views) v.uniforms.osteonHeatMap.value = state.heat;
+    redraw();
+  };
+  $('lattice').onchange = (e) => {
+    state.lattice = e.target.checked;
+    for (const s of state.scenes) s.frame = -1;
     redraw();
   };
   $('wrinkles').onchange = (e) => {
@@ -792,7 +840,10 @@ window.osteon = {
   readback: (i, method) => {
     const sc = state.scenes[i];
     const wrinkled = state.wrinkles ? sc.amplitudes : null;
-    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled));
+    const count = sc.lattice ? latticeCount(sc.lattice) : 0, f = Math.max(0, sc.frame);
+    const lattice = state.lattice && sc.lattice && sc.clip.control
+      ? { ...sc.lattice, control: sc.clip.control.subarray(3 * count * f, 3 * count * (f + 1)) } : null;
+    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled, lattice));
   },
   /** Scene i's blend shapes: names and the weights drawn now (null without). */
   morph: (i) => {

@@ -1,7 +1,7 @@
 // GPU read-back: runs the page's skinning GLSL (skinning.js) over a mesh with WebGL2
 // transform feedback and returns the skinned positions, so that the tests can compare
 // what the GPU draws with the core's CPU kernels.
-import { SKINNING_GLSL, MORPH_GLSL, MORPH_ROW, WRINKLE_GLSL, activeWeights } from './skinning.js';
+import { SKINNING_GLSL, MORPH_GLSL, MORPH_ROW, WRINKLE_GLSL, FFD_GLSL, activeWeights } from './skinning.js';
 
 function compile(gl, type, src) {
   const s = gl.createShader(type);
@@ -14,9 +14,11 @@ function compile(gl, type, src) {
 /**
  * Skins `mesh` (api.js arrays) with one frame's palette (4 texels J floats) on the GPU;
  * method 0 LBS, 1 DQS; morphed first by `morph` (api.morph) at `weights` when given,
- * wrinkled after by `amplitudes` (one a wrinkle) when given. Returns 3V floats.
+ * wrinkled after by `amplitudes` (one a wrinkle) when given; through `lattice`
+ * ({ control: 3C floats, divisions, min, max }) instead of skinned when given.
+ * Returns 3V floats.
  */
-export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null) {
+export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null, lattice = null) {
   const gl = document.createElement('canvas').getContext('webgl2');
   if (!gl) throw new Error('no WebGL2');
   const k = mesh.influences;
@@ -36,10 +38,12 @@ out vec3 skinnedNormal;
 ${SKINNING_GLSL}
 ${MORPH_GLSL}
 ${WRINKLE_GLSL}
+${FFD_GLSL}
 void main() {
   vec3 p = position, n = normal;
   osteonMorphed(gl_VertexID, p, n);
-  osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, skinnedPosition, skinnedNormal);
+  if (osteonFfd) osteonLattice(p, n, skinnedPosition, skinnedNormal);
+  else osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, skinnedPosition, skinnedNormal);
   osteonWrinkled(osteonWrinkle, skinnedNormal, skinnedPosition);
   gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
 }`;
@@ -112,6 +116,22 @@ void main() { color = vec4(0.0); }`;
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorphCount'), active.count);
   gl.uniform4fv(gl.getUniformLocation(prog, 'osteonMorphActive'), active.pairs);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonWrinkles'), amplitudes ? 1 : 0);
+  const count = lattice ? lattice.control.length / 3 : 1;
+  const cdata = new Float32Array(4 * count);
+  for (let c = 0; lattice && c < count; c++) for (let k = 0; k < 3; k++) cdata[4 * c + k] = lattice.control[3 * c + k];
+  const ctex = gl.createTexture();
+  gl.activeTexture(gl.TEXTURE2);
+  gl.bindTexture(gl.TEXTURE_2D, ctex);
+  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, count, 1, 0, gl.RGBA, gl.FLOAT, cdata);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+  gl.uniform1i(gl.getUniformLocation(prog, 'osteonControl'), 2);
+  gl.uniform1i(gl.getUniformLocation(prog, 'osteonFfd'), lattice ? 1 : 0);
+  if (lattice) {
+    gl.uniform3iv(gl.getUniformLocation(prog, 'osteonDivisions'), Int32Array.from(lattice.divisions));
+    gl.uniform3fv(gl.getUniformLocation(prog, 'osteonBoxMin'), Float32Array.from(lattice.min));
+    gl.uniform3fv(gl.getUniformLocation(prog, 'osteonBoxMax'), Float32Array.from(lattice.max));
+  }
   if (amplitudes) gl.uniform1fv(gl.getUniformLocation(prog, 'osteonWrinkleAmp'), Float32Array.from({ length: 16 }, (_, i) => amplitudes[i] ?? 0));
 
   const outputs = [0, 1].map((i) => {

@@ -177,6 +177,86 @@ void osteonWrinkled(vec2 wrinkle, vec3 n, inout vec3 p) {
 }
 `;
 
+// Free-form deformation driven by the skeleton (crates/osteon/src/deform/ffd.rs and
+// skinned_lattice.rs): the core skins the lattice's control points each frame
+// (osteonControl, texel (i (m+1) + j) (n+1) + k), the shader evaluates the trivariate
+// Bernstein sum at each vertex's place in the box (clamped onto it, as the core does),
+// and turns the normal by the cofactor of the sum's Jacobian.
+export const FFD_MAX = 6;
+export const FFD_GLSL = /* glsl */ `
+uniform bool osteonFfd;
+uniform highp sampler2D osteonControl;
+uniform ivec3 osteonDivisions;
+uniform vec3 osteonBoxMin;
+uniform vec3 osteonBoxMax;
+// B_i^d(s) and its derivative d (B_{i-1}^{d-1} - B_i^{d-1}), by raising the degree.
+void osteonBasis(int d, float s, out float b[${FFD_MAX + 1}], out float db[${FFD_MAX + 1}]) {
+  float p[${FFD_MAX + 1}];
+  for (int i = 0; i <= ${FFD_MAX}; i++) { p[i] = 0.0; b[i] = 0.0; db[i] = 0.0; }
+  p[0] = 1.0;
+  for (int r = 1; r < ${FFD_MAX}; r++) {
+    if (r > d - 1) break;
+    for (int i = ${FFD_MAX}; i >= 1; i--) p[i] = (1.0 - s) * p[i] + s * p[i - 1];
+    p[0] = (1.0 - s) * p[0];
+  }
+  for (int i = 0; i <= ${FFD_MAX}; i++) {
+    if (i > d) break;
+    float a = i <= d - 1 ? p[i] : 0.0;
+    float c = i >= 1 ? p[i - 1] : 0.0;
+    b[i] = (1.0 - s) * a + s * c;
+    db[i] = float(d) * (c - a);
+  }
+}
+void osteonLattice(vec3 p, vec3 n, out vec3 op, out vec3 on) {
+  vec3 size = osteonBoxMax - osteonBoxMin;
+  vec3 s = clamp((p - osteonBoxMin) / size, 0.0, 1.0);
+  float bx[${FFD_MAX + 1}], dbx[${FFD_MAX + 1}], by[${FFD_MAX + 1}], dby[${FFD_MAX + 1}], bz[${FFD_MAX + 1}], dbz[${FFD_MAX + 1}];
+  osteonBasis(osteonDivisions.x, s.x, bx, dbx);
+  osteonBasis(osteonDivisions.y, s.y, by, dby);
+  osteonBasis(osteonDivisions.z, s.z, bz, dbz);
+  vec3 q = vec3(0.0), ds = vec3(0.0), dt = vec3(0.0), du = vec3(0.0);
+  int m1 = osteonDivisions.y + 1, n1 = osteonDivisions.z + 1;
+  for (int i = 0; i <= ${FFD_MAX}; i++) {
+    if (i > osteonDivisions.x) break;
+    for (int j = 0; j <= ${FFD_MAX}; j++) {
+      if (j > osteonDivisions.y) break;
+      for (int k = 0; k <= ${FFD_MAX}; k++) {
+        if (k > osteonDivisions.z) break;
+        vec3 c = texelFetch(osteonControl, ivec2((i * m1 + j) * n1 + k, 0), 0).xyz;
+        float w = bx[i] * by[j];
+        q += w * bz[k] * c;
+        ds += dbx[i] * by[j] * bz[k] * c;
+        dt += bx[i] * dby[j] * bz[k] * c;
+        du += w * dbz[k] * c;
+      }
+    }
+  }
+  op = q;
+  on = normalize(osteonCofactor(ds / size.x, dt / size.y, du / size.z, n));
+}
+`;
+
+/** A texture for one frame of a lattice's control points (C texels), or a stand-in. */
+export function controlTexture(count) {
+  const tex = new THREE.DataTexture(new Float32Array(Math.max(1, count) * 4), Math.max(1, count), 1, THREE.RGBAFormat, THREE.FloatType);
+  tex.magFilter = THREE.NearestFilter;
+  tex.minFilter = THREE.NearestFilter;
+  tex.generateMipmaps = false;
+  tex.needsUpdate = true;
+  return tex;
+}
+
+/** Points `tex` at frame f's control points of `control` (3C floats a frame). */
+export function setControlFrame(tex, control, count, f) {
+  const d = tex.image.data;
+  for (let c = 0; c < count; c++) {
+    d[4 * c] = control[3 * (count * f + c)];
+    d[4 * c + 1] = control[3 * (count * f + c) + 1];
+    d[4 * c + 2] = control[3 * (count * f + c) + 2];
+  }
+  tex.needsUpdate = true;
+}
+
 // What a three.js vertex shader gets: the attributes, the skinned position and normal,
 // and the weight of the selected joint for the heat map.
 const VERTEX_PARS = /* glsl */ `
@@ -195,6 +275,7 @@ varying float osteonHeat;
 ${SKINNING_GLSL}
 ${MORPH_GLSL}
 ${WRINKLE_GLSL}
+${FFD_GLSL}
 // Position and normal are morphed then skinned together, once, whichever three.js asks
 // for first.
 vec3 osteonPosition, osteonNormal;
@@ -203,7 +284,8 @@ void osteonRun() {
   if (osteonSkinned) return;
   vec3 p = position, n = normal;
   osteonMorphed(gl_VertexID, p, n);
-  osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
+  if (osteonFfd) osteonLattice(p, n, osteonPosition, osteonNormal);
+  else osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
   osteonWrinkled(osteonWrinkle, osteonNormal, osteonPosition);
   osteonSkinned = true;
 }
@@ -269,7 +351,7 @@ export function skinMaterial(material, uniforms, influences, texels) {
 
 /** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS); `morph` the
  * texture of its targets and its vertex count (none: no morphs). */
-export function skinUniforms(texture, method, morph = null) {
+export function skinUniforms(texture, method, morph = null, lattice = null) {
   return {
     osteonPalette: { value: texture },
     osteonMethod: { value: method },
@@ -281,6 +363,11 @@ export function skinUniforms(texture, method, morph = null) {
     osteonMorphActive: { value: Array.from({ length: MORPH_ACTIVE / 2 }, () => new THREE.Vector4()) },
     osteonWrinkles: { value: false },
     osteonWrinkleAmp: { value: new Float32Array(MAX_WRINKLES) },
+    osteonFfd: { value: false },
+    osteonControl: { value: lattice?.texture ?? null },
+    osteonDivisions: { value: Int32Array.from(lattice?.divisions ?? [1, 1, 1]) },
+    osteonBoxMin: { value: new THREE.Vector3(...(lattice?.min ?? [0, 0, 0])) },
+    osteonBoxMax: { value: new THREE.Vector3(...(lattice?.max ?? [1, 1, 1])) },
   };
 }
 

@@ -245,6 +245,38 @@ describe('viewer', { skip: skip || false }, () => {
     });
   });
 
+  it('deforms the mesh through a skinned lattice as the core does, and draws the lattice', async () => {
+    const files = [twist];
+    if (meshes) files.push(path.join(meshes, 'Fox.glb'));
+    await withPage(browser, files, async ({ v, page }) => {
+      assert.ok(await page.locator('#lattice-label').isVisible());
+      await page.locator('#lattice').check();
+      let compared = 0;
+      for (let s = 0; s < files.length; s++) {
+        const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
+        assert.ok(meta.mesh.lattice, `${meta.name}: a lattice`);
+        const c = meta.clips.length - 1;
+        if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
+        await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c, [s, c]);
+        for (const frac of [0.3, 0.9]) {
+          await scrub(page, frac * meta.clips[c].duration);
+          const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
+          const gpu = await page.evaluate((s) => window.osteon.readback(s, 0), s);
+          const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=lbs&lattice=1`)).arrayBuffer());
+          const b = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
+          for (let i = 0; i < cpu.length; i++) { b[i % 3] = Math.min(b[i % 3], cpu[i]); b[3 + (i % 3)] = Math.max(b[3 + (i % 3)], cpu[i]); }
+          const diag = Math.hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]);
+          let worst = 0;
+          for (let i = 0; i < cpu.length; i++) worst = Math.max(worst, Math.abs(gpu[i] - cpu[i]));
+          assert.ok(worst <= 1e-4 * diag, `${meta.name} frame ${f}: ${worst} > 1e-4 of ${diag}`);
+          compared++;
+        }
+        assert.ok(await page.evaluate((s) => window.osteon.state.scenes[s].cage.visible, s));
+      }
+      assert.ok(compared >= 2);
+    });
+  });
+
   it('raises wrinkles inside the bends of a walking body as the core does', async () => {
     const walker = path.join(dir, 'wrinkle_walker.bvh');
     osteon('example', 'walker', walker);

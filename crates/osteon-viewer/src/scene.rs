@@ -56,6 +56,8 @@ pub struct ServedClip {
     /// Frame-major: each wrinkle's amplitude a frame (see [`Wrinkling`]); empty
     /// without wrinkles.
     pub amplitudes: Vec<f32>,
+    /// Frame-major: the skinned lattice's control points (3C a frame); empty without.
+    pub control: Vec<f32>,
 }
 
 /// Dynamic wrinkles across the elbows and knees (by name) that bend in a clip: the
@@ -163,6 +165,10 @@ pub struct Scene {
     pub morph: Option<Arc<Morph>>,
     /// Wrinkles inside the bends, when the skeleton has elbows or knees that bend.
     pub wrinkling: Option<Arc<Wrinkling>>,
+    /// A lattice around the bind mesh, its control points skinned (free-form
+    /// deformation driven by the skeleton): the page deforms the mesh through it on
+    /// demand.
+    pub lattice: Option<Arc<osteon::deform::SkinnedLattice>>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -381,7 +387,7 @@ fn gltf_character(name: String, g: Gltf) -> Result<Scene, String> {
             notes,
         )?;
         scene.look = look;
-        return Ok(scene.with_morph(morph).with_wrinkles());
+        return Ok(scene.with_morph(morph).with_wrinkles().with_lattice());
     }
     if g.skins.is_empty() {
         // A still mesh, the first with blend shapes if any (a face, a mesh sequence),
@@ -450,7 +456,9 @@ fn body_character(
         mesh.num_vertices(),
         t.elapsed().as_secs_f64()
     ));
-    let mut scene = Scene::at_rest(name, skeleton, mesh, weights, clips, notes)?.with_wrinkles();
+    let mut scene = Scene::at_rest(name, skeleton, mesh, weights, clips, notes)?
+        .with_wrinkles()
+        .with_lattice();
     scene.refining = true;
     Ok(scene)
 }
@@ -654,6 +662,7 @@ impl Scene {
             steer: self.steer.clone(),
             morph: self.morph.clone(),
             wrinkling: self.wrinkling.clone(),
+            lattice: self.lattice.clone(),
         }
     }
 
@@ -694,6 +703,7 @@ impl Scene {
             steer: None,
             morph: None,
             wrinkling: None,
+            lattice: None,
         };
         let served = clips
             .into_iter()
@@ -966,6 +976,7 @@ impl Scene {
             push_texels(m, q, s, rigid, &mut palette_data);
         }
         Ok(ServedClip {
+            control: self.frame_control(&clip)?,
             amplitudes: self.frame_amplitudes(&clip)?,
             weights: self.frame_weights(&name, &clip),
             name,
@@ -985,6 +996,85 @@ impl Scene {
                 .collect(),
             _ => Vec::new(),
         }
+    }
+
+    /// Every frame's lattice control points (3C f32 a frame), skinned by the frame's
+    /// palette.
+    fn frame_control(&self, clip: &Clip) -> Result<Vec<f32>, String> {
+        let Some(l) = &self.lattice else {
+            return Ok(Vec::new());
+        };
+        let j = self.skeleton.len();
+        let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
+        let mut control = vec![Vec3::ZERO; l.lattice.num_control()];
+        let mut out = Vec::with_capacity(clip.num_frames() * control.len() * 3);
+        for f in 0..clip.num_frames() {
+            forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
+                .map_err(|e| e.to_string())?;
+            palette(&self.root, &model, &self.inverse_bind, &mut pal).map_err(|e| e.to_string())?;
+            l.control(&pal, &mut control).map_err(|e| e.to_string())?;
+            out.extend(control.iter().flat_map(|p| p.to_array()));
+        }
+        Ok(out)
+    }
+
+    /// This scene with a lattice around its bind mesh (six cells along its longest
+    /// side, as many of that size as fit along the others, one at least), when it is
+    /// skinned to more than one joint; each clip's control points computed.
+    fn with_lattice(mut self) -> Scene {
+        let (Some(mesh), Some(weights)) = (&self.mesh, &self.weights) else {
+            return self;
+        };
+        if self.skeleton.len() < 2 {
+            return self;
+        }
+        let Some((lo, hi)) = mesh.bounds() else {
+            return self;
+        };
+        let size = hi - lo;
+        let cell = size.max_element() / 6.0;
+        let divisions = size
+            .to_array()
+            .map(|x| ((x / cell).round() as usize).clamp(1, 6));
+        let rig = Rig {
+            mesh,
+            weights,
+            skeleton: &self.skeleton,
+            inverse_bind: &self.inverse_bind,
+            root: self.root,
+        };
+        let Ok(l) = osteon::deform::SkinnedLattice::around_rig(&rig, divisions) else {
+            return self;
+        };
+        self.lattice = Some(Arc::new(l));
+        let clips: Vec<ServedClip> = self
+            .clips
+            .iter()
+            .map(|c| ServedClip {
+                control: self.frame_control(&c.clip).unwrap_or_default(),
+                ..c.clone()
+            })
+            .collect();
+        self.clips = Arc::new(clips);
+        self
+    }
+
+    /// Frame `frame` of clip `clip` through the lattice on the CPU (the page's
+    /// lattice checked against it).
+    pub fn through_lattice(&self, clip: usize, frame: usize) -> Option<Vec<Vec3>> {
+        let l = self.lattice.as_ref()?;
+        let c = &self.clips.get(clip)?.clip;
+        if frame >= c.num_frames() {
+            return None;
+        }
+        let rig = Rig {
+            mesh: self.mesh.as_ref()?,
+            weights: self.weights.as_ref()?,
+            skeleton: &self.skeleton,
+            inverse_bind: &self.inverse_bind,
+            root: self.root,
+        };
+        Some(l.deform_rig(&rig, c.frame(frame)).ok()?.positions)
     }
 
     /// Every frame's wrinkle amplitudes: the needed vertices skinned by the core's LBS

@@ -276,6 +276,7 @@ fn meta(id: usize, sc: &Scene) -> Value {
                 "texels": c.texels,
                 "weights": !c.weights.is_empty(),
                 "wrinkles": !c.amplitudes.is_empty(),
+                "lattice": !c.control.is_empty(),
             })
         })
         .collect();
@@ -288,6 +289,11 @@ fn meta(id: usize, sc: &Scene) -> Value {
             "color": sc.look.as_ref().map(|l| l.factor),
             "texture": sc.look.as_ref().is_some_and(|l| l.texture.is_some()),
             "wrinkles": sc.wrinkling.as_ref().map_or(0, |w| w.wrinkles.len()),
+            "lattice": sc.lattice.as_ref().map(|l| json!({
+                "divisions": l.lattice.divisions,
+                "min": l.lattice.min.to_array(),
+                "max": l.lattice.max.to_array(),
+            })),
             "morph": sc.morph.as_ref().map(|mo| json!({
                 "targets": mo.targets.len(),
                 "names": mo.names,
@@ -441,8 +447,9 @@ struct FramesQuery {
 
 /// World joint positions of every frame (3JF f32), then the palette of every frame
 /// (4 texels J F f32), then the morph weights of every frame (T F f32, when the clip
-/// has them), then the wrinkles' amplitudes (W F f32, when the scene has wrinkles); of
-/// frames `from..from + count` only, when asked.
+/// has them), then the wrinkles' amplitudes (W F f32, when the scene has wrinkles),
+/// then the lattice's control points (3C F f32, when it has one); of frames
+/// `from..from + count` only, when asked.
 async fn clip(
     State(s): State<Arc<AppState>>,
     Path((id, c)): Path<(usize, usize)>,
@@ -460,7 +467,8 @@ async fn clip(
         let (p, t) = (clip.positions.len() / frames, clip.palette.len() / frames);
         let w = clip.weights.len() / frames;
         let a = clip.amplitudes.len() / frames;
-        let mut out = Vec::with_capacity(count * (p + t + w + a) * 4);
+        let l = clip.control.len() / frames;
+        let mut out = Vec::with_capacity(count * (p + t + w + a + l) * 4);
         push_f32(
             &mut out,
             clip.positions[from * p..(from + count) * p].iter().copied(),
@@ -478,6 +486,10 @@ async fn clip(
             clip.amplitudes[from * a..(from + count) * a]
                 .iter()
                 .copied(),
+        );
+        push_f32(
+            &mut out,
+            clip.control[from * l..(from + count) * l].iter().copied(),
         );
         out
     };
@@ -519,6 +531,8 @@ struct MethodQuery {
     method: Option<String>,
     /// 1: the wrinkles raised too.
     wrinkles: Option<u8>,
+    /// 1: through the lattice instead.
+    lattice: Option<u8>,
 }
 
 /// The mesh skinned by the core on the CPU (3V f32): the reference for the GPU.
@@ -541,7 +555,9 @@ async fn skinned(
             )
         }
     };
-    let skinned = if q.wrinkles == Some(1) {
+    let skinned = if q.lattice == Some(1) {
+        sc.through_lattice(c, f)
+    } else if q.wrinkles == Some(1) {
         sc.wrinkled(c, f, method)
     } else {
         sc.skinned(c, f, method)

@@ -93,6 +93,22 @@ impl SkinnedLattice {
         Self::new(lattice, weights, points, region)
     }
 
+    /// The control points skinned by `palette` into `control` (one per control
+    /// point): what the lattice looks like in that pose (a viewer draws it, a GPU
+    /// evaluates the points from it).
+    pub fn control(&self, palette: &[Mat4], control: &mut [Vec3]) -> Result<(), DeformError> {
+        lbs(
+            palette,
+            &self.weights,
+            &self.rest,
+            &[],
+            control,
+            &mut [],
+            NormalMode::Rigid,
+        )?;
+        Ok(())
+    }
+
     /// The rest control points.
     pub fn rest_control(&self) -> &[Vec3] {
         &self.rest
@@ -114,15 +130,7 @@ impl SkinnedLattice {
         control: &mut [Vec3],
         out: &mut [Vec3],
     ) -> Result<(), DeformError> {
-        lbs(
-            palette,
-            &self.weights,
-            &self.rest,
-            &[],
-            control,
-            &mut [],
-            NormalMode::Rigid,
-        )?;
+        self.control(palette, control)?;
         self.embedding.deform(control, out)?;
         if let Some(blend) = &self.blend {
             if skinned.len() != out.len() {
