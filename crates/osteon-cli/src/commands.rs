@@ -1008,8 +1008,15 @@ impl std::fmt::Display for WarningText<'_> {
 }
 
 pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
-    if png.is_some() && !matches!(name, Example::Twist | Example::Lattice | Example::Wrinkles) {
-        return usage("--png is a picture of the twist, lattice and wrinkles examples");
+    if png.is_some()
+        && !matches!(
+            name,
+            Example::Twist | Example::Lattice | Example::Wrinkles | Example::Blendshapes
+        )
+    {
+        return usage(
+            "--png is a picture of the twist, lattice, wrinkles and blendshapes examples",
+        );
     }
     if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
         return usage(format!("{}: --png writes a .png file", p.display()));
@@ -1030,6 +1037,14 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
                 "wrote {}: the skinned cylinder with targets bulge and taper, weights animated with its bend",
                 output.display()
             );
+            if let Some(p) = png {
+                let bytes = osteon::builtin::blend_shapes_picture();
+                osteon::io::atomic::write_atomic(p, |w| w.write_all(&bytes))?;
+                eprintln!(
+                    "wrote {}: bent by LBS, without (left) and with (right) the blend shapes",
+                    p.display()
+                );
+            }
             return Ok(0);
         }
         Example::Lattice | Example::Wrinkles => {

@@ -9,7 +9,7 @@ mod walker;
 pub use blend_shapes::blend_shapes;
 pub use cylinder::{cylinder, SkinnedCylinder};
 pub use robot::robot;
-pub use twist_picture::{lattice_picture, twist_picture, wrinkle_picture};
+pub use twist_picture::{blend_shapes_picture, lattice_picture, twist_picture, wrinkle_picture};
 pub use walker::walker;
 
 use crate::channels::ChannelLayout;

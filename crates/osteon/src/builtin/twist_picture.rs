@@ -124,24 +124,60 @@ pub fn wrinkle_picture() -> (Vec<u8>, crate::mesh::Mesh) {
     mesh.positions = pw.clone();
     mesh.compute_normals();
     (
-        draw_tilted(&c, [&pl, &pw], Vec3::new(-0.3, 0.8, 0.0), 170.0, TILT),
+        draw_stripes(&c, [&pl, &pw], Vec3::new(-0.3, 0.8, 0.0), 170.0, TILT, 64),
         mesh,
     )
+}
+
+/// The blend shapes example ([`super::blend_shapes`]) at the end of its bend, skinned
+/// by LBS without (left) and with (right) its two targets at their weights there
+/// (the bulge full, the taper gone back to zero) plus the taper at half, as PNG bytes.
+pub fn blend_shapes_picture() -> Vec<u8> {
+    let g = super::blend_shapes();
+    let c = cylinder(33, 32);
+    let asset = &g.meshes[0];
+    let pal = c.palette(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
+    let targets =
+        crate::deform::MorphTargets::from_dense(c.mesh.num_vertices(), &asset.morph_targets)
+            .expect("the example's targets fit its mesh");
+    let morphed = crate::deform::morph_mesh(&c.mesh, &targets, &[1.0, 0.5])
+        .expect("two weights for two targets");
+    let v = c.mesh.num_vertices();
+    let skin = |m: &crate::mesh::Mesh| {
+        let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+        lbs(
+            &pal,
+            &c.weights,
+            &m.positions,
+            &m.normals,
+            &mut p,
+            &mut n,
+            NormalMode::Cofactor,
+        )
+        .expect("the cylinder's palette, weights and buffers agree");
+        p
+    };
+    let mut plain = c.mesh.clone();
+    plain.compute_normals();
+    let (a, b) = (skin(&plain), skin(&morphed));
+    draw_stripes(&c, [&a, &b], Vec3::new(-0.45, 0.75, 0.0), 150.0, 0.35, 32)
 }
 
 /// Two deformations of the cylinder side by side, `centre` in the middle of each half,
 /// `scale` pixels a unit.
 fn draw(c: &super::SkinnedCylinder, sides: [&[Vec3]; 2], centre: Vec3, scale: f32) -> Vec<u8> {
-    draw_tilted(c, sides, centre, scale, 0.35)
+    draw_stripes(c, sides, centre, scale, 0.35, 64)
 }
 
-/// [`draw`] with the camera tilted by `tilt` radians about the screen's horizontal.
-fn draw_tilted(
+/// [`draw`] with the camera tilted by `tilt` radians about the screen's horizontal,
+/// for a cylinder of `segments` around.
+fn draw_stripes(
     c: &super::SkinnedCylinder,
     sides: [&[Vec3]; 2],
     centre: Vec3,
     scale: f32,
     tilt: f32,
+    segments: usize,
 ) -> Vec<u8> {
     let mut rgb = vec![[245u8, 245, 240]; W * H];
     let mut depth = vec![f32::INFINITY; W * H];
@@ -165,8 +201,8 @@ fn draw_tilted(
                 .normalize_or_zero();
             let light = normal.dot(Vec3::new(-0.3, 0.6, 0.75).normalize()).max(0.0) * 0.75 + 0.25;
             // Stripes: the segment around the axis the triangle started at.
-            let seg = (t / 2) % 64;
-            let base = if (seg / 4) % 2 == 0 {
+            let seg = (t / 2) % segments;
+            let base = if (seg * 16 / segments) % 2 == 0 {
                 [70.0, 130.0, 200.0]
             } else {
                 [235.0, 160.0, 60.0]
