@@ -202,7 +202,7 @@ fn draw_stripes(
             let light = normal.dot(Vec3::new(-0.3, 0.6, 0.75).normalize()).max(0.0) * 0.75 + 0.25;
             // Stripes: the segment around the axis the triangle started at.
             let seg = (t / 2) % segments;
-            let base = if (seg * 16 / segments) % 2 == 0 {
+            let base = if (seg * 16 / segments).is_multiple_of(2) {
                 [70.0, 130.0, 200.0]
             } else {
                 [235.0, 160.0, 60.0]
