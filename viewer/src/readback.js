@@ -1,7 +1,7 @@
 // GPU read-back: runs the page's skinning GLSL (skinning.js) over a mesh with WebGL2
 // transform feedback and returns the skinned positions, so that the tests can compare
 // what the GPU draws with the core's CPU kernels.
-import { SKINNING_GLSL, MORPH_GLSL, MORPH_ROW, WRINKLE_GLSL, FFD_GLSL, activeWeights } from './skinning.js';
+import { SKINNING_GLSL, MORPH_GLSL, WRINKLE_GLSL, FFD_GLSL, activeWeights, morphTexels } from './skinning.js';
 
 function compile(gl, type, src) {
   const s = gl.createShader(type);
@@ -84,33 +84,21 @@ void main() { color = vec4(0.0); }`;
     attribute('osteonWeights1', part(mesh.weights, false), 4);
   }
 
-  const tex = gl.createTexture();
-  gl.activeTexture(gl.TEXTURE0);
-  gl.bindTexture(gl.TEXTURE_2D, tex);
-  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, texels, joints, 0, gl.RGBA, gl.FLOAT, palette);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
-  gl.uniform1i(gl.getUniformLocation(prog, 'osteonPalette'), 0);
+  // A float texture on texture unit `unit`, bound to the sampler `name`.
+  const texture = (unit, name, width, height, data) => {
+    const tex = gl.createTexture();
+    gl.activeTexture(gl.TEXTURE0 + unit);
+    gl.bindTexture(gl.TEXTURE_2D, tex);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, width, height, 0, gl.RGBA, gl.FLOAT, data);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+    gl.uniform1i(gl.getUniformLocation(prog, name), unit);
+  };
+  texture(0, 'osteonPalette', texels, joints, palette);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonMethod'), method);
-  // The morph targets in the page's layout (skinning.js), texel (2 t + a) V + v.
-  const t = morph ? morph.targets : 0;
-  const rows = Math.max(1, Math.ceil((2 * t * v) / MORPH_ROW));
-  const mdata = new Float32Array(MORPH_ROW * rows * 4);
-  for (let k = 0; k < t; k++) {
-    for (let i = 0; i < v; i++) {
-      for (let c = 0; c < 3; c++) {
-        mdata[4 * (2 * k * v + i) + c] = morph.positions[3 * (k * v + i) + c];
-        mdata[4 * ((2 * k + 1) * v + i) + c] = morph.normals[3 * (k * v + i) + c];
-      }
-    }
-  }
-  const mtex = gl.createTexture();
-  gl.activeTexture(gl.TEXTURE1);
-  gl.bindTexture(gl.TEXTURE_2D, mtex);
-  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, MORPH_ROW, rows, 0, gl.RGBA, gl.FLOAT, mdata);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
-  gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorph'), 1);
+  // The morph targets in the page's layout (skinning.js).
+  const m = morphTexels(morph, v);
+  texture(1, 'osteonMorph', m.width, m.rows, m.data);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorphVertices'), v);
   const active = activeWeights(morph && weights ? weights : []);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonMorphCount'), active.count);
@@ -119,13 +107,7 @@ void main() { color = vec4(0.0); }`;
   const count = lattice ? lattice.control.length / 3 : 1;
   const cdata = new Float32Array(4 * count);
   for (let c = 0; lattice && c < count; c++) for (let k = 0; k < 3; k++) cdata[4 * c + k] = lattice.control[3 * c + k];
-  const ctex = gl.createTexture();
-  gl.activeTexture(gl.TEXTURE2);
-  gl.bindTexture(gl.TEXTURE_2D, ctex);
-  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, count, 1, 0, gl.RGBA, gl.FLOAT, cdata);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
-  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
-  gl.uniform1i(gl.getUniformLocation(prog, 'osteonControl'), 2);
+  texture(2, 'osteonControl', count, 1, cdata);
   gl.uniform1i(gl.getUniformLocation(prog, 'osteonFfd'), lattice ? 1 : 0);
   if (lattice) {
     gl.uniform3iv(gl.getUniformLocation(prog, 'osteonDivisions'), Int32Array.from(lattice.divisions));

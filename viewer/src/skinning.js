@@ -114,30 +114,42 @@ void osteonMorphed(int vertex, inout vec3 p, inout vec3 n) {
 }
 `;
 
-/** The texture of a mesh's morph targets (api.morph), or a 1x1 stand-in without. */
-export function morphTexture(morph, vertices) {
+/** Vectors (3 floats each) into RGBA texels from texel `first` of `data`. */
+function putTexels(data, vectors, first) {
+  for (let i = 0; i < vectors.length / 3; i++) {
+    const o = 4 * (first + i);
+    data[o] = vectors[3 * i]; data[o + 1] = vectors[3 * i + 1]; data[o + 2] = vectors[3 * i + 2];
+  }
+}
+
+/** A mesh's morph targets (api.morph) as RGBA texels in the shader's layout, and the
+ * texture's size (a 1x1 stand-in without targets): the page's and the read-back's. */
+export function morphTexels(morph, vertices) {
   const texels = morph ? 2 * morph.targets * vertices : 1;
   const rows = Math.max(1, Math.ceil(texels / MORPH_ROW));
   const width = morph ? MORPH_ROW : 1;
   const data = new Float32Array(width * rows * 4);
-  if (morph) {
-    const put = (deltas, first) => {
-      for (let i = 0; i < deltas.length / 3; i++) {
-        const o = 4 * (first + i);
-        data[o] = deltas[3 * i]; data[o + 1] = deltas[3 * i + 1]; data[o + 2] = deltas[3 * i + 2];
-      }
-    };
-    for (let t = 0; t < morph.targets; t++) {
-      put(morph.positions.subarray(3 * t * vertices, 3 * (t + 1) * vertices), 2 * t * vertices);
-      put(morph.normals.subarray(3 * t * vertices, 3 * (t + 1) * vertices), (2 * t + 1) * vertices);
-    }
+  for (let t = 0; morph && t < morph.targets; t++) {
+    putTexels(data, morph.positions.subarray(3 * t * vertices, 3 * (t + 1) * vertices), 2 * t * vertices);
+    putTexels(data, morph.normals.subarray(3 * t * vertices, 3 * (t + 1) * vertices), (2 * t + 1) * vertices);
   }
-  const tex = new THREE.DataTexture(data, width, rows, THREE.RGBAFormat, THREE.FloatType);
+  return { data, width, rows };
+}
+
+/** A float RGBA texture read texel by texel (no filtering, no mipmaps). */
+function floatTexture(data, width, height) {
+  const tex = new THREE.DataTexture(data, width, height, THREE.RGBAFormat, THREE.FloatType);
   tex.magFilter = THREE.NearestFilter;
   tex.minFilter = THREE.NearestFilter;
   tex.generateMipmaps = false;
   tex.needsUpdate = true;
   return tex;
+}
+
+/** The texture of a mesh's morph targets (api.morph), or a 1x1 stand-in without. */
+export function morphTexture(morph, vertices) {
+  const { data, width, rows } = morphTexels(morph, vertices);
+  return floatTexture(data, width, rows);
 }
 
 /**
@@ -238,22 +250,12 @@ void osteonLattice(vec3 p, vec3 n, out vec3 op, out vec3 on) {
 
 /** A texture for one frame of a lattice's control points (C texels), or a stand-in. */
 export function controlTexture(count) {
-  const tex = new THREE.DataTexture(new Float32Array(Math.max(1, count) * 4), Math.max(1, count), 1, THREE.RGBAFormat, THREE.FloatType);
-  tex.magFilter = THREE.NearestFilter;
-  tex.minFilter = THREE.NearestFilter;
-  tex.generateMipmaps = false;
-  tex.needsUpdate = true;
-  return tex;
+  return floatTexture(new Float32Array(Math.max(1, count) * 4), Math.max(1, count), 1);
 }
 
 /** Points `tex` at frame f's control points of `control` (3C floats a frame). */
 export function setControlFrame(tex, control, count, f) {
-  const d = tex.image.data;
-  for (let c = 0; c < count; c++) {
-    d[4 * c] = control[3 * (count * f + c)];
-    d[4 * c + 1] = control[3 * (count * f + c) + 1];
-    d[4 * c + 2] = control[3 * (count * f + c) + 2];
-  }
+  putTexels(tex.image.data, control.subarray(3 * count * f, 3 * count * (f + 1)), 0);
   tex.needsUpdate = true;
 }
 
@@ -303,13 +305,7 @@ vec3 osteonHeatColor(float w) {
 
 /** The palette texture of a scene: `texels` wide, one row a joint. */
 export function paletteTexture(joints, texels) {
-  const data = new Float32Array(joints * texels * 4);
-  const tex = new THREE.DataTexture(data, texels, joints, THREE.RGBAFormat, THREE.FloatType);
-  tex.magFilter = THREE.NearestFilter;
-  tex.minFilter = THREE.NearestFilter;
-  tex.generateMipmaps = false;
-  tex.needsUpdate = true;
-  return tex;
+  return floatTexture(new Float32Array(joints * texels * 4), texels, joints);
 }
 
 /** Points the texture at frame `f` of a clip's palette array. */

@@ -18,6 +18,17 @@ if (!skip && !cmu) console.log('# real data missing (OSTEON_DATA): the real-file
 const JOINT_RGB = [0xff, 0x88, 0x00];
 const near = (px, rgb, tol) => rgb.every((c, i) => Math.abs(px[i] - c) <= tol);
 
+/** How far apart two vertex arrays (3V) are at worst, one coordinate at a time, and the
+ * diagonal of the second's box. */
+function apart(gpu, cpu) {
+  assert.equal(gpu.length, cpu.length);
+  const b = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < cpu.length; i++) { b[i % 3] = Math.min(b[i % 3], cpu[i]); b[3 + (i % 3)] = Math.max(b[3 + (i % 3)], cpu[i]); }
+  let worst = 0;
+  for (let i = 0; i < cpu.length; i++) worst = Math.max(worst, Math.abs(gpu[i] - cpu[i]));
+  return { worst, diag: Math.hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]) };
+}
+
 describe('viewer', { skip: skip || false }, () => {
   let browser, dir, twist;
   before(async () => {
@@ -202,11 +213,7 @@ describe('viewer', { skip: skip || false }, () => {
           const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
           const gpu = await page.evaluate((s) => window.osteon.readback(s, 0), s);
           const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=lbs`)).arrayBuffer());
-          const b = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
-          for (let i = 0; i < cpu.length; i++) { b[i % 3] = Math.min(b[i % 3], cpu[i]); b[3 + (i % 3)] = Math.max(b[3 + (i % 3)], cpu[i]); }
-          const diag = Math.hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]);
-          let worst = 0;
-          for (let i = 0; i < cpu.length; i++) worst = Math.max(worst, Math.abs(gpu[i] - cpu[i]));
+          const { worst, diag } = apart(gpu, cpu);
           assert.ok(worst <= 1e-4 * diag, `${meta.name} frame ${f}: ${worst} > 1e-4 of ${diag}`);
           compared++;
         }
@@ -263,11 +270,7 @@ describe('viewer', { skip: skip || false }, () => {
           const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
           const gpu = await page.evaluate((s) => window.osteon.readback(s, 0), s);
           const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=lbs&lattice=1`)).arrayBuffer());
-          const b = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
-          for (let i = 0; i < cpu.length; i++) { b[i % 3] = Math.min(b[i % 3], cpu[i]); b[3 + (i % 3)] = Math.max(b[3 + (i % 3)], cpu[i]); }
-          const diag = Math.hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]);
-          let worst = 0;
-          for (let i = 0; i < cpu.length; i++) worst = Math.max(worst, Math.abs(gpu[i] - cpu[i]));
+          const { worst, diag } = apart(gpu, cpu);
           assert.ok(worst <= 1e-4 * diag, `${meta.name} frame ${f}: ${worst} > 1e-4 of ${diag}`);
           compared++;
         }

@@ -998,23 +998,60 @@ impl Scene {
         }
     }
 
+    /// The scene's mesh rigged to its skeleton, when it has both.
+    fn rig(&self) -> Option<Rig<'_>> {
+        Some(Rig {
+            mesh: self.mesh.as_ref()?,
+            weights: self.weights.as_ref()?,
+            skeleton: &self.skeleton,
+            inverse_bind: &self.inverse_bind,
+            root: self.root,
+        })
+    }
+
+    /// `f(palette)` for every frame of `clip`, in order.
+    fn each_palette(
+        &self,
+        clip: &Clip,
+        mut f: impl FnMut(&[Mat4]) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let j = self.skeleton.len();
+        let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
+        for k in 0..clip.num_frames() {
+            forward_kinematics(&self.skeleton, clip.frame(k), &mut model)
+                .map_err(|e| e.to_string())?;
+            palette(&self.root, &model, &self.inverse_bind, &mut pal).map_err(|e| e.to_string())?;
+            f(&pal)?;
+        }
+        Ok(())
+    }
+
+    /// Frame `frame` of served clip `clip`, when there is one.
+    fn served_frame(&self, clip: usize, frame: usize) -> Option<osteon::PoseRef<'_>> {
+        let c = &self.clips.get(clip)?.clip;
+        (frame < c.num_frames()).then(|| c.frame(frame))
+    }
+
+    /// This scene with each served clip remade by `f` (what a deformer adds to them).
+    fn reserved(mut self, f: impl Fn(&Scene, &ServedClip) -> ServedClip) -> Scene {
+        let clips: Vec<ServedClip> = self.clips.iter().map(|c| f(&self, c)).collect();
+        self.clips = Arc::new(clips);
+        self
+    }
+
     /// Every frame's lattice control points (3C f32 a frame), skinned by the frame's
     /// palette.
     fn frame_control(&self, clip: &Clip) -> Result<Vec<f32>, String> {
         let Some(l) = &self.lattice else {
             return Ok(Vec::new());
         };
-        let j = self.skeleton.len();
-        let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
         let mut control = vec![Vec3::ZERO; l.lattice.num_control()];
         let mut out = Vec::with_capacity(clip.num_frames() * control.len() * 3);
-        for f in 0..clip.num_frames() {
-            forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
-                .map_err(|e| e.to_string())?;
-            palette(&self.root, &model, &self.inverse_bind, &mut pal).map_err(|e| e.to_string())?;
-            l.control(&pal, &mut control).map_err(|e| e.to_string())?;
+        self.each_palette(clip, |pal| {
+            l.control(pal, &mut control).map_err(|e| e.to_string())?;
             out.extend(control.iter().flat_map(|p| p.to_array()));
-        }
+            Ok(())
+        })?;
         Ok(out)
     }
 
@@ -1022,13 +1059,10 @@ impl Scene {
     /// side, as many of that size as fit along the others, one at least), when it is
     /// skinned to more than one joint; each clip's control points computed.
     fn with_lattice(mut self) -> Scene {
-        let (Some(mesh), Some(weights)) = (&self.mesh, &self.weights) else {
-            return self;
-        };
         if self.skeleton.len() < 2 {
             return self;
         }
-        let Some((lo, hi)) = mesh.bounds() else {
+        let Some((lo, hi)) = self.mesh.as_ref().and_then(|m| m.bounds()) else {
             return self;
         };
         let size = hi - lo;
@@ -1036,45 +1070,25 @@ impl Scene {
         let divisions = size
             .to_array()
             .map(|x| ((x / cell).round() as usize).clamp(1, 6));
-        let rig = Rig {
-            mesh,
-            weights,
-            skeleton: &self.skeleton,
-            inverse_bind: &self.inverse_bind,
-            root: self.root,
-        };
-        let Ok(l) = osteon::deform::SkinnedLattice::around_rig(&rig, divisions) else {
+        let Some(Ok(l)) = self
+            .rig()
+            .map(|rig| osteon::deform::SkinnedLattice::around_rig(&rig, divisions))
+        else {
             return self;
         };
         self.lattice = Some(Arc::new(l));
-        let clips: Vec<ServedClip> = self
-            .clips
-            .iter()
-            .map(|c| ServedClip {
-                control: self.frame_control(&c.clip).unwrap_or_default(),
-                ..c.clone()
-            })
-            .collect();
-        self.clips = Arc::new(clips);
-        self
+        self.reserved(|s, c| ServedClip {
+            control: s.frame_control(&c.clip).unwrap_or_default(),
+            ..c.clone()
+        })
     }
 
     /// Frame `frame` of clip `clip` through the lattice on the CPU (the page's
     /// lattice checked against it).
     pub fn through_lattice(&self, clip: usize, frame: usize) -> Option<Vec<Vec3>> {
         let l = self.lattice.as_ref()?;
-        let c = &self.clips.get(clip)?.clip;
-        if frame >= c.num_frames() {
-            return None;
-        }
-        let rig = Rig {
-            mesh: self.mesh.as_ref()?,
-            weights: self.weights.as_ref()?,
-            skeleton: &self.skeleton,
-            inverse_bind: &self.inverse_bind,
-            root: self.root,
-        };
-        Some(l.deform_rig(&rig, c.frame(frame)).ok()?.positions)
+        let pose = self.served_frame(clip, frame)?;
+        Some(l.deform_rig(&self.rig()?, pose).ok()?.positions)
     }
 
     /// Every frame's wrinkle amplitudes: the needed vertices skinned by the core's LBS
@@ -1083,8 +1097,6 @@ impl Scene {
         let (Some(w), Some(mesh)) = (&self.wrinkling, &self.mesh) else {
             return Ok(Vec::new());
         };
-        let j = self.skeleton.len();
-        let (mut model, mut pal) = (vec![Mat4::IDENTITY; j], vec![Mat4::IDENTITY; j]);
         let rest: Vec<Vec3> = w
             .needed
             .iter()
@@ -1097,12 +1109,9 @@ impl Scene {
             vec![Vec3::ZERO; mesh.num_vertices()],
         );
         let mut out = Vec::with_capacity(clip.num_frames() * w.wrinkles.len());
-        for f in 0..clip.num_frames() {
-            forward_kinematics(&self.skeleton, clip.frame(f), &mut model)
-                .map_err(|e| e.to_string())?;
-            palette(&self.root, &model, &self.inverse_bind, &mut pal).map_err(|e| e.to_string())?;
+        self.each_palette(clip, |pal| {
             osteon::skin::lbs(
-                &pal,
+                pal,
                 &w.needed_weights,
                 &rest,
                 &normals,
@@ -1115,12 +1124,10 @@ impl Scene {
                 full_p[v as usize] = p[k];
                 full_n[v as usize] = n[k];
             }
-            out.extend(
-                w.wrinkles
-                    .amplitudes(&full_p, &full_n)
-                    .map_err(|e| e.to_string())?,
-            );
-        }
+            let a = w.wrinkles.amplitudes(&full_p, &full_n);
+            out.extend(a.map_err(|e| e.to_string())?);
+            Ok(())
+        })?;
         Ok(out)
     }
 
@@ -1181,34 +1188,18 @@ impl Scene {
             needed,
             needed_weights,
         }));
-        let clips: Vec<ServedClip> = self
-            .clips
-            .iter()
-            .map(|c| ServedClip {
-                amplitudes: self.frame_amplitudes(&c.clip).unwrap_or_default(),
-                ..c.clone()
-            })
-            .collect();
-        self.clips = Arc::new(clips);
-        self
+        self.reserved(|s, c| ServedClip {
+            amplitudes: s.frame_amplitudes(&c.clip).unwrap_or_default(),
+            ..c.clone()
+        })
     }
 
     /// Frame `frame` of clip `clip` skinned on the CPU with the wrinkles raised (what
     /// the page's wrinkles are checked against).
     pub fn wrinkled(&self, clip: usize, frame: usize, method: Method) -> Option<Vec<Vec3>> {
         let w = self.wrinkling.as_ref()?;
-        let c = &self.clips.get(clip)?.clip;
-        if frame >= c.num_frames() {
-            return None;
-        }
-        let rig = Rig {
-            mesh: self.mesh.as_ref()?,
-            weights: self.weights.as_ref()?,
-            skeleton: &self.skeleton,
-            inverse_bind: &self.inverse_bind,
-            root: self.root,
-        };
-        let mut m = rig.deform(c.frame(frame), method).ok()?;
+        let pose = self.served_frame(clip, frame)?;
+        let mut m = self.rig()?.deform(pose, method).ok()?;
         w.wrinkles.apply(&mut m.positions, &m.normals).ok()?;
         Some(m.positions)
     }
@@ -1216,16 +1207,10 @@ impl Scene {
     /// This scene with blend shapes: each clip's weights sampled.
     fn with_morph(mut self, morph: Option<Arc<Morph>>) -> Scene {
         self.morph = morph;
-        let clips = self
-            .clips
-            .iter()
-            .map(|c| ServedClip {
-                weights: self.frame_weights(&c.name, &c.clip),
-                ..c.clone()
-            })
-            .collect();
-        self.clips = Arc::new(clips);
-        self
+        self.reserved(|s, c| ServedClip {
+            weights: s.frame_weights(&c.name, &c.clip),
+            ..c.clone()
+        })
     }
 
     /// The morph weights of frame `frame` of clip `clip` (the defaults without a track).
@@ -1413,8 +1398,15 @@ mod tests {
         assert_eq!(r.weights.as_ref(), Some(&heat));
         assert_ne!(heat, distance);
         heat.validate(j).unwrap();
-        // The clips are shared, not recomputed; a refined scene refines no further.
-        assert!(Arc::ptr_eq(&s.clips, &r.clips));
+        // The clips' poses and palettes stay (only the wrinkles' amplitudes follow the
+        // weights); a refined scene refines no further.
+        for (a, b) in s.clips.iter().zip(r.clips.iter()) {
+            assert_eq!(
+                (&a.positions, &a.palette, &a.control),
+                (&b.positions, &b.palette, &b.control)
+            );
+        }
+        assert_eq!(s.wrinkling.is_some(), r.wrinkling.is_some());
         assert!(r
             .notes
             .iter()

@@ -233,12 +233,20 @@ fn a_clip_comes_whole_or_by_a_range_of_frames() {
             .map(|n| n.trim().parse::<usize>().unwrap());
         (status, len)
     };
-    // A frame is 3 floats a joint of positions and 4 floats a texel of palette.
+    // A frame is 3 floats a joint of positions and 4 floats a texel of palette, then
+    // (when the scene has them) an amplitude a wrinkle and 3 floats a control point
+    // of the lattice.
     let meta: serde_json::Value = serde_json::from_str(&get(&v, "/api/scene/0", &h).1).unwrap();
     let joints = meta["joints"].as_array().unwrap().len();
     let frames = meta["clips"][0]["frames"].as_u64().unwrap() as usize;
     let texels = meta["clips"][0]["texels"].as_u64().unwrap() as usize;
-    let frame = 4 * joints * (3 + 4 * texels);
+    let wrinkles = meta["mesh"]["wrinkles"].as_u64().unwrap_or(0) as usize;
+    let control: usize = meta["mesh"]["lattice"]["divisions"]
+        .as_array()
+        .map_or(0, |d| {
+            d.iter().map(|x| x.as_u64().unwrap() as usize + 1).product()
+        });
+    let frame = 4 * (joints * (3 + 4 * texels) + wrinkles + 3 * control);
     assert_eq!(length("/api/scene/0/clip/0"), (200, Some(frames * frame)));
     assert_eq!(
         length("/api/scene/0/clip/0?from=0&count=1"),

@@ -100,18 +100,7 @@ pub fn wrinkle_picture() -> (Vec<u8>, crate::mesh::Mesh) {
     use crate::deform::wrinkles::{across_joint, Wrinkles};
     let c = cylinder(161, 64);
     let pal = c.palette(Quat::from_rotation_z(BEND.to_radians()));
-    let v = c.mesh.num_vertices();
-    let (mut pl, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
-    lbs(
-        &pal,
-        &c.weights,
-        &c.mesh.positions,
-        &c.mesh.normals,
-        &mut pl,
-        &mut n,
-        NormalMode::Cofactor,
-    )
-    .expect("the cylinder's palette, weights and buffers agree");
+    let (pl, n) = skinned(&c, &pal, &c.mesh);
     let joints = crate::rig::rest_positions(&c.skeleton);
     // A bend about +Z folds the cylinder on its -X side.
     let wrinkle = across_joint(&c.mesh, &c.skeleton, &joints, 1, -Vec3::X, 5)
@@ -142,25 +131,32 @@ pub fn blend_shapes_picture() -> Vec<u8> {
             .expect("the example's targets fit its mesh");
     let morphed = crate::deform::morph_mesh(&c.mesh, &targets, &[1.0, 0.5])
         .expect("two weights for two targets");
-    let v = c.mesh.num_vertices();
-    let skin = |m: &crate::mesh::Mesh| {
-        let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
-        lbs(
-            &pal,
-            &c.weights,
-            &m.positions,
-            &m.normals,
-            &mut p,
-            &mut n,
-            NormalMode::Cofactor,
-        )
-        .expect("the cylinder's palette, weights and buffers agree");
-        p
-    };
     let mut plain = c.mesh.clone();
     plain.compute_normals();
-    let (a, b) = (skin(&plain), skin(&morphed));
+    let (a, b) = (skinned(&c, &pal, &plain).0, skinned(&c, &pal, &morphed).0);
     draw_stripes(&c, [&a, &b], Vec3::new(-0.45, 0.75, 0.0), 150.0, 0.35, 32)
+}
+
+/// `mesh` (the cylinder's, perhaps morphed) skinned by LBS with `pal`: positions and
+/// normals.
+fn skinned(
+    c: &super::SkinnedCylinder,
+    pal: &[Mat4],
+    mesh: &crate::mesh::Mesh,
+) -> (Vec<Vec3>, Vec<Vec3>) {
+    let v = mesh.num_vertices();
+    let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    lbs(
+        pal,
+        &c.weights,
+        &mesh.positions,
+        &mesh.normals,
+        &mut p,
+        &mut n,
+        NormalMode::Cofactor,
+    )
+    .expect("the cylinder's palette, weights and buffers agree");
+    (p, n)
 }
 
 /// Two deformations of the cylinder side by side, `centre` in the middle of each half,
