@@ -18,6 +18,15 @@ if (!skip && !cmu) console.log('# real data missing (OSTEON_DATA): the real-file
 const JOINT_RGB = [0xff, 0x88, 0x00];
 const near = (px, rgb, tol) => rgb.every((c, i) => Math.abs(px[i] - c) <= tol);
 
+/** Waits until scene s shows clip c (named `name`) in full: its index is set before
+ * its data has come. */
+function clipShown(page, s, c, name) {
+  return page.waitForFunction(([s, c, name]) => {
+    const sc = window.osteon.state.scenes[s];
+    return sc.clipIndex === c && sc.clip?.name === name && !sc.clip.partial;
+  }, [s, c, name]);
+}
+
 /** How far apart two vertex arrays (3V) are at worst, one coordinate at a time, and the
  * diagonal of the second's box. */
 function apart(gpu, cpu) {
@@ -159,7 +168,7 @@ describe('viewer', { skip: skip || false }, () => {
         const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
         for (let c = 0; c < meta.clips.length; c++) {
           if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
-          await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c && window.osteon.state.scenes[s].clip.name !== undefined, [s, c]);
+          await clipShown(page, s, c, meta.clips[c].name);
           const clip = meta.clips[c];
           for (const frac of [0, 0.37, 0.81]) {
             const t = frac * clip.duration;
@@ -207,7 +216,7 @@ describe('viewer', { skip: skip || false }, () => {
         const c = meta.clips.findIndex((x) => x.weights);
         assert.ok(c >= 0, `${meta.name}: a clip with weights`);
         if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
-        await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c, [s, c]);
+        await clipShown(page, s, c, meta.clips[c].name);
         for (const frac of [0.2, 0.55, 1]) {
           await scrub(page, frac * meta.clips[c].duration);
           const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
@@ -264,7 +273,7 @@ describe('viewer', { skip: skip || false }, () => {
         assert.ok(meta.mesh.lattice, `${meta.name}: a lattice`);
         const c = meta.clips.length - 1;
         if (c > 0) await page.locator('.clip-menu').nth(s).selectOption(String(c));
-        await page.waitForFunction(([s, c]) => window.osteon.state.scenes[s].clipIndex === c, [s, c]);
+        await clipShown(page, s, c, meta.clips[c].name);
         for (const frac of [0.3, 0.9]) {
           await scrub(page, frac * meta.clips[c].duration);
           const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
