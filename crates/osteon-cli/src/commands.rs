@@ -845,6 +845,7 @@ pub struct FitRigArgs<'a> {
     pub iterations: usize,
     pub clip: Option<&'a str>,
     pub fps: Option<f64>,
+    pub png: Option<&'a Path>,
     pub output: &'a Path,
 }
 
@@ -860,6 +861,9 @@ pub fn fit_rig(a: &FitRigArgs<'_>) -> Result<u8> {
     }
     if let Some(f) = a.fps.filter(|f| !(f.is_finite() && *f > 0.0)) {
         return usage(format!("--fps {f}: expected a positive frame rate"));
+    }
+    if let Some(p) = a.png.filter(|p| !has_ext(p, &["png"])) {
+        return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let start = std::time::Instant::now();
     let seq = read_sequence(a.sequence, a.clip, a.fps)?;
@@ -912,6 +916,32 @@ pub fn fit_rig(a: &FitRigArgs<'_>) -> Result<u8> {
         },
     )?;
     let diag = mesh.diagonal() as f64;
+    if let Some(p) = a.png {
+        use osteon::builtin::{heat_color, label_color, meshes_picture};
+        let main_bone: Vec<[u8; 3]> = (0..mesh.num_vertices())
+            .map(|v| label_color(fit.weights.vertex(v).next().map_or(0, |(j, _)| j)))
+            .collect();
+        let t = fit.frames() / 2;
+        let frame = fit.frame(t);
+        let error: Vec<[u8; 3]> = frame
+            .iter()
+            .zip(seq.frames.sample(t))
+            .map(|(a, b)| heat_color(((*a - *b).length() as f64 / (0.005 * diag)) as f32))
+            .collect();
+        let bytes = meshes_picture(
+            &[
+                (&mesh.positions, &mesh.indices, &main_bone),
+                (&frame, &mesh.indices, &error),
+            ],
+            640,
+            320,
+        );
+        osteon::io::atomic::write_atomic(p, |w| w.write_all(&bytes))?;
+        eprintln!(
+            "wrote {}: the bones (left) and frame {t}'s error (right, red at 0.5 % of the diagonal)",
+            p.display()
+        );
+    }
     println!(
         "{}: {} bones fitted to {} frames of {} points in {} rounds ({:.2} s): rms error {:.6} ({:.4} % of the {:.4} diagonal)",
         a.output.display(),

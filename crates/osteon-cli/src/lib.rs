@@ -282,6 +282,11 @@ enum Command {
         /// Frames a second of the sequence (default: a glTF's own rate, else 30).
         #[arg(long)]
         fps: Option<f64>,
+        /// A picture: the rest mesh coloured by each vertex's main bone (left), and the
+        /// rig's middle frame coloured by its distance to the sequence (right; red at
+        /// 0.5 % of the diagonal).
+        #[arg(long)]
+        png: Option<PathBuf>,
         /// Output glTF (.glb or .gltf).
         #[arg(short, long)]
         output: PathBuf,
@@ -641,6 +646,7 @@ where
             iterations,
             clip,
             fps,
+            png,
             output,
         } => commands::fit_rig(&commands::FitRigArgs {
             sequence: &sequence,
@@ -650,6 +656,7 @@ where
             iterations,
             clip: clip.as_deref(),
             fps,
+            png: png.as_deref(),
             output: &output,
         }),
         Command::Validate { files, read } => commands::validate(&files, &read),

@@ -1705,11 +1705,14 @@ fn fit_rig_gives_a_baked_character_back_as_a_skinned_gltf() {
     let o = osteon(&["bake", &fox, "--clip", "Walk", "-o", seq.to_str().unwrap()]);
     assert!(o.status.success(), "{:?}", text(&o));
     let out = d.join("fit.glb");
+    let png = d.join("fit.png");
     let o = osteon(&[
         "fit-rig",
         seq.to_str().unwrap(),
         "--bones",
         "24",
+        "--png",
+        png.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
     ]);
@@ -1723,6 +1726,13 @@ fn fit_rig_gives_a_baked_character_back_as_a_skinned_gltf() {
         .and_then(|s| s.trim().parse().ok())
         .unwrap_or_else(|| panic!("no percentage in {stdout:?}"));
     assert!(pct < 0.5, "{stdout}");
+    // The picture: a PNG of 640 x 320.
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(
+        &bytes[16..24],
+        [640u32.to_be_bytes(), 320u32.to_be_bytes()].concat()
+    );
     let g = osteon::io::gltf::read_gltf(&out).unwrap();
     assert_eq!(g.skins[0].skeleton.len(), 24);
     assert_eq!(g.skins[0].animations[0].clip.num_frames(), 18);

@@ -5,6 +5,7 @@
 //! bent cylinder by LBS and through a skinned lattice, `osteon example lattice`.
 
 use super::cylinder;
+use super::mesh_picture::fill;
 use crate::skin::{dqs, lbs, DqsPalette, NormalMode};
 use glam::{Mat4, Quat, Vec3};
 
@@ -205,46 +206,8 @@ fn draw_stripes(
             };
             let color = base.map(|c| (c * light).min(255.0) as u8);
             let s: Vec<Vec3> = p.iter().map(|&x| project(x)).collect();
-            fill(&mut rgb, &mut depth, &s, color);
+            fill(&mut rgb, &mut depth, W, &s, color);
         }
     }
     crate::io::png::encode_rgb(W, H, &rgb)
-}
-
-/// Fills a triangle given in screen space (x, y, depth), nearest wins.
-fn fill(rgb: &mut [[u8; 3]], depth: &mut [f32], s: &[Vec3], color: [u8; 3]) {
-    let (x0, x1) = (
-        s.iter().map(|p| p.x).fold(f32::MAX, f32::min).max(0.0) as usize,
-        s.iter()
-            .map(|p| p.x)
-            .fold(f32::MIN, f32::max)
-            .min(W as f32 - 1.0) as usize,
-    );
-    let (y0, y1) = (
-        s.iter().map(|p| p.y).fold(f32::MAX, f32::min).max(0.0) as usize,
-        s.iter()
-            .map(|p| p.y)
-            .fold(f32::MIN, f32::max)
-            .min(H as f32 - 1.0) as usize,
-    );
-    let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[2].x - s[0].x) * (s[1].y - s[0].y);
-    if area.abs() < 1e-9 {
-        return;
-    }
-    for y in y0..=y1 {
-        for x in x0..=x1 {
-            let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
-            let e = |a: Vec3, b: Vec3| ((b.x - a.x) * (py - a.y) - (px - a.x) * (b.y - a.y)) / area;
-            let (w0, w1, w2) = (e(s[1], s[2]), e(s[2], s[0]), e(s[0], s[1]));
-            if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                continue;
-            }
-            let z = w0 * s[0].z + w1 * s[1].z + w2 * s[2].z;
-            let i = y * W + x;
-            if z < depth[i] {
-                depth[i] = z;
-                rgb[i] = color;
-            }
-        }
-    }
 }
