@@ -39,6 +39,25 @@ fn inside_path() -> Vec<u32> {
         .collect()
 }
 
+/// One wrinkle of `waves` folds along `path` (radius 0.15) on the cylinder, and the
+/// path's rest length.
+fn inside_wrinkle(
+    c: &osteon::builtin::SkinnedCylinder,
+    path: &[u32],
+    waves: usize,
+) -> (Wrinkles, f64) {
+    let w = Wrinkles::new(
+        &c.mesh.positions,
+        &[Wrinkle {
+            path: path.to_vec(),
+            waves,
+            radius: 0.15,
+        }],
+    )
+    .unwrap();
+    (w, length(&c.mesh.positions, path))
+}
+
 fn length(p: &[Vec3], path: &[u32]) -> f64 {
     path.windows(2)
         .map(|w| (p[w[1] as usize] - p[w[0] as usize]).as_dvec3().length())
@@ -52,16 +71,7 @@ fn folds_rise_so_that_the_curve_keeps_its_rest_length_at_every_bend() {
     for p in &path {
         assert!(c.mesh.positions[*p as usize].x < -0.24);
     }
-    let w = Wrinkles::new(
-        &c.mesh.positions,
-        &[Wrinkle {
-            path: path.clone(),
-            waves: 3,
-            radius: 0.15,
-        }],
-    )
-    .unwrap();
-    let rest = length(&c.mesh.positions, &path);
+    let (w, rest) = inside_wrinkle(&c, &path, 3);
     // At rest: nothing moves.
     let (mut p, n) = skinned(&c, Quat::IDENTITY);
     let before = p.clone();
@@ -108,16 +118,7 @@ fn the_folds_grow_with_the_compression() {
     // amplitude also answers to their turning).
     let c = cylinder(RINGS, SEGMENTS);
     let path = inside_path();
-    let w = Wrinkles::new(
-        &c.mesh.positions,
-        &[Wrinkle {
-            path: path.clone(),
-            waves: 3,
-            radius: 0.15,
-        }],
-    )
-    .unwrap();
-    let rest = length(&c.mesh.positions, &path);
+    let (w, rest) = inside_wrinkle(&c, &path, 3);
     let mut last = 0.0;
     for k in 1..=9 {
         let squeeze = 1.0 - 0.05 * k as f32;
@@ -168,16 +169,7 @@ fn the_folds_grow_with_the_compression() {
 fn a_twist_that_does_not_compress_raises_nothing_and_lengths_hold() {
     let c = cylinder(RINGS, SEGMENTS);
     let path = inside_path();
-    let w = Wrinkles::new(
-        &c.mesh.positions,
-        &[Wrinkle {
-            path: path.clone(),
-            waves: 2,
-            radius: 0.15,
-        }],
-    )
-    .unwrap();
-    let rest = length(&c.mesh.positions, &path);
+    let (w, rest) = inside_wrinkle(&c, &path, 2);
     for deg in (0..=180).step_by(30) {
         let (mut p, n) = skinned(&c, Quat::from_rotation_y((deg as f32).to_radians()));
         let skinned_len = length(&p, &path);
