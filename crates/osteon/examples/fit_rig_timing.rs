@@ -12,6 +12,10 @@ fn main() {
     let data = std::env::args()
         .nth(1)
         .unwrap_or_else(|| std::env::var("OSTEON_DATA").unwrap_or("../shared/data".into()));
+    if !std::path::Path::new(&data).join("mesh").is_dir() {
+        eprintln!("skipped: no real data at {data} (set OSTEON_DATA)");
+        return;
+    }
     for name in [
         "Fox.glb",
         "RiggedFigure.glb",
