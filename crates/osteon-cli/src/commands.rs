@@ -917,25 +917,8 @@ pub fn fit_rig(a: &FitRigArgs<'_>) -> Result<u8> {
     )?;
     let diag = mesh.diagonal() as f64;
     if let Some(p) = a.png {
-        use osteon::builtin::{heat_color, label_color, meshes_picture};
-        let main_bone: Vec<[u8; 3]> = (0..mesh.num_vertices())
-            .map(|v| label_color(fit.weights.vertex(v).next().map_or(0, |(j, _)| j)))
-            .collect();
         let t = fit.frames() / 2;
-        let frame = fit.frame(t);
-        let error: Vec<[u8; 3]> = frame
-            .iter()
-            .zip(seq.frames.sample(t))
-            .map(|(a, b)| heat_color(((*a - *b).length() as f64 / (0.005 * diag)) as f32))
-            .collect();
-        let bytes = meshes_picture(
-            &[
-                (&mesh.positions, &mesh.indices, &main_bone),
-                (&frame, &mesh.indices, &error),
-            ],
-            640,
-            320,
-        );
+        let bytes = osteon::builtin::fit_picture(&fit, &mesh.indices, seq.frames.sample(t), t);
         osteon::io::atomic::write_atomic(p, |w| w.write_all(&bytes))?;
         eprintln!(
             "wrote {}: the bones (left) and frame {t}'s error (right, red at 0.5 % of the diagonal)",

@@ -1140,12 +1140,8 @@ impl Scene {
         let Some(longest) = self.clips.iter().max_by_key(|c| c.clip.num_frames()) else {
             return self;
         };
-        // The joints where the mesh was bound: the inverse bind matrices' inverses.
-        let joints: Vec<Vec3> = self
-            .inverse_bind
-            .iter()
-            .map(|m| m.inverse().w_axis.truncate())
-            .collect();
+        // The joints where the mesh was bound.
+        let joints = osteon::rig::bind_positions(&self.inverse_bind);
         let Ok(mut list) = osteon::deform::wrinkles::from_spec(
             "auto",
             mesh,

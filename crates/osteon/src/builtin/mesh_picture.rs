@@ -59,6 +59,37 @@ pub fn meshes_picture(sides: &[PictureMesh<'_>], width: usize, height: usize) ->
     crate::io::png::encode_rgb(width, height, &rgb)
 }
 
+/// A fitted rig ([`crate::deform::ssdr`]) in a 640 x 320 PNG: its rest mesh
+/// (`triangles`) coloured by each vertex's main bone (left), and its frame `t` coloured
+/// by the distance to `sequence_frame`, the sequence's frame `t` (right; red at 0.5 %
+/// of the rest's diagonal).
+pub fn fit_picture(
+    fit: &crate::deform::FittedRig,
+    triangles: &[u32],
+    sequence_frame: &[Vec3],
+    t: usize,
+) -> Vec<u8> {
+    let rest = crate::mesh::Mesh {
+        positions: fit.rest.clone(),
+        ..Default::default()
+    };
+    let diag = rest.diagonal().max(f32::MIN_POSITIVE);
+    let bones: Vec<[u8; 3]> = (0..fit.rest.len())
+        .map(|v| label_color(fit.weights.vertex(v).next().map_or(0, |(j, _)| j)))
+        .collect();
+    let frame = fit.frame(t);
+    let error: Vec<[u8; 3]> = frame
+        .iter()
+        .zip(sequence_frame)
+        .map(|(a, b)| heat_color((*a - *b).length() / (0.005 * diag)))
+        .collect();
+    meshes_picture(
+        &[(&fit.rest, triangles, &bones), (&frame, triangles, &error)],
+        640,
+        320,
+    )
+}
+
 /// A colour for label `k`, well apart from its neighbours' (golden-ratio hues).
 pub fn label_color(k: usize) -> [u8; 3] {
     let h = (k as f32 * 0.618_034).fract() * 6.0;

@@ -9,7 +9,7 @@ mod walker;
 
 pub use blend_shapes::blend_shapes;
 pub use cylinder::{cylinder, SkinnedCylinder};
-pub use mesh_picture::{heat_color, label_color, meshes_picture, PictureMesh};
+pub use mesh_picture::{fit_picture, heat_color, label_color, meshes_picture, PictureMesh};
 pub use robot::robot;
 pub use twist_picture::{blend_shapes_picture, lattice_picture, twist_picture, wrinkle_picture};
 pub use walker::walker;
