@@ -206,9 +206,14 @@ describe('viewer', { skip: skip || false }, () => {
       // And a folder of OBJ files: a sequence too.
       const objs = path.join(dir, 'fox_walk_obj');
       osteon('bake', path.join(meshes, 'Fox.glb'), '--clip', 'Walk', '--fps', '12', '-o', objs);
-      files.push(path.join(meshes, 'SimpleMorph.gltf'), seq, objs);
+      // And a PC2 point cache, its rest mesh (the Fox unposed) beside it as x.obj.
+      const pc2 = path.join(dir, 'fox_walk.pc2');
+      osteon('bake', path.join(meshes, 'Fox.glb'), '--clip', 'Walk', '--fps', '12', '-o', pc2);
+      osteon('skin', path.join(meshes, 'Fox.glb'), '--clip', 'none', '-o', path.join(dir, 'fox_walk.obj'));
+      files.push(path.join(meshes, 'SimpleMorph.gltf'), seq, objs, pc2);
     }
-    await withPage(browser, files, async ({ v, page }) => {
+    // The sequences were sampled at 12 fps, and play at that rate.
+    await withPage(browser, [...files, '--fps', '12'], async ({ v, page }) => {
       let compared = 0;
       for (let s = 0; s < files.length; s++) {
         const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
@@ -228,6 +233,24 @@ describe('viewer', { skip: skip || false }, () => {
         }
       }
       assert.ok(compared >= 3);
+      if (meshes) {
+        // The PC2 plays its own points at 12 fps (--fps): sample k at k / 12 s, read
+        // from the file here.
+        const s = files.length - 1;
+        const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
+        const bytes = readFileSync(files[s]);
+        const points = bytes.readInt32LE(16);
+        const c = meta.clips.findIndex((x) => x.weights);
+        for (const k of [0, 3, 7]) {
+          const f = Math.round(k / 12 / meta.clips[c].frameTime);
+          assert.ok(Math.abs(f * meta.clips[c].frameTime - k / 12) < 1e-9, `frame ${f} is sample ${k}`);
+          const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=lbs`)).arrayBuffer());
+          assert.equal(cpu.length, 3 * points);
+          const file = new Float32Array(bytes.buffer.slice(bytes.byteOffset + 32 + 12 * points * k, bytes.byteOffset + 32 + 12 * points * (k + 1)));
+          const { worst, diag } = apart(file, cpu);
+          assert.ok(worst <= 1e-5 * diag, `PC2 sample ${k}: ${worst} > 1e-5 of ${diag}`);
+        }
+      }
       // The sliders: one a target, following the clip; one moved holds its target.
       await page.locator('.scene-name').nth(0).click();
       assert.equal(await page.locator('#morphs input').count(), 2);

@@ -867,32 +867,12 @@ pub fn fit_rig(a: &FitRigArgs<'_>) -> Result<u8> {
     }
     let start = std::time::Instant::now();
     let seq = read_sequence(a.sequence, a.clip, a.fps)?;
-    let rest = match a.rest {
-        Some(p) if is_obj(p) => osteon::io::obj::read_obj(p)?,
-        Some(p) if is_gltf(p) => {
-            let g = read_gltf(p)?;
-            osteon::deform::scene::scene_mesh(&g, None, 0.0, osteon::skin::Method::Lbs)?
-        }
-        Some(p) => return usage(format!("{}: --rest reads an OBJ or glTF mesh", p.display())),
-        None => match &seq.mesh {
-            Some(m) => m.clone(),
-            None => {
-                return usage(format!(
-                    "{}: a PC2 file holds points only: give the mesh with --rest MESH.obj",
-                    a.sequence.display()
-                ))
-            }
-        },
+    let Some(rest) = seq.rest_mesh(a.sequence, a.rest)? else {
+        return usage(format!(
+            "{}: a PC2 file holds points only: give the mesh with --rest MESH.obj",
+            a.sequence.display()
+        ));
     };
-    if rest.num_vertices() != seq.frames.points {
-        return Err(format!(
-            "{}: {} points a frame, where the rest mesh has {} vertices",
-            a.sequence.display(),
-            seq.frames.points,
-            rest.num_vertices()
-        )
-        .into());
-    }
     let options = osteon::deform::FitOptions {
         bones: a.bones,
         influences: a.influences,
@@ -1024,11 +1004,15 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
     if png.is_some()
         && !matches!(
             name,
-            Example::Twist | Example::Lattice | Example::Wrinkles | Example::Blendshapes
+            Example::Twist
+                | Example::Lattice
+                | Example::Wrinkles
+                | Example::Elbow
+                | Example::Blendshapes
         )
     {
         return usage(
-            "--png is a picture of the twist, lattice, wrinkles and blendshapes examples",
+            "--png is a picture of the twist, lattice, wrinkles, elbow and blendshapes examples",
         );
     }
     if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
@@ -1060,7 +1044,7 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
             }
             return Ok(0);
         }
-        Example::Lattice | Example::Wrinkles => {
+        Example::Lattice | Example::Wrinkles | Example::Elbow => {
             if !is_obj(output) {
                 return usage(format!(
                     "{}: the {} example is OBJ (.obj)",
@@ -1074,10 +1058,15 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
                     "the cylinder bent 90 degrees through a 2x6x2 lattice",
                     "LBS (left) and the skinned lattice (right)",
                 ),
-                _ => (
+                Example::Wrinkles => (
                     osteon::builtin::wrinkle_picture(),
                     "the cylinder bent 60 degrees with wrinkles inside the bend",
                     "LBS without (left) and with wrinkles (right)",
+                ),
+                _ => (
+                    osteon::builtin::elbow_wrinkle_picture()?,
+                    "the walker's body, its left elbow bent 75 degrees, with wrinkles inside",
+                    "the elbow by LBS without (left) and with wrinkles (right)",
                 ),
             };
             osteon::io::obj::write_obj(output, &mesh)?;

@@ -102,6 +102,10 @@ pub enum Example {
     /// The cylinder bent 60 degrees by LBS with dynamic wrinkles across the inside of
     /// the bend (OBJ); --png: without (left) and with (right).
     Wrinkles,
+    /// The walker's generated body rigged by bone heat, its left elbow bent 75
+    /// degrees with wrinkles inside (OBJ); --png: the elbow without (left) and with
+    /// (right).
+    Elbow,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -393,12 +397,20 @@ enum Command {
     /// Show files in the browser: skeleton, skinned mesh, clips, joints. Serves on
     /// 127.0.0.1 until Ctrl-C.
     View {
-        /// BVH, glTF/GLB, or OBJ (rigged to --skeleton) files, side by side.
+        /// BVH, glTF/GLB, or OBJ (rigged to --skeleton) files, or mesh sequences (a
+        /// folder of OBJ files, a PC2 point cache), side by side.
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// The skeleton (BVH or glTF) an OBJ mesh is rigged to.
         #[arg(long)]
         skeleton: Option<PathBuf>,
+        /// The mesh (OBJ or glTF) a PC2 point cache moves; by default X.obj beside
+        /// X.pc2.
+        #[arg(long)]
+        rest: Option<PathBuf>,
+        /// Frames a second of a mesh sequence (PC2 and OBJ files say none).
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
         /// How an OBJ mesh is weighted to --skeleton.
         #[arg(long, value_enum, default_value_t = RigMethod::Heat)]
         weights: RigMethod,
@@ -801,6 +813,8 @@ where
         Command::View {
             files,
             skeleton,
+            rest,
+            fps,
             weights,
             screenshot,
             time,
@@ -813,6 +827,8 @@ where
             &view::ViewArgs {
                 files: &files,
                 skeleton,
+                rest,
+                fps,
                 weights,
                 screenshot: screenshot.as_deref(),
                 time,

@@ -11,6 +11,8 @@ use std::path::{Path, PathBuf};
 pub struct ViewArgs<'a> {
     pub files: &'a [PathBuf],
     pub skeleton: Option<PathBuf>,
+    pub rest: Option<PathBuf>,
+    pub fps: f64,
     pub weights: RigMethod,
     pub screenshot: Option<&'a Path>,
     pub time: f64,
@@ -98,6 +100,8 @@ fn serve(v: Viewer) -> Result<u8> {
 pub fn view(a: &ViewArgs<'_>, r: &ReadArgs) -> Result<u8> {
     let load = LoadOptions {
         skeleton: a.skeleton.clone(),
+        rest: a.rest.clone(),
+        sequence_fps: Some(a.fps),
         weights: match a.weights {
             RigMethod::Heat => WeightMethod::Heat,
             RigMethod::Distance => WeightMethod::Distance,
@@ -109,6 +113,9 @@ pub fn view(a: &ViewArgs<'_>, r: &ReadArgs) -> Result<u8> {
             "--time must be a time in seconds, found {}",
             a.time
         ));
+    }
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        return usage(format!("--fps {}: expected a positive frame rate", a.fps));
     }
     let size = parse_size(a.size)?;
     if a.steer && !a.files.iter().all(|f| crate::commands::is_bvh(f)) {

@@ -539,6 +539,30 @@ fn rig_a_body_and_re_rig_a_character() {
 }
 
 #[test]
+fn elbow_example_writes_the_wrinkled_body_and_its_picture() {
+    let d = scratch("elbow");
+    let (obj, png) = (d.join("elbow.obj"), d.join("elbow.png"));
+    let o = osteon(&[
+        "example",
+        "elbow",
+        obj.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let body = osteon::io::obj::read_obj(&obj).unwrap();
+    assert!(body.num_vertices() > 10_000, "{}", body.num_vertices());
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(
+        &bytes[16..24],
+        [720u32.to_be_bytes(), 360u32.to_be_bytes()].concat()
+    );
+    let o = osteon(&["example", "elbow", d.join("elbow.glb").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
 fn twist_example_has_its_two_clips_and_is_gltf_only() {
     let d = scratch("twist");
     let glb = d.join("twist.glb");
@@ -594,6 +618,42 @@ fn view_reports_bad_arguments_and_unreadable_files_before_serving() {
         osteon(&["view", "a.bvh", "--time", "1"]).status.code(),
         Some(2)
     );
+    assert_eq!(
+        osteon(&["view", "a.bvh", "--fps", "0"]).status.code(),
+        Some(2)
+    );
+    // A point cache without its mesh (none given, no x.obj beside it), or with a mesh
+    // of another vertex count: said, nothing drawn.
+    let pc2 = d.join("points.pc2");
+    let cache = osteon::io::pc2::PointCache {
+        start: 0.0,
+        rate: 1.0,
+        points: 2,
+        positions: {
+            use osteon::glam::Vec3;
+            vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z]
+        },
+    };
+    osteon::io::pc2::write_pc2(&pc2, &cache).unwrap();
+    let shoot = |extra: &[&str]| {
+        let mut a = vec!["view", pc2.to_str().unwrap()];
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["--screenshot", png.to_str().unwrap()]);
+        osteon(&a)
+    };
+    let o = shoot(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("--rest"), "{}", text(&o).1);
+    let tri = d.join("tri.obj");
+    std::fs::write(&tri, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let o = shoot(&["--rest", tri.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).1.contains("2 points a frame, where the rest mesh"),
+        "{}",
+        text(&o).1
+    );
+    assert!(!png.exists());
 }
 
 #[cfg(unix)]
@@ -1744,7 +1804,8 @@ fn fit_rig_gives_a_baked_character_back_as_a_skinned_gltf() {
             .success()
     );
     let a = osteon::io::pc2::read_pc2(&back).unwrap();
-    let pc2 = d.join("walk.pc2");
+    // Not walk.pc2: walk.glb beside it would be taken for its mesh.
+    let pc2 = d.join("points.pc2");
     assert!(
         osteon(&["bake", &fox, "--clip", "Walk", "-o", pc2.to_str().unwrap()])
             .status
@@ -1761,7 +1822,8 @@ fn fit_rig_gives_a_baked_character_back_as_a_skinned_gltf() {
         / a.positions.len() as f64)
         .sqrt();
     assert!(rms < 0.005 * 183.0, "{rms}");
-    // A point cache has no triangles: --rest gives them, or the command says so.
+    // A point cache has no triangles: --rest gives them (or x.obj beside x.pc2), or
+    // the command says so.
     let o = osteon(&[
         "fit-rig",
         pc2.to_str().unwrap(),

@@ -30,6 +30,11 @@ pub enum WeightMethod {
 pub struct LoadOptions {
     /// The skeleton (BVH or glTF) an OBJ mesh is rigged to.
     pub skeleton: Option<PathBuf>,
+    /// The mesh (OBJ or glTF) a PC2 point cache moves; by default `x.obj` beside
+    /// `x.pc2`.
+    pub rest: Option<PathBuf>,
+    /// Frames a second of a mesh sequence (PC2 and OBJ files say none); 30 by default.
+    pub sequence_fps: Option<f64>,
     pub weights: WeightMethod,
     pub bvh: ReadOptions,
 }
@@ -207,14 +212,23 @@ fn base_color(g: &Gltf, mesh: &osteon::io::gltf::MeshAsset) -> Option<Arc<BaseCo
 /// The most palette data a scene serves; longer clips are resampled to fit.
 const FRAME_BYTES_BUDGET: usize = 256 << 20;
 
-/// Reads `path` (BVH, glTF/GLB or OBJ, or a folder of numbered OBJ files: a mesh
-/// sequence, played at 30 fps) into a scene.
+/// Reads `path` (BVH, glTF/GLB or OBJ, or a mesh sequence: a folder of numbered OBJ
+/// files or a PC2 point cache with its rest mesh, played at 30 fps unless
+/// [`LoadOptions::sequence_fps`] says) into a scene.
 pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Scene, String> {
-    if path.is_dir() {
-        let seq =
-            osteon::deform::sequence::read_sequence(path, None, None).map_err(|e| e.to_string())?;
-        let g = osteon::deform::sequence::sequence_gltf(&seq, 30.0)
-            .ok_or_else(|| format!("{}: a sequence without a mesh", path.display()))?;
+    if path.is_dir() || extension(path) == "pc2" {
+        use osteon::deform::sequence::{read_sequence, sequence_gltf};
+        let mut seq = read_sequence(path, None, None).map_err(|e| e.to_string())?;
+        seq.mesh = seq
+            .rest_mesh(path, options.rest.as_deref())
+            .map_err(|e| e.to_string())?;
+        let g = sequence_gltf(&seq, options.sequence_fps.unwrap_or(30.0)).ok_or_else(|| {
+            format!(
+                "{}: a PC2 file holds points only: give the mesh with --rest MESH.obj, or put {} beside it",
+                path.display(),
+                path.with_extension("obj").file_name().unwrap_or_default().to_string_lossy()
+            )
+        })?;
         let name = path
             .file_name()
             .map_or("sequence".into(), |n| n.to_string_lossy().into_owned());
@@ -267,6 +281,13 @@ fn load(
             obj_character(name, mesh, options)?
         }
         "json" => graph_walk(name, path, bytes, options)?,
+        "pc2" => {
+            return Err(format!(
+                "{}: a PC2 file holds points only: open it with `osteon view {} --rest MESH.obj`",
+                path.display(),
+                name
+            ))
+        }
         _ => {
             return Err(format!(
                 "{}: not a file the viewer reads (.bvh, .glb, .gltf, .obj, a motion graph .json)",

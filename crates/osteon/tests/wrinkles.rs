@@ -253,3 +253,34 @@ fn bad_wrinkles_are_refused_with_what_is_wrong() {
         Err(DeformError::Length { .. })
     ));
 }
+
+#[test]
+fn on_a_generated_body_the_elbow_curve_keeps_its_length_and_only_the_elbow_moves() {
+    use osteon::builtin::ElbowBend;
+    for (degrees, waves) in [(30.0, 3), (75.0, 3), (100.0, 2)] {
+        let e = ElbowBend::new(degrees, waves).unwrap();
+        let path = &e.wrinkle.path;
+        let rest = length(&e.rest.positions, path);
+        let plain = length(&e.plain.positions, path);
+        let wrinkled = length(&e.wrinkled.positions, path);
+        assert!(plain < 0.97 * rest, "{degrees}: LBS compresses the inside ({plain} of {rest})");
+        assert!(
+            (wrinkled - rest).abs() <= 0.01 * rest,
+            "{degrees} degrees: wrinkled curve {wrinkled}, rest {rest}"
+        );
+        // Nothing moves beyond the region: farther from the elbow than the curve
+        // reaches plus its radius, the body is the plain skinned one.
+        let reach = path
+            .iter()
+            .map(|&i| e.plain.positions[i as usize].distance(e.elbow))
+            .fold(0.0f32, f32::max)
+            + e.wrinkle.radius;
+        let mut moved_far = 0;
+        for (p, q) in e.plain.positions.iter().zip(&e.wrinkled.positions) {
+            if p.distance(e.elbow) > 1.5 * reach && p != q {
+                moved_far += 1;
+            }
+        }
+        assert_eq!(moved_far, 0, "{degrees} degrees");
+    }
+}

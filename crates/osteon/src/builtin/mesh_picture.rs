@@ -11,11 +11,22 @@ pub type PictureMesh<'a> = (&'a [Vec3], &'a [u32], &'a [[u8; 3]]);
 /// colours)` seen from the front (+Z toward the camera, Y up), framed on its own
 /// bounds in its share of the width; a triangle takes its first vertex's colour.
 pub fn meshes_picture(sides: &[PictureMesh<'_>], width: usize, height: usize) -> Vec<u8> {
+    // Turned a little about Y and X, so that depth shows.
+    let view = Mat4::from_rotation_x(0.25) * Mat4::from_rotation_y(-0.5);
+    meshes_picture_from(sides, width, height, view)
+}
+
+/// [`meshes_picture`] seen through `view` (a rotation applied to every mesh before it
+/// is drawn looking down -Z).
+pub fn meshes_picture_from(
+    sides: &[PictureMesh<'_>],
+    width: usize,
+    height: usize,
+    view: Mat4,
+) -> Vec<u8> {
     let mut rgb = vec![[245u8, 245, 240]; width * height];
     let mut depth = vec![f32::INFINITY; width * height];
     let n = sides.len().max(1);
-    // Turned a little about Y and X, so that depth shows.
-    let view = Mat4::from_rotation_x(0.25) * Mat4::from_rotation_y(-0.5);
     let light = Vec3::new(-0.3, 0.6, 0.75).normalize();
     for (k, (positions, triangles, colors)) in sides.iter().enumerate() {
         let seen: Vec<Vec3> = positions

@@ -2,6 +2,7 @@
 
 mod blend_shapes;
 mod cylinder;
+mod elbow_picture;
 mod mesh_picture;
 mod robot;
 mod twist_picture;
@@ -9,6 +10,7 @@ mod walker;
 
 pub use blend_shapes::blend_shapes;
 pub use cylinder::{cylinder, SkinnedCylinder};
+pub use elbow_picture::{elbow_wrinkle_picture, ElbowBend};
 pub use mesh_picture::{fit_picture, heat_color, label_color, meshes_picture, PictureMesh};
 pub use robot::robot;
 pub use twist_picture::{blend_shapes_picture, lattice_picture, twist_picture, wrinkle_picture};

@@ -121,17 +121,70 @@ pub fn read_sequence(
     }
 }
 
+impl MeshSequence {
+    /// The mesh whose vertices the sequence's points move: `rest` when given (an OBJ, or
+    /// a glTF file's meshes as [`super::scene::scene_mesh`] places them at rest), else
+    /// the sequence's own first frame, else, for a PC2 file `x.pc2`, `x.obj` (or
+    /// `x.glb`, `x.gltf`) beside it, as Blender exports the two. `None` when there is
+    /// none; an error when its vertex count is not the sequence's point count.
+    pub fn rest_mesh(
+        &self,
+        path: &Path,
+        rest: Option<&Path>,
+    ) -> Result<Option<Mesh>, SequenceError> {
+        let read = |p: &Path| -> Result<Mesh, SequenceError> {
+            match SequenceFormat::of(p) {
+                Some(SequenceFormat::Gltf) => Ok(super::scene::scene_mesh(
+                    &read_gltf(p)?,
+                    None,
+                    0.0,
+                    Method::Lbs,
+                )?),
+                _ if has_obj_extension(p) => Ok(crate::io::obj::read_obj(p)?),
+                _ => Err(invalid(p, "a rest mesh is an OBJ or glTF file")),
+            }
+        };
+        let beside = || {
+            ["obj", "glb", "gltf"]
+                .iter()
+                .map(|e| path.with_extension(e))
+                .find(|p| p.is_file())
+        };
+        let (mesh, from) = match (rest, &self.mesh) {
+            (Some(r), _) => (read(r)?, r.to_path_buf()),
+            (None, Some(m)) => return Ok(Some(m.clone())),
+            (None, None) => match beside() {
+                Some(p) => (read(&p)?, p),
+                None => return Ok(None),
+            },
+        };
+        if mesh.num_vertices() != self.frames.points {
+            return Err(invalid(
+                path,
+                format!(
+                    "{} points a frame, where the rest mesh {} has {} vertices",
+                    self.frames.points,
+                    from.display(),
+                    mesh.num_vertices()
+                ),
+            ));
+        }
+        Ok(Some(mesh))
+    }
+}
+
+fn has_obj_extension(p: &Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+}
+
 /// The `.obj` files of folder `dir` in the order of the numbers in their names.
 pub fn numbered_obj_files(dir: &Path) -> Result<Vec<PathBuf>, SequenceError> {
     let rd = std::fs::read_dir(dir).map_err(|e| crate::io::Error::io(dir, e))?;
     let mut files: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.is_file()
-                && p.extension()
-                    .and_then(|e| e.to_str())
-                    .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
-        })
+        .filter(|p| p.is_file() && has_obj_extension(p))
         .collect();
     if files.is_empty() {
         return Err(invalid(dir, "no .obj files in this folder"));
@@ -268,10 +321,11 @@ pub fn write_sequence(
 }
 
 /// A sequence read (with its mesh) as a glTF document of morph-target animation at
-/// `fps`, each frame's normals computed from its points: what a viewer plays. `None`
-/// for points without a mesh (PC2).
+/// `fps`, each frame's normals computed from its points: what a viewer plays. The
+/// mesh gives triangles and texture coordinates, frame 0 its positions (a PC2's rest
+/// mesh may be in another pose). `None` for points without a mesh (PC2).
 pub fn sequence_gltf(seq: &MeshSequence, fps: f64) -> Option<Gltf> {
-    let first = seq.mesh.clone()?;
+    let mut first = seq.mesh.clone()?;
     let n = seq.frames.points;
     let mut normals = Vec::with_capacity(seq.frames.positions.len());
     let mut m = first.clone();
@@ -281,6 +335,8 @@ pub fn sequence_gltf(seq: &MeshSequence, fps: f64) -> Option<Gltf> {
         m.compute_normals();
         normals.extend(&m.normals);
     }
+    first.positions.copy_from_slice(seq.frames.sample(0));
+    first.normals = normals[..n].to_vec();
     Some(morph_sequence(first, &seq.frames, &normals, fps))
 }
 
