@@ -14,7 +14,7 @@
 //! Each measurement is calibrated to about 100 ms a repetition, then run 9 times
 //! (best and median rate), as the harness does.
 //!
-//!     cargo run --release -p osteon --features parallel --example runtime_rows FILE.bvh
+//!     cargo run --release -p osteon --features parallel --example runtime_rows FILE.bvh [--only ltm|skin]
 
 use osteon::glam::{Mat4, Quat, Vec3};
 use osteon::skin::{lbs, NormalMode, SkinWeights};
@@ -111,12 +111,29 @@ fn ltm_pose(name: &str, sk: &Skeleton, r: &mut Rng) {
 }
 
 fn main() {
-    let path = std::env::args().nth(1).expect("a BVH file");
-    let clip = osteon::io::bvh::read_bvh(&path).expect("a BVH file").clip;
+    let args: Vec<String> = std::env::args().collect();
+    let path = args.get(1).expect("a BVH file");
+    // `--only ltm` or `--only skin`, as the harness's groups.
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .map(String::as_str);
+    let want = |group: &str| only.is_none_or(|o| o.split(',').any(|g| g == group));
+    let clip = osteon::io::bvh::read_bvh(path).expect("a BVH file").clip;
     let mut r = Rng(0x2545F4914F6CDD1D);
-    ltm_pose("ltm_pose_synth31", &synthetic(31), &mut r);
-    ltm_pose("ltm_pose_synth100", &synthetic(100), &mut r);
-    ltm_pose("ltm_pose_clip", clip.skeleton(), &mut r);
+    if want("ltm") {
+        ltm_rows(&clip, &mut r);
+    }
+    if want("skin") {
+        skin_rows(&mut r);
+    }
+}
+
+fn ltm_rows(clip: &osteon::Clip, r: &mut Rng) {
+    ltm_pose("ltm_pose_synth31", &synthetic(31), r);
+    ltm_pose("ltm_pose_synth100", &synthetic(100), r);
+    ltm_pose("ltm_pose_clip", clip.skeleton(), r);
     let (frames, joints) = (clip.num_frames(), clip.num_joints());
     let mut model = vec![Mat4::IDENTITY; joints];
     measure(
@@ -131,7 +148,9 @@ fn main() {
             black_box(&model);
         },
     );
+}
 
+fn skin_rows(r: &mut Rng) {
     let palette: Vec<Mat4> = (0..32)
         .map(|_| Mat4::from_rotation_translation(r.quat(), Vec3::new(r.next(), r.next(), r.next())))
         .collect();

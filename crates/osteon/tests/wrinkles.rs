@@ -263,7 +263,10 @@ fn on_a_generated_body_the_elbow_curve_keeps_its_length_and_only_the_elbow_moves
         let rest = length(&e.rest.positions, path);
         let plain = length(&e.plain.positions, path);
         let wrinkled = length(&e.wrinkled.positions, path);
-        assert!(plain < 0.97 * rest, "{degrees}: LBS compresses the inside ({plain} of {rest})");
+        assert!(
+            plain < 0.97 * rest,
+            "{degrees}: LBS compresses the inside ({plain} of {rest})"
+        );
         assert!(
             (wrinkled - rest).abs() <= 0.01 * rest,
             "{degrees} degrees: wrinkled curve {wrinkled}, rest {rest}"

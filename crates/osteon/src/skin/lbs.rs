@@ -123,8 +123,15 @@ pub(crate) fn cofactor_normal(c: &[Vec4; 4], n: Vec3) -> Vec3 {
     Vec3::from(r.normalize_or_zero())
 }
 
-/// Runs the FMA kernel where the processor has it, else the portable one.
+/// Runs the AVX-512 or the FMA kernel where the processor has it, else the portable
+/// one.
 fn run(palette: &[Mat4], batch: &Batch<'_>, out: &mut Out<'_>, mode: NormalMode) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::has_avx512() {
+        // SAFETY: the processor has AVX-512 F, AVX2 and FMA; the batch was checked.
+        unsafe { super::simd512::lbs_avx512(palette, batch, out, mode) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::has_avx2() {
         // SAFETY: the processor has FMA and AVX2, and the batch was checked (prepare).
@@ -184,7 +191,7 @@ mod tests {
         let mut rng = Rng::new(0x1234_5678_9abc_def1);
         let palette = rng.palette(9, true);
         for k in 1..=8 {
-            for v in [1usize, 2, 7, 8, 9, 16, 17, 64, 100] {
+            for v in [1usize, 2, 7, 8, 9, 15, 16, 17, 31, 32, 33, 48, 64, 100] {
                 let (pos, nrm, w) = rng.vertices(v, k, 9);
                 for mode in [NormalMode::Cofactor, NormalMode::Rigid] {
                     let (mut p1, mut n1) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
@@ -195,6 +202,18 @@ mod tests {
                     portable(&palette, &b, &mut o, mode);
                     close(&p1, &p2, 1e-5);
                     close(&n1, &n2, 1e-5);
+                    // Where the AVX-512 kernel runs, the AVX2 one it hands its last
+                    // vertices to is checked whole as well.
+                    #[cfg(target_arch = "x86_64")]
+                    if crate::cpu::has_avx2() {
+                        let (mut p3, mut n3) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+                        let (b, mut o) =
+                            prepare(palette.len(), &w, &pos, &nrm, &mut p3, &mut n3).unwrap();
+                        // SAFETY: the processor has AVX2 and FMA; the batch was checked.
+                        unsafe { super::super::simd::lbs_fma(&palette, &b, &mut o, mode) };
+                        close(&p3, &p2, 1e-5);
+                        close(&n3, &n2, 1e-5);
+                    }
                     // Positions only.
                     p1.fill(Vec3::ZERO);
                     lbs(&palette, &w, &pos, &[], &mut p1, &mut [], mode).unwrap();

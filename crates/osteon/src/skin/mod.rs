@@ -10,6 +10,7 @@ pub mod dqs;
 pub mod lbs;
 mod palette;
 mod simd;
+mod simd512;
 #[cfg(test)]
 pub(crate) mod testing;
 mod weights;

@@ -92,6 +92,20 @@ unsafe fn blend_matrix(
     ws: *const f32,
     k: usize,
 ) -> (__m256, __m256) {
+    if k == 4 {
+        // The four joints in one load, taken apart in registers: loads are what the
+        // blend runs short of.
+        let q = (js as *const u64).read_unaligned() as usize;
+        let cols = |j: usize, half: usize| _mm256_loadu_ps(m.add((j & 0xffff) * 16 + half * 8));
+        let mut lo = _mm256_mul_ps(cols(q, 0), _mm256_broadcast_ss(&*ws));
+        let mut hi = _mm256_mul_ps(cols(q, 1), _mm256_broadcast_ss(&*ws));
+        for i in 1..4 {
+            let (j, wi) = (q >> (16 * i), _mm256_broadcast_ss(&*ws.add(i)));
+            lo = _mm256_fmadd_ps(cols(j, 0), wi, lo);
+            hi = _mm256_fmadd_ps(cols(j, 1), wi, hi);
+        }
+        return (lo, hi);
+    }
     let cols = |i: usize, half: usize| _mm256_loadu_ps(m.add(*js.add(i) as usize * 16 + half * 8));
     let w0 = _mm256_broadcast_ss(&*ws);
     let (mut lo, mut hi) = (_mm256_mul_ps(cols(0, 0), w0), _mm256_mul_ps(cols(0, 1), w0));
