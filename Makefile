@@ -83,6 +83,7 @@ test-viewer: build
 bench:
 	$(CARGO) bench --locked -p osteon --features parallel
 	$(CARGO) run --release --locked -p osteon --example skin_bandwidth --features parallel
+	$(CARGO) run --release --locked -p osteon --example cor_timing --features parallel
 	$(CARGO) run --release --locked -p osteon --example heat_timing --features parallel
 	$(CARGO) run --release --locked -p osteon --example fit_rig_timing --features parallel
 	$(MAKE) bench-peers

@@ -4,11 +4,15 @@
     pose = g.skin.clip("Walk").sample(0.3)
     v = osteon.skin.lbs(g.mesh, g.weights, g.skin.palette(pose))        # (V, 3)
     v, n = osteon.skin.dqs(g.mesh, g.weights, g.skin.palette(pose), normals=True)
+    c = osteon.skin.centers_of_rotation(g.mesh, g.weights)               # once
+    v = osteon.skin.cor(g.mesh, g.weights, g.skin.palette(pose), centers=c)
 """
 
 from ._osteon import skin as _skin
 
 lbs = _skin.lbs
 dqs = _skin.dqs
+cor = _skin.cor
+centers_of_rotation = _skin.centers_of_rotation
 
-__all__ = ["lbs", "dqs"]
+__all__ = ["lbs", "dqs", "cor", "centers_of_rotation"]

@@ -1,4 +1,4 @@
-from typing import Tuple, Union
+from typing import Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -10,3 +10,9 @@ def lbs(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool 
 
 def dqs(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool = False) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
     """Dual quaternion skinning: (V, 3) positions, or (positions, normals)."""
+
+def cor(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool = False, centers: Optional[npt.ArrayLike] = None) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
+    """Skinning about optimized centres of rotation: (V, 3) positions, or (positions, normals)."""
+
+def centers_of_rotation(mesh: Mesh, weights: SkinWeights, sigma: float = 0.1, max_edge: Optional[float] = None) -> npt.NDArray[np.float32]:
+    """Each vertex's optimized centre of rotation, (V, 3)."""

@@ -70,3 +70,94 @@ def test_rig_a_body_for_the_walker():
     shift = moved.mean(axis=0) - body.positions.mean(axis=0)
     root = clip.world_positions()[30, 0] - rest[0, :3, 3]
     assert np.abs(shift[2] - root[2]) < 5, (shift, root)
+
+
+def numpy_centers(positions, faces, joints, weights, n_joints, sigma=0.1):
+    """Le and Hodgins' centres of rotation, naively: every vertex against every triangle
+    (its centroid, area and mean weights), over the vertex's pairs of joints."""
+    dense = np.zeros((len(positions), n_joints))
+    np.add.at(dense, (np.arange(len(positions))[:, None], joints), weights)
+    tri = positions[faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    centroid = tri.mean(axis=1)
+    wt = dense[faces].mean(axis=1)  # (T, J)
+    num = np.zeros((len(positions), 3))
+    den = np.zeros(len(positions))
+    k = joints.shape[1]
+    for a in range(k):
+        for c in range(a + 1, k):
+            ja, jc = joints[:, a], joints[:, c]
+            pa, pc = weights[:, a][:, None], weights[:, c][:, None]
+            ok = ((weights[:, a] > 0) & (weights[:, c] > 0))[:, None]
+            ta, tc = wt[:, ja].T, wt[:, jc].T  # (V, T)
+            d = pa * tc - pc * ta
+            s = np.where(ok, pa * pc * ta * tc * np.exp(-d * d / sigma**2) * area[None], 0.0)
+            num += s @ centroid
+            den += s.sum(axis=1)
+    out = positions.copy()
+    has = den > 1e-30
+    out[has] = num[has] / den[has, None]
+    return out
+
+
+def numpy_cor(positions, joints, weights, palette, centers):
+    """v' = R (v - c) + (sum_i w_i M_i) c, R from the blended quaternions (each joint's
+    rotation, signed toward the first joint's hemisphere)."""
+    def quat(m):  # rotation matrix -> (x, y, z, w), Shepperd's method
+        r = m[:3, :3]
+        t = np.trace(r)
+        if t > 0:
+            s = np.sqrt(t + 1) * 2
+            return np.array([(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s])
+        i = int(np.argmax(np.diag(r)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = np.sqrt(1 + r[i, i] - r[j, j] - r[k, k]) * 2
+        q = np.zeros(4)
+        q[i] = 0.25 * s
+        q[j] = (r[j, i] + r[i, j]) / s
+        q[k] = (r[k, i] + r[i, k]) / s
+        q[3] = (r[k, j] - r[j, k]) / s
+        return q
+    qs = np.array([quat(m) for m in palette])
+    q = qs[joints]  # (V, K, 4)
+    sign = np.sign(np.einsum("vkc,vc->vk", q, q[:, 0]))
+    sign[sign == 0] = 1
+    b = (q * (weights * sign)[..., None]).sum(axis=1)
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    x, y, z, w = b.T
+    rot = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], 1)  # (V, 3, 3)
+    moved = numpy_lbs(centers, joints, weights, palette)
+    return np.einsum("vij,vj->vi", rot, positions - centers) + moved
+
+
+def test_centres_of_rotation_and_cor_match_numpy(data_dir):
+    g = osteon.read_gltf(data_dir / "mesh" / "Fox.glb")
+    mesh, w = g.mesh, g.weights
+    pos = mesh.positions.astype(np.float64)
+    # Without subdividing, as the naive sum does.
+    c = osteon.skin.centers_of_rotation(mesh, w, max_edge=1e9)
+    assert c.shape == (1728, 3) and c.dtype == np.float32
+    want = numpy_centers(pos, mesh.faces, w.joints, w.weights.astype(np.float64), 24)
+    diag = np.linalg.norm(np.ptp(pos, axis=0))
+    # osteon rounds weights (1/1024 a vertex's, 1/256 the triangles') to share work.
+    err = np.abs(c - want).max() / diag
+    print(f"centres: {err:.2e} of the diagonal from the naive sum")
+    assert err < 1e-3
+    pal = g.skin.palette(g.skin.clip("Walk").sample(0.3))
+    p, n = osteon.skin.cor(mesh, w, pal, normals=True, centers=c)
+    ref = numpy_cor(pos, w.joints, w.weights.astype(np.float64), pal.astype(np.float64), c.astype(np.float64))
+    assert np.abs(p - ref).max() < 1e-4 * diag
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-4)
+    # Centres computed inside when not given, with the default subdivision: the
+    # scene's mesh posed by the same method is that.
+    inside = osteon.skin.cor(mesh, w, pal)
+    s = g.scene_mesh("Walk", 0.3, method="cor")
+    assert np.abs(s.positions - inside).max() < 1e-4 * diag
+    with pytest.raises(ValueError, match="centres"):
+        osteon.skin.cor(mesh, w, pal, centers=c[:10])
+    with pytest.raises(ValueError, match="sigma"):
+        osteon.skin.centers_of_rotation(mesh, w, sigma=0)

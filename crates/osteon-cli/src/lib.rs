@@ -73,6 +73,9 @@ pub enum SkinMethod {
     Lbs,
     /// Dual quaternion skinning.
     Dqs,
+    /// Optimized centres of rotation (Le and Hodgins 2016): computed once from the
+    /// weights, then the blended rotation about each vertex's centre.
+    Cor,
 }
 
 impl From<SkinMethod> for osteon::skin::Method {
@@ -80,6 +83,7 @@ impl From<SkinMethod> for osteon::skin::Method {
         match m {
             SkinMethod::Lbs => osteon::skin::Method::Lbs,
             SkinMethod::Dqs => osteon::skin::Method::Dqs,
+            SkinMethod::Cor => osteon::skin::Method::Cor,
         }
     }
 }

@@ -563,6 +563,40 @@ fn elbow_example_writes_the_wrinkled_body_and_its_picture() {
 }
 
 #[test]
+fn skin_by_centres_of_rotation_keeps_the_twisted_cylinder_whole() {
+    let d = scratch("skin-cor");
+    let glb = d.join("twist.glb");
+    assert!(osteon(&["example", "twist", glb.to_str().unwrap()])
+        .status
+        .success());
+    let volume = |method: &str, clip: &str| {
+        let out = d.join(format!("{method}-{clip}.obj"));
+        let o = osteon(&[
+            "skin",
+            glb.to_str().unwrap(),
+            "--clip",
+            clip,
+            "--time",
+            "1",
+            "--method",
+            method,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o).1);
+        osteon::io::obj::read_obj(&out).unwrap().volume()
+    };
+    let rest = volume("lbs", "none");
+    // Twisted 180 degrees: LBS pinches the middle to a point, CoR keeps the volume.
+    let (lbs, cor) = (volume("lbs", "twist"), volume("cor", "twist"));
+    assert!(lbs < 0.95 * rest, "{lbs} of {rest}");
+    assert!((cor / rest - 1.0).abs() < 0.01, "{cor} of {rest}");
+    // Bent 90 degrees: within half a percent.
+    let bent = volume("cor", "bend");
+    assert!((bent / rest - 1.0).abs() < 0.005, "{bent} of {rest}");
+}
+
+#[test]
 fn twist_example_has_its_two_clips_and_is_gltf_only() {
     let d = scratch("twist");
     let glb = d.join("twist.glb");

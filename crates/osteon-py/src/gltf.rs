@@ -383,7 +383,12 @@ impl Gltf {
         let method = match method {
             "lbs" => osteon::skin::Method::Lbs,
             "dqs" => osteon::skin::Method::Dqs,
-            m => return Err(PyValueError::new_err(format!("method {m:?}: lbs or dqs"))),
+            "cor" => osteon::skin::Method::Cor,
+            m => {
+                return Err(PyValueError::new_err(format!(
+                    "method {m:?}: lbs, dqs or cor"
+                )))
+            }
         };
         if !time.is_finite() {
             return Err(PyValueError::new_err("time must be finite"));

@@ -83,6 +83,8 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let skin = PyModule::new(m.py(), "skin")?;
     skin.add_function(wrap_pyfunction!(lbs, &skin)?)?;
     skin.add_function(wrap_pyfunction!(dqs, &skin)?)?;
+    skin.add_function(wrap_pyfunction!(skinning::cor, &skin)?)?;
+    skin.add_function(wrap_pyfunction!(skinning::centers_of_rotation, &skin)?)?;
     m.add_submodule(&skin)?;
     // osteon.rig: a body and weights for a bare skeleton.
     let rig = PyModule::new(m.py(), "rig")?;

@@ -18,6 +18,20 @@ pub(crate) fn skin_with(
     method: osteon::skin::Method,
     normals: bool,
 ) -> PyResult<Py<PyAny>> {
+    skin_about(py, mesh, weights, palette, method, normals, None)
+}
+
+/// [`skin_with`], with the centres of rotation of [`osteon::skin::Method::Cor`] given
+/// (else computed here).
+fn skin_about(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weights: &SkinWeights,
+    palette: &Bound<'_, PyAny>,
+    method: osteon::skin::Method,
+    normals: bool,
+    centers: Option<Vec<Vec3>>,
+) -> PyResult<Py<PyAny>> {
     let pal = palette_arg(palette)?;
     let (m, w) = (mesh.inner.clone(), weights.inner.clone());
     let v = m.num_vertices();
@@ -50,6 +64,21 @@ pub(crate) fn skin_with(
             p,
             n,
         ),
+        osteon::skin::Method::Cor => {
+            let centers = match centers {
+                Some(c) => c,
+                None => osteon::skin::centers_of_rotation(&m, &w, &Default::default())?,
+            };
+            osteon::skin::cor::cor_parallel(
+                &osteon::skin::CorPalette::new(&pal),
+                &w,
+                &centers,
+                &m.positions,
+                src_n,
+                p,
+                n,
+            )
+        }
     })
     .map_err(value_error)?;
     let pos = shaped(py, pf, &[v], &[3]);
@@ -103,5 +132,72 @@ pub(crate) fn dqs(
         palette,
         osteon::skin::Method::Dqs,
         normals,
+    )
+}
+
+/// centers_of_rotation(mesh, weights, sigma=0.1, max_edge=None) -> (V, 3) float32:
+/// each vertex's optimized centre of rotation (Le and Hodgins 2016), the surface
+/// averaged by weight similarity; computed once, then passed to cor().
+#[pyfunction]
+#[pyo3(signature = (mesh, weights, sigma=0.1, max_edge=None))]
+pub(crate) fn centers_of_rotation(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weights: &SkinWeights,
+    sigma: f32,
+    max_edge: Option<f32>,
+) -> PyResult<Py<PyAny>> {
+    if !(sigma.is_finite() && sigma > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "sigma {sigma}: expected a positive number"
+        )));
+    }
+    if let Some(e) = max_edge.filter(|e| !(e.is_finite() && *e > 0.0)) {
+        return Err(PyValueError::new_err(format!(
+            "max_edge {e}: expected a positive length"
+        )));
+    }
+    let (m, w) = (mesh.inner.clone(), weights.inner.clone());
+    let options = osteon::skin::CorOptions { sigma, max_edge };
+    let c = py
+        .detach(|| osteon::skin::centers_of_rotation(&m, &w, &options))
+        .map_err(value_error)?;
+    let flat: Vec<f32> = bytemuck::cast_slice(&c).to_vec();
+    Ok(shaped(py, flat, &[c.len()], &[3]).unbind())
+}
+
+/// cor(mesh, weights, palette, normals=False, centers=None): skinning about optimized
+/// centres of rotation, v' = R (v - c) + (sum_i w_i M_i) c with R the blended
+/// rotation; same arguments and results as lbs. centers: (V, 3) from
+/// centers_of_rotation (computed here when not given).
+#[pyfunction]
+#[pyo3(signature = (mesh, weights, palette, normals=false, centers=None))]
+pub(crate) fn cor(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weights: &SkinWeights,
+    palette: &Bound<'_, PyAny>,
+    normals: bool,
+    centers: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Py<PyAny>> {
+    let centers = match centers {
+        Some(c) => {
+            let (flat, _) = float_array(c, "centers", "(V, 3)", 2, &[3])?;
+            Some(
+                flat.chunks_exact(3)
+                    .map(|x| Vec3::new(x[0], x[1], x[2]))
+                    .collect(),
+            )
+        }
+        None => None,
+    };
+    skin_about(
+        py,
+        mesh,
+        weights,
+        palette,
+        osteon::skin::Method::Cor,
+        normals,
+        centers,
     )
 }

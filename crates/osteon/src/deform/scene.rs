@@ -32,6 +32,9 @@ pub fn pose_of(skin: &Skin, animation: Option<&str>, t: f64) -> Pose {
 pub struct Scene<'g> {
     pub gltf: &'g Gltf,
     morphs: Vec<Option<MorphTargets>>,
+    /// Each skinned mesh's centres of rotation, computed the first time a mesh is
+    /// posed by [`Method::Cor`].
+    centers: Vec<std::sync::OnceLock<Result<Vec<glam::Vec3>, crate::skin::SkinError>>>,
 }
 
 impl<'g> Scene<'g> {
@@ -45,7 +48,12 @@ impl<'g> Scene<'g> {
                     .transpose()
             })
             .collect::<Result<_, _>>()?;
-        Ok(Scene { gltf, morphs })
+        let centers = gltf.meshes.iter().map(|_| Default::default()).collect();
+        Ok(Scene {
+            gltf,
+            morphs,
+            centers,
+        })
     }
 
     /// The scene's animations by name, in file order: the skins' clips and the morph
@@ -157,11 +165,28 @@ impl<'g> Scene<'g> {
             };
             let placed = match (asset.skin.and_then(|s| g.skins.get(s)), &asset.parent_joint) {
                 (Some(skin), _) if asset.weights.is_some() => {
+                    let bind = asset.rig(skin).expect("a skinned mesh with weights");
+                    let centers = match method {
+                        Method::Cor => Some(
+                            self.centers[i]
+                                .get_or_init(|| {
+                                    crate::skin::centers_of_rotation(
+                                        bind.mesh,
+                                        bind.weights,
+                                        &Default::default(),
+                                    )
+                                })
+                                .as_ref()
+                                .map_err(|e| e.clone())?
+                                .as_slice(),
+                        ),
+                        _ => None,
+                    };
                     let rig = crate::skin::Rig {
                         mesh: &base,
-                        ..asset.rig(skin).expect("a skinned mesh with weights")
+                        ..bind
                     };
-                    rig.deform(pose_of(skin, animation, t).as_ref(), method)?
+                    rig.deform_with(pose_of(skin, animation, t).as_ref(), method, centers)?
                 }
                 (_, Some(pj)) if pj.skin < g.skins.len() => {
                     let skin = &g.skins[pj.skin];

@@ -16,6 +16,8 @@ pub enum Method {
     Lbs,
     /// Dual quaternion skinning.
     Dqs,
+    /// Skinning about optimized centres of rotation ([`super::cor`]).
+    Cor,
 }
 
 /// A mesh bound to a skeleton.
@@ -47,8 +49,20 @@ impl Rig<'_> {
     }
 
     /// The mesh in `pose`: positions, normals and tangents skinned; everything else
-    /// copied.
+    /// copied. [`Method::Cor`] computes the mesh's centres of rotation first: who poses
+    /// a mesh many times computes them once and calls [`Rig::deform_with`].
     pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
+        self.deform_with(pose, method, None)
+    }
+
+    /// [`Rig::deform`] with the centres of rotation given (for [`Method::Cor`]; from
+    /// [`super::centers_of_rotation`] of the bind mesh).
+    pub fn deform_with(
+        &self,
+        pose: PoseRef<'_>,
+        method: Method,
+        centers: Option<&[Vec3]>,
+    ) -> Result<Mesh, SkinError> {
         let pal = self.palette(pose)?;
         let mut out = self.mesh.clone();
         let v = self.mesh.num_vertices();
@@ -77,6 +91,29 @@ impl Rig<'_> {
                 &mut out.positions,
                 &mut out.normals,
             )?,
+            Method::Cor => {
+                let owned;
+                let centers = match centers {
+                    Some(c) => c,
+                    None => {
+                        owned = super::centers_of_rotation(
+                            self.mesh,
+                            self.weights,
+                            &Default::default(),
+                        )?;
+                        &owned
+                    }
+                };
+                super::cor(
+                    &super::CorPalette::new(&pal),
+                    self.weights,
+                    centers,
+                    &self.mesh.positions,
+                    &normals,
+                    &mut out.positions,
+                    &mut out.normals,
+                )?
+            }
         }
         if self.mesh.tangents.len() == v {
             // Tangents follow the surface through the blended matrix (for DQS too: an

@@ -5,6 +5,7 @@
 //! and writes vertex buffers the caller owns. Kernels follow the job shape: the sizes
 //! are checked first, then the run neither allocates nor panics.
 
+pub mod cor;
 pub mod deform;
 pub mod dqs;
 pub mod lbs;
@@ -15,6 +16,7 @@ mod simd512;
 pub(crate) mod testing;
 mod weights;
 
+pub use cor::{centers_of_rotation, cor, CorOptions, CorPalette};
 pub use deform::{Method, Rig};
 pub use dqs::{dqs, DqsPalette};
 pub use lbs::{lbs, lbs_directions, NormalMode};
@@ -112,6 +114,37 @@ pub(crate) fn prepare<'a, 'b>(
 
 /// Runs `kernel` on chunks of 4k vertices over threads (rayon); a batch of fewer than
 /// 16k vertices in one piece here (the same numbers either way).
+/// The vertices of a batch and its outputs from `from` on: what a kernel working in
+/// whole blocks leaves to another.
+pub(crate) fn tail<'a, 'b>(
+    b: &Batch<'a>,
+    out: &'b mut Out<'_>,
+    from: usize,
+) -> (Batch<'a>, Out<'b>) {
+    let (k, with_normals) = (b.k, !b.normals.is_empty());
+    (
+        Batch {
+            k,
+            joints: &b.joints[from * k..],
+            weights: &b.weights[from * k..],
+            positions: &b.positions[from..],
+            normals: if with_normals {
+                &b.normals[from..]
+            } else {
+                &[]
+            },
+        },
+        Out {
+            positions: &mut out.positions[from..],
+            normals: if with_normals {
+                &mut out.normals[from..]
+            } else {
+                &mut []
+            },
+        },
+    )
+}
+
 #[cfg(feature = "parallel")]
 pub(crate) fn par_for_each(
     batch: Batch<'_>,

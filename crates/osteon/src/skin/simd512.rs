@@ -1,5 +1,6 @@
 //! The LBS kernel of [`super::lbs`] for processors with AVX-512 (detected at run time;
-//! others run the AVX2 kernel of [`super::simd`] or the portable one). Same equations:
+//! others run the AVX2 kernel of [`super::simd`] or the portable one), and the
+//! centre-of-rotation kernel of [`super::cor`] built on the same blocks. Same equations:
 //! the blended affine matrix `M = Σ_i w_i M_i`, the position through it, the normal
 //! through its cofactor (or `M` itself for rigid palettes), renormalised.
 //!
@@ -194,26 +195,73 @@ unsafe fn column(x: &[[__m512; 4]; 4], c: usize) -> [__m512; 3] {
     ]
 }
 
-/// One vertex's blended matrix `Σ_i w_i M_i`, its four columns in one register.
+/// Column `c`'s bottom entry (the w row) for the sixteen vertices of a block.
 #[inline(always)]
-unsafe fn blend<const K: usize>(m: *const f32, js: *const u16, ws: *const f32, k: usize) -> __m512 {
+unsafe fn bottom(x: &[[__m512; 4]; 4], c: usize) -> __m512 {
+    let u1 = _mm512_castps_pd(_mm512_unpackhi_ps(x[0][c], x[1][c]));
+    let u3 = _mm512_castps_pd(_mm512_unpackhi_ps(x[2][c], x[3][c]));
+    _mm512_castpd_ps(_mm512_unpackhi_pd(u1, u3))
+}
+
+/// Where a blend reads its palette entries (16 floats, one register, each).
+trait Entries {
+    /// The entry of joint `j` for a vertex whose first joint is `j0`.
+    unsafe fn entry(&self, j0: usize, j: usize) -> *const f32;
+}
+
+/// A plain palette: entry j at 16 j.
+struct Plain(*const f32);
+
+impl Entries for Plain {
+    #[inline(always)]
+    unsafe fn entry(&self, _: usize, j: usize) -> *const f32 {
+        self.0.add(j * 16)
+    }
+}
+
+/// Packed centre-of-rotation entries ([`super::cor::CorPalette`]): the matrix with the
+/// joint's rotation quaternion in its unused bottom row, and after the J entries the
+/// same with the quaternion negated; `flip[j0 J + j]` is 0 or 16 J floats, so that the
+/// quaternion is read in the hemisphere of the vertex's first joint.
+struct Flipped {
+    m: *const f32,
+    flip: *const u32,
+    joints: usize,
+}
+
+impl Entries for Flipped {
+    #[inline(always)]
+    unsafe fn entry(&self, j0: usize, j: usize) -> *const f32 {
+        self.m
+            .add(*self.flip.add(j0 * self.joints + j) as usize + j * 16)
+    }
+}
+
+/// One vertex's blended entry `Σ_i w_i E_i` (the matrix `Σ_i w_i M_i`, its four
+/// columns in one register).
+#[inline(always)]
+unsafe fn blend<const K: usize, E: Entries>(
+    e: &E,
+    js: *const u16,
+    ws: *const f32,
+    k: usize,
+) -> __m512 {
     let k = if K == 0 { k } else { K };
     if K == 4 {
         // The four joints in one load, taken apart in registers: loads are what the
         // blend runs short of.
         let q = (js as *const u64).read_unaligned() as usize;
-        let col = |j: usize| _mm512_loadu_ps(m.add((j & 0xffff) * 16));
+        let j0 = q & 0xffff;
+        let col = |j: usize| _mm512_loadu_ps(e.entry(j0, j & 0xffff));
         let mut acc = _mm512_mul_ps(col(q), _mm512_set1_ps(*ws));
         acc = _mm512_fmadd_ps(col(q >> 16), _mm512_set1_ps(*ws.add(1)), acc);
         acc = _mm512_fmadd_ps(col(q >> 32), _mm512_set1_ps(*ws.add(2)), acc);
         return _mm512_fmadd_ps(col(q >> 48), _mm512_set1_ps(*ws.add(3)), acc);
     }
-    let mut acc = _mm512_mul_ps(
-        _mm512_loadu_ps(m.add(*js as usize * 16)),
-        _mm512_set1_ps(*ws),
-    );
+    let j0 = *js as usize;
+    let mut acc = _mm512_mul_ps(_mm512_loadu_ps(e.entry(j0, j0)), _mm512_set1_ps(*ws));
     for i in 1..k {
-        let col = _mm512_loadu_ps(m.add(*js.add(i) as usize * 16));
+        let col = _mm512_loadu_ps(e.entry(j0, *js.add(i) as usize));
         acc = _mm512_fmadd_ps(col, _mm512_set1_ps(*ws.add(i)), acc);
     }
     acc
@@ -227,32 +275,10 @@ pub unsafe fn lbs_avx512(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mod
         4 => blocks::<4>(palette, b, out, mode),
         _ => blocks::<0>(palette, b, out, mode),
     };
-    let n = b.positions.len();
-    if done == n {
-        return;
+    if done < b.positions.len() {
+        let (tail, mut rest) = super::tail(b, out, done);
+        super::simd::lbs_fma(palette, &tail, &mut rest, mode);
     }
-    let k = b.k;
-    let with_normals = !b.normals.is_empty();
-    let tail = Batch {
-        k,
-        joints: &b.joints[done * k..],
-        weights: &b.weights[done * k..],
-        positions: &b.positions[done..],
-        normals: if with_normals {
-            &b.normals[done..]
-        } else {
-            &[]
-        },
-    };
-    let mut rest = Out {
-        positions: &mut out.positions[done..],
-        normals: if with_normals {
-            &mut out.normals[done..]
-        } else {
-            &mut []
-        },
-    };
-    super::simd::lbs_fma(palette, &tail, &mut rest, mode);
 }
 
 /// Palettes up to this many joints are copied to a 64-byte boundary.
@@ -264,17 +290,17 @@ struct Aligned([Mat4; ALIGNED_JOINTS]);
 /// Step 1 of the module's comment for vertices `v..v + 4`: their blended matrices,
 /// then column c of the four in register c.
 #[inline(always)]
-unsafe fn group<const K: usize>(
-    m: *const f32,
+unsafe fn group<const K: usize, E: Entries>(
+    e: &E,
     js: *const u16,
     ws: *const f32,
     k: usize,
     v: usize,
 ) -> [__m512; 4] {
-    let b0 = blend::<K>(m, js.add(v * k), ws.add(v * k), k);
-    let b1 = blend::<K>(m, js.add((v + 1) * k), ws.add((v + 1) * k), k);
-    let b2 = blend::<K>(m, js.add((v + 2) * k), ws.add((v + 2) * k), k);
-    let b3 = blend::<K>(m, js.add((v + 3) * k), ws.add((v + 3) * k), k);
+    let b0 = blend::<K, E>(e, js.add(v * k), ws.add(v * k), k);
+    let b1 = blend::<K, E>(e, js.add((v + 1) * k), ws.add((v + 1) * k), k);
+    let b2 = blend::<K, E>(e, js.add((v + 2) * k), ws.add((v + 2) * k), k);
+    let b3 = blend::<K, E>(e, js.add((v + 3) * k), ws.add((v + 3) * k), k);
     let t0 = _mm512_shuffle_f32x4::<0x44>(b0, b1);
     let t1 = _mm512_shuffle_f32x4::<0xEE>(b0, b1);
     let t2 = _mm512_shuffle_f32x4::<0x44>(b2, b3);
@@ -284,6 +310,24 @@ unsafe fn group<const K: usize>(
         _mm512_shuffle_f32x4::<0xDD>(t0, t2),
         _mm512_shuffle_f32x4::<0x88>(t1, t3),
         _mm512_shuffle_f32x4::<0xDD>(t1, t3),
+    ]
+}
+
+/// Step 1 for the block of sixteen vertices from `v0` (spelt out, so that the sixteen
+/// registers stay registers).
+#[inline(always)]
+unsafe fn transposed<const K: usize, E: Entries>(
+    e: &E,
+    js: *const u16,
+    ws: *const f32,
+    k: usize,
+    v0: usize,
+) -> [[__m512; 4]; 4] {
+    [
+        group::<K, E>(e, js, ws, k, v0),
+        group::<K, E>(e, js, ws, k, v0 + 4),
+        group::<K, E>(e, js, ws, k, v0 + 8),
+        group::<K, E>(e, js, ws, k, v0 + 12),
     ]
 }
 
@@ -321,10 +365,8 @@ unsafe fn blocks<const K: usize>(
     let zero = _mm512_setzero_ps();
     for block in 0..count {
         let v0 = 16 * block;
-        // Step 1: x[g][c], column c of vertices 4g..4g+4, a 128-bit block each (spelt
-        // out, so that the sixteen registers stay registers).
-        let group = |g: usize| group::<K>(m, js, ws, k, v0 + 4 * g);
-        let x = [group(0), group(1), group(2), group(3)];
+        // Step 1: x[g][c], column c of vertices 4g..4g+4, a 128-bit block each.
+        let x = transposed::<K, _>(&Plain(m), js, ws, k, v0);
         // Step 2: column c's x, y, z for the sixteen vertices.
         let (c0, c1, c2, c3) = (column(&x, 0), column(&x, 1), column(&x, 2), column(&x, 3));
         let p = load_soa3(pin.add(3 * v0));
@@ -339,6 +381,108 @@ unsafe fn blocks<const K: usize>(
                 nout.add(3 * v0),
                 normalize(combine(&u, &v, &t, q, [zero; 3])),
             );
+        }
+    }
+    16 * count
+}
+
+/// `x + s r × (r × x + w x)`: x rotated by the quaternion (r, w), unit or not, with
+/// `s = 2 / |(r, w)|²`.
+#[inline(always)]
+unsafe fn rotate(r: &[__m512; 3], w: __m512, s: __m512, x: [__m512; 3]) -> [__m512; 3] {
+    let c = cross(r, &x);
+    let inner = [
+        _mm512_fmadd_ps(w, x[0], c[0]),
+        _mm512_fmadd_ps(w, x[1], c[1]),
+        _mm512_fmadd_ps(w, x[2], c[2]),
+    ];
+    let c2 = cross(r, &inner);
+    [
+        _mm512_fmadd_ps(s, c2[0], x[0]),
+        _mm512_fmadd_ps(s, c2[1], x[1]),
+        _mm512_fmadd_ps(s, c2[2], x[2]),
+    ]
+}
+
+/// Skinning about centres of rotation ([`super::cor`]) with AVX-512, sixteen
+/// vertices at a time as LBS: one blend gives both the matrix (for the centre) and
+/// the quaternion (its bottom row), then `v' = R_q (v - c) + M c`, `n' = R_q n`.
+/// Returns how many vertices it did (whole blocks). Safety: as [`lbs_avx512`]; the
+/// entries are 64-byte aligned, `2 joints` of them, `flip` `joints²` long, and
+/// `centers` as long as the batch.
+#[target_feature(enable = "avx512f,avx2,fma")]
+pub unsafe fn cor_avx512(
+    entries: &[super::cor::Entry],
+    flip: &[u32],
+    joints: usize,
+    centers: &[glam::Vec3],
+    b: &Batch<'_>,
+    out: &mut Out<'_>,
+) -> usize {
+    let e = Flipped {
+        m: entries.as_ptr() as *const f32,
+        flip: flip.as_ptr(),
+        joints,
+    };
+    match b.k {
+        4 => cor_blocks::<4>(&e, centers, b, out),
+        _ => cor_blocks::<0>(&e, centers, b, out),
+    }
+}
+
+#[inline(always)]
+unsafe fn cor_blocks<const K: usize>(
+    e: &Flipped,
+    centers: &[glam::Vec3],
+    b: &Batch<'_>,
+    out: &mut Out<'_>,
+) -> usize {
+    let k = b.k;
+    let with_normals = !b.normals.is_empty();
+    let (pin, nin, cin) = (
+        b.positions.as_ptr() as *const f32,
+        b.normals.as_ptr() as *const f32,
+        centers.as_ptr() as *const f32,
+    );
+    let (pout, nout) = (
+        out.positions.as_mut_ptr() as *mut f32,
+        out.normals.as_mut_ptr() as *mut f32,
+    );
+    let (js, ws) = (b.joints.as_ptr(), b.weights.as_ptr());
+    let count = b.positions.len() / 16;
+    for block in 0..count {
+        let v0 = 16 * block;
+        let x = transposed::<K, _>(e, js, ws, k, v0);
+        let (c0, c1, c2, c3) = (column(&x, 0), column(&x, 1), column(&x, 2), column(&x, 3));
+        let r = [bottom(&x, 0), bottom(&x, 1), bottom(&x, 2)];
+        let w = bottom(&x, 3);
+        let len2 = _mm512_fmadd_ps(
+            r[0],
+            r[0],
+            _mm512_fmadd_ps(r[1], r[1], _mm512_fmadd_ps(r[2], r[2], _mm512_mul_ps(w, w))),
+        );
+        let s = _mm512_div_ps(_mm512_set1_ps(2.0), len2);
+        let c = load_soa3(cin.add(3 * v0));
+        let moved = combine(&c0, &c1, &c2, c, c3);
+        let p = load_soa3(pin.add(3 * v0));
+        let d = [
+            _mm512_sub_ps(p[0], c[0]),
+            _mm512_sub_ps(p[1], c[1]),
+            _mm512_sub_ps(p[2], c[2]),
+        ];
+        let turned = rotate(&r, w, s, d);
+        store_soa3(
+            pout.add(3 * v0),
+            [
+                _mm512_add_ps(turned[0], moved[0]),
+                _mm512_add_ps(turned[1], moved[1]),
+                _mm512_add_ps(turned[2], moved[2]),
+            ],
+        );
+        if with_normals {
+            let n = load_soa3(nin.add(3 * v0));
+            // A rotation keeps the normal's length: no renormalisation.
+            store_soa3(nout.add(3 * v0), rotate(&r, w, s, n));
         }
     }
     16 * count
