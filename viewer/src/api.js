@@ -90,6 +90,12 @@ export async function morph(m) {
   };
 }
 
+/** Each vertex's centre of rotation (the core computes them on the first request):
+ * 3V floats. */
+export async function centers(m) {
+  return new Float32Array(await bytes(`/api/scene/${m.id}/centers`, `${m.name}: centres of rotation`));
+}
+
 /** 26 floats a frame: local t (3), local q (4), Euler degrees (3), world matrix (16). */
 export async function joint(m, c, j) {
   return new Float32Array(await bytes(`/api/scene/${m.id}/clip/${c}/joint/${j}`, `${m.name}: joint ${j}`));

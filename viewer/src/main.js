@@ -38,7 +38,7 @@ const state = {
   loop: true,
   display: params.get('display') || 'shaded', // shaded | wireframe | both | none
   skeleton: params.get('skeleton') !== '0',
-  method: params.get('method') || 'lbs', // lbs | dqs | side
+  method: params.get('method') || 'lbs', // lbs | dqs | cor | side
   heat: false,
   wrinkles: false,
   lattice: false,
@@ -77,6 +77,7 @@ async function addScene(id) {
   // Frame 0 alone first, to draw at once; the whole clip takes its place when in.
   const firstClip = api.clip(meta, 0, early.first, 1);
   const mesh = meta.mesh ? await api.mesh(meta, early.mesh) : null;
+  if (mesh && state.method === 'cor') mesh.centers = await api.centers(meta);
   const morph = meta.mesh?.morph ? await api.morph(meta) : null;
   const sc = {
     id, meta, mesh, size: 1, group: new THREE.Group(), clips: [], clipIndex: 0,
@@ -143,6 +144,8 @@ async function settleWeights(sc) {
     meta = await api.meta(sc.id);
   }
   const mesh = await api.mesh(meta);
+  // New weights, new centres of rotation.
+  if (state.method === 'cor') mesh.centers = await api.centers(meta);
   sc.geometry.dispose();
   sc.meta = meta;
   sc.mesh = mesh;
@@ -190,11 +193,14 @@ async function setClip(sc, c) {
   refreshUi();
 }
 
+/** The skinning methods in the shader's order (osteonMethod). */
+const METHODS = ['lbs', 'dqs', 'cor'];
+
 /** Which of a scene's meshes and skeleton the display options show. */
 function showViews(sc) {
   const side = state.method === 'side';
   for (const v of sc.views) {
-    const shown = side || (v.method === 1) === (state.method === 'dqs');
+    const shown = side ? v.method < 2 : v.method === METHODS.indexOf(state.method);
     v.shaded.visible = shown && (state.display === 'shaded' || state.display === 'both');
     v.wire.visible = shown && (state.display === 'wireframe' || state.display === 'both');
     v.wire.material.opacity = state.display === 'wireframe' ? 0.9 : 0.45;
@@ -202,7 +208,7 @@ function showViews(sc) {
   if (sc.skel) sc.skel.group.visible = state.skeleton;
 }
 
-/** The skinned meshes of a scene: one for LBS or DQS, two side by side. */
+/** The skinned meshes of a scene: one for LBS, DQS or CoR, LBS and DQS side by side. */
 function buildViews(sc, texels) {
   for (const v of sc.views) {
     sc.group.remove(v.shaded, v.wire);
@@ -211,7 +217,7 @@ function buildViews(sc, texels) {
   sc.views = [];
   if (!sc.geometry) return;
   const k = sc.mesh.influences;
-  for (const method of [0, 1]) {
+  for (const method of [0, 1, 2]) {
     const uniforms = skinUniforms(sc.tex, method, { texture: sc.morphTex, vertices: sc.morph ? sc.mesh.vertices : 0 },
       { texture: sc.controlTex, ...(sc.lattice ?? {}) });
     if (sc.weights) setMorphWeights(uniforms, sc.weights);
@@ -240,6 +246,26 @@ function buildViews(sc, texels) {
 
 function current() {
   return state.scenes[state.selected];
+}
+
+/** Shows skinning method `m` (lbs, dqs, cor, side), with what it needs. */
+async function setMethod(m) {
+  state.method = m;
+  $('method').value = m;
+  await withCenters();
+  layout();
+  refreshUi();
+}
+
+/** When CoR is shown: every skinned scene's centres of rotation, fetched once into
+ * its geometry (the core computes them on the first request). */
+async function withCenters() {
+  if (state.method !== 'cor') return;
+  await Promise.all(state.scenes.map(async (sc) => {
+    if (!sc.geometry || sc.mesh.centers) return;
+    sc.mesh.centers = await api.centers(sc.meta);
+    sc.geometry.setAttribute('osteonCenter', new THREE.BufferAttribute(sc.mesh.centers, 3));
+  }));
 }
 
 // ---- layout and camera -----------------------------------------------------------
@@ -650,7 +676,7 @@ function bindUi() {
   $('show-skeleton').checked = state.skeleton;
   $('show-skeleton').onchange = (e) => { state.skeleton = e.target.checked; layout(); };
   $('method').value = state.method;
-  $('method').onchange = (e) => { state.method = e.target.value; layout(); refreshUi(); };
+  $('method').onchange = (e) => setMethod(e.target.value);
   $('heat').onchange = (e) => {
     state.heat = e.target.checked;
     for (const s of state.scenes) for (const v of s.views) v.uniforms.osteonHeatMap.value = state.heat;
@@ -837,6 +863,8 @@ window.osteon = {
     return Array.from(sc.clip.positions.subarray(3 * j * f, 3 * j * (f + 1)));
   },
   /** The skinned positions of scene i's current frame, computed by the GPU. */
+  /** Shows skinning method m (lbs, dqs, cor, side); resolves once it is drawable. */
+  setMethod,
   readback: (i, method) => {
     const sc = state.scenes[i];
     const wrinkled = state.wrinkles ? sc.amplitudes : null;

@@ -13,7 +13,7 @@ function compile(gl, type, src) {
 
 /**
  * Skins `mesh` (api.js arrays) with one frame's palette (4 texels J floats) on the GPU;
- * method 0 LBS, 1 DQS; morphed first by `morph` (api.morph) at `weights` when given,
+ * method 0 LBS, 1 DQS, 2 CoR (about `mesh.centers`); morphed first by `morph` (api.morph) at `weights` when given,
  * wrinkled after by `amplitudes` (one a wrinkle) when given; through `lattice`
  * ({ control: 3C floats, divisions, min, max }) instead of skinned when given.
  * Returns 3V floats.
@@ -32,6 +32,7 @@ in vec3 normal;
 in vec4 osteonJoints0;
 in vec4 osteonWeights0;
 in vec2 osteonWrinkle;
+in vec3 osteonCenter;
 ${k > 4 ? 'in vec4 osteonJoints1;\nin vec4 osteonWeights1;' : '#define osteonJoints1 vec4(0.0)\n#define osteonWeights1 vec4(0.0)'}
 out vec3 skinnedPosition;
 out vec3 skinnedNormal;
@@ -79,6 +80,7 @@ void main() { color = vec4(0.0); }`;
   attribute('osteonJoints0', part(mesh.joints, true), 4);
   attribute('osteonWeights0', part(mesh.weights, true), 4);
   attribute('osteonWrinkle', mesh.wrinkles ?? new Float32Array(2 * v), 2);
+  attribute('osteonCenter', mesh.centers ?? new Float32Array(3 * v), 3);
   if (k > 4) {
     attribute('osteonJoints1', part(mesh.joints, false), 4);
     attribute('osteonWeights1', part(mesh.weights, false), 4);

@@ -1,4 +1,4 @@
-// GPU skinning: the core's LBS and DQS kernels (crates/osteon/src/skin/{lbs,dqs}.rs)
+// GPU skinning: the core's LBS, DQS and CoR kernels (crates/osteon/src/skin/{lbs,dqs,cor}.rs)
 // written again in GLSL, and the three.js materials patched to use them. The palette
 // comes from the core, one texture row a joint:
 //   texels 0-2  rows of the LBS matrix M_j = P_j B_j^-1 (3x4)
@@ -10,7 +10,7 @@ import * as THREE from 'three';
 
 export const SKINNING_GLSL = /* glsl */ `
 uniform highp sampler2D osteonPalette;
-uniform int osteonMethod; // 0 LBS, 1 DQS
+uniform int osteonMethod; // 0 LBS, 1 DQS, 2 CoR
 
 vec4 osteonTexel(int j, int i) { return texelFetch(osteonPalette, ivec2(i, j), 0); }
 
@@ -75,8 +75,32 @@ void osteonDqs(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, 
   on = normalize(m + 2.0 * cross(r, cross(r, m) + wr * m));
 }
 
+#define OSTEON_COR(w, j) { \
+  vec4 r = osteonTexel(int(j), 3); \
+  float s = dot(r, pivot) < 0.0 ? -(w) : (w); \
+  q += s * r; OSTEON_LBS(w, j) }
+
+// Le and Hodgins 2016: the blended rotation (quaternions signed toward the first
+// joint's hemisphere) about the vertex's centre of rotation osteonCenter, which LBS
+// carries: v' = R (v - c) + (sum_i w_i M_i) c, n' = R n (skin/cor.rs).
+void osteonCor(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
+  vec4 pivot = osteonTexel(int(j0.x), 3);
+  vec4 q = vec4(0.0), r0 = vec4(0.0), r1 = vec4(0.0), r2 = vec4(0.0);
+  OSTEON_COR(w0.x, j0.x) OSTEON_COR(w0.y, j0.y) OSTEON_COR(w0.z, j0.z) OSTEON_COR(w0.w, j0.w)
+#if OSTEON_K > 4
+  OSTEON_COR(w1.x, j1.x) OSTEON_COR(w1.y, j1.y) OSTEON_COR(w1.z, j1.z) OSTEON_COR(w1.w, j1.w)
+#endif
+  vec4 ch = vec4(osteonCenter, 1.0);
+  vec3 moved = vec3(dot(r0, ch), dot(r1, ch), dot(r2, ch));
+  float s = 2.0 / dot(q, q);
+  vec3 d = p - osteonCenter;
+  op = d + s * cross(q.xyz, cross(q.xyz, d) + q.w * d) + moved;
+  on = n + s * cross(q.xyz, cross(q.xyz, n) + q.w * n);
+}
+
 void osteonSkin(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
   if (osteonMethod == 1) osteonDqs(p, n, j0, w0, j1, w1, op, on);
+  else if (osteonMethod == 2) osteonCor(p, n, j0, w0, j1, w1, op, on);
   else osteonLbs(p, n, j0, w0, j1, w1, op, on);
 }
 
@@ -265,6 +289,7 @@ const VERTEX_PARS = /* glsl */ `
 attribute vec4 osteonJoints0;
 attribute vec4 osteonWeights0;
 attribute vec2 osteonWrinkle;
+attribute vec3 osteonCenter;
 #if OSTEON_K > 4
 attribute vec4 osteonJoints1;
 attribute vec4 osteonWeights1;
@@ -345,7 +370,7 @@ export function skinMaterial(material, uniforms, influences, texels) {
   return material;
 }
 
-/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS); `morph` the
+/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS, 2 CoR); `morph` the
  * texture of its targets and its vertex count (none: no morphs). */
 export function skinUniforms(texture, method, morph = null, lattice = null) {
   return {
@@ -389,6 +414,8 @@ export function skinnedGeometry(mesh) {
     g.setAttribute('osteonWeights1', split(mesh.weights, false));
   }
   g.setAttribute('osteonWrinkle', new THREE.BufferAttribute(mesh.wrinkles ?? new Float32Array(2 * mesh.vertices), 2));
+  // The centres of rotation come later (api.centers), when CoR is first shown.
+  g.setAttribute('osteonCenter', new THREE.BufferAttribute(mesh.centers ?? new Float32Array(3 * mesh.vertices), 3));
   g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
   if (mesh.uvs) g.setAttribute('uv', new THREE.BufferAttribute(mesh.uvs, 2));
   return g;

@@ -163,6 +163,8 @@ describe('viewer', { skip: skip || false }, () => {
     await withPage(browser, files, async ({ v, page }) => {
       const list = await (await fetch(`${v.url}api/scenes`)).json();
       assert.equal(list.length, files.length);
+      // CoR shown: the page fetches the centres of rotation it needs.
+      await page.evaluate(() => window.osteon.setMethod('cor'));
       let compared = 0;
       for (let s = 0; s < files.length; s++) {
         const meta = await (await fetch(`${v.url}api/scene/${s}`)).json();
@@ -174,7 +176,7 @@ describe('viewer', { skip: skip || false }, () => {
             const t = frac * clip.duration;
             await scrub(page, t);
             const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
-            for (const [method, name] of [[0, 'lbs'], [1, 'dqs']]) {
+            for (const [method, name] of [[0, 'lbs'], [1, 'dqs'], [2, 'cor']]) {
               const gpu = await page.evaluate(([s, m]) => window.osteon.readback(s, m), [s, method]);
               const cpu = new Float32Array(await (await fetch(`${v.url}api/scene/${s}/clip/${c}/skinned/${f}?method=${name}`)).arrayBuffer());
               assert.equal(gpu.length, cpu.length);
@@ -192,7 +194,7 @@ describe('viewer', { skip: skip || false }, () => {
           }
         }
       }
-      assert.ok(compared >= 12, `${compared} comparisons`);
+      assert.ok(compared >= 18, `${compared} comparisons`);
     });
   });
 

@@ -135,7 +135,9 @@ pub enum ViewMethod {
     Lbs,
     /// Dual quaternion skinning.
     Dqs,
-    /// Both, side by side.
+    /// Optimized centres of rotation.
+    Cor,
+    /// LBS and DQS, side by side.
     Side,
 }
 

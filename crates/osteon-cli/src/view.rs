@@ -35,6 +35,7 @@ fn method_name(m: ViewMethod) -> &'static str {
     match m {
         ViewMethod::Lbs => "lbs",
         ViewMethod::Dqs => "dqs",
+        ViewMethod::Cor => "cor",
         ViewMethod::Side => "side",
     }
 }

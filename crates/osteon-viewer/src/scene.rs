@@ -174,6 +174,9 @@ pub struct Scene {
     /// deformation driven by the skeleton): the page deforms the mesh through it on
     /// demand.
     pub lattice: Option<Arc<osteon::deform::SkinnedLattice>>,
+    /// Each vertex's centre of rotation (skinning by CoR), computed on the first
+    /// request: a scene whose page never shows CoR never pays for them.
+    pub centers: Arc<std::sync::OnceLock<Option<Vec<Vec3>>>>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -684,6 +687,8 @@ impl Scene {
             morph: self.morph.clone(),
             wrinkling: self.wrinkling.clone(),
             lattice: self.lattice.clone(),
+            // New weights, new centres.
+            centers: Default::default(),
         }
     }
 
@@ -725,6 +730,7 @@ impl Scene {
             morph: None,
             wrinkling: None,
             lattice: None,
+            centers: Default::default(),
         };
         let served = clips
             .into_iter()
@@ -1279,6 +1285,21 @@ impl Scene {
         }
     }
 
+    /// The bind mesh's centres of rotation ([`osteon::skin::centers_of_rotation`]),
+    /// computed once; `None` without a skinned mesh.
+    pub fn centers(&self) -> Option<&[Vec3]> {
+        self.centers
+            .get_or_init(|| {
+                osteon::skin::centers_of_rotation(
+                    self.mesh.as_ref()?,
+                    self.weights.as_ref()?,
+                    &Default::default(),
+                )
+                .ok()
+            })
+            .as_deref()
+    }
+
     /// The mesh skinned on the CPU by the core's kernels at a frame of a clip: what the
     /// GPU shaders are checked against.
     pub fn skinned(&self, clip: usize, frame: usize, method: Method) -> Option<Vec<Vec3>> {
@@ -1299,7 +1320,15 @@ impl Scene {
             inverse_bind: &self.inverse_bind,
             root: self.root,
         };
-        Some(rig.deform(c.frame(frame), method).ok()?.positions)
+        let centers = match method {
+            Method::Cor => Some(self.centers()?),
+            _ => None,
+        };
+        Some(
+            rig.deform_with(c.frame(frame), method, centers)
+                .ok()?
+                .positions,
+        )
     }
 
     /// The bounding box of every joint over every clip: where the character goes (the

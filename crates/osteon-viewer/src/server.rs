@@ -144,6 +144,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}", get(scene_meta))
         .route("/api/scene/{id}/mesh", get(mesh))
         .route("/api/scene/{id}/morph", get(morph))
+        .route("/api/scene/{id}/centers", get(centers))
         .route("/api/scene/{id}/texture", get(texture))
         .route("/api/scene/{id}/clip/{clip}", get(clip))
         .route("/api/scene/{id}/clip/{clip}/joint/{joint}", get(joint))
@@ -382,6 +383,27 @@ async fn morph(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Respons
     binary(out)
 }
 
+/// Each vertex's centre of rotation, 3V f32 (computed on the first request, off the
+/// server's own threads: a large mesh takes a second).
+async fn centers(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let computed = tokio::task::spawn_blocking(move || {
+        sc.centers().map(|c| {
+            let mut out = Vec::with_capacity(c.len() * 12);
+            push_f32(&mut out, c.iter().flat_map(|p| p.to_array()));
+            out
+        })
+    })
+    .await;
+    match computed {
+        Ok(Some(out)) => binary(out),
+        _ => refuse(StatusCode::NOT_FOUND, "no skinned mesh"),
+    }
+}
+
 /// The base colour texture of a scene's mesh, as its file gave it (PNG, JPEG ...).
 async fn texture(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Response {
     let sc = match ready(&s, id) {
@@ -548,10 +570,11 @@ async fn skinned(
     let method = match q.method.as_deref() {
         None | Some("lbs") => Method::Lbs,
         Some("dqs") => Method::Dqs,
+        Some("cor") => Method::Cor,
         Some(m) => {
             return refuse(
                 StatusCode::BAD_REQUEST,
-                &format!("method {m:?}: lbs or dqs"),
+                &format!("method {m:?}: lbs, dqs or cor"),
             )
         }
     };
