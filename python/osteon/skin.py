@@ -14,5 +14,6 @@ lbs = _skin.lbs
 dqs = _skin.dqs
 cor = _skin.cor
 centers_of_rotation = _skin.centers_of_rotation
+delta_mush = _skin.delta_mush
 
-__all__ = ["lbs", "dqs", "cor", "centers_of_rotation"]
+__all__ = ["lbs", "dqs", "cor", "centers_of_rotation", "delta_mush"]

@@ -16,3 +16,6 @@ def cor(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool 
 
 def centers_of_rotation(mesh: Mesh, weights: SkinWeights, sigma: float = 0.1, max_edge: Optional[float] = None) -> npt.NDArray[np.float32]:
     """Each vertex's optimized centre of rotation, (V, 3)."""
+
+def delta_mush(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool = False) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
+    """LBS corrected by Delta Mush: (V, 3) positions, or (positions, normals)."""

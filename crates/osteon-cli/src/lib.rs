@@ -76,6 +76,9 @@ pub enum SkinMethod {
     /// Optimized centres of rotation (Le and Hodgins 2016): computed once from the
     /// weights, then the blended rotation about each vertex's centre.
     Cor,
+    /// LBS corrected by Delta Mush (Mancewicz et al. 2014): smoothed, the rest mesh's
+    /// detail put back in the smoothed surface's frames.
+    DeltaMush,
 }
 
 impl From<SkinMethod> for osteon::skin::Method {
@@ -84,6 +87,7 @@ impl From<SkinMethod> for osteon::skin::Method {
             SkinMethod::Lbs => osteon::skin::Method::Lbs,
             SkinMethod::Dqs => osteon::skin::Method::Dqs,
             SkinMethod::Cor => osteon::skin::Method::Cor,
+            SkinMethod::DeltaMush => osteon::skin::Method::DeltaMush,
         }
     }
 }

@@ -594,6 +594,9 @@ fn skin_by_centres_of_rotation_keeps_the_twisted_cylinder_whole() {
     // Bent 90 degrees: within half a percent.
     let bent = volume("cor", "bend");
     assert!((bent / rest - 1.0).abs() < 0.005, "{bent} of {rest}");
+    // Delta mush takes --method too: at rest it gives the rest mesh back.
+    let mush = volume("delta-mush", "none");
+    assert!((mush / rest - 1.0).abs() < 1e-4, "{mush} of {rest}");
 }
 
 #[test]

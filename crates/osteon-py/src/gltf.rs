@@ -384,9 +384,10 @@ impl Gltf {
             "lbs" => osteon::skin::Method::Lbs,
             "dqs" => osteon::skin::Method::Dqs,
             "cor" => osteon::skin::Method::Cor,
+            "delta-mush" => osteon::skin::Method::DeltaMush,
             m => {
                 return Err(PyValueError::new_err(format!(
-                    "method {m:?}: lbs, dqs or cor"
+                    "method {m:?}: lbs, dqs, cor or delta-mush"
                 )))
             }
         };

@@ -64,6 +64,28 @@ fn skin_about(
             p,
             n,
         ),
+        osteon::skin::Method::DeltaMush => {
+            osteon::skin::lbs::lbs_parallel(
+                &pal,
+                &w,
+                &m.positions,
+                &[],
+                p,
+                &mut [],
+                osteon::skin::NormalMode::Cofactor,
+            )?;
+            // Normals come from the corrected surface; asked or not, they are made.
+            let mut normals_out = vec![Vec3::ZERO; v];
+            osteon::skin::DeltaMush::new(&m, osteon::skin::delta_mush::ITERATIONS)?.apply(
+                p,
+                &mut normals_out,
+                &mut Default::default(),
+            )?;
+            if !n.is_empty() {
+                n.copy_from_slice(&normals_out);
+            }
+            Ok(())
+        }
         osteon::skin::Method::Cor => {
             let centers = match centers {
                 Some(c) => c,
@@ -199,5 +221,27 @@ pub(crate) fn cor(
         osteon::skin::Method::Cor,
         normals,
         centers,
+    )
+}
+
+/// delta_mush(mesh, weights, palette, normals=False): LBS corrected by Delta Mush
+/// (Mancewicz et al. 2014): the skinned mesh smoothed, the rest mesh's detail put back
+/// in the smoothed surface's frames; same arguments and results as lbs.
+#[pyfunction]
+#[pyo3(signature = (mesh, weights, palette, normals=false))]
+pub(crate) fn delta_mush(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weights: &SkinWeights,
+    palette: &Bound<'_, PyAny>,
+    normals: bool,
+) -> PyResult<Py<PyAny>> {
+    skin_with(
+        py,
+        mesh,
+        weights,
+        palette,
+        osteon::skin::Method::DeltaMush,
+        normals,
     )
 }

@@ -1,14 +1,15 @@
 //! Skinning about optimized centres of rotation: the precomputation on generated
 //! bodies of the walker of about 50k and 200k vertices (bone heat weights), and the
-//! run-time kernel against LBS and DQS on the 50k body, one thread (best of 20 calls
-//! each, a pose of the walk).
+//! run-time kernel against LBS, DQS and LBS + delta mush on the 50k body, one thread
+//! (best of 20 calls each, a pose of the walk).
 //!
 //!     cargo run --release -p osteon --features parallel --example cor_timing
 
 use osteon::glam::{Mat4, Vec3};
 use osteon::rig::{body, heat_weights, BodyOptions, HeatOptions};
 use osteon::skin::{
-    centers_of_rotation, cor, dqs, lbs, CorOptions, CorPalette, DqsPalette, NormalMode,
+    centers_of_rotation, cor, dqs, lbs, CorOptions, CorPalette, DeltaMush, DqsPalette, MushScratch,
+    NormalMode,
 };
 use std::time::Instant;
 
@@ -65,13 +66,24 @@ fn main() {
         let td = best(|| dqs(&dq, &w, mp, mn, &mut p, &mut n).unwrap());
         let cp = CorPalette::new(&pal);
         let tr = best(|| cor(&cp, &w, &centers, mp, mn, &mut p, &mut n).unwrap());
+        let t = Instant::now();
+        let mush = DeltaMush::new(&mesh, osteon::skin::delta_mush::ITERATIONS).unwrap();
+        let tp = t.elapsed().as_secs_f64();
+        let mut scratch = MushScratch::default();
+        let tm = best(|| {
+            lbs(&pal, &w, mp, &[], &mut p, &mut [], NormalMode::Rigid).unwrap();
+            mush.apply(&mut p, &mut n, &mut scratch).unwrap();
+        });
         println!(
-            "  one thread: LBS {:.3} ms, DQS {:.3} ms ({:.2}x), CoR {:.3} ms ({:.2}x LBS)",
+            "  one thread: LBS {:.3} ms, DQS {:.3} ms ({:.2}x), CoR {:.3} ms ({:.2}x LBS), delta mush {:.2} ms ({:.1}x LBS; precomputed in {:.3} s)",
             1e3 * tl,
             1e3 * td,
             td / tl,
             1e3 * tr,
-            tr / tl
+            tr / tl,
+            1e3 * tm,
+            tm / tl,
+            tp
         );
     }
 }

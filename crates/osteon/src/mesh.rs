@@ -208,8 +208,6 @@ impl Mesh {
         )
     }
 
-    /// Length of the bounding box's diagonal (0 for an empty mesh): the scale that
-    /// tolerances are relative to.
     /// Vertices at the same place (closer than `fraction` of the diagonal, by
     /// quantised positions) taken as one: each vertex's welded number (numbered in
     /// order of first appearance), and how many there are. Seams split a surface's
@@ -235,6 +233,8 @@ impl Mesh {
         (rep, ids.len())
     }
 
+    /// Length of the bounding box's diagonal (0 for an empty mesh): the scale that
+    /// tolerances are relative to.
     pub fn diagonal(&self) -> f32 {
         self.bounds().map_or(0.0, |(lo, hi)| (hi - lo).length())
     }

@@ -366,6 +366,7 @@ fn centres_of_rotation_keep_the_twist_the_volume_and_no_bulge() {
     let (_, lb, db) = pose_cylinder(bend);
     let (ct, _) = cor_cylinder(&c, twist);
     let (cb, nb) = cor_cylinder(&c, bend);
+    let (mt, mb) = (mush_cylinder(&c, twist).0, mush_cylinder(&c, bend).0);
     let ring = |p: &[Vec3]| {
         let r: Vec<Vec3> = c.middle_ring.iter().map(|&i| p[i as usize]).collect();
         ring_area(&r)
@@ -378,7 +379,12 @@ fn centres_of_rotation_keep_the_twist_the_volume_and_no_bulge() {
     };
     let v0 = c.mesh.volume();
     eprintln!("| method | twist 180°: area ratio | bend 90°: volume | bend 90°: bulge |");
-    for (name, t, b) in [("LBS", &lt, &lb), ("DQS", &dt, &db), ("CoR", &ct, &cb)] {
+    for (name, t, b) in [
+        ("LBS", &lt, &lb),
+        ("DQS", &dt, &db),
+        ("CoR", &ct, &cb),
+        ("delta mush", &mt, &mb),
+    ] {
         eprintln!(
             "| {name} | {:.4} | {:.2} % | {:.2} % |",
             ring(t),
@@ -396,6 +402,88 @@ fn centres_of_rotation_keep_the_twist_the_volume_and_no_bulge() {
     assert!(nb.iter().all(|n| (n.length() - 1.0).abs() < 1e-4));
     artefact("twist180_cor.obj", &c, &ct);
     artefact("bend90_cor.obj", &c, &cb);
+    // Delta mush smooths LBS's crease inside the bend (its sharpest fold between
+    // neighbouring faces) and its bulge outside; it does not undo the twist's collapse
+    // (nor keep the bend's volume: the table says how far).
+    let (fl, fm) = (sharpest_fold(&c.mesh, &lb), sharpest_fold(&c.mesh, &mb));
+    eprintln!("bend 90°: sharpest fold LBS {fl:.1}°, delta mush {fm:.1}°");
+    assert!(fm < 0.9 * fl, "{fm} vs {fl}");
+    assert!(bulge(&c, bend, &mb) < bulge(&c, bend, &lb));
+    artefact("twist180_mush.obj", &c, &mt);
+    artefact("bend90_mush.obj", &c, &mb);
+}
+
+/// The largest angle between the normals of two faces sharing an edge, degrees.
+fn sharpest_fold(mesh: &osteon::Mesh, positions: &[Vec3]) -> f64 {
+    use std::collections::HashMap;
+    let mut faces: HashMap<(u32, u32), Vec<glam::DVec3>> = HashMap::new();
+    for t in mesh.triangles() {
+        let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            faces.entry((i.min(j), i.max(j))).or_default().push(n);
+        }
+    }
+    faces
+        .values()
+        .filter(|f| f.len() == 2)
+        .map(|f| f[0].dot(f[1]).clamp(-1.0, 1.0).acos().to_degrees())
+        .fold(0.0, f64::max)
+}
+
+/// The cylinder by LBS corrected by delta mush, joint 1 at `q`.
+fn mush_cylinder(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> (Vec<Vec3>, Vec<Vec3>) {
+    use osteon::skin::{delta_mush, DeltaMush};
+    let v = c.mesh.num_vertices();
+    let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    lbs(
+        &c.palette(q),
+        &c.weights,
+        &c.mesh.positions,
+        &[],
+        &mut p,
+        &mut [],
+        NormalMode::Cofactor,
+    )
+    .unwrap();
+    DeltaMush::new(&c.mesh, delta_mush::ITERATIONS)
+        .unwrap()
+        .apply(&mut p, &mut n, &mut Default::default())
+        .unwrap();
+    (p, n)
+}
+
+#[test]
+fn delta_mush_gives_the_rest_pose_and_any_rigid_motion_back() {
+    use osteon::skin::{delta_mush, DeltaMush};
+    let c = cylinder(21, 24);
+    // At rest, LBS is the identity and the offsets restore every vertex.
+    let (p, n) = mush_cylinder(&c, Quat::IDENTITY);
+    for (a, b) in p.iter().zip(&c.mesh.positions) {
+        assert!(a.abs_diff_eq(*b, 1e-5), "{a} vs {b}");
+    }
+    assert!(n.iter().all(|n| (n.length() - 1.0).abs() < 1e-4));
+    // One rigid motion for every joint: smoothing and frames move with it.
+    let m = Mat4::from_rotation_translation(
+        Quat::from_axis_angle(Vec3::new(0.3, 1.0, -0.2).normalize(), 1.3),
+        Vec3::new(1.0, 2.0, -3.0),
+    );
+    let mut moved: Vec<Vec3> = c
+        .mesh
+        .positions
+        .iter()
+        .map(|x| m.transform_point3(*x))
+        .collect();
+    let mut normals = vec![Vec3::ZERO; moved.len()];
+    let dm = DeltaMush::new(&c.mesh, delta_mush::ITERATIONS).unwrap();
+    dm.apply(&mut moved, &mut normals, &mut Default::default())
+        .unwrap();
+    for (a, b) in moved.iter().zip(&c.mesh.positions) {
+        assert!(a.abs_diff_eq(m.transform_point3(*b), 1e-4), "{a}");
+    }
+    // Wrong sizes are errors.
+    let err = dm.apply(&mut moved[1..], &mut normals[1..], &mut Default::default());
+    assert!(matches!(err, Err(SkinError::Length { .. })), "{err:?}");
 }
 
 #[test]

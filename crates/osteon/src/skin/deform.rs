@@ -18,6 +18,8 @@ pub enum Method {
     Dqs,
     /// Skinning about optimized centres of rotation ([`super::cor`]).
     Cor,
+    /// LBS corrected by Delta Mush ([`super::delta_mush`]).
+    DeltaMush,
 }
 
 /// A mesh bound to a skeleton.
@@ -91,6 +93,22 @@ impl Rig<'_> {
                 &mut out.positions,
                 &mut out.normals,
             )?,
+            Method::DeltaMush => {
+                lbs(
+                    &pal,
+                    self.weights,
+                    &self.mesh.positions,
+                    &[],
+                    &mut out.positions,
+                    &mut [],
+                    NormalMode::Cofactor,
+                )?;
+                super::DeltaMush::new(self.mesh, super::delta_mush::ITERATIONS)?.apply(
+                    &mut out.positions,
+                    &mut out.normals,
+                    &mut Default::default(),
+                )?
+            }
             Method::Cor => {
                 let owned;
                 let centers = match centers {

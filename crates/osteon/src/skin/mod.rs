@@ -7,6 +7,7 @@
 
 pub mod cor;
 pub mod deform;
+pub mod delta_mush;
 pub mod dqs;
 pub mod lbs;
 mod palette;
@@ -18,6 +19,7 @@ mod weights;
 
 pub use cor::{centers_of_rotation, cor, CorOptions, CorPalette};
 pub use deform::{Method, Rig};
+pub use delta_mush::{DeltaMush, MushScratch};
 pub use dqs::{dqs, DqsPalette};
 pub use lbs::{lbs, lbs_directions, NormalMode};
 pub use palette::{palette, rest_inverse_bind};
