@@ -210,4 +210,4 @@ def test_blend_shapes_sampled_and_the_scene_morphed_then_skinned(tmp_path):
         want += weights.weights[:, k, None] * np.einsum("vab,vb->va", m, hom)[:, :3]
     np.testing.assert_allclose(got.positions, want, atol=1e-5)
     with pytest.raises(ValueError, match="method"):
-        g.scene_mesh("bend", 0.1, method="cor")
+        g.scene_mesh("bend", 0.1, method="skinny")
