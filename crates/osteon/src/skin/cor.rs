@@ -15,15 +15,16 @@
 //! over the vertex's pairs of sums over the samples that carry the same pair: the
 //! samples are bucketed by pair once, merged where their weights agree to 1/256 (their
 //! area-weighted means kept), and vertices whose weights agree to 1/1024 share their
-//! sums. A vertex whose weights hold one joint has no
-//! pair, and needs no centre (its transform is rigid): it keeps its own position.
+//! sums. A vertex whose weights hold one joint has no pair, and needs no centre (its
+//! transform is rigid): it keeps its own position.
 //!
 //! At run time the rotation is the blended quaternion `q = normalize(Σ ±w_j q_j)`
 //! (signs toward the first joint's hemisphere, as DQS), the translation what LBS does
 //! to the centre: `v' = R_q (v - p*) + (Σ w_j M_j) p*`, the normal `R_q n` (a
 //! rotation: unit normals stay unit, without renormalising). On a
 //! twisted joint the rotation keeps the section's area (no candy wrapper); on a bent
-//! one the centre, near the joint, keeps the volume without DQS's bulge.
+//! one the volume, with less of DQS's bulge (on a wide linear blend band not none: the
+//! centres of like weights lie at each ring, and LBS carries them along the chord).
 
 use super::dqs::hemisphere_dot;
 use super::{check_len, prepare, Batch, DqsPalette, Out, SkinError, SkinWeights};
