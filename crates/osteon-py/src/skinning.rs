@@ -44,63 +44,10 @@ fn skin_about(
         bytemuck::cast_slice_mut(&mut pf),
         bytemuck::cast_slice_mut(&mut nf),
     );
-    let src_n: &[Vec3] = if normals { &m.normals } else { &[] };
+    let prepared = centers.map(osteon::skin::Prepared::Centers);
     // Large meshes are split over the cores (the core decides from what size).
-    py.detach(|| match method {
-        osteon::skin::Method::Lbs => osteon::skin::lbs::lbs_parallel(
-            &pal,
-            &w,
-            &m.positions,
-            src_n,
-            p,
-            n,
-            osteon::skin::NormalMode::Cofactor,
-        ),
-        osteon::skin::Method::Dqs => osteon::skin::dqs::dqs_parallel(
-            &osteon::skin::DqsPalette::new(&pal),
-            &w,
-            &m.positions,
-            src_n,
-            p,
-            n,
-        ),
-        osteon::skin::Method::DeltaMush => {
-            osteon::skin::lbs::lbs_parallel(
-                &pal,
-                &w,
-                &m.positions,
-                &[],
-                p,
-                &mut [],
-                osteon::skin::NormalMode::Cofactor,
-            )?;
-            // Normals come from the corrected surface; asked or not, they are made.
-            let mut normals_out = vec![Vec3::ZERO; v];
-            osteon::skin::DeltaMush::new(&m, osteon::skin::delta_mush::ITERATIONS)?.apply(
-                p,
-                &mut normals_out,
-                &mut Default::default(),
-            )?;
-            if !n.is_empty() {
-                n.copy_from_slice(&normals_out);
-            }
-            Ok(())
-        }
-        osteon::skin::Method::Cor => {
-            let centers = match centers {
-                Some(c) => c,
-                None => osteon::skin::centers_of_rotation(&m, &w, &Default::default())?,
-            };
-            osteon::skin::cor::cor_parallel(
-                &osteon::skin::CorPalette::new(&pal),
-                &w,
-                &centers,
-                &m.positions,
-                src_n,
-                p,
-                n,
-            )
-        }
+    py.detach(|| {
+        osteon::skin::skin_mesh(&pal, &w, &m, &m.normals, method, prepared.as_ref(), p, n)
     })
     .map_err(value_error)?;
     let pos = shaped(py, pf, &[v], &[3]);

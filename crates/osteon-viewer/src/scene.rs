@@ -176,7 +176,7 @@ pub struct Scene {
     pub lattice: Option<Arc<osteon::deform::SkinnedLattice>>,
     /// Each vertex's centre of rotation (skinning by CoR), computed on the first
     /// request: a scene whose page never shows CoR never pays for them.
-    pub centers: Arc<std::sync::OnceLock<Option<Vec<Vec3>>>>,
+    pub centers: Arc<std::sync::OnceLock<Option<osteon::skin::Prepared>>>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -1285,19 +1285,19 @@ impl Scene {
         }
     }
 
-    /// The bind mesh's centres of rotation ([`osteon::skin::centers_of_rotation`]),
+    /// The bind mesh's centres of rotation (CoR's preparation),
     /// computed once; `None` without a skinned mesh.
-    pub fn centers(&self) -> Option<&[Vec3]> {
+    pub fn cor_prepared(&self) -> Option<&osteon::skin::Prepared> {
         self.centers
             .get_or_init(|| {
-                osteon::skin::centers_of_rotation(
+                osteon::skin::Prepared::new(
                     self.mesh.as_ref()?,
                     self.weights.as_ref()?,
-                    &Default::default(),
+                    Method::Cor,
                 )
                 .ok()
             })
-            .as_deref()
+            .as_ref()
     }
 
     /// The mesh skinned on the CPU by the core's kernels at a frame of a clip: what the
@@ -1320,12 +1320,12 @@ impl Scene {
             inverse_bind: &self.inverse_bind,
             root: self.root,
         };
-        let centers = match method {
-            Method::Cor => Some(self.centers()?),
+        let prepared = match method {
+            Method::Cor => Some(self.cor_prepared()?),
             _ => None,
         };
         Some(
-            rig.deform_with(c.frame(frame), method, centers)
+            rig.deform_with(c.frame(frame), method, prepared)
                 .ok()?
                 .positions,
         )

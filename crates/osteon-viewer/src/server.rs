@@ -391,7 +391,7 @@ async fn centers(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Respo
         Err(r) => return r,
     };
     let computed = tokio::task::spawn_blocking(move || {
-        sc.centers().map(|c| {
+        sc.cor_prepared().and_then(|p| p.centers()).map(|c| {
             let mut out = Vec::with_capacity(c.len() * 12);
             push_f32(&mut out, c.iter().flat_map(|p| p.to_array()));
             out

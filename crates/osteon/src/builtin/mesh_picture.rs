@@ -131,20 +131,17 @@ pub(super) fn fill(
     color: [u8; 3],
 ) {
     let height = rgb.len() / width;
-    let (x0, x1) = (
-        s.iter().map(|p| p.x).fold(f32::MAX, f32::min).max(0.0) as usize,
-        s.iter()
-            .map(|p| p.x)
+    // The pixels the triangle's coordinate `c` spans, clipped to `0..size`.
+    let span = |c: fn(&Vec3) -> f32, size: usize| {
+        let lo = s.iter().map(c).fold(f32::MAX, f32::min).max(0.0) as usize;
+        let hi = s
+            .iter()
+            .map(c)
             .fold(f32::MIN, f32::max)
-            .min(width as f32 - 1.0) as usize,
-    );
-    let (y0, y1) = (
-        s.iter().map(|p| p.y).fold(f32::MAX, f32::min).max(0.0) as usize,
-        s.iter()
-            .map(|p| p.y)
-            .fold(f32::MIN, f32::max)
-            .min(height as f32 - 1.0) as usize,
-    );
+            .min(size as f32 - 1.0) as usize;
+        (lo, hi)
+    };
+    let ((x0, x1), (y0, y1)) = (span(|p| p.x, width), span(|p| p.y, height));
     let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[2].x - s[0].x) * (s[1].y - s[0].y);
     if area.abs() < 1e-9 {
         return;

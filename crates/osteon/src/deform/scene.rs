@@ -11,8 +11,9 @@ use crate::clip::Wrap;
 use crate::io::gltf::{Gltf, Skin};
 use crate::mesh::Mesh;
 use crate::pose::{forward_kinematics, Pose};
-use crate::skin::Method;
+use crate::skin::{Method, Prepared};
 use glam::{Mat3, Mat4, Vec3};
+use std::sync::Arc;
 
 /// A skin's pose at time `t` of the animation named `animation` (clamped to the
 /// clip), or its rest pose without one or when the skin has no such animation.
@@ -32,9 +33,9 @@ pub fn pose_of(skin: &Skin, animation: Option<&str>, t: f64) -> Pose {
 pub struct Scene<'g> {
     pub gltf: &'g Gltf,
     morphs: Vec<Option<MorphTargets>>,
-    /// Each skinned mesh's centres of rotation, computed the first time a mesh is
-    /// posed by [`Method::Cor`].
-    centers: Vec<std::sync::OnceLock<Result<Vec<glam::Vec3>, crate::skin::SkinError>>>,
+    /// Each skinned mesh's preparation for the method it was last posed by (CoR's
+    /// centres, delta mush's offsets), made the first time.
+    prepared: Vec<std::sync::Mutex<Option<Arc<Prepared>>>>,
 }
 
 impl<'g> Scene<'g> {
@@ -48,11 +49,11 @@ impl<'g> Scene<'g> {
                     .transpose()
             })
             .collect::<Result<_, _>>()?;
-        let centers = gltf.meshes.iter().map(|_| Default::default()).collect();
+        let prepared = gltf.meshes.iter().map(|_| Default::default()).collect();
         Ok(Scene {
             gltf,
             morphs,
-            centers,
+            prepared,
         })
     }
 
@@ -166,27 +167,26 @@ impl<'g> Scene<'g> {
             let placed = match (asset.skin.and_then(|s| g.skins.get(s)), &asset.parent_joint) {
                 (Some(skin), _) if asset.weights.is_some() => {
                     let bind = asset.rig(skin).expect("a skinned mesh with weights");
-                    let centers = match method {
-                        Method::Cor => Some(
-                            self.centers[i]
-                                .get_or_init(|| {
-                                    crate::skin::centers_of_rotation(
-                                        bind.mesh,
-                                        bind.weights,
-                                        &Default::default(),
-                                    )
-                                })
-                                .as_ref()
-                                .map_err(|e| e.clone())?
-                                .as_slice(),
-                        ),
-                        _ => None,
+                    let prepared = {
+                        let mut slot = self.prepared[i].lock().expect("no panic holds it");
+                        match slot.as_ref().filter(|p| p.serves(method)) {
+                            Some(p) => p.clone(),
+                            None => {
+                                let p = Arc::new(Prepared::new(bind.mesh, bind.weights, method)?);
+                                *slot = Some(p.clone());
+                                p
+                            }
+                        }
                     };
                     let rig = crate::skin::Rig {
                         mesh: &base,
                         ..bind
                     };
-                    rig.deform_with(pose_of(skin, animation, t).as_ref(), method, centers)?
+                    rig.deform_with(
+                        pose_of(skin, animation, t).as_ref(),
+                        method,
+                        Some(&prepared),
+                    )?
                 }
                 (_, Some(pj)) if pj.skin < g.skins.len() => {
                     let skin = &g.skins[pj.skin];

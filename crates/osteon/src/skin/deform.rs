@@ -1,8 +1,8 @@
 //! A whole skinned mesh deformed by a pose in one call: forward kinematics, palette,
-//! then LBS or DQS on positions and normals. For tools and front ends; engines with a
+//! then LBS, DQS, CoR or delta mush on positions and normals. For tools and front ends; engines with a
 //! frame loop call the kernels on their own buffers.
 
-use super::{dqs, lbs, lbs_directions, palette, DqsPalette, NormalMode, SkinError, SkinWeights};
+use super::{lbs_directions, palette, DqsPalette, NormalMode, SkinError, SkinWeights};
 use crate::mesh::Mesh;
 use crate::pose::{forward_kinematics, PoseRef};
 use crate::skeleton::Skeleton;
@@ -51,19 +51,19 @@ impl Rig<'_> {
     }
 
     /// The mesh in `pose`: positions, normals and tangents skinned; everything else
-    /// copied. [`Method::Cor`] computes the mesh's centres of rotation first: who poses
-    /// a mesh many times computes them once and calls [`Rig::deform_with`].
+    /// copied. [`Method::Cor`] and [`Method::DeltaMush`] prepare the bind mesh first:
+    /// who poses a mesh many times prepares it once ([`Prepared::new`]) and calls
+    /// [`Rig::deform_with`].
     pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
         self.deform_with(pose, method, None)
     }
 
-    /// [`Rig::deform`] with the centres of rotation given (for [`Method::Cor`]; from
-    /// [`super::centers_of_rotation`] of the bind mesh).
+    /// [`Rig::deform`] with the method's preparation of the bind mesh given.
     pub fn deform_with(
         &self,
         pose: PoseRef<'_>,
         method: Method,
-        centers: Option<&[Vec3]>,
+        prepared: Option<&Prepared>,
     ) -> Result<Mesh, SkinError> {
         let pal = self.palette(pose)?;
         let mut out = self.mesh.clone();
@@ -75,64 +75,16 @@ impl Rig<'_> {
             normals = m.normals;
         }
         out.normals = vec![Vec3::ZERO; v];
-        match method {
-            Method::Lbs => lbs(
-                &pal,
-                self.weights,
-                &self.mesh.positions,
-                &normals,
-                &mut out.positions,
-                &mut out.normals,
-                NormalMode::Cofactor,
-            )?,
-            Method::Dqs => dqs(
-                &DqsPalette::new(&pal),
-                self.weights,
-                &self.mesh.positions,
-                &normals,
-                &mut out.positions,
-                &mut out.normals,
-            )?,
-            Method::DeltaMush => {
-                lbs(
-                    &pal,
-                    self.weights,
-                    &self.mesh.positions,
-                    &[],
-                    &mut out.positions,
-                    &mut [],
-                    NormalMode::Cofactor,
-                )?;
-                super::DeltaMush::new(self.mesh, super::delta_mush::ITERATIONS)?.apply(
-                    &mut out.positions,
-                    &mut out.normals,
-                    &mut Default::default(),
-                )?
-            }
-            Method::Cor => {
-                let owned;
-                let centers = match centers {
-                    Some(c) => c,
-                    None => {
-                        owned = super::centers_of_rotation(
-                            self.mesh,
-                            self.weights,
-                            &Default::default(),
-                        )?;
-                        &owned
-                    }
-                };
-                super::cor(
-                    &super::CorPalette::new(&pal),
-                    self.weights,
-                    centers,
-                    &self.mesh.positions,
-                    &normals,
-                    &mut out.positions,
-                    &mut out.normals,
-                )?
-            }
-        }
+        skin_mesh(
+            &pal,
+            self.weights,
+            self.mesh,
+            &normals,
+            method,
+            prepared,
+            &mut out.positions,
+            &mut out.normals,
+        )?;
         if self.mesh.tangents.len() == v {
             // Tangents follow the surface through the blended matrix (for DQS too: an
             // approximation of its blended rotation), handedness kept.
@@ -144,5 +96,127 @@ impl Rig<'_> {
             }
         }
         Ok(out)
+    }
+}
+
+/// What a method computes once from the bind mesh and its weights: nothing for LBS and
+/// DQS, each vertex's centre of rotation for CoR, the rest offsets for delta mush.
+#[derive(Debug, Clone)]
+pub enum Prepared {
+    Nothing,
+    Centers(Vec<Vec3>),
+    Mush(super::DeltaMush),
+}
+
+impl Prepared {
+    pub fn new(mesh: &Mesh, weights: &SkinWeights, method: Method) -> Result<Prepared, SkinError> {
+        Ok(match method {
+            Method::Lbs | Method::Dqs => Prepared::Nothing,
+            Method::Cor => Prepared::Centers(super::centers_of_rotation(
+                mesh,
+                weights,
+                &Default::default(),
+            )?),
+            Method::DeltaMush => {
+                Prepared::Mush(super::DeltaMush::new(mesh, super::delta_mush::ITERATIONS)?)
+            }
+        })
+    }
+
+    /// The centres of rotation, for CoR.
+    pub fn centers(&self) -> Option<&[Vec3]> {
+        match self {
+            Prepared::Centers(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// Whether this is what `method` needs (so that it need not be made again).
+    pub fn serves(&self, method: Method) -> bool {
+        matches!(
+            (method, self),
+            (Method::Lbs | Method::Dqs, _)
+                | (Method::Cor, Prepared::Centers(_))
+                | (Method::DeltaMush, Prepared::Mush(_))
+        )
+    }
+}
+
+/// `mesh`'s positions (and `normals`, one a vertex, when `out_normals` is not empty)
+/// skinned by `palette` with `method`, on all cores with the `parallel` feature (large meshes
+/// only: the kernels decide); `prepared` for CoR and delta mush (made here when `None`
+/// or made for another method). The one dispatch of the methods, for the whole-mesh
+/// callers ([`Rig`], the Python module).
+#[allow(clippy::too_many_arguments)]
+pub fn skin_mesh(
+    palette: &[Mat4],
+    weights: &SkinWeights,
+    mesh: &Mesh,
+    normals: &[Vec3],
+    method: Method,
+    prepared: Option<&Prepared>,
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) -> Result<(), SkinError> {
+    #[cfg(not(feature = "parallel"))]
+    use super::{cor, dqs, lbs};
+    #[cfg(feature = "parallel")]
+    use super::{cor::cor_parallel as cor, dqs::dqs_parallel as dqs, lbs::lbs_parallel as lbs};
+    let normals: &[Vec3] = if out_normals.is_empty() { &[] } else { normals };
+    let owned;
+    let prepared = match prepared {
+        Some(p) if p.serves(method) => p,
+        _ => {
+            owned = Prepared::new(mesh, weights, method)?;
+            &owned
+        }
+    };
+    match (method, prepared) {
+        (Method::Dqs, _) => dqs(
+            &DqsPalette::new(palette),
+            weights,
+            &mesh.positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
+        (Method::Cor, Prepared::Centers(centers)) => cor(
+            &super::CorPalette::new(palette),
+            weights,
+            centers,
+            &mesh.positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
+        (Method::DeltaMush, Prepared::Mush(mush)) => {
+            lbs(
+                palette,
+                weights,
+                &mesh.positions,
+                &[],
+                out_positions,
+                &mut [],
+                NormalMode::Cofactor,
+            )?;
+            // The corrected surface's normals come with it, asked for or not.
+            let mut scratch_normals;
+            let n = if out_normals.is_empty() {
+                scratch_normals = vec![Vec3::ZERO; out_positions.len()];
+                &mut scratch_normals[..]
+            } else {
+                out_normals
+            };
+            mush.apply(out_positions, n, &mut Default::default())
+        }
+        _ => lbs(
+            palette,
+            weights,
+            &mesh.positions,
+            normals,
+            out_positions,
+            out_normals,
+            NormalMode::Cofactor,
+        ),
     }
 }

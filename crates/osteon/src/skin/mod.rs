@@ -18,7 +18,7 @@ pub(crate) mod testing;
 mod weights;
 
 pub use cor::{centers_of_rotation, cor, CorOptions, CorPalette};
-pub use deform::{Method, Rig};
+pub use deform::{skin_mesh, Method, Prepared, Rig};
 pub use delta_mush::{DeltaMush, MushScratch};
 pub use dqs::{dqs, DqsPalette};
 pub use lbs::{lbs, lbs_directions, NormalMode};
