@@ -16,18 +16,12 @@
 //! `d(p) = d_capsule(p + (s - 1)((p - a)·t) t) / √s`, so that the zero set is
 //! `s` times thinner along `t` (hands palm down, feet sole down).
 //!
-//! Meshing: each grid cube is cut into six tetrahedra around its main diagonal (the
-//! Kuhn triangulation, the same on both sides of every face), and each tetrahedron
-//! crossed by the surface gives one or two triangles on its edges, vertices shared
-//! between neighbours by edge. The piecewise linear surface this traces is closed and
-//! manifold whatever the shape (no grid value is left at exactly zero), which surface
-//! nets and plain marching cubes do not promise where two parts come close.
+//! Meshing: [`super::marching_tetrahedra`], closed and manifold whatever the shape.
 
 use crate::mesh::Mesh;
 use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::Skeleton;
 use glam::{Mat4, Vec3};
-use std::collections::HashMap;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodyOptions {
@@ -256,7 +250,7 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
     if total > 64_000_000 {
         return Err(BodyError::TooFine(total));
     }
-    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
+    let (nx, ny) = (dims.x as usize, dims.y as usize);
     let index = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);
     let point = |i: usize| {
         origin
@@ -286,93 +280,9 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
             }
         }
     }
-    for v in &mut sdf {
-        // Never exactly on the surface: each tetrahedron then has a clear case.
-        *v = if !v.is_finite() {
-            3.0 * cell
-        } else if *v == 0.0 {
-            1e-7 * cell
-        } else {
-            *v
-        };
-    }
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut indices: Vec<u32> = Vec::new();
-    let mut on_edge: HashMap<(usize, usize), u32> = HashMap::new();
-    let mut vertex = |a: usize, b: usize, positions: &mut Vec<Vec3>| -> u32 {
-        let key = (a.min(b), a.max(b));
-        *on_edge.entry(key).or_insert_with(|| {
-            let (fa, fb) = (sdf[a], sdf[b]);
-            positions.push(point(a).lerp(point(b), fa / (fa - fb)));
-            (positions.len() - 1) as u32
-        })
-    };
-    // The six tetrahedra of a cube: corners 0 and 7 and a path along two axes between.
-    const AXES: [[usize; 2]; 6] = [[1, 2], [1, 4], [2, 1], [2, 4], [4, 1], [4, 2]];
-    for z in 0..nz - 1 {
-        for y in 0..ny - 1 {
-            for x in 0..nx - 1 {
-                let corner = |k: usize| index(x + (k & 1), y + ((k >> 1) & 1), z + ((k >> 2) & 1));
-                for [a, b] in AXES {
-                    let tet = [corner(0), corner(a), corner(a | b), corner(7)];
-                    let inside: Vec<usize> =
-                        tet.iter().copied().filter(|&g| sdf[g] < 0.0).collect();
-                    let outside: Vec<usize> =
-                        tet.iter().copied().filter(|&g| sdf[g] >= 0.0).collect();
-                    // Each triangle is oriented by the grid's corners, not by the
-                    // interpolated vertices (which may all but coincide where the field
-                    // is near zero at a corner): a vertex on edge (i, o) lies strictly
-                    // between them, so the triangle of cut edges turns the way the same
-                    // triangle of the edges' midpoints does, and that one never
-                    // degenerates. Facing out: towards the outside corners.
-                    let mid = |a: usize, b: usize| 0.5 * (point(a) + point(b));
-                    let tris: Vec<([u32; 3], Vec3)> = match (inside.len(), outside.len()) {
-                        (1, 3) | (3, 1) => {
-                            let (one, three) = if inside.len() == 1 {
-                                (inside[0], &outside)
-                            } else {
-                                (outside[0], &inside)
-                            };
-                            let (e0, e1, e2) =
-                                (mid(one, three[0]), mid(one, three[1]), mid(one, three[2]));
-                            let v = [
-                                vertex(one, three[0], &mut positions),
-                                vertex(one, three[1], &mut positions),
-                                vertex(one, three[2], &mut positions),
-                            ];
-                            vec![(v, (e1 - e0).cross(e2 - e0))]
-                        }
-                        (2, 2) => {
-                            let (i0, i1, o0, o1) = (inside[0], inside[1], outside[0], outside[1]);
-                            let (p, q, r, t) = (
-                                vertex(i0, o0, &mut positions),
-                                vertex(i0, o1, &mut positions),
-                                vertex(i1, o1, &mut positions),
-                                vertex(i1, o0, &mut positions),
-                            );
-                            // The midpoints of the four cut edges: a parallelogram.
-                            let n = (mid(i1, o1) - mid(i0, o0)).cross(mid(i1, o0) - mid(i0, o1));
-                            vec![([p, q, r], n), ([p, r, t], n)]
-                        }
-                        _ => continue,
-                    };
-                    let out_dir = outside.iter().map(|&g| point(g)).sum::<Vec3>()
-                        / outside.len() as f32
-                        - inside.iter().map(|&g| point(g)).sum::<Vec3>() / inside.len() as f32;
-                    for ([i, j, l], n) in tris {
-                        if n.dot(out_dir) >= 0.0 {
-                            indices.extend_from_slice(&[i, j, l]);
-                        } else {
-                            indices.extend_from_slice(&[i, l, j]);
-                        }
-                    }
-                }
-            }
-        }
-    }
-    let mut mesh = Mesh::new(positions, indices).expect("vertices made for every index");
-    mesh.compute_normals();
-    Ok(mesh)
+    Ok(super::marching_tetrahedra::mesh_field(
+        &mut sdf, dims, origin, cell,
+    ))
 }
 
 #[cfg(test)]

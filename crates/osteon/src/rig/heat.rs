@@ -14,6 +14,7 @@
 
 use super::aabb_tree::AabbTree;
 use super::distance::{bones_at, distance_weights_at, rest_positions};
+use super::laplacian::{cotangent, SurfaceEdges};
 use crate::mesh::Mesh;
 use crate::skeleton::Skeleton;
 use crate::skin::{SkinWeights, WeightsError};
@@ -197,31 +198,14 @@ pub fn heat_weights_with_progress(
     }
     let n = pos.len();
 
-    // Cotangent weights and lumped areas.
-    let mut w: HashMap<(u32, u32), f64> = HashMap::new();
-    let mut area = vec![0.0f64; n];
+    // Cotangent weights and lumped areas; pieces joined by the triangles used.
+    let edges = SurfaceEdges::new(&tris);
+    let cot = cotangent(&pos, &tris, &edges, size, f64::INFINITY);
+    report.degenerate_triangles = cot.degenerate;
+    let area = cot.areas;
     let mut parent: Vec<u32> = (0..n as u32).collect();
-    for t in &tris {
-        let [a, b, c] = *t;
-        if a == b || b == c || a == c {
-            report.degenerate_triangles += 1;
-            continue;
-        }
-        let (pa, pb, pc) = (pos[a as usize], pos[b as usize], pos[c as usize]);
-        let twice = (pb - pa).cross(pc - pa).length();
-        if twice <= 1e-12 * size * size {
-            report.degenerate_triangles += 1;
-            continue;
-        }
-        for (i, j, k) in [(a, b, c), (b, c, a), (c, a, b)] {
-            // The angle at k is opposite the edge i-j.
-            let (u, v) = (
-                pos[i as usize] - pos[k as usize],
-                pos[j as usize] - pos[k as usize],
-            );
-            let cot = u.dot(v) / u.cross(v).length();
-            *w.entry((i.min(j), i.max(j))).or_default() += 0.5 * cot;
-            area[k as usize] += twice / 6.0;
+    for (&[a, b, c], _) in tris.iter().zip(&cot.used).filter(|x| *x.1) {
+        for (i, j) in [(a, b), (b, c)] {
             let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
             parent[ri as usize] = rj;
         }
@@ -315,8 +299,8 @@ pub fn heat_weights_with_progress(
     progress(HeatPhase::Factorisation, 0.0);
     // The system -L_cot + M H, with the vertices of blind pieces decoupled (identity).
     let mut diag = vec![0.0f64; n];
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(2 * w.len() + n);
-    for (&(i, j), &wij) in &w {
+    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(2 * edges.edges.len() + n);
+    for (&(i, j), &wij) in edges.edges.iter().zip(&cot.weights) {
         let (i, j) = (i as usize, j as usize);
         if !solved(i) {
             continue;

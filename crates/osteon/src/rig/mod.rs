@@ -6,6 +6,8 @@ pub mod body;
 pub mod distance;
 pub mod fit;
 pub mod heat;
+pub mod laplacian;
+pub mod marching_tetrahedra;
 
 pub use body::{body, rigged_body, BodyError, BodyOptions, RiggedBodyError};
 pub use distance::{
