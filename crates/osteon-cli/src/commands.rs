@@ -1172,6 +1172,8 @@ pub fn body(
 pub struct RigArgs<'a> {
     pub inputs: &'a [std::path::PathBuf],
     pub body: bool,
+    /// The skeleton found in the mesh, with its up and front axes.
+    pub auto_skeleton: Option<(&'a str, &'a str)>,
     pub method: RigMethod,
     pub influences: usize,
     pub clips: &'a [std::path::PathBuf],
@@ -1217,14 +1219,16 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
             a.output.display()
         ));
     }
+    if let Some((up, front)) = a.auto_skeleton {
+        return rig_auto(a, r, up, front);
+    }
     let (mesh_path, skel_path) = match (a.body, a.inputs) {
         (true, [s]) => (None, s.as_path()),
         (false, [m, s]) => (Some(m.as_path()), s.as_path()),
         (true, _) => return usage("with --body, give only the skeleton"),
         (false, _) => return usage("give the mesh and the skeleton (or --body and the skeleton)"),
     };
-    let (mut skeleton, mut inverse_bind, root_transform, mut clips) =
-        skeleton_and_clips(skel_path, r)?;
+    let (skeleton, inverse_bind, root_transform, mut clips) = skeleton_and_clips(skel_path, r)?;
     for c in a.clips {
         let clip = read(c, r)?.clip;
         if !clip.skeleton().same_hierarchy(&skeleton) {
@@ -1241,6 +1245,189 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
             clip,
         ));
     }
+    let file = mesh_path.map(read_mesh).transpose()?;
+    let side = RigSide {
+        skeleton,
+        inverse_bind,
+        root_transform,
+        clips,
+        skel_path,
+        mesh_path,
+    };
+    rig_mesh(a, file, side)
+}
+
+/// What [`rig_mesh`] binds: the skeleton side and where it came from.
+struct RigSide<'p> {
+    skeleton: osteon::Skeleton,
+    inverse_bind: Option<Vec<Mat4>>,
+    root_transform: Mat4,
+    clips: Vec<(String, Clip)>,
+    skel_path: &'p Path,
+    mesh_path: Option<&'p Path>,
+}
+
+/// `rig MESH --auto-skeleton [--clip C...]`: the skeleton found in the mesh, the
+/// clips retargeted onto it.
+fn rig_auto(a: &RigArgs<'_>, r: &ReadArgs, up: &str, front: &str) -> Result<u8> {
+    let [mesh_path] = a.inputs else {
+        return usage("with --auto-skeleton, give only the mesh");
+    };
+    let (up, front) = (axis_arg("--up", up)?, axis_arg("--front", front)?);
+    if up.dot(front) != 0.0 {
+        return usage("--up and --front must be perpendicular axes");
+    }
+    let file = read_mesh(mesh_path)?;
+    let found = find_skeleton(
+        mesh_path,
+        &file.mesh,
+        osteon::skeletonize::Want::Auto,
+        up,
+        front,
+    )?;
+    let mut clips = Vec::new();
+    for c in a.clips {
+        let clip = read(c, r)?.clip;
+        let done = osteon::retarget::retarget(&clip, &found.skeleton)
+            .map_err(|e| format!("{}: {e}", c.display()))?;
+        let matched = done.source_of.iter().filter(|s| s.is_some()).count();
+        let joints = (0..found.skeleton.len())
+            .filter(|&j| !found.skeleton.is_end_site(j))
+            .count();
+        eprintln!(
+            "retarget {}: {matched} of {joints} joints matched by name or role",
+            c.display()
+        );
+        clips.push((
+            c.file_stem()
+                .map_or("clip".into(), |s| s.to_string_lossy().into_owned()),
+            done.clip,
+        ));
+    }
+    let side = RigSide {
+        skeleton: found.skeleton,
+        inverse_bind: None,
+        root_transform: Mat4::IDENTITY,
+        clips,
+        skel_path: mesh_path,
+        mesh_path: Some(mesh_path),
+    };
+    rig_mesh(a, Some(file), side)
+}
+
+/// An axis given as `x`, `-y`, …
+fn axis_arg(flag: &str, s: &str) -> Result<Vec3> {
+    let (sign, name) = match s.strip_prefix('-') {
+        Some(rest) => (-1.0, rest),
+        None => (1.0, s.strip_prefix('+').unwrap_or(s)),
+    };
+    let v = match name.to_ascii_lowercase().as_str() {
+        "x" => Vec3::X,
+        "y" => Vec3::Y,
+        "z" => Vec3::Z,
+        _ => return usage(format!("{flag} {s:?}: expected x, y, z, -x, -y or -z")),
+    };
+    Ok(v * sign)
+}
+
+/// The skeleton of `mesh` (read from `path`), with what was done on stderr.
+fn find_skeleton(
+    path: &Path,
+    mesh: &Mesh,
+    want: osteon::skeletonize::Want,
+    up: Vec3,
+    front: Vec3,
+) -> Result<osteon::skeletonize::Found> {
+    let found = osteon::skeletonize::skeleton_of(mesh, &Default::default(), want, up, front)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let rep = &found.report;
+    if let Some(why) = &rep.remeshed {
+        eprintln!(
+            "remeshed: {why}; contracted a closed surface of {} vertices made from voxels",
+            rep.contracted_vertices
+        );
+    }
+    eprintln!(
+        "curve skeleton: {} vertices contracted in {} rounds (area to {:.2} %), {} nodes, {} pieces, {} cycles broken, {} twig nodes pruned, {:.2} s",
+        rep.contracted_vertices,
+        rep.rounds,
+        100.0 * rep.area_ratio,
+        rep.nodes,
+        rep.pieces,
+        rep.cycles_broken,
+        rep.pruned,
+        rep.seconds
+    );
+    match &found.humanoid {
+        Ok(h) => eprintln!(
+            "humanoid: {:?}, confidence {:.2}, height {:.4}",
+            h.rest_pose, h.confidence, h.height
+        ),
+        Err(e) if want == osteon::skeletonize::Want::Auto => {
+            eprintln!(
+                "{e}: keeping the curve skeleton ({} joints)",
+                found.skeleton.len()
+            )
+        }
+        Err(_) => {}
+    }
+    Ok(found)
+}
+
+/// `osteon skeleton MESH -o SKEL.bvh [--curve CURVE.obj]`.
+pub fn skeleton(
+    mesh_path: &Path,
+    output: &Path,
+    curve: Option<&Path>,
+    up: &str,
+    front: &str,
+    plain: bool,
+) -> Result<u8> {
+    if !is_bvh(output) {
+        return usage(format!(
+            "{}: skeleton writes BVH (-o x.bvh)",
+            output.display()
+        ));
+    }
+    if let Some(c) = curve.filter(|c| !is_obj(c)) {
+        return usage(format!("{}: --curve writes OBJ lines (.obj)", c.display()));
+    }
+    let (up, front) = (axis_arg("--up", up)?, axis_arg("--front", front)?);
+    if up.dot(front) != 0.0 {
+        return usage("--up and --front must be perpendicular axes");
+    }
+    let file = read_mesh(mesh_path)?;
+    let want = if plain {
+        osteon::skeletonize::Want::Curve
+    } else {
+        osteon::skeletonize::Want::Auto
+    };
+    let found = find_skeleton(mesh_path, &file.mesh, want, up, front)?;
+    write_bvh(output, &osteon::skeletonize::rest_clip(&found.skeleton))?;
+    eprintln!(
+        "wrote {}: {} joints",
+        output.display(),
+        found.skeleton.len()
+    );
+    if let Some(c) = curve {
+        let (points, segments) = osteon::skeletonize::curve_segments(&found.tree);
+        osteon::io::obj::write_polylines_obj(c, &points, &segments)?;
+        eprintln!("wrote {}: {} segments", c.display(), segments.len());
+    }
+    Ok(0)
+}
+
+/// Weights for `file`'s mesh (`None`: a body made around the skeleton, after
+/// `--scale`) bound to the skeleton side, written as glTF.
+fn rig_mesh(a: &RigArgs<'_>, file: Option<MeshFile>, side: RigSide<'_>) -> Result<u8> {
+    let RigSide {
+        mut skeleton,
+        mut inverse_bind,
+        root_transform,
+        mut clips,
+        skel_path,
+        mesh_path,
+    } = side;
     if let Some(s) = a.scale {
         if !(s.is_finite() && s > 0.0) {
             return usage(format!("--scale must be a positive number, found {s}"));
@@ -1253,10 +1440,10 @@ pub fn rig(a: &RigArgs<'_>, r: &ReadArgs) -> Result<u8> {
         Some(m) => osteon::rig::bind_positions(m),
         None => osteon::rig::rest_positions(sk),
     };
-    let t = std::time::Instant::now();
-    let file = match mesh_path {
-        Some(m) => read_mesh(m)?,
+    let file = match file {
+        Some(f) => f,
         None => {
+            let t = std::time::Instant::now();
             let m = osteon::rig::body(&skeleton, &Default::default())?;
             eprintln!(
                 "body: {} vertices in {:.2} s",

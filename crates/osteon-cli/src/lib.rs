@@ -305,21 +305,53 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// The skeleton of a bare mesh (OBJ or glTF): its curve skeleton by mesh
+    /// contraction, and the humanoid template (Hips, Spine, Chest, Neck, Head, arms,
+    /// legs) fitted into it when the shape is one. Writes BVH in the mesh's rest pose.
+    Skeleton {
+        mesh: PathBuf,
+        /// The skeleton (BVH).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write the curve skeleton as OBJ lines.
+        #[arg(long)]
+        curve: Option<PathBuf>,
+        /// The mesh's up axis: x, y, z, -x, -y or -z.
+        #[arg(long, default_value = "y")]
+        up: String,
+        /// The way the character faces.
+        #[arg(long, default_value = "z")]
+        front: String,
+        /// Write the curve skeleton's joints even when a humanoid fits.
+        #[arg(long)]
+        plain: bool,
+    },
     /// Rig a mesh to a skeleton (weights by bone heat or distance) and write glTF.
     Rig {
         /// The mesh (OBJ or glTF) and the skeleton (BVH or glTF), in the same pose; with
-        /// --body, only the skeleton.
+        /// --body, only the skeleton; with --auto-skeleton, only the mesh.
         #[arg(required = true, num_args = 1..=2)]
         inputs: Vec<PathBuf>,
         /// Generate the mesh: a body around the skeleton.
         #[arg(long)]
         body: bool,
+        /// Find the skeleton in the mesh (as `osteon skeleton` does); clips given with
+        /// --clip are retargeted onto it by joint names.
+        #[arg(long, conflicts_with = "body")]
+        auto_skeleton: bool,
+        /// With --auto-skeleton: the mesh's up axis.
+        #[arg(long, default_value = "y")]
+        up: String,
+        /// With --auto-skeleton: the way the character faces.
+        #[arg(long, default_value = "z")]
+        front: String,
         #[arg(long, value_enum, default_value_t = RigMethod::Heat)]
         method: RigMethod,
         /// Influences per vertex.
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(1..=8))]
         influences: u8,
-        /// Another clip of the same skeleton to carry into the output (BVH).
+        /// Another clip of the same skeleton to carry into the output (BVH); with
+        /// --auto-skeleton, a clip of any skeleton, retargeted by joint names.
         #[arg(long)]
         clip: Vec<PathBuf>,
         /// Multiply the skeleton (and its clips) by this, before anything else.
@@ -682,9 +714,20 @@ where
             output: &output,
         }),
         Command::Validate { files, read } => commands::validate(&files, &read),
+        Command::Skeleton {
+            mesh,
+            output,
+            curve,
+            up,
+            front,
+            plain,
+        } => commands::skeleton(&mesh, &output, curve.as_deref(), &up, &front, plain),
         Command::Rig {
             inputs,
             body,
+            auto_skeleton,
+            up,
+            front,
             method,
             influences,
             clip,
@@ -696,6 +739,7 @@ where
             &commands::RigArgs {
                 inputs: &inputs,
                 body,
+                auto_skeleton: auto_skeleton.then_some((up.as_str(), front.as_str())),
                 method,
                 influences: influences as usize,
                 clips: &clip,

@@ -1919,3 +1919,139 @@ fn skin_raises_wrinkles_inside_the_bends() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("line 2, column"), "{:?}", text(&o));
 }
+
+#[test]
+fn skeleton_finds_a_humanoid_in_a_bare_body_and_rig_makes_it_walk() {
+    let dir = scratch("skeleton");
+    let walker = dir.join("walker.bvh");
+    osteon::io::bvh::write_bvh(&walker, &osteon::builtin::walker()).unwrap();
+    let body = dir.join("body.obj");
+    let o = osteon(&[
+        "body",
+        walker.to_str().unwrap(),
+        "-o",
+        body.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let (skel, curve) = (dir.join("found.bvh"), dir.join("curve.obj"));
+    let o = osteon(&[
+        "skeleton",
+        body.to_str().unwrap(),
+        "-o",
+        skel.to_str().unwrap(),
+        "--curve",
+        curve.to_str().unwrap(),
+    ]);
+    let err = text(&o).1;
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("humanoid: ArmsDown"), "{err}");
+    let found = osteon::io::bvh::read_bvh(&skel).unwrap().clip;
+    let sk = found.skeleton();
+    for name in [
+        "Hips",
+        "Spine",
+        "Chest",
+        "Neck",
+        "Head",
+        "LeftArm",
+        "RightToeBase",
+    ] {
+        assert!(sk.find(name).is_some(), "{name} in {:?}", sk.names());
+    }
+    // The rest pose is in the offsets, in the mesh's place: every joint in its box.
+    let mesh = osteon::io::obj::read_obj(&body).unwrap();
+    let (lo, hi) = mesh.bounds().unwrap();
+    for p in osteon::rig::rest_positions(sk) {
+        assert!(
+            p.cmpge(lo).all() && p.cmple(hi).all(),
+            "{p} outside {lo}..{hi}"
+        );
+    }
+    assert!(found
+        .rotations()
+        .iter()
+        .all(|q| q.abs_diff_eq(osteon::glam::Quat::IDENTITY, 1e-6)));
+    let lines = std::fs::read_to_string(&curve).unwrap();
+    assert!(lines.lines().filter(|l| l.starts_with("l ")).count() > 20);
+    // --plain keeps the curve's own joints.
+    let o = osteon(&[
+        "skeleton",
+        body.to_str().unwrap(),
+        "-o",
+        skel.to_str().unwrap(),
+        "--plain",
+    ]);
+    assert!(o.status.success());
+    let plain = osteon::io::bvh::read_bvh(&skel).unwrap().clip;
+    assert!(plain.skeleton().find("Hips").is_none());
+    // Rig the bare body with a clip of another skeleton: retargeted by joint names.
+    let clip = dir.join("walk.bvh");
+    osteon::io::bvh::write_bvh(&clip, &osteon::builtin::walker()).unwrap();
+    let glb = dir.join("walking.glb");
+    let o = osteon(&[
+        "rig",
+        body.to_str().unwrap(),
+        "--auto-skeleton",
+        "--clip",
+        clip.to_str().unwrap(),
+        "-o",
+        glb.to_str().unwrap(),
+    ]);
+    let err = text(&o).1;
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("21 of 21 joints matched"), "{err}");
+    let g = osteon::io::gltf::read_gltf(&glb).unwrap();
+    let skin = &g.skins[0];
+    assert_eq!(skin.skeleton.names()[0], "Hips");
+    assert_eq!(skin.animations.len(), 1);
+    assert_eq!(
+        skin.animations[0].clip.num_frames(),
+        osteon::builtin::walker().num_frames()
+    );
+}
+
+#[test]
+fn skeleton_refuses_bad_axes_outputs_and_empty_meshes() {
+    let dir = scratch("skeleton-bad");
+    let empty = dir.join("points.obj");
+    std::fs::write(&empty, "v 0 0 0\nv 1 0 0\nv 0 1 0\n").unwrap();
+    let out = dir.join("s.bvh");
+    let o = osteon(&[
+        "skeleton",
+        empty.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o).1;
+    assert!(
+        err.contains("points.obj") && err.contains("no triangle"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+    for args in [
+        vec!["--up", "q"],
+        vec!["--up", "y", "--front", "-y"],
+        vec!["-o", "s.txt"],
+        vec!["--curve", "c.csv"],
+    ] {
+        let mut all = vec![
+            "skeleton",
+            empty.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        all.extend(args.iter().copied());
+        let o = osteon(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o).1);
+    }
+    let o = osteon(&[
+        "rig",
+        empty.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--auto-skeleton",
+        "-o",
+        dir.join("x.glb").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+}

@@ -63,8 +63,10 @@ mod model_matrices;
 pub mod motion;
 pub mod parallel;
 pub mod pose;
+pub mod retarget;
 pub mod rig;
 pub mod skeleton;
+pub mod skeletonize;
 pub mod skin;
 mod world_positions;
 

@@ -297,6 +297,31 @@ pub fn write_obj_to(w: &mut dyn Write, mesh: &Mesh) -> std::io::Result<()> {
     w.flush()
 }
 
+/// Writes points and the segments between them as OBJ lines (`v`, then `l a b`):
+/// a curve skeleton, which Blender and MeshLab read as edges.
+pub fn write_polylines_obj(
+    path: impl AsRef<Path>,
+    points: &[glam::Vec3],
+    segments: &[(u32, u32)],
+) -> Result<(), Error> {
+    write_atomic(path.as_ref(), |w| {
+        let mut out = String::from("# written by osteon: a curve\n");
+        let mut b = ryu::Buffer::new();
+        for p in points {
+            out.push('v');
+            for x in p.to_array() {
+                out.push(' ');
+                out.push_str(b.format_finite(x));
+            }
+            out.push('\n');
+        }
+        for &(a, c) in segments {
+            out.push_str(&format!("l {} {}\n", a + 1, c + 1));
+        }
+        w.write_all(out.as_bytes())
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,525 @@
+//! A humanoid template fitted into a curve skeleton, in the manner of Pinocchio's
+//! embedding (Baran and Popović 2007) but by the curve's own structure instead of a
+//! discrete search: the template's five ends (head, hands, feet) matched to the
+//! curve's ends by position relative to the body (feet lowest on either side, head
+//! highest near the middle, hands farthest out), its branch points found as the
+//! curve's medians of those ends (the pelvis is where the paths between both feet and
+//! the head meet), and each joint placed on the path of its limb:
+//!
+//! - hips where the line through the thigh reaches the pelvis' height; knee and elbow
+//!   at the limb's bend when it bends, else at the anthropometric fraction (Drillis
+//!   and Contini: thigh and shin alike long; upper arm, forearm and hand as 0.186,
+//!   0.146 and 0.108 of the height); ankle at the corner where the leg turns into the
+//!   foot; `Hips` between the two hip joints;
+//! - shoulder (`LeftArm`) where the arm's path leaves the trunk (its distance from the
+//!   trunk's axis reaches the trunk's radius), clavicle (`LeftShoulder`) between the
+//!   neck and the shoulder; spine and chest along the trunk; `Head` at the narrowest
+//!   point of the neck, the base of the skull.
+//!
+//! The frame: `up` and `front` (Y and +Z by default), the character's left is
+//! `up × front` (+X). A shape whose ends do not fall in these places is not taken
+//! for a humanoid, and the error says what was found.
+
+use super::curve::{CurveTree, PlacedJoint};
+use glam::{DMat3, DVec3, Vec3};
+
+/// The template's joints, parents first, with their parents' names (`None`: the root).
+pub const TEMPLATE: [(&str, Option<&str>); 21] = [
+    ("Hips", None),
+    ("Spine", Some("Hips")),
+    ("Chest", Some("Spine")),
+    ("Neck", Some("Chest")),
+    ("Head", Some("Neck")),
+    ("LeftShoulder", Some("Chest")),
+    ("LeftArm", Some("LeftShoulder")),
+    ("LeftForeArm", Some("LeftArm")),
+    ("LeftHand", Some("LeftForeArm")),
+    ("RightShoulder", Some("Chest")),
+    ("RightArm", Some("RightShoulder")),
+    ("RightForeArm", Some("RightArm")),
+    ("RightHand", Some("RightForeArm")),
+    ("LeftUpLeg", Some("Hips")),
+    ("LeftLeg", Some("LeftUpLeg")),
+    ("LeftFoot", Some("LeftLeg")),
+    ("LeftToeBase", Some("LeftFoot")),
+    ("RightUpLeg", Some("Hips")),
+    ("RightLeg", Some("RightUpLeg")),
+    ("RightFoot", Some("RightLeg")),
+    ("RightToeBase", Some("RightFoot")),
+];
+
+/// The template joint a joint of another naming convention plays, by name: the
+/// common capture names (CMU, Mixamo's `mixamorig:` prefix, the games105 names,
+/// `Spine1` as the chest); `None` for a joint the template has no place for.
+pub fn role_of(name: &str) -> Option<&'static str> {
+    let base = name.rsplit([':', '|']).next().unwrap_or(name);
+    let lower = base.to_ascii_lowercase();
+    // Blender's and others' side suffixes: `UpperArm.L`, `thigh_l`, `Foot_R`.
+    let suffix = [".l", "_l", "-l"]
+        .iter()
+        .map(|s| ("Left", s))
+        .chain([".r", "_r", "-r"].iter().map(|s| ("Right", s)))
+        .find_map(|(side, s)| lower.strip_suffix(*s).map(|r| (side, r.to_string())));
+    let (side, rest) = if let Some(found) = suffix {
+        found
+    } else if let Some(r) = lower.strip_prefix("left") {
+        ("Left", r.to_string())
+    } else if let Some(r) = lower.strip_prefix("right") {
+        ("Right", r.to_string())
+    } else if let Some(r) = lower.strip_prefix('l').filter(|r| SIDED.contains(r)) {
+        ("Left", r.to_string())
+    } else if let Some(r) = lower.strip_prefix('r').filter(|r| SIDED.contains(r)) {
+        ("Right", r.to_string())
+    } else {
+        ("", lower.clone())
+    };
+    let part = match rest.trim_start_matches('_') {
+        "hips" | "pelvis" | "rootjoint" | "root" if side.is_empty() => "Hips",
+        "spine" | "pelvis_lowerback" if side.is_empty() => "Spine",
+        "chest" | "spine1" | "spine2" | "lowerback_torso" if side.is_empty() => "Chest",
+        "neck" | "torso_head" if side.is_empty() => "Neck",
+        "head" if side.is_empty() => "Head",
+        "shoulder" | "collar" | "clavicle" | "torso_clavicle" if !side.is_empty() => {
+            // games105 calls the upper arm `lShoulder` and the clavicle
+            // `lTorso_Clavicle`; every other convention here the clavicle `…Shoulder`.
+            if rest == "shoulder" && lower.len() == "lshoulder".len() {
+                "Arm"
+            } else {
+                "Shoulder"
+            }
+        }
+        "arm" | "uparm" | "upperarm" | "upper_arm" | "humerus" if !side.is_empty() => "Arm",
+        "forearm" | "lowerarm" | "lower_arm" | "elbow" | "radius" if !side.is_empty() => "ForeArm",
+        "hand" | "wrist" if !side.is_empty() => "Hand",
+        "upleg" | "thigh" | "hip" | "upperleg" | "upper_leg" | "femur" if !side.is_empty() => {
+            "UpLeg"
+        }
+        "leg" | "knee" | "shin" | "calf" | "lowerleg" | "lower_leg" | "tibia"
+            if !side.is_empty() =>
+        {
+            "Leg"
+        }
+        "foot" | "ankle" if !side.is_empty() => "Foot",
+        "toebase" | "toe" | "toes" | "toejoint" if !side.is_empty() => "ToeBase",
+        _ => return None,
+    };
+    let full = format!("{side}{part}");
+    TEMPLATE.iter().map(|t| t.0).find(|&t| t == full)
+}
+
+/// A limb bends at its middle joint when its path leaves the chord by this fraction
+/// of the height; less is the curve's own waviness, and the joint goes by proportion.
+const BENT: f64 = 0.05;
+
+/// Part names that take a one-letter side prefix (`lHip`, `rKnee`).
+const SIDED: [&str; 10] = [
+    "shoulder",
+    "elbow",
+    "wrist",
+    "hip",
+    "knee",
+    "ankle",
+    "toejoint",
+    "torso_clavicle",
+    "hand",
+    "foot",
+];
+
+/// How the arms rest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RestPose {
+    /// Upper arms within 25° of horizontal.
+    TPose,
+    /// Upper arms 25° to 65° below horizontal.
+    APose,
+    /// Lower than that.
+    ArmsDown,
+}
+
+/// The fitted template: joints (the 21 of [`TEMPLATE`], then an End Site at each of
+/// the five ends, `HeadEnd`, `LeftHandEnd`, …) in the mesh's coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Humanoid {
+    pub joints: Vec<PlacedJoint>,
+    pub rest_pose: RestPose,
+    /// 0 to 1: how well the curve's limbs agree with a human's (left against right,
+    /// limbs against the height).
+    pub confidence: f64,
+    /// The height (along `up`) of the mesh.
+    pub height: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HumanoidError {
+    #[error("not a humanoid: {0}")]
+    NotHumanoid(String),
+}
+
+fn not(why: impl Into<String>) -> HumanoidError {
+    HumanoidError::NotHumanoid(why.into())
+}
+
+/// A polyline with its arc lengths, for placing joints along a limb.
+struct Polyline {
+    points: Vec<DVec3>,
+    radius: Vec<f64>,
+    at: Vec<f64>,
+}
+
+impl Polyline {
+    fn new(tree: &CurveTree, frame: &DMat3, path: &[u32]) -> Polyline {
+        let points: Vec<DVec3> = path
+            .iter()
+            .map(|&i| *frame * tree.nodes[i as usize])
+            .collect();
+        let radius = path.iter().map(|&i| tree.radius[i as usize]).collect();
+        let mut at = vec![0.0];
+        for w in points.windows(2) {
+            at.push(at.last().unwrap() + w[0].distance(w[1]));
+        }
+        Polyline { points, radius, at }
+    }
+
+    fn length(&self) -> f64 {
+        *self.at.last().unwrap()
+    }
+
+    /// The point at arc length `s` (clamped).
+    fn point(&self, s: f64) -> DVec3 {
+        let s = s.clamp(0.0, self.length());
+        let k = self
+            .at
+            .partition_point(|&a| a < s)
+            .clamp(1, self.points.len() - 1);
+        let (a, b) = (self.at[k - 1], self.at[k]);
+        let t = if b > a { (s - a) / (b - a) } else { 0.0 };
+        self.points[k - 1].lerp(self.points[k], t)
+    }
+
+    /// The arc length of the node farthest from the chord between arc lengths `s0`
+    /// and `s1`, and that distance.
+    fn corner(&self, s0: f64, s1: f64) -> (f64, f64) {
+        let (a, b) = (self.point(s0), self.point(s1));
+        let ab = b - a;
+        let mut best = (0.5 * (s0 + s1), 0.0);
+        for (p, &s) in self.points.iter().zip(&self.at) {
+            if s <= s0 || s >= s1 {
+                continue;
+            }
+            let t = ((*p - a).dot(ab) / ab.length_squared().max(1e-300)).clamp(0.0, 1.0);
+            let d = p.distance(a + ab * t);
+            if d > best.1 {
+                best = (s, d);
+            }
+        }
+        best
+    }
+
+    /// The arc length, between `s0` and `s1`, of the node of least radius.
+    fn narrowest(&self, s0: f64, s1: f64) -> Option<f64> {
+        self.at
+            .iter()
+            .zip(&self.radius)
+            .filter(|(&s, _)| s >= s0 && s <= s1)
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(&s, _)| s)
+    }
+
+    /// The first arc length from `s0` on where `f(point)` holds.
+    fn first(&self, s0: f64, f: impl Fn(DVec3) -> bool) -> Option<f64> {
+        self.points
+            .iter()
+            .zip(&self.at)
+            .find(|(p, &s)| s >= s0 && f(**p))
+            .map(|(_, &s)| s)
+    }
+}
+
+/// The node where the paths between three nodes meet.
+fn median(tree: &CurveTree, a: usize, b: usize, c: usize) -> Option<usize> {
+    let ab = tree.path(a, b)?;
+    let ac = tree.path(a, c)?;
+    let common = ab.iter().zip(&ac).take_while(|(x, y)| x == y).count();
+    Some(ab[common.max(1) - 1] as usize)
+}
+
+/// The template fitted into the largest piece of `tree`; `bounds` are the mesh's box,
+/// `up` and `front` unit axes of the mesh.
+pub fn fit_humanoid(
+    tree: &CurveTree,
+    bounds: (Vec3, Vec3),
+    up: Vec3,
+    front: Vec3,
+) -> Result<Humanoid, HumanoidError> {
+    let (up, front) = (up.as_dvec3().normalize(), front.as_dvec3().normalize());
+    if up.dot(front).abs() > 1e-6 {
+        return Err(not("the up and front axes are not perpendicular"));
+    }
+    let left = up.cross(front);
+    // Canonical coordinates: x left, y up, z front.
+    let frame = DMat3::from_cols(left, up, front).transpose();
+    let back = frame.transpose();
+    let corners: Vec<DVec3> = (0..8)
+        .map(|k| {
+            let (lo, hi) = (bounds.0.as_dvec3(), bounds.1.as_dvec3());
+            frame
+                * DVec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+        })
+        .collect();
+    let lo = corners.iter().fold(DVec3::INFINITY, |a, &p| a.min(p));
+    let hi = corners.iter().fold(DVec3::NEG_INFINITY, |a, &p| a.max(p));
+    let height = hi.y - lo.y;
+    let cx = 0.5 * (lo.x + hi.x);
+    let pieces = tree.pieces();
+    let piece = pieces
+        .first()
+        .ok_or_else(|| not("the curve skeleton is empty"))?;
+    let at = |i: usize| frame * tree.nodes[i];
+    let ends: Vec<usize> = piece
+        .iter()
+        .map(|&i| i as usize)
+        .filter(|&i| tree.degree(i) == 1)
+        .collect();
+    if ends.len() < 5 {
+        return Err(not(format!(
+            "its curve skeleton has {} ends; a humanoid has five (head, hands, feet)",
+            ends.len()
+        )));
+    }
+    // Feet: the lowest ends on either side, the most forward of the low ones.
+    let low: Vec<usize> = ends
+        .iter()
+        .copied()
+        .filter(|&i| at(i).y < lo.y + 0.2 * height)
+        .collect();
+    let foot = |side: f64| {
+        low.iter()
+            .copied()
+            .filter(|&i| (at(i).x - cx) * side > 0.0)
+            .max_by(|&a, &b| at(a).z.total_cmp(&at(b).z))
+    };
+    let (Some(foot_l), Some(foot_r)) = (foot(1.0), foot(-1.0)) else {
+        return Err(not(format!(
+            "{} of its {} ends are in the lowest fifth of its height, not one on each side",
+            low.len(),
+            ends.len()
+        )));
+    };
+    let high: Vec<usize> = ends
+        .iter()
+        .copied()
+        .filter(|&i| at(i).y > lo.y + 0.55 * height)
+        .collect();
+    let head = high
+        .iter()
+        .copied()
+        .filter(|&i| (at(i).x - cx).abs() < 0.12 * height)
+        .max_by(|&a, &b| at(a).y.total_cmp(&at(b).y))
+        .ok_or_else(|| not("no end near the middle in the upper half of its height (a head)"))?;
+    let hand = |side: f64| {
+        ends.iter()
+            .copied()
+            .filter(|&i| i != head && !low.contains(&i))
+            .filter(|&i| (at(i).x - cx) * side > 0.08 * height)
+            .max_by(|&a, &b| ((at(a).x - cx) * side).total_cmp(&((at(b).x - cx) * side)))
+    };
+    let (Some(hand_l), Some(hand_r)) = (hand(1.0), hand(-1.0)) else {
+        return Err(not(
+            "no end on each side away from the middle above the feet (hands)",
+        ));
+    };
+    let none = || not("the curve skeleton's ends are in several pieces");
+    let pelvis = median(tree, foot_l, foot_r, head).ok_or_else(none)?;
+    let neck = median(tree, hand_l, hand_r, head).ok_or_else(none)?;
+    let arm_root = |h: usize, f: usize| median(tree, h, head, f).ok_or_else(none);
+    let (root_l, root_r) = (arm_root(hand_l, foot_l)?, arm_root(hand_r, foot_r)?);
+    if at(neck).y <= at(pelvis).y {
+        return Err(not("the arms join the body below the legs"));
+    }
+    let line = |a: usize, b: usize| -> Result<Polyline, HumanoidError> {
+        let p = tree.path(a, b).ok_or_else(none)?;
+        Ok(Polyline::new(tree, &frame, &p))
+    };
+    let trunk = line(pelvis, neck)?;
+    let neck_head = line(neck, head)?;
+    // The trunk's radius: the median over its nodes.
+    let mut radii = trunk.radius.clone();
+    radii.sort_by(f64::total_cmp);
+    let trunk_radius = radii[radii.len() / 2];
+    let pelvis_y = at(pelvis).y;
+
+    let mut place: Vec<(String, DVec3)> = Vec::new();
+    let mut legs = Vec::new();
+    for (side, foot_end) in [("Left", foot_l), ("Right", foot_r)] {
+        let leg = line(pelvis, foot_end)?;
+        let len = leg.length();
+        // The ankle: where the leg turns into the foot, below the leg's middle.
+        let (ankle_s, _) = leg.corner(0.5 * len, len);
+        let ankle = leg.point(ankle_s);
+        // The thigh's line, fitted to the leg path between 30 % and 70 % of the way
+        // down from the pelvis to the ankle, taken up to the pelvis' height.
+        let (y0, y1) = (
+            pelvis_y - 0.3 * (pelvis_y - ankle.y),
+            pelvis_y - 0.7 * (pelvis_y - ankle.y),
+        );
+        let thigh: Vec<DVec3> = leg
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.y <= y0 && p.y >= y1)
+            .collect();
+        let hip = if thigh.len() >= 2 {
+            let n = thigh.len() as f64;
+            let (my, mp) = (
+                thigh.iter().map(|p| p.y).sum::<f64>() / n,
+                thigh.iter().copied().sum::<DVec3>() / n,
+            );
+            let var: f64 = thigh.iter().map(|p| (p.y - my) * (p.y - my)).sum();
+            let slope =
+                thigh.iter().map(|p| (p.y - my) * (*p - mp)).sum::<DVec3>() / var.max(1e-300);
+            mp + slope * (pelvis_y - my)
+        } else {
+            leg.point(0.15 * len)
+        };
+        let hip = DVec3::new(hip.x, pelvis_y, hip.z);
+        // The knee: the bend between hip and ankle, or halfway.
+        let hip_s = leg.first(0.0, |p| p.y <= pelvis_y - 1e-9).unwrap_or(0.0);
+        let (bend_s, bend) = leg.corner(hip_s, ankle_s);
+        let knee = if bend > BENT * height {
+            leg.point(bend_s)
+        } else {
+            hip.lerp(ankle, 0.5)
+        };
+        let toe = leg.point(ankle_s + 0.6 * (len - ankle_s));
+        place.push((format!("{side}UpLeg"), hip));
+        place.push((format!("{side}Leg"), knee));
+        place.push((format!("{side}Foot"), ankle));
+        place.push((format!("{side}ToeBase"), toe));
+        place.push((format!("{side}ToeBaseEnd"), leg.point(len)));
+        legs.push((hip, knee, ankle));
+    }
+    let hips = 0.5 * (legs[0].0 + legs[1].0);
+    // Spine and chest along the trunk from the hips' height to the neck.
+    let trunk_from = trunk.first(0.0, |p| p.y >= hips.y).unwrap_or(0.0);
+    let span = trunk.length() - trunk_from;
+    let neck_p = trunk.point(trunk.length());
+    place.push(("Spine".into(), trunk.point(trunk_from + 0.3 * span)));
+    place.push(("Chest".into(), trunk.point(trunk_from + 0.65 * span)));
+    place.push(("Neck".into(), neck_p));
+    // Head: the narrowest node of the neck, in the lower half of the way to the top.
+    let head_s = neck_head
+        .narrowest(0.1 * neck_head.length(), 0.6 * neck_head.length())
+        .unwrap_or(0.35 * neck_head.length());
+    place.push(("Head".into(), neck_head.point(head_s)));
+    place.push(("HeadEnd".into(), neck_head.point(neck_head.length())));
+    let mut arms = Vec::new();
+    for (side, hand_end, root, sign) in [
+        ("Left", hand_l, root_l, 1.0),
+        ("Right", hand_r, root_r, -1.0),
+    ] {
+        let arm = line(root, hand_end)?;
+        let axis_x = at(root).x;
+        let shoulder_s = arm
+            .first(0.0, |p| (p.x - axis_x) * sign >= trunk_radius)
+            .unwrap_or(0.0);
+        let shoulder = arm.point(shoulder_s);
+        let reach = arm.length() - shoulder_s;
+        // Upper arm, forearm and hand: 0.186, 0.146, 0.108 of the height.
+        let wrist_s = shoulder_s + reach * (0.186 + 0.146) / (0.186 + 0.146 + 0.108);
+        let (bend_s, bend) = arm.corner(shoulder_s, wrist_s);
+        let elbow_s = if bend > BENT * height {
+            bend_s
+        } else {
+            shoulder_s + (wrist_s - shoulder_s) * 0.186 / (0.186 + 0.146)
+        };
+        let clavicle = neck_p.lerp(shoulder, 0.25);
+        place.push((format!("{side}Shoulder"), clavicle));
+        place.push((format!("{side}Arm"), shoulder));
+        place.push((format!("{side}ForeArm"), arm.point(elbow_s)));
+        place.push((format!("{side}Hand"), arm.point(wrist_s)));
+        place.push((format!("{side}HandEnd"), arm.point(arm.length())));
+        arms.push((
+            shoulder,
+            arm.point(elbow_s),
+            arm.point(wrist_s),
+            arm.length() - shoulder_s,
+        ));
+    }
+    place.push(("Hips".into(), hips));
+    // Rest pose from the upper arms' angle below horizontal.
+    let droop = arms
+        .iter()
+        .map(|(s, e, _, _)| {
+            let d = (*e - *s).normalize_or_zero();
+            (-d.y).clamp(-1.0, 1.0).asin().to_degrees()
+        })
+        .sum::<f64>()
+        / 2.0;
+    let rest_pose = if droop < 25.0 {
+        RestPose::TPose
+    } else if droop < 65.0 {
+        RestPose::APose
+    } else {
+        RestPose::ArmsDown
+    };
+    // Confidence: left against right, and limbs against the height.
+    let agree = |a: f64, b: f64| (a.min(b) / a.max(b).max(1e-300)).clamp(0.0, 1.0);
+    let leg_len = |l: &(DVec3, DVec3, DVec3)| l.0.distance(l.1) + l.1.distance(l.2);
+    let (ll, lr) = (leg_len(&legs[0]), leg_len(&legs[1]));
+    let (al, ar) = (arms[0].3, arms[1].3);
+    let plausible = |x: f64, lo: f64, hi: f64| {
+        if x < lo {
+            x / lo
+        } else if x > hi {
+            hi / x
+        } else {
+            1.0
+        }
+    };
+    let confidence = agree(ll, lr)
+        * agree(al, ar)
+        * plausible(0.5 * (ll + lr) / height, 0.35, 0.6)
+        * plausible(0.5 * (al + ar) / height, 0.3, 0.5);
+    // In template order, with the five ends after their limbs' last joints.
+    let find = |name: &str| {
+        place
+            .iter()
+            .find(|p| p.0 == name)
+            .map(|p| (back * p.1).as_vec3())
+            .expect("every template joint placed")
+    };
+    let mut joints: Vec<PlacedJoint> = Vec::new();
+    let index = |joints: &Vec<PlacedJoint>, name: &str| joints.iter().position(|j| j.name == name);
+    for (name, parent) in TEMPLATE {
+        let parent = parent.map(|p| index(&joints, p).expect("parents first"));
+        joints.push(PlacedJoint {
+            name: name.into(),
+            parent,
+            position: find(name),
+            end_site: false,
+        });
+        let end = match name {
+            "Head" | "LeftHand" | "RightHand" | "LeftToeBase" | "RightToeBase" => {
+                format!("{name}End")
+            }
+            _ => continue,
+        };
+        let parent = Some(joints.len() - 1);
+        joints.push(PlacedJoint {
+            position: find(&end),
+            name: end,
+            parent,
+            end_site: true,
+        });
+    }
+    Ok(Humanoid {
+        joints,
+        rest_pose,
+        confidence,
+        height,
+    })
+}
