@@ -45,8 +45,15 @@ fn a_cylinder_contracts_to_its_axis() {
         }
         let d = to_segment(p.as_vec3(), a, b);
         // Within a fifth of the radius along the tube; inside it by the flat caps,
-        // where a node's region of surface is lopsided (see surgery.rs).
-        let bound = if p.y > 0.3 && p.y < 1.7 { 0.05 } else { 0.22 };
+        // where a node's region of surface is lopsided (see surgery.rs), and the ends
+        // (carried out to the caps) within the radius.
+        let bound = if tree.degree(i) == 1 {
+            0.26
+        } else if p.y > 0.3 && p.y < 1.7 {
+            0.05
+        } else {
+            0.22
+        };
         assert!(
             d < bound,
             "node {i} at {p:?} is {d} off the axis (radius 0.25)"

@@ -88,3 +88,21 @@ pub fn cotangent(
     }
     out
 }
+
+/// Midpoint subdivision: each triangle into four, a new vertex at the middle of each
+/// edge (shared by the two triangles on it), orientation kept.
+pub fn subdivide(pos: &mut Vec<DVec3>, tris: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut middle = |a: u32, b: u32, pos: &mut Vec<DVec3>| {
+        *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            pos.push(0.5 * (pos[a as usize] + pos[b as usize]));
+            (pos.len() - 1) as u32
+        })
+    };
+    let mut out = Vec::with_capacity(4 * tris.len());
+    for &[a, b, c] in tris {
+        let (ab, bc, ca) = (middle(a, b, pos), middle(b, c, pos), middle(c, a, pos));
+        out.extend_from_slice(&[[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+    }
+    out
+}

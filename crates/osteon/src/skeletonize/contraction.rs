@@ -18,7 +18,8 @@
 
 use crate::rig::laplacian::{cotangent, SurfaceEdges};
 use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Mat, Side};
 use glam::DVec3;
 
@@ -68,6 +69,86 @@ const MAX_W_L: f64 = 2048.0;
 /// Largest attraction weight: a vertex whose area shrank by 1e8 stays where it is.
 const MAX_W_H: f64 = 1e4;
 
+/// The fixed sparsity of `L^T W_L² L + W_H²` (the two-ring of every vertex), lower
+/// triangle, and where each vertex's outer product lands in it: assembled once, so
+/// each round only refills values and reuses the symbolic factorisation.
+struct Pattern {
+    symbolic: SymbolicSparseColMat<usize>,
+    /// Per vertex: its row of L as (vertex, edge id; `u32::MAX` for itself), sorted
+    /// by vertex, in `around[start[i]..start[i + 1]]`.
+    around: Vec<(u32, u32)>,
+    start: Vec<usize>,
+    /// Per vertex, the value slots of its pairs `(p, q ≤ p)` in row order.
+    slots: Vec<u32>,
+    slot_start: Vec<usize>,
+    diagonal: Vec<u32>,
+}
+
+impl Pattern {
+    fn new(n: usize, edges: &[(u32, u32)]) -> Pattern {
+        let mut rows: Vec<Vec<(u32, u32)>> = (0..n as u32).map(|i| vec![(i, u32::MAX)]).collect();
+        for (e, &(a, b)) in edges.iter().enumerate() {
+            rows[a as usize].push((b, e as u32));
+            rows[b as usize].push((a, e as u32));
+        }
+        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for r in &mut rows {
+            r.sort_unstable();
+            for (p, &(a, _)) in r.iter().enumerate() {
+                for &(b, _) in &r[..=p] {
+                    // Row a, column b, a >= b since the row is sorted.
+                    cols[b as usize].push(a);
+                }
+            }
+        }
+        let mut col_ptr = vec![0usize];
+        let mut row_idx = Vec::new();
+        for c in &mut cols {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend(c.iter().map(|&r| r as usize));
+            col_ptr.push(row_idx.len());
+        }
+        let slot = |row: u32, col: u32| -> u32 {
+            let (lo, hi) = (col_ptr[col as usize], col_ptr[col as usize + 1]);
+            (lo + row_idx[lo..hi]
+                .binary_search(&(row as usize))
+                .expect("in the pattern")) as u32
+        };
+        let (mut slots, mut slot_start) = (Vec::new(), vec![0]);
+        for r in &rows {
+            for (p, &(a, _)) in r.iter().enumerate() {
+                for &(b, _) in &r[..=p] {
+                    slots.push(slot(a, b));
+                }
+            }
+            slot_start.push(slots.len());
+        }
+        let diagonal = (0..n as u32).map(|i| slot(i, i)).collect();
+        let mut start = vec![0];
+        let mut around = Vec::new();
+        for r in rows {
+            around.extend(r);
+            start.push(around.len());
+        }
+        Pattern {
+            symbolic: SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx),
+            around,
+            start,
+            slots,
+            slot_start,
+            diagonal,
+        }
+    }
+
+    fn row(&self, i: usize) -> (&[(u32, u32)], &[u32]) {
+        (
+            &self.around[self.start[i]..self.start[i + 1]],
+            &self.slots[self.slot_start[i]..self.slot_start[i + 1]],
+        )
+    }
+}
+
 /// Contracts the surface `(pos, tris)`; every vertex must be on some triangle.
 pub fn contract(
     pos: &[DVec3],
@@ -96,43 +177,51 @@ pub fn contract(
     };
     let mut cot = start;
 
+    let system = Pattern::new(n, &edges.edges);
+    let symbolic = SymbolicLlt::try_new(system.symbolic.as_ref(), Side::Lower)
+        .map_err(|e| ContractionError::Solver(format!("{e:?}")))?;
+    let mut values = vec![0.0f64; system.symbolic.row_idx().len()];
+    let mut w_h = vec![0.0f64; n];
     for _ in 0..options.max_rounds {
-        // Rows of L: per vertex, its neighbours' weights and minus their sum.
-        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
-        for (&(i, j), &w) in edges.edges.iter().zip(&cot.weights) {
-            if w != 0.0 {
-                rows[i as usize].push((j, w));
-                rows[j as usize].push((i, w));
-            }
-        }
-        let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
-        let mut w_h = vec![0.0f64; n];
+        values.fill(0.0);
+        let w2 = w_l * w_l;
+        let mut row: Vec<f64> = Vec::new();
         for i in 0..n {
             let ratio = a0[i] / cot.areas[i].max(1e-300);
             w_h[i] = ratio.sqrt().min(MAX_W_H);
-            let pinned = w_h[i] >= MAX_W_H;
-            if !pinned && !rows[i].is_empty() {
-                // Row i of L (with the diagonal) enters L^T W_L² L as its outer product.
-                let sum: f64 = rows[i].iter().map(|x| x.1).sum();
-                let row: Vec<(u32, f64)> = rows[i]
-                    .iter()
-                    .copied()
-                    .chain(std::iter::once((i as u32, -sum)))
-                    .collect();
-                let w2 = w_l * w_l;
-                for &(a, la) in &row {
-                    for &(b, lb) in &row {
-                        trip.push(Triplet::new(a as usize, b as usize, w2 * la * lb));
+            let (around, slots) = system.row(i);
+            if w_h[i] < MAX_W_H && around.len() > 1 {
+                // Row i of L (its vertices in `around`, i among them) enters
+                // L^T W_L² L as its outer product, lower triangle only.
+                row.clear();
+                let mut sum = 0.0;
+                for &(_, e) in around {
+                    let w = if e == u32::MAX {
+                        0.0
+                    } else {
+                        cot.weights[e as usize]
+                    };
+                    sum += w;
+                    row.push(w);
+                }
+                for (r, &(_, e)) in row.iter_mut().zip(around) {
+                    if e == u32::MAX {
+                        *r = -sum;
+                    }
+                }
+                let mut s = slots.iter();
+                for (p, &lp) in row.iter().enumerate() {
+                    for &lq in &row[..=p] {
+                        values[*s.next().expect("a slot per pair") as usize] += w2 * lp * lq;
                     }
                 }
             }
-            trip.push(Triplet::new(i, i, w_h[i] * w_h[i]));
+            values[system.diagonal[i] as usize] += w_h[i] * w_h[i];
         }
-        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip)
-            .map_err(|e| ContractionError::Solver(format!("{e:?}")))?;
+        let a = SparseColMatRef::new(system.symbolic.as_ref(), &values);
         // A system too stiff to factorise ends the contraction where it is (after the
         // first round; before it, that is an error).
-        let llt = match a.sp_cholesky(Side::Lower) {
+        let llt = match Llt::try_new_with_symbolic(symbolic.clone(), a, Side::Lower) {
             Ok(f) => f,
             Err(_) if out.rounds > 0 => break,
             Err(e) => return Err(ContractionError::Solver(format!("{e:?}"))),

@@ -77,36 +77,34 @@ impl CurveTree {
         self.adjacency[i].len()
     }
 
-    /// Removes leaf branches shorter than `length` that end at a branch point (so that
-    /// a plain chain is never eaten from its ends), until none is left.
-    pub fn prune(&mut self, length: f64) {
+    /// Removes leaf branches that end at a branch point (so that a plain chain is never
+    /// eaten from its ends) and are shorter than `length` or than `thickness` times the
+    /// shape's radius at that branch point (a bump, not a limb), until none is left.
+    pub fn prune(&mut self, length: f64, thickness: f64) {
+        // The shortest twig first, then look again: two twigs at one branch point
+        // leave the longer one a longer branch once the shorter is gone (a fingertip
+        // beside a bump is kept, not eaten twig by twig).
         loop {
-            let mut removed = false;
-            for leaf in 0..self.len() {
-                if self.degree(leaf) != 1 {
-                    continue;
-                }
-                let path = self.walk_to_branch(leaf);
-                let end = *path.last().expect("a path from a leaf");
-                if self.degree(end as usize) < 3 {
-                    continue;
-                }
-                if self.path_length(&path) < length {
-                    for w in path.windows(2) {
-                        let (a, b) = (w[0] as usize, w[1] as usize);
-                        self.adjacency[a].retain(|&x| x as usize != b);
-                        self.adjacency[b].retain(|&x| x as usize != a);
-                    }
-                    for &i in &path[..path.len() - 1] {
-                        self.removed[i as usize] = true;
-                    }
-                    self.pruned += path.len() - 1;
-                    removed = true;
-                }
+            let shortest = (0..self.len())
+                .filter(|&leaf| self.degree(leaf) == 1)
+                .filter_map(|leaf| {
+                    let path = self.walk_to_branch(leaf);
+                    let end = *path.last().expect("a path from a leaf") as usize;
+                    let len = self.path_length(&path);
+                    let bump = thickness * self.radius[end];
+                    (self.degree(end) >= 3 && len < length.max(bump)).then_some((len, path))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((_, path)) = shortest else { break };
+            for w in path.windows(2) {
+                let (a, b) = (w[0] as usize, w[1] as usize);
+                self.adjacency[a].retain(|&x| x as usize != b);
+                self.adjacency[b].retain(|&x| x as usize != a);
             }
-            if !removed {
-                break;
+            for &i in &path[..path.len() - 1] {
+                self.removed[i as usize] = true;
             }
+            self.pruned += path.len() - 1;
         }
     }
 

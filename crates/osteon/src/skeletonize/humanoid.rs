@@ -77,8 +77,8 @@ pub fn role_of(name: &str) -> Option<&'static str> {
         "hips" | "pelvis" | "rootjoint" | "root" if side.is_empty() => "Hips",
         "spine" | "pelvis_lowerback" if side.is_empty() => "Spine",
         "chest" | "spine1" | "spine2" | "lowerback_torso" if side.is_empty() => "Chest",
-        "neck" | "torso_head" if side.is_empty() => "Neck",
-        "head" if side.is_empty() => "Head",
+        "neck" if side.is_empty() => "Neck",
+        "head" | "torso_head" if side.is_empty() => "Head",
         "shoulder" | "collar" | "clavicle" | "torso_clavicle" if !side.is_empty() => {
             // games105 calls the upper arm `lShoulder` and the clavicle
             // `lTorso_Clavicle`; every other convention here the clavicle `…Shoulder`.
@@ -110,6 +110,12 @@ pub fn role_of(name: &str) -> Option<&'static str> {
 /// A limb bends at its middle joint when its path leaves the chord by this fraction
 /// of the height; less is the curve's own waviness, and the joint goes by proportion.
 const BENT: f64 = 0.05;
+
+/// The ankle's height above the sole, as a fraction of the height.
+const ANKLE: f64 = 0.045;
+
+/// The shoulder is where the arm's path is no thicker than this many times the arm.
+const SHOULDER_WIDTH: f64 = 1.3;
 
 /// Part names that take a one-letter side prefix (`lHip`, `rKnee`).
 const SIDED: [&str; 10] = [
@@ -223,6 +229,24 @@ impl Polyline {
             .filter(|(&s, _)| s >= s0 && s <= s1)
             .min_by(|a, b| a.1.total_cmp(b.1))
             .map(|(&s, _)| s)
+    }
+
+    /// The arc length of the first point of the path, from its start, at height `y`
+    /// (the path going down through it).
+    fn arc_at_height(&self, y: f64) -> Option<f64> {
+        self.points
+            .windows(2)
+            .zip(self.at.windows(2))
+            .find_map(|(w, s)| {
+                let (a, b) = (w[0], w[1]);
+                (a.y >= y && b.y <= y && a.y > b.y)
+                    .then(|| s[0] + (s[1] - s[0]) * (a.y - y) / (a.y - b.y))
+            })
+    }
+
+    /// That point.
+    fn at_height(&self, y: f64) -> Option<DVec3> {
+        self.arc_at_height(y).map(|s| self.point(s))
     }
 
     /// The first arc length from `s0` on where `f(point)` holds.
@@ -353,19 +377,64 @@ pub fn fit_humanoid(
     let pelvis_y = at(pelvis).y;
 
     let mut place: Vec<(String, DVec3)> = Vec::new();
-    let mut legs = Vec::new();
-    for (side, foot_end) in [("Left", foot_l), ("Right", foot_r)] {
+    // Both legs first: the hips' height is where the legs part (the crotch), one
+    // thigh radius above it.
+    let mut paths = Vec::new();
+    for foot_end in [foot_l, foot_r] {
         let leg = line(pelvis, foot_end)?;
         let len = leg.length();
-        // The ankle: where the leg turns into the foot, below the leg's middle.
-        let (ankle_s, _) = leg.corner(0.5 * len, len);
+        // The ankle: where the path comes down to the ankle's height above the sole
+        // (0.045 of the height; Drillis and Contini give 0.039 to the malleolus), else
+        // where the leg turns into the foot.
+        let ankle_s = leg
+            .arc_at_height(lo.y + ANKLE * height)
+            .unwrap_or_else(|| leg.corner(0.5 * len, len).0);
+        paths.push((leg, ankle_s));
+    }
+    let ankle_y = paths
+        .iter()
+        .map(|(l, s)| l.point(*s).y)
+        .fold(f64::INFINITY, f64::min);
+    let drop = (pelvis_y - ankle_y).max(1e-9);
+    // The thighs: the legs' paths between 30 % and 70 % of the way down.
+    let (y0, y1) = (pelvis_y - 0.3 * drop, pelvis_y - 0.7 * drop);
+    let mut thigh_r: Vec<f64> = paths
+        .iter()
+        .flat_map(|(l, _)| {
+            l.points
+                .iter()
+                .zip(&l.radius)
+                .filter(|(p, _)| p.y <= y0 && p.y >= y1)
+                .map(|(_, &r)| r)
+        })
+        .collect();
+    thigh_r.sort_by(f64::total_cmp);
+    let thigh_radius = thigh_r
+        .get(thigh_r.len() / 2)
+        .copied()
+        .unwrap_or(0.05 * height);
+    let steps = 200;
+    let crotch = (0..=steps)
+        .map(|k| pelvis_y - 0.5 * drop * k as f64 / steps as f64)
+        .find(
+            |&y| match (paths[0].0.at_height(y), paths[1].0.at_height(y)) {
+                (Some(a), Some(b)) => {
+                    DVec3::new(a.x - b.x, 0.0, a.z - b.z).length() >= 2.0 * thigh_radius
+                }
+                _ => false,
+            },
+        )
+        .unwrap_or(pelvis_y);
+    let hip_y = (crotch + thigh_radius).min(pelvis_y);
+    let mut legs = Vec::new();
+    for ((side, _), (leg, ankle_s)) in [("Left", foot_l), ("Right", foot_r)]
+        .into_iter()
+        .zip(&paths)
+    {
+        let (leg, ankle_s) = (leg, *ankle_s);
+        let len = leg.length();
         let ankle = leg.point(ankle_s);
-        // The thigh's line, fitted to the leg path between 30 % and 70 % of the way
-        // down from the pelvis to the ankle, taken up to the pelvis' height.
-        let (y0, y1) = (
-            pelvis_y - 0.3 * (pelvis_y - ankle.y),
-            pelvis_y - 0.7 * (pelvis_y - ankle.y),
-        );
+        // The thigh's line, fitted to the thigh's nodes, taken to the hips' height.
         let thigh: Vec<DVec3> = leg
             .points
             .iter()
@@ -381,15 +450,17 @@ pub fn fit_humanoid(
             let var: f64 = thigh.iter().map(|p| (p.y - my) * (p.y - my)).sum();
             let slope =
                 thigh.iter().map(|p| (p.y - my) * (*p - mp)).sum::<DVec3>() / var.max(1e-300);
-            mp + slope * (pelvis_y - my)
+            mp + slope * (hip_y - my)
         } else {
             leg.point(0.15 * len)
         };
-        let hip = DVec3::new(hip.x, pelvis_y, hip.z);
+        let hip = DVec3::new(hip.x, hip_y, hip.z);
         // The knee: the bend between hip and ankle, or halfway.
-        let hip_s = leg.first(0.0, |p| p.y <= pelvis_y - 1e-9).unwrap_or(0.0);
+        let hip_s = leg.first(0.0, |p| p.y <= hip_y).unwrap_or(0.0);
+        // Only the middle half: the path turns at its ends into the pelvis and foot.
+        let span = ankle_s - hip_s;
         let (bend_s, bend) = leg.corner(hip_s, ankle_s);
-        let knee = if bend > BENT * height {
+        let knee = if bend > BENT * height && (bend_s - hip_s - 0.5 * span).abs() < 0.25 * span {
             leg.point(bend_s)
         } else {
             hip.lerp(ankle, 0.5)
@@ -422,20 +493,42 @@ pub fn fit_humanoid(
         ("Right", hand_r, root_r, -1.0),
     ] {
         let arm = line(root, hand_end)?;
+        // The shoulder: where the path's thickness comes down to the arm's (the
+        // median over the path's outer half, the hand excepted), going out from the
+        // trunk; the trunk's nodes gather the chest and are thicker.
+        let len = arm.length();
+        let mut outer: Vec<f64> = arm
+            .at
+            .iter()
+            .zip(&arm.radius)
+            .filter(|(&s, _)| s > 0.4 * len && s < 0.75 * len)
+            .map(|(_, &r)| r)
+            .collect();
+        outer.sort_by(f64::total_cmp);
+        let arm_radius = outer.get(outer.len() / 2).copied().unwrap_or(0.0);
         let axis_x = at(root).x;
-        let shoulder_s = arm
-            .first(0.0, |p| (p.x - axis_x) * sign >= trunk_radius)
-            .unwrap_or(0.0);
+        let by_width = arm
+            .at
+            .iter()
+            .zip(&arm.radius)
+            .find(|(_, &r)| r <= SHOULDER_WIDTH * arm_radius)
+            .map(|(&s, _)| s);
+        let shoulder_s = by_width
+            .or_else(|| arm.first(0.0, |p| (p.x - axis_x) * sign >= trunk_radius))
+            .unwrap_or(0.0)
+            .min(0.5 * len);
         let shoulder = arm.point(shoulder_s);
         let reach = arm.length() - shoulder_s;
         // Upper arm, forearm and hand: 0.186, 0.146, 0.108 of the height.
         let wrist_s = shoulder_s + reach * (0.186 + 0.146) / (0.186 + 0.146 + 0.108);
+        let span = wrist_s - shoulder_s;
         let (bend_s, bend) = arm.corner(shoulder_s, wrist_s);
-        let elbow_s = if bend > BENT * height {
-            bend_s
-        } else {
-            shoulder_s + (wrist_s - shoulder_s) * 0.186 / (0.186 + 0.146)
-        };
+        let elbow_s =
+            if bend > BENT * height && (bend_s - shoulder_s - 0.5 * span).abs() < 0.25 * span {
+                bend_s
+            } else {
+                shoulder_s + (wrist_s - shoulder_s) * 0.186 / (0.186 + 0.146)
+            };
         let clavicle = neck_p.lerp(shoulder, 0.25);
         place.push((format!("{side}Shoulder"), clavicle));
         place.push((format!("{side}Arm"), shoulder));

@@ -28,11 +28,18 @@ pub struct CurveOptions {
     /// meshes are remeshed to [`CurveOptions::remesh`]'s grid first (the contraction's
     /// sparse solves grow faster than the vertex count).
     pub max_vertices: usize,
+    /// A closed surface with fewer vertices is subdivided (midpoints, up to four
+    /// times) to at least this many first: a few hundred vertices contract to a
+    /// handful of nodes.
+    pub min_vertices: usize,
     pub remesh: RemeshOptions,
     pub contraction: ContractionOptions,
     /// Leaf branches shorter than this fraction of the size (the box's diagonal) are
     /// pruned.
     pub twig: f64,
+    /// Leaf branches shorter than this many times the shape's radius where they
+    /// branch off are pruned too.
+    pub bump: f64,
     /// Rounds of smoothing of the curve's branches.
     pub smoothing: usize,
     /// Joints along a branch where the curve leaves its chord by this fraction of the
@@ -44,9 +51,11 @@ impl Default for CurveOptions {
     fn default() -> Self {
         CurveOptions {
             max_vertices: 40_000,
+            min_vertices: 4000,
             remesh: RemeshOptions::default(),
             contraction: ContractionOptions::default(),
             twig: 0.04,
+            bump: 2.0,
             smoothing: 5,
             bend: 0.01,
         }
@@ -177,8 +186,14 @@ pub fn contraction_surface(mesh: &Mesh, options: &CurveOptions) -> Result<Surfac
         None
     };
     if why.is_none() {
-        // Degenerate triangles stay: the Laplacian leaves them out.
+        // Degenerate triangles stay: the Laplacian leaves them out. A coarse surface
+        // is subdivided (its shape unchanged) so that the curve gets nodes enough.
         let _ = degenerate;
+        let mut rounds = 0;
+        while pos.len() < options.min_vertices && rounds < 4 {
+            tris = crate::rig::laplacian::subdivide(&mut pos, &tris);
+            rounds += 1;
+        }
         return Ok((pos, tris, None, count, holes));
     }
     // Closing seals holes, but also joins parts that nearly touch (legs side by
@@ -207,7 +222,7 @@ pub fn curve_skeleton(
     let graph = surgery(&pos, &contracted.positions, &tris);
     let mut tree = CurveTree::new(&graph);
     let size = mesh.diagonal() as f64;
-    tree.prune(options.twig * size);
+    tree.prune(options.twig * size, options.bump);
     tree.smooth(options.smoothing);
     let report = CurveReport {
         input_vertices: mesh.num_vertices(),

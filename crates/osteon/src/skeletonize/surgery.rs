@@ -260,18 +260,15 @@ pub fn surgery(original: &[DVec3], contracted: &[DVec3], tris: &[[u32; 3]]) -> C
             continue;
         }
         c.merge(i, j);
-        // Costs that changed: every edge at j (its quadric and neighbours), and every
-        // edge leaving a neighbour of j (their neighbour lists).
+        // Costs that changed: every edge at j (its quadric and neighbours). Edges
+        // leaving j's neighbours elsewhere keep their sampling cost from before the
+        // merge (their neighbour lists changed by one vertex): re-costing them made
+        // the surgery quadratic in the degree, which grows as nodes gather.
         c.stamp[j as usize] += 1;
         let around = c.nbr[j as usize].clone();
         for &k in &around {
-            c.stamp[k as usize] += 1;
-        }
-        for &k in &around {
             c.push(&mut heap, j, k);
-            for &m in &c.nbr[k as usize] {
-                c.push(&mut heap, k, m);
-            }
+            c.push(&mut heap, k, j);
         }
     }
     // Nodes: the vertices left; each vertex's node by following merges.
@@ -316,6 +313,57 @@ pub fn surgery(original: &[DVec3], contracted: &[DVec3], tris: &[[u32; 3]]) -> C
     for ((p, s), &k) in nodes.iter_mut().zip(&shift).zip(&count) {
         if k > 0 {
             *p += *s / k as f64;
+        }
+    }
+    // Ends reach the surface: an end moves along its last edge to the farthest
+    // point of its region that way (a fingertip, a toe), so that a limb's curve is
+    // as long as the limb.
+    let mut neighbours = vec![Vec::new(); nodes.len()];
+    for &(a, b) in &edges {
+        neighbours[a as usize].push(b);
+        neighbours[b as usize].push(a);
+    }
+    // The end itself leans (its region is lopsided), so the way out is the branch's
+    // line through the nodes before it, and the end goes on that line.
+    let mut reach = vec![0.0f64; nodes.len()];
+    let ends: Vec<(usize, usize, DVec3)> = (0..nodes.len())
+        .filter(|&e| neighbours[e].len() == 1)
+        .map(|e| {
+            let q = neighbours[e][0] as usize;
+            let (mut prev, mut back) = (e, q);
+            for _ in 0..3 {
+                if neighbours[back].len() != 2 {
+                    break;
+                }
+                let next = neighbours[back]
+                    .iter()
+                    .map(|&x| x as usize)
+                    .find(|&x| x != prev);
+                let Some(next) = next else { break };
+                prev = back;
+                back = next;
+            }
+            let d = if back != q {
+                (nodes[q] - nodes[back]).normalize_or_zero()
+            } else {
+                (nodes[e] - nodes[q]).normalize_or_zero()
+            };
+            (e, q, d)
+        })
+        .collect();
+    let mut end_of = vec![usize::MAX; nodes.len()];
+    for (k, &(e, _, _)) in ends.iter().enumerate() {
+        end_of[e] = k;
+    }
+    for (v, &r) in region.iter().enumerate() {
+        if r != u32::MAX && end_of[r as usize] != usize::MAX {
+            let (e, q, d) = ends[end_of[r as usize]];
+            reach[e] = reach[e].max((original[v] - nodes[q]).dot(d));
+        }
+    }
+    for &(e, q, d) in &ends {
+        if d != DVec3::ZERO {
+            nodes[e] = nodes[q] + d * reach[e].max(0.0);
         }
     }
     let mut radius = vec![0.0f64; nodes.len()];

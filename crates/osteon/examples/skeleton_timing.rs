@@ -1,0 +1,60 @@
+//! Time of the curve skeleton and the humanoid fit on generated bodies, and the
+//! fitted joints against the skeletons' own (mean and worst, in % of the height).
+//!
+//! `cargo run --release -p osteon --example skeleton_timing [BVH...]`
+use osteon::glam::Vec3;
+use osteon::skeletonize::humanoid::role_of;
+use osteon::skeletonize::{skeleton_of, CurveOptions, Want};
+
+fn main() {
+    let mut cases: Vec<(String, osteon::Skeleton)> = vec![(
+        "walker".into(),
+        osteon::builtin::walker().skeleton().clone(),
+    )];
+    for a in std::env::args().skip(1) {
+        let clip = osteon::io::bvh::read_bvh(&a).expect("a BVH file").clip;
+        cases.push((a, clip.skeleton().clone()));
+    }
+    println!("| body | vertices | seconds | mean % | worst |");
+    println!("|---|---|---|---|---|");
+    for (name, sk) in cases {
+        let body = osteon::rig::body(&sk, &Default::default()).expect("a body");
+        let t = std::time::Instant::now();
+        let found = skeleton_of(
+            &body,
+            &CurveOptions::default(),
+            Want::Auto,
+            Vec3::Y,
+            Vec3::Z,
+        )
+        .expect("a curve skeleton");
+        let secs = t.elapsed().as_secs_f64();
+        let Ok(h) = &found.humanoid else {
+            println!(
+                "| {name} | {} | {secs:.2} | {:?} | |",
+                body.num_vertices(),
+                found.humanoid
+            );
+            continue;
+        };
+        let truth = osteon::rig::rest_positions(&sk);
+        let (mut sum, mut n, mut worst) = (0.0f32, 0, (0.0f32, String::new()));
+        for j in &h.joints {
+            if let Some(k) = (0..sk.len()).find(|&k| role_of(sk.name(k)) == Some(j.name.as_str())) {
+                let e = 100.0 * truth[k].distance(j.position) / h.height as f32;
+                sum += e;
+                n += 1;
+                if e > worst.0 {
+                    worst = (e, j.name.clone());
+                }
+            }
+        }
+        println!(
+            "| {name} | {} | {secs:.2} | {:.2} | {} {:.2} |",
+            body.num_vertices(),
+            sum / n.max(1) as f32,
+            worst.1,
+            worst.0
+        );
+    }
+}
