@@ -79,13 +79,15 @@ test-viewer: build
 	cd viewer && OSTEON_BIN=$(CURDIR)/$(BIN) node --test --test-concurrency=1 test/
 
 # Criterion benchmarks (BVH read and write, FK, sampling, skinning), skinning against the
-# memory bandwidth, bone heat by phase, the peers side by side, the viewer.
+# memory bandwidth, bone heat by phase, the skeleton of a bare mesh, the peers side by
+# side, the viewer.
 bench:
 	$(CARGO) bench --locked -p osteon --features parallel
 	$(CARGO) run --release --locked -p osteon --example skin_bandwidth --features parallel
 	$(CARGO) run --release --locked -p osteon --example cor_timing --features parallel
 	$(CARGO) run --release --locked -p osteon --example heat_timing --features parallel
 	$(CARGO) run --release --locked -p osteon --example fit_rig_timing --features parallel
+	$(CARGO) run --release --locked -p osteon --example skeleton_timing -- $(wildcard $(OSTEON_DATA)/bvh/cmu_01_03.bvh $(OSTEON_DATA)/bvh/games105_walk_forward.bvh)
 	$(MAKE) bench-peers
 	$(MAKE) bench-viewer
 

@@ -1379,9 +1379,9 @@ pub fn skeleton(
     mesh_path: &Path,
     output: &Path,
     curve: Option<&Path>,
-    up: &str,
-    front: &str,
+    (up, front): (&str, &str),
     plain: bool,
+    png: Option<&Path>,
 ) -> Result<u8> {
     if !is_bvh(output) {
         return usage(format!(
@@ -1391,6 +1391,9 @@ pub fn skeleton(
     }
     if let Some(c) = curve.filter(|c| !is_obj(c)) {
         return usage(format!("{}: --curve writes OBJ lines (.obj)", c.display()));
+    }
+    if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
+        return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let (up, front) = (axis_arg("--up", up)?, axis_arg("--front", front)?);
     if up.dot(front) != 0.0 {
@@ -1413,6 +1416,12 @@ pub fn skeleton(
         let (points, segments) = osteon::skeletonize::curve_segments(&found.tree);
         osteon::io::obj::write_polylines_obj(c, &points, &segments)?;
         eprintln!("wrote {}: {} segments", c.display(), segments.len());
+    }
+    if let Some(p) = png {
+        let picture =
+            osteon::builtin::skeleton_picture(&file.mesh, &found.tree, &found.joints, up, front);
+        osteon::io::atomic::write_atomic(p, |w| w.write_all(&picture))?;
+        eprintln!("wrote {}", p.display());
     }
     Ok(0)
 }

@@ -325,6 +325,10 @@ enum Command {
         /// Write the curve skeleton's joints even when a humanoid fits.
         #[arg(long)]
         plain: bool,
+        /// A picture: the mesh from the front (left), the curve skeleton (blue) and
+        /// the skeleton written (red) over its outline (right).
+        #[arg(long)]
+        png: Option<PathBuf>,
     },
     /// Rig a mesh to a skeleton (weights by bone heat or distance) and write glTF.
     Rig {
@@ -721,7 +725,15 @@ where
             up,
             front,
             plain,
-        } => commands::skeleton(&mesh, &output, curve.as_deref(), &up, &front, plain),
+            png,
+        } => commands::skeleton(
+            &mesh,
+            &output,
+            curve.as_deref(),
+            (&up, &front),
+            plain,
+            png.as_deref(),
+        ),
         Command::Rig {
             inputs,
             body,

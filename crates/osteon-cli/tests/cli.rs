@@ -1941,10 +1941,14 @@ fn skeleton_finds_a_humanoid_in_a_bare_body_and_rig_makes_it_walk() {
         skel.to_str().unwrap(),
         "--curve",
         curve.to_str().unwrap(),
+        "--png",
+        dir.join("found.png").to_str().unwrap(),
     ]);
     let err = text(&o).1;
     assert!(o.status.success(), "{err}");
     assert!(err.contains("humanoid: "), "{err}");
+    let png = std::fs::read(dir.join("found.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
     let found = osteon::io::bvh::read_bvh(&skel).unwrap().clip;
     let sk = found.skeleton();
     for name in [
@@ -2034,6 +2038,7 @@ fn skeleton_refuses_bad_axes_outputs_and_empty_meshes() {
         vec!["--up", "y", "--front", "-y"],
         vec!["-o", "s.txt"],
         vec!["--curve", "c.csv"],
+        vec!["--png", "p.jpg"],
     ] {
         let mut all = vec![
             "skeleton",

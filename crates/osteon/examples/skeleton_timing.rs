@@ -1,7 +1,8 @@
 //! Time of the curve skeleton and the humanoid fit on generated bodies, and the
 //! fitted joints against the skeletons' own (mean and worst, in % of the height).
 //!
-//! `cargo run --release -p osteon --example skeleton_timing [BVH...]`
+//! `cargo run --release -p osteon --example skeleton_timing [BVH...]` (the walker, the
+//! bodies of the files' skeletons, and the walker at a finer grid)
 use osteon::glam::Vec3;
 use osteon::skeletonize::humanoid::role_of;
 use osteon::skeletonize::{skeleton_of, CurveOptions, Want};
@@ -17,8 +18,21 @@ fn main() {
     }
     println!("| body | vertices | seconds | mean % | worst |");
     println!("|---|---|---|---|---|");
-    for (name, sk) in cases {
-        let body = osteon::rig::body(&sk, &Default::default()).expect("a body");
+    // The walker's body at a finer grid too: a mesh of about 50k vertices.
+    let fine = (
+        "walker, resolution 160".to_string(),
+        osteon::builtin::walker().skeleton().clone(),
+    );
+    for ((name, sk), resolution) in cases
+        .into_iter()
+        .map(|c| (c, 96))
+        .chain(std::iter::once((fine, 160)))
+    {
+        let options = osteon::rig::BodyOptions {
+            resolution,
+            ..Default::default()
+        };
+        let body = osteon::rig::body(&sk, &options).expect("a body");
         let t = std::time::Instant::now();
         let found = skeleton_of(
             &body,

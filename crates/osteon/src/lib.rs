@@ -14,6 +14,9 @@
 //! - [`ik`]: inverse kinematics on chains (two-bone, FABRIK, CCD) with joint limits.
 //! - [`rig`]: a body around any skeleton, weights by distance and by bone heat, fitting
 //!   a skeleton into a mesh.
+//! - [`skeletonize`]: a skeleton for a bare mesh (mesh contraction to a curve
+//!   skeleton, a humanoid template fitted into it); [`retarget`]: clips carried onto
+//!   another skeleton by joint names.
 //! - [`dataset`] (feature `dataset`): corpora of capture files to training arrays in
 //!   a Zarr store with a Parquet manifest.
 //! - [`deform`]: deformers besides skinning (free-form deformation, skinned lattices).

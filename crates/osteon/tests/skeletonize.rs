@@ -405,3 +405,63 @@ fn retargeted_bones_point_where_the_source_bones_point() {
         "{ratio} vs {expected}"
     );
 }
+
+#[test]
+fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin() {
+    // RiggedFigure (Khronos sample, Z up, facing -Y in its bind space): its mesh alone,
+    // the template fitted, against its own bind joints matched by role by hand (its
+    // names say only torso, neck, arm and leg with a number). The goal is 3 %
+    // of the height; this is what the fit reaches today.
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let g = osteon::io::gltf::read_gltf(dir.join("mesh/RiggedFigure.glb")).unwrap();
+    let (mesh, skin) = g.character().unwrap();
+    let bind = osteon::rig::bind_positions(&skin.inverse_bind);
+    let found = skeleton_of(
+        &mesh.mesh,
+        &CurveOptions::default(),
+        Want::Auto,
+        Vec3::Z,
+        -Vec3::Y,
+    )
+    .unwrap();
+    let h = found.humanoid.unwrap();
+    let roles = [
+        ("torso_joint_1", "Hips"),
+        ("torso_joint_2", "Spine"),
+        ("torso_joint_3", "Chest"),
+        ("neck_joint_1", "Neck"),
+        ("neck_joint_2", "Head"),
+        ("arm_joint_L_1", "LeftShoulder"),
+        ("arm_joint_L_2", "LeftArm"),
+        ("arm_joint_L_3", "LeftForeArm"),
+        ("arm_joint_R_1", "RightShoulder"),
+        ("arm_joint_R_2", "RightArm"),
+        ("arm_joint_R_3", "RightForeArm"),
+        ("leg_joint_L_1", "LeftUpLeg"),
+        ("leg_joint_L_2", "LeftLeg"),
+        ("leg_joint_L_3", "LeftFoot"),
+        ("leg_joint_L_5", "LeftToeBase"),
+        ("leg_joint_R_1", "RightUpLeg"),
+        ("leg_joint_R_2", "RightLeg"),
+        ("leg_joint_R_3", "RightFoot"),
+        ("leg_joint_R_5", "RightToeBase"),
+    ];
+    let mut sum = 0.0;
+    for (name, role) in roles {
+        let t = bind[skin.skeleton.find(name).unwrap()];
+        let j = h.joints.iter().find(|j| j.name == role).unwrap();
+        sum += t.distance(j.position) / h.height as f32;
+    }
+    let mean = sum / roles.len() as f32;
+    eprintln!(
+        "RiggedFigure: mean {mean:.4} of the height, {:?}",
+        h.rest_pose
+    );
+    assert!((h.height - 1.45).abs() < 0.01, "height {}", h.height);
+    assert!(mean < 0.07, "mean {mean}");
+    // Its left is +X (up Z, front -Y): the left hand is there.
+    let hand = h.joints.iter().find(|j| j.name == "LeftHand").unwrap();
+    assert!(hand.position.x > 0.3, "{hand:?}");
+}

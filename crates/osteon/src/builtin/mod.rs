@@ -5,6 +5,7 @@ mod cylinder;
 mod elbow_picture;
 mod mesh_picture;
 mod robot;
+mod skeleton_picture;
 mod twist_picture;
 mod walker;
 
@@ -13,6 +14,7 @@ pub use cylinder::{cylinder, SkinnedCylinder};
 pub use elbow_picture::{elbow_wrinkle_picture, ElbowBend};
 pub use mesh_picture::{fit_picture, heat_color, label_color, meshes_picture, PictureMesh};
 pub use robot::robot;
+pub use skeleton_picture::skeleton_picture;
 pub use twist_picture::{blend_shapes_picture, lattice_picture, twist_picture, wrinkle_picture};
 pub use walker::walker;
 
