@@ -10,6 +10,11 @@ use osteon::skeletonize::humanoid::role_of;
 use osteon::skeletonize::*;
 use osteon::{forward_kinematics, Mesh, Skeleton};
 
+/// What `skeleton_of` finds in `mesh`, taken as Y up and facing +Z.
+fn humanoid_in(mesh: &Mesh) -> Found {
+    skeleton_of(mesh, &CurveOptions::default(), Want::Auto, Vec3::Y, Vec3::Z).unwrap()
+}
+
 fn ends(tree: &CurveTree) -> Vec<usize> {
     let piece = &tree.pieces()[0];
     piece
@@ -228,14 +233,7 @@ fn against(truth: &Skeleton, fitted: &Humanoid) -> (f32, String, f32, usize) {
 
 fn fit_body(sk: &Skeleton) -> Humanoid {
     let body = osteon::rig::body(sk, &Default::default()).unwrap();
-    let found = skeleton_of(
-        &body,
-        &CurveOptions::default(),
-        Want::Auto,
-        Vec3::Y,
-        Vec3::Z,
-    )
-    .unwrap();
+    let found = humanoid_in(&body);
     let h = found.humanoid.unwrap();
     // The written skeleton puts every joint where the fit did.
     let rest = osteon::rig::rest_positions(&found.skeleton);
@@ -289,14 +287,7 @@ fn a_fox_is_not_taken_for_a_humanoid() {
     };
     let g = osteon::io::gltf::read_gltf(dir.join("mesh/Fox.glb")).unwrap();
     let (mesh, _) = g.character().unwrap();
-    let found = skeleton_of(
-        &mesh.mesh,
-        &CurveOptions::default(),
-        Want::Auto,
-        Vec3::Y,
-        Vec3::Z,
-    )
-    .unwrap();
+    let found = humanoid_in(&mesh.mesh);
     let err = found.humanoid.unwrap_err().to_string();
     assert!(err.starts_with("not a humanoid"), "{err}");
     // It keeps its curve skeleton: a tree of its own joints.
@@ -347,14 +338,7 @@ fn retargeted_bones_point_where_the_source_bones_point() {
         .clip;
     let walker = osteon::builtin::walker();
     let body = osteon::rig::body(walker.skeleton(), &Default::default()).unwrap();
-    let found = skeleton_of(
-        &body,
-        &CurveOptions::default(),
-        Want::Auto,
-        Vec3::Y,
-        Vec3::Z,
-    )
-    .unwrap();
+    let found = humanoid_in(&body);
     let target = &found.skeleton;
     let out = osteon::retarget::retarget(&clip, target).unwrap();
     let src = clip.skeleton();

@@ -18,6 +18,7 @@
 //!
 //! Meshing: [`super::marching_tetrahedra`], closed and manifold whatever the shape.
 
+use super::marching_tetrahedra::{mesh_field, SampleGrid};
 use crate::mesh::Mesh;
 use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::Skeleton;
@@ -250,16 +251,9 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
     if total > 64_000_000 {
         return Err(BodyError::TooFine(total));
     }
-    let (nx, ny) = (dims.x as usize, dims.y as usize);
-    let index = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);
-    let point = |i: usize| {
-        origin
-            + Vec3::new(
-                (i % nx) as f32,
-                ((i / nx) % ny) as f32,
-                (i / (nx * ny)) as f32,
-            ) * cell
-    };
+    let grid = SampleGrid { dims, origin, cell };
+    let index = |x: usize, y: usize, z: usize| grid.index(x, y, z);
+    let point = |i: usize| grid.point(i);
     // Each capsule is sampled only in its box grown by the smoothing width and two
     // cells: farther out it changes nothing within a cell of the surface (smin is
     // then the plain minimum), and a point no box reaches is plainly outside.
@@ -280,9 +274,7 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
             }
         }
     }
-    Ok(super::marching_tetrahedra::mesh_field(
-        &mut sdf, dims, origin, cell,
-    ))
+    Ok(mesh_field(&mut sdf, &grid))
 }
 
 #[cfg(test)]

@@ -11,22 +11,51 @@ use crate::mesh::Mesh;
 use glam::{UVec3, Vec3};
 use std::collections::HashMap;
 
-/// The surface `field = 0` of samples at `origin + cell * (x, y, z)`, `x` fastest, on a
-/// grid of `dims` points, facing out (towards positive values). Values that are not
-/// finite are taken as outside; zeros are nudged outside, so every tetrahedron has a
-/// clear case.
-pub fn mesh_field(sdf: &mut [f32], dims: UVec3, origin: Vec3, cell: f32) -> Mesh {
-    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
-    assert_eq!(sdf.len(), nx * ny * nz, "one sample per grid point");
-    let index = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);
-    let point = |i: usize| {
-        origin
+/// Sample points `origin + cell * (x, y, z)` on a grid of `dims`, `x` fastest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleGrid {
+    pub dims: UVec3,
+    pub origin: Vec3,
+    pub cell: f32,
+}
+
+impl SampleGrid {
+    pub fn len(&self) -> usize {
+        self.dims.x as usize * self.dims.y as usize * self.dims.z as usize
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn index(&self, x: usize, y: usize, z: usize) -> usize {
+        x + self.dims.x as usize * (y + self.dims.y as usize * z)
+    }
+
+    pub fn point(&self, i: usize) -> Vec3 {
+        let (nx, ny) = (self.dims.x as usize, self.dims.y as usize);
+        self.origin
             + Vec3::new(
                 (i % nx) as f32,
                 ((i / nx) % ny) as f32,
                 (i / (nx * ny)) as f32,
-            ) * cell
-    };
+            ) * self.cell
+    }
+}
+
+/// The surface `field = 0` of samples on `grid`, facing out (towards positive
+/// values). Values that are not finite are taken as outside; zeros are nudged
+/// outside, so every tetrahedron has a clear case.
+pub fn mesh_field(sdf: &mut [f32], grid: &SampleGrid) -> Mesh {
+    let (nx, ny, nz) = (
+        grid.dims.x as usize,
+        grid.dims.y as usize,
+        grid.dims.z as usize,
+    );
+    assert_eq!(sdf.len(), grid.len(), "one sample per grid point");
+    let cell = grid.cell;
+    let index = |x: usize, y: usize, z: usize| grid.index(x, y, z);
+    let point = |i: usize| grid.point(i);
     for v in sdf.iter_mut() {
         // Never exactly on the surface: each tetrahedron then has a clear case.
         *v = if !v.is_finite() {

@@ -10,7 +10,7 @@
 //! Thin sheets (an open surface with no inside) keep a solid a few cells thick.
 
 use crate::mesh::Mesh;
-use crate::rig::marching_tetrahedra::mesh_field;
+use crate::rig::marching_tetrahedra::{mesh_field, SampleGrid};
 use glam::{UVec3, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,20 +40,16 @@ impl Default for RemeshOptions {
 /// give (measured on generated bodies).
 pub const VERTICES_PER_CELL_AREA: f64 = 6.0;
 
-/// A voxel grid of flags, `x` fastest.
+/// Flags on the voxels' centres (`grid`'s points).
 struct Grid {
-    dims: [usize; 3],
+    grid: SampleGrid,
     cells: Vec<bool>,
 }
 
 impl Grid {
-    fn index(&self, x: usize, y: usize, z: usize) -> usize {
-        x + self.dims[0] * (y + self.dims[1] * z)
-    }
-
     /// The six face neighbours of cell `i` inside the grid.
     fn neighbours(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        let [nx, ny, nz] = self.dims;
+        let [nx, ny, nz] = self.grid.dims.to_array().map(|d| d as usize);
         let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
         [
             (x > 0).then(|| i - 1),
@@ -111,12 +107,15 @@ pub fn solid_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<Mesh> {
     // outside everything and the blurred field is outside at the border.
     let pad = options.closing + 3;
     let origin = lo - Vec3::splat(pad as f32 * cell);
-    let dims = (((hi - lo) / cell).ceil().as_uvec3() + UVec3::splat(2 * pad as u32 + 1))
-        .to_array()
-        .map(|d| d as usize);
+    let grid = SampleGrid {
+        dims: ((hi - lo) / cell).ceil().as_uvec3() + UVec3::splat(2 * pad as u32 + 1),
+        origin: origin + Vec3::splat(0.5 * cell),
+        cell,
+    };
+    let dims = grid.dims.to_array().map(|d| d as usize);
     let mut walls = Grid {
-        dims,
-        cells: vec![false; dims[0] * dims[1] * dims[2]],
+        grid,
+        cells: vec![false; grid.len()],
     };
     let cell_of = |p: Vec3| {
         let c = ((p - origin) / cell).floor().max(Vec3::ZERO).as_uvec3();
@@ -145,7 +144,7 @@ pub fn solid_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<Mesh> {
             for j in 0..=n - i {
                 let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
                 let (x, y, z) = cell_of(pa + (pb - pa) * u + (pc - pa) * v);
-                let k = walls.index(x, y, z);
+                let k = grid.index(x, y, z);
                 walls.cells[k] = true;
             }
         }
@@ -153,7 +152,7 @@ pub fn solid_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<Mesh> {
     // Close: the walls grown, the outside flooded from a corner, grown back.
     let grown = walls.dilated(options.closing);
     let mut outside = Grid {
-        dims,
+        grid,
         cells: vec![false; grown.len()],
     };
     let mut stack = vec![0usize];
@@ -196,8 +195,6 @@ pub fn solid_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<Mesh> {
     for v in &mut field {
         *v = 0.5 - *v;
     }
-    let centre = origin + Vec3::splat(0.5 * cell);
-    let dims = UVec3::new(dims[0] as u32, dims[1] as u32, dims[2] as u32);
-    let out = mesh_field(&mut field, dims, centre, cell);
+    let out = mesh_field(&mut field, &grid);
     (out.num_triangles() > 0).then_some(out)
 }
