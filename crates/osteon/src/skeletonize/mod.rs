@@ -50,7 +50,7 @@ pub struct CurveOptions {
 impl Default for CurveOptions {
     fn default() -> Self {
         CurveOptions {
-            max_vertices: 60_000,
+            max_vertices: 40_000,
             min_vertices: 4000,
             remesh: RemeshOptions::default(),
             contraction: ContractionOptions::default(),

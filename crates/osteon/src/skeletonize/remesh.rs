@@ -7,7 +7,8 @@
 //! become one, non-manifold edges, duplicated vertices and degenerate triangles are
 //! gone, and a mesh of any size comes out with a vertex count set by the grid. What it
 //! loses: detail finer than a cell (fingers thinner than a cell merge or vanish).
-//! Thin sheets (an open surface with no inside) keep a solid a few cells thick.
+//! Thin sheets (an open surface with no inside) keep a solid a cell or two thick; parts
+//! two cells apart stay apart (legs side by side).
 
 use crate::mesh::Mesh;
 use crate::rig::marching_tetrahedra::{mesh_field, SampleGrid};
@@ -29,7 +30,7 @@ pub struct RemeshOptions {
 impl Default for RemeshOptions {
     fn default() -> Self {
         RemeshOptions {
-            vertices: 12_000,
+            vertices: 24_000,
             resolution: 48,
             closing: 2,
         }
@@ -39,6 +40,9 @@ impl Default for RemeshOptions {
 /// Vertices per `cell²` of surface that the marching tetrahedra of a blurred solid
 /// give (measured on generated bodies).
 pub const VERTICES_PER_CELL_AREA: f64 = 6.0;
+
+/// The blurred solid's level where the surface is.
+const SURFACE_LEVEL: f32 = 0.35;
 
 /// Flags on the voxels' centres (`grid`'s points).
 struct Grid {
@@ -168,12 +172,11 @@ pub fn solid_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<Mesh> {
         }
     }
     let outside = outside.dilated(options.closing);
-    // Sheets keep the walls grown by one cell.
-    let thick = walls.dilated(1);
+    // The walls stay solid: a sheet with no inside keeps its one or two cells.
     let solid: Vec<f32> = outside
         .iter()
-        .zip(&thick)
-        .map(|(&o, &t)| if !o || t { 1.0 } else { 0.0 })
+        .zip(&walls.cells)
+        .map(|(&o, &w)| if !o || w { 1.0 } else { 0.0 })
         .collect();
     // One [1 2 1]/4 blur along each axis: the marching tetrahedra then cut cell edges
     // at varying places, a smoother surface than the voxels' faces.
@@ -192,9 +195,57 @@ pub fn solid_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<Mesh> {
             *v = 0.25 * before + 0.5 * prev[i] + 0.25 * after;
         }
     }
+    // The surface at 0.35 of the blurred solid, not halfway: a sheet one cell thick
+    // (0.5 at its middle after the blur) stays, a gap of two empty cells between two
+    // parts (0.25 in it) stays open; only a one-cell gap (0.5) closes.
     for v in &mut field {
-        *v = 0.5 - *v;
+        *v = SURFACE_LEVEL - *v;
     }
     let out = mesh_field(&mut field, &grid);
     (out.num_triangles() > 0).then_some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builtin::cylinder;
+
+    #[test]
+    fn parts_apart_stay_apart_and_sheets_stay() {
+        // Two capped tubes (radius 0.25) 0.15 apart: the cell (0.02 here) is far finer
+        // than the gap, so the closed surface has two spheres' topology (χ = 4).
+        let c = cylinder(31, 16);
+        let mut two = c.mesh.clone();
+        let n = two.num_vertices() as u32;
+        two.positions.extend(
+            c.mesh
+                .positions
+                .iter()
+                .map(|p| *p + Vec3::new(0.65, 0.0, 0.0)),
+        );
+        two.indices.extend(c.mesh.indices.iter().map(|i| i + n));
+        let options = RemeshOptions {
+            closing: 0,
+            ..Default::default()
+        };
+        let re = solid_remesh(&two, &options).unwrap();
+        assert!(re.edges().is_closed_manifold());
+        assert_eq!(re.euler_characteristic(), 4);
+        // A flat square with no inside: a closed slab a cell or two thick.
+        let sheet = Mesh::new(
+            vec![
+                Vec3::ZERO,
+                Vec3::X,
+                Vec3::new(1.0, 0.0, 1.0),
+                Vec3::new(0.0, 0.0, 1.0),
+            ],
+            vec![0, 1, 2, 0, 2, 3],
+        )
+        .unwrap();
+        let re = solid_remesh(&sheet, &RemeshOptions::default()).unwrap();
+        assert!(re.edges().is_closed_manifold());
+        assert_eq!(re.euler_characteristic(), 2);
+        let (lo, hi) = re.bounds().unwrap();
+        assert!(hi.y - lo.y < 0.1, "{lo} {hi}");
+    }
 }
