@@ -4,7 +4,7 @@
 use crate::*;
 use osteon::deform as d;
 
-fn vec3_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
+pub(crate) fn vec3_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
     let (v, _) = float_array(obj, name, "(3,)", 1, &[3])?;
     Ok(Vec3::new(v[0], v[1], v[2]))
 }

@@ -87,11 +87,13 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     skin.add_function(wrap_pyfunction!(skinning::delta_mush, &skin)?)?;
     skin.add_function(wrap_pyfunction!(skinning::centers_of_rotation, &skin)?)?;
     m.add_submodule(&skin)?;
-    // osteon.rig: a body and weights for a bare skeleton.
+    // osteon.rig: a body and weights for a bare skeleton, a skeleton for a bare mesh.
     let rig = PyModule::new(m.py(), "rig")?;
     rig.add_function(wrap_pyfunction!(body, &rig)?)?;
     rig.add_function(wrap_pyfunction!(heat_weights, &rig)?)?;
     rig.add_function(wrap_pyfunction!(distance_weights, &rig)?)?;
+    rig.add_function(wrap_pyfunction!(skeleton_of, &rig)?)?;
+    rig.add_function(wrap_pyfunction!(retarget, &rig)?)?;
     m.add_submodule(&rig)?;
     // osteon.ik: inverse kinematics.
     let ik = PyModule::new(m.py(), "ik")?;
