@@ -152,14 +152,6 @@ pub fn contraction_surface(mesh: &Mesh, options: &CurveOptions) -> Result<Surfac
         indices: tris.iter().flatten().copied().collect(),
         ..Mesh::default()
     };
-    let size = welded.diagonal() as f64;
-    let degenerate = tris
-        .iter()
-        .filter(|&&[a, b, c]| {
-            let (pa, pb, pc) = (pos[a as usize], pos[b as usize], pos[c as usize]);
-            a == b || b == c || a == c || (pb - pa).cross(pc - pa).length() <= 1e-12 * size * size
-        })
-        .count();
     let mut report = welded.edges();
     let (mut pos, mut tris) = (pos, tris);
     let mut holes = 0;
@@ -188,7 +180,6 @@ pub fn contraction_surface(mesh: &Mesh, options: &CurveOptions) -> Result<Surfac
     if why.is_none() {
         // Degenerate triangles stay: the Laplacian leaves them out. A coarse surface
         // is subdivided (its shape unchanged) so that the curve gets nodes enough.
-        let _ = degenerate;
         let mut rounds = 0;
         while pos.len() < options.min_vertices && rounds < 4 {
             tris = crate::rig::laplacian::subdivide(&mut pos, &tris);
