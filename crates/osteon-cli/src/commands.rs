@@ -1273,10 +1273,7 @@ fn rig_auto(a: &RigArgs<'_>, r: &ReadArgs, up: &str, front: &str) -> Result<u8> 
     let [mesh_path] = a.inputs else {
         return usage("with --auto-skeleton, give only the mesh");
     };
-    let (up, front) = (axis_arg("--up", up)?, axis_arg("--front", front)?);
-    if up.dot(front) != 0.0 {
-        return usage("--up and --front must be perpendicular axes");
-    }
+    let (up, front) = axes_args(up, front)?;
     let file = read_mesh(mesh_path)?;
     let found = find_skeleton(
         mesh_path,
@@ -1313,6 +1310,15 @@ fn rig_auto(a: &RigArgs<'_>, r: &ReadArgs, up: &str, front: &str) -> Result<u8> 
         mesh_path: Some(mesh_path),
     };
     rig_mesh(a, Some(file), side)
+}
+
+/// `--up` and `--front`, which must be perpendicular.
+fn axes_args(up: &str, front: &str) -> Result<(Vec3, Vec3)> {
+    let (up, front) = (axis_arg("--up", up)?, axis_arg("--front", front)?);
+    if up.dot(front) != 0.0 {
+        return usage("--up and --front must be perpendicular axes");
+    }
+    Ok((up, front))
 }
 
 /// An axis given as `x`, `-y`, …
@@ -1395,10 +1401,7 @@ pub fn skeleton(
     if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
         return usage(format!("{}: --png writes a .png file", p.display()));
     }
-    let (up, front) = (axis_arg("--up", up)?, axis_arg("--front", front)?);
-    if up.dot(front) != 0.0 {
-        return usage("--up and --front must be perpendicular axes");
-    }
+    let (up, front) = axes_args(up, front)?;
     let file = read_mesh(mesh_path)?;
     let want = if plain {
         osteon::skeletonize::Want::Curve
@@ -1413,7 +1416,7 @@ pub fn skeleton(
         found.skeleton.len()
     );
     if let Some(c) = curve {
-        let (points, segments) = osteon::skeletonize::curve_segments(&found.tree);
+        let (points, segments) = found.tree.segments();
         osteon::io::obj::write_polylines_obj(c, &points, &segments)?;
         eprintln!("wrote {}: {} segments", c.display(), segments.len());
     }

@@ -78,5 +78,5 @@ pub use clip::{Clip, ClipError, PositionMode, Wrap};
 pub use glam;
 pub use math::{Axis, Transform};
 pub use mesh::{EdgeReport, Mesh, MeshError};
-pub use pose::{forward_kinematics, pose_distance, Pose, PoseError, PoseRef};
+pub use pose::{forward_kinematics, pose_distance, rest_model, Pose, PoseError, PoseRef};
 pub use skeleton::{JointDef, Skeleton, SkeletonError};

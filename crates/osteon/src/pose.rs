@@ -86,6 +86,15 @@ impl Pose {
     }
 }
 
+/// Model-space matrices of the skeleton's rest pose (allocates; for setup, not
+/// per-frame work).
+pub fn rest_model(skeleton: &Skeleton) -> Vec<Mat4> {
+    let mut m = vec![Mat4::IDENTITY; skeleton.len()];
+    forward_kinematics(skeleton, Pose::rest(skeleton).as_ref(), &mut m)
+        .expect("rest pose matches its skeleton");
+    m
+}
+
 /// Forward kinematics: model-space matrices of every joint of `pose` into `model`.
 /// Errors when a slice's length is not the skeleton's joint count; never allocates.
 pub fn forward_kinematics(

@@ -16,7 +16,7 @@
 //! travel is scaled by the ratio of the hips' heights above the feet.
 
 use crate::clip::{Clip, ClipError};
-use crate::pose::{forward_kinematics, Pose};
+use crate::pose::{forward_kinematics, rest_model};
 use crate::skeleton::Skeleton;
 use crate::skeletonize::humanoid::role_of;
 use glam::{Mat4, Quat, Vec3};
@@ -56,12 +56,6 @@ pub fn match_joints(source: &Skeleton, target: &Skeleton) -> Vec<Option<usize>> 
         .collect()
 }
 
-fn rest_world(sk: &Skeleton) -> Vec<Mat4> {
-    let mut m = vec![Mat4::IDENTITY; sk.len()];
-    forward_kinematics(sk, Pose::rest(sk).as_ref(), &mut m).expect("rest pose sizes");
-    m
-}
-
 fn rotation(m: &Mat4) -> Quat {
     m.to_scale_rotation_translation().1.normalize()
 }
@@ -85,7 +79,7 @@ pub fn retarget(clip: &Clip, target: &Skeleton) -> Result<Retargeted, RetargetEr
             target.names().get(root).cloned().unwrap_or_default(),
         ));
     };
-    let (s_rest, t_rest) = (rest_world(source), rest_world(target));
+    let (s_rest, t_rest) = (rest_model(source), rest_model(target));
     let pos = |m: &Mat4| m.w_axis.truncate();
     // A_t: the target's rest bone turned onto the source's.
     let align: Vec<Quat> = (0..target.len())

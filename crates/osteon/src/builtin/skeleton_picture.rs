@@ -103,16 +103,15 @@ pub fn skeleton_picture(
         triangles: mesh.indices.clone(),
         colors: vec![[232u8, 230, 224]; mesh.num_vertices()],
     };
-    for (a, adj) in tree.adjacency.iter().enumerate() {
-        for &b in adj.iter().filter(|&&b| a < b as usize) {
-            let (p, q) = (tree.nodes[a].as_vec3(), tree.nodes[b as usize].as_vec3());
-            right.bar(
-                p + front * size,
-                q + front * size,
-                0.003 * size,
-                [60, 90, 220],
-            );
-        }
+    let (points, segments) = tree.segments();
+    for (a, b) in segments {
+        let (p, q) = (points[a as usize], points[b as usize]);
+        right.bar(
+            p + front * size,
+            q + front * size,
+            0.003 * size,
+            [60, 90, 220],
+        );
     }
     for j in joints {
         let p = j.position + front * 2.0 * size;

@@ -20,9 +20,8 @@
 
 use super::marching_tetrahedra::{mesh_field, SampleGrid};
 use crate::mesh::Mesh;
-use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::Skeleton;
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodyOptions {
@@ -173,10 +172,7 @@ fn smin(a: f32, b: f32, k: f32) -> f32 {
 
 /// The capsules of the rest pose, in model space.
 fn capsules(skeleton: &Skeleton, thickness: f32) -> Result<Vec<Capsule>, BodyError> {
-    let mut m = vec![Mat4::IDENTITY; skeleton.len()];
-    forward_kinematics(skeleton, Pose::rest(skeleton).as_ref(), &mut m)
-        .expect("rest pose matches its skeleton");
-    let pos: Vec<Vec3> = m.iter().map(|m| m.w_axis.truncate()).collect();
+    let pos = super::rest_positions(skeleton);
     let (lo, hi) = pos
         .iter()
         .fold((pos[0], pos[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
@@ -280,6 +276,8 @@ pub fn body(skeleton: &Skeleton, options: &BodyOptions) -> Result<Mesh, BodyErro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pose::{forward_kinematics, Pose};
+    use glam::Mat4;
 
     /// Every vertex lies on the zero set of the blended field evaluated in full (all
     /// capsules, every point), within the grid's interpolation error.

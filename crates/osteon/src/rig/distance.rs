@@ -6,7 +6,6 @@
 //! fallback of the heat method.
 
 use crate::mesh::Mesh;
-use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::Skeleton;
 use crate::skin::{SkinWeights, WeightsError};
 use glam::{Mat4, Vec3};
@@ -43,10 +42,10 @@ pub fn bones_in_pose(skeleton: &Skeleton) -> Vec<Bone> {
 /// modelled around a BVH skeleton. (For glTF, the bind pose is the inverse of each
 /// inverse bind matrix: see [`bind_positions`].)
 pub fn rest_positions(skeleton: &Skeleton) -> Vec<Vec3> {
-    let mut m = vec![Mat4::IDENTITY; skeleton.len()];
-    forward_kinematics(skeleton, Pose::rest(skeleton).as_ref(), &mut m)
-        .expect("rest pose matches its skeleton");
-    m.iter().map(|m| m.w_axis.truncate()).collect()
+    crate::pose::rest_model(skeleton)
+        .iter()
+        .map(|m| m.w_axis.truncate())
+        .collect()
 }
 
 /// The size of a skeleton: the diagonal of its rest joints' box (at least 1e-6), the

@@ -21,9 +21,7 @@ pub struct CurveTree {
     pub adjacency: Vec<Vec<u32>>,
     /// Edges dropped to break cycles (the longest of each cycle).
     pub cycles_broken: usize,
-    /// Nodes removed as twigs.
-    pub pruned: usize,
-    /// Per node, whether it was pruned.
+    /// Per node, whether it was pruned as a twig.
     pub removed: Vec<bool>,
 }
 
@@ -60,9 +58,29 @@ impl CurveTree {
             radius: graph.radius.clone(),
             adjacency,
             cycles_broken,
-            pruned: 0,
             removed: vec![false; n],
         }
+    }
+
+    /// Nodes removed as twigs.
+    pub fn pruned(&self) -> usize {
+        self.removed.iter().filter(|&&r| r).count()
+    }
+
+    /// The nodes as points and every edge once (`a < b`): the curve as segments.
+    pub fn segments(&self) -> (Vec<Vec3>, Vec<(u32, u32)>) {
+        let points = self.nodes.iter().map(|p| p.as_vec3()).collect();
+        let segments = self
+            .adjacency
+            .iter()
+            .enumerate()
+            .flat_map(|(a, adj)| {
+                adj.iter()
+                    .filter(move |&&b| (a as u32) < b)
+                    .map(move |&b| (a as u32, b))
+            })
+            .collect();
+        (points, segments)
     }
 
     pub fn len(&self) -> usize {
@@ -104,7 +122,6 @@ impl CurveTree {
             for &i in &path[..path.len() - 1] {
                 self.removed[i as usize] = true;
             }
-            self.pruned += path.len() - 1;
         }
     }
 

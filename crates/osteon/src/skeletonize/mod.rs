@@ -225,7 +225,7 @@ pub fn curve_skeleton(
         area_ratio: contracted.area_ratio,
         nodes: graph.nodes.len(),
         cycles_broken: tree.cycles_broken,
-        pruned: tree.pruned,
+        pruned: tree.pruned(),
         pieces: tree.pieces().len(),
         seconds: clock.elapsed().as_secs_f64(),
     };
@@ -281,22 +281,6 @@ pub fn skeleton_of(
         tree,
         report,
     })
-}
-
-/// The curve tree's edges (each once) and nodes, for writing the curve.
-pub fn curve_segments(tree: &CurveTree) -> (Vec<glam::Vec3>, Vec<(u32, u32)>) {
-    let points = tree.nodes.iter().map(|p| p.as_vec3()).collect();
-    let segments = tree
-        .adjacency
-        .iter()
-        .enumerate()
-        .flat_map(|(a, adj)| {
-            adj.iter()
-                .filter(move |&&b| (a as u32) < b)
-                .map(move |&b| (a as u32, b))
-        })
-        .collect();
-    (points, segments)
 }
 
 /// A clip of one frame: the skeleton at rest (for writing a skeleton as BVH).

@@ -3,7 +3,6 @@
 //! the skeleton (glTF's parent nodes; identity for BVH).
 
 use super::{check_len, SkinError};
-use crate::pose::{forward_kinematics, Pose};
 use crate::skeleton::Skeleton;
 use glam::Mat4;
 
@@ -23,8 +22,8 @@ pub fn palette(
 
 /// Inverse bind matrices from the skeleton's rest pose (for a mesh modelled in it).
 pub fn rest_inverse_bind(skeleton: &Skeleton) -> Vec<Mat4> {
-    let mut m = vec![Mat4::IDENTITY; skeleton.len()];
-    forward_kinematics(skeleton, Pose::rest(skeleton).as_ref(), &mut m)
-        .expect("rest pose matches its skeleton");
-    m.iter().map(Mat4::inverse).collect()
+    crate::pose::rest_model(skeleton)
+        .iter()
+        .map(Mat4::inverse)
+        .collect()
 }
