@@ -20,6 +20,7 @@
 //! - [`dataset`] (feature `dataset`): corpora of capture files to training arrays in
 //!   a Zarr store with a Parquet manifest.
 //! - [`deform`]: deformers besides skinning (free-form deformation, skinned lattices).
+//! - [`volumes`]: bounding volumes per bone (capsules, boxes), ray picking, contacts.
 //! - [`builtin`]: clips, characters and pictures made by code for demos and tests.
 //!
 //! The front ends (the `osteon` command line, the viewer's server, the Python module)
@@ -71,6 +72,7 @@ pub mod rig;
 pub mod skeleton;
 pub mod skeletonize;
 pub mod skin;
+pub mod volumes;
 mod world_positions;
 
 pub use channels::{Channel, ChannelLayout};
