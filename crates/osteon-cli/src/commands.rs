@@ -1008,11 +1008,12 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
                 | Example::Lattice
                 | Example::Wrinkles
                 | Example::Elbow
+                | Example::Curl
                 | Example::Blendshapes
         )
     {
         return usage(
-            "--png is a picture of the twist, lattice, wrinkles, elbow and blendshapes examples",
+            "--png is a picture of the twist, lattice, wrinkles, elbow, curl and blendshapes examples",
         );
     }
     if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
@@ -1044,7 +1045,7 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
             }
             return Ok(0);
         }
-        Example::Lattice | Example::Wrinkles | Example::Elbow => {
+        Example::Lattice | Example::Wrinkles | Example::Elbow | Example::Curl => {
             if !is_obj(output) {
                 return usage(format!(
                     "{}: the {} example is OBJ (.obj)",
@@ -1062,6 +1063,11 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
                     osteon::builtin::wrinkle_picture(),
                     "the cylinder bent 60 degrees with wrinkles inside the bend",
                     "LBS without (left) and with wrinkles (right)",
+                ),
+                Example::Curl => (
+                    osteon::builtin::curl_picture()?,
+                    "the walker's body with muscles, its left arm curled 110 degrees",
+                    "the arm by LBS without (left) and with muscles (right, red where the skin rose most)",
                 ),
                 _ => (
                     osteon::builtin::elbow_wrinkle_picture()?,

@@ -114,6 +114,10 @@ pub enum Example {
     /// degrees with wrinkles inside (OBJ); --png: the elbow without (left) and with
     /// (right).
     Elbow,
+    /// The walker's generated body with muscles, its left arm curled 110 degrees
+    /// (OBJ): the biceps keeps its volume and lifts the skin; --png: without (left)
+    /// and with muscles (right, coloured by the rise).
+    Curl,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

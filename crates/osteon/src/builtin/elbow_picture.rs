@@ -114,19 +114,26 @@ pub fn elbow_wrinkle_picture() -> Result<(Vec<u8>, Mesh), String> {
 }
 
 /// The triangles of `m` with every corner within `r` of `c`, as their own mesh.
-fn around(m: &Mesh, c: Vec3, r: f32) -> Mesh {
+pub(crate) fn around(m: &Mesh, c: Vec3, r: f32) -> Mesh {
+    around_kept(m, c, r).0
+}
+
+/// [`around`] with, for each vertex kept, its index in `m`.
+pub(crate) fn around_kept(m: &Mesh, c: Vec3, r: f32) -> (Mesh, Vec<u32>) {
     let mut map = vec![u32::MAX; m.num_vertices()];
     let mut out = Mesh::default();
+    let mut kept = Vec::new();
     for t in m.triangles() {
         if t.iter().all(|&i| m.positions[i as usize].distance(c) < r) {
             for &i in &t {
                 if map[i as usize] == u32::MAX {
                     map[i as usize] = out.positions.len() as u32;
                     out.positions.push(m.positions[i as usize]);
+                    kept.push(i);
                 }
                 out.indices.push(map[i as usize]);
             }
         }
     }
-    out
+    (out, kept)
 }

@@ -1,6 +1,7 @@
 //! Clips made by code: demos, examples and test subjects that need no file.
 
 mod blend_shapes;
+mod curl_picture;
 mod cylinder;
 mod elbow_picture;
 mod mesh_picture;
@@ -10,6 +11,7 @@ mod twist_picture;
 mod walker;
 
 pub use blend_shapes::blend_shapes;
+pub use curl_picture::{curl_picture, ArmCurl};
 pub use cylinder::{cylinder, SkinnedCylinder};
 pub use elbow_picture::{elbow_wrinkle_picture, ElbowBend};
 pub use mesh_picture::{fit_picture, heat_color, label_color, meshes_picture, PictureMesh};

@@ -11,11 +11,17 @@
 //!   character, or a region lattice around a joint blended into plain skinning);
 //! - [`wrinkles`]: dynamic wrinkles (Larboulette and Cani 2004), folds that rise
 //!   where the skin is compressed so that a curve across them keeps its rest length;
+//! - [`jiggle`]: secondary motion, each vertex a damped spring toward its skinned
+//!   position, stepped exactly (stable at any frame time);
+//! - [`muscles`]: muscles between two bones that keep their volume and push the skin
+//!   out where they swell;
 //! - [`ssdr`]: the way back from a mesh sequence to a skinned rig (Smooth Skinning
 //!   Decomposition with Rigid bones, Le and Deng 2012).
 
 pub mod ffd;
+pub mod jiggle;
 pub mod morph;
+pub mod muscles;
 pub mod scene;
 pub mod sequence;
 pub mod skinned_lattice;
@@ -23,7 +29,9 @@ pub mod ssdr;
 pub mod wrinkles;
 
 pub use ffd::{ffd, Embedding, Lattice};
+pub use jiggle::{strength_from_joints, Jiggle, JiggleOptions};
 pub use morph::{morph_mesh, MorphTargets, SparseTarget};
+pub use muscles::{humanoid_muscles, Muscle, Muscles};
 pub use skinned_lattice::SkinnedLattice;
 pub use ssdr::{fit_rig, FitOptions, FittedRig};
 pub use wrinkles::{Wrinkle, Wrinkles};
