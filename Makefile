@@ -87,7 +87,7 @@ bench:
 	$(CARGO) run --release --locked -p osteon --example cor_timing --features parallel
 	$(CARGO) run --release --locked -p osteon --example heat_timing --features parallel
 	$(CARGO) run --release --locked -p osteon --example fit_rig_timing --features parallel
-	$(CARGO) run --release --locked -p osteon --example volumes_timing -- $(wildcard $(OSTEON_DATA)/mesh/*.glb)
+	$(CARGO) run --release --locked -p osteon --example volumes_timing -- $(wildcard $(OSTEON_DATA)/bvh/cmu_01_03.bvh $(OSTEON_DATA)/mesh/*.glb)
 	$(CARGO) run --release --locked -p osteon --example skeleton_timing -- $(wildcard $(OSTEON_DATA)/bvh/cmu_01_03.bvh $(OSTEON_DATA)/bvh/games105_walk_forward.bvh)
 	$(MAKE) bench-peers
 	$(MAKE) bench-viewer

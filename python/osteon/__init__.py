@@ -37,7 +37,7 @@ from ._osteon import (
     write_gltf,
     write_pc2,
 )
-from . import dataset, deform, ik, motion, rig, skin
+from . import dataset, deform, ik, motion, rig, skin, volumes
 
 
 def view(
@@ -90,6 +90,7 @@ __all__ = [
     "motion",
     "rig",
     "skin",
+    "volumes",
     "ParseError",
     "Pose",
     "Skeleton",

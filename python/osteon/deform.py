@@ -24,6 +24,15 @@ Back from a mesh sequence to a rig (smooth skinning decomposition with rigid bon
 Dynamic wrinkles (Larboulette and Cani 2004) on a skinned mesh, along a curve of vertices:
 
     moved, amplitude = osteon.deform.wrinkle(rest, skinned, normals, path, radius=0.05, waves=3)
+
+Soft tissue: muscles that keep their volume, skin on springs:
+
+    m = osteon.deform.Muscles.humanoid(g.skin.skeleton, mesh, weights, skin=g.skin)
+    lifted = m.apply(palette, skinned, skinned_normals)       # (V, 3), the skin over swelling muscles
+    open("muscles.json", "w").write(m.to_json())              # edit, then Muscles.from_json(text, skeleton, mesh)
+    tail = osteon.deform.jiggle_strength(weights, {13: 1.0, 14: 1.0, 15: 1.0})
+    springs = osteon.deform.Jiggle(tail, frequency=3.0, damping=0.25)
+    shown = springs.step(skinned, 1 / 30)                     # each frame, in order
 """
 
 from ._osteon import deform as _deform
@@ -33,3 +42,6 @@ ffd = _deform.ffd
 morph = _deform.morph
 fit_rig = _deform.fit_rig
 wrinkle = _deform.wrinkle
+Muscles = _deform.Muscles
+Jiggle = _deform.Jiggle
+jiggle_strength = _deform.jiggle_strength

@@ -7,7 +7,8 @@
 //! One module a part of the core: `arrays` (numpy in and out, errors), `skeleton`
 //! (skeletons, poses), `clip` (clips, BVH), `gltf` (glTF, meshes, weights, skins),
 //! `skinning` (osteon.skin), `rigging` (osteon.rig), `ik` (osteon.ik), `motion`
-//! (osteon.motion), `dataset` (osteon.dataset's core calls), `deform` (osteon.deform).
+//! (osteon.motion), `dataset` (osteon.dataset's core calls), `deform` (osteon.deform), `volumes` (osteon.volumes, and osteon.deform's muscles
+//! and springs).
 
 mod arrays;
 mod clip;
@@ -19,6 +20,7 @@ mod motion;
 mod rigging;
 mod skeleton;
 mod skinning;
+mod volumes;
 
 pub(crate) use arrays::*;
 pub(crate) use clip::*;
@@ -116,7 +118,15 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     deform.add_function(wrap_pyfunction!(deform::morph, &deform)?)?;
     deform.add_function(wrap_pyfunction!(deform::fit_rig, &deform)?)?;
     deform.add_function(wrap_pyfunction!(deform::wrinkle, &deform)?)?;
+    deform.add_class::<volumes::Jiggle>()?;
+    deform.add_class::<volumes::Muscles>()?;
+    deform.add_function(wrap_pyfunction!(volumes::jiggle_strength, &deform)?)?;
     m.add_submodule(&deform)?;
+    // osteon.volumes: bounding volumes per bone, ray picking, contacts.
+    let vols = PyModule::new(m.py(), "volumes")?;
+    vols.add_class::<volumes::Volumes>()?;
+    vols.add_function(wrap_pyfunction!(volumes::fit, &vols)?)?;
+    m.add_submodule(&vols)?;
     // osteon.dataset's core calls (the orchestration is Python's).
     let d = PyModule::new(m.py(), "_dataset")?;
     d.add_class::<dataset::Planner>()?;

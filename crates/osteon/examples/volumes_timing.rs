@@ -12,8 +12,26 @@ use osteon::volumes::{fit, CapsuleTree, FitOptions};
 use std::time::Instant;
 
 fn main() {
-    // The walker in its generated body with heat weights: the 30-bone character.
-    let walker = osteon::builtin::walker();
+    // Generated bodies with heat weights: the walker (21 joints) and, given a BVH
+    // file, its skeleton (cmu_01_03: 31 joints, the 30-bone character).
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut bodies = vec![(
+        "walker (generated body, heat weights)".to_string(),
+        osteon::builtin::walker(),
+    )];
+    for path in args.iter().filter(|a| a.ends_with(".bvh")) {
+        let clip = osteon::io::bvh::read_bvh(path).expect("a BVH file").clip;
+        bodies.push((format!("{path} (generated body, heat weights)"), clip));
+    }
+    for (name, walker) in &bodies {
+        generated(name, walker);
+    }
+    for path in args.iter().filter(|a| !a.ends_with(".bvh")) {
+        real(path);
+    }
+}
+
+fn generated(name: &str, walker: &osteon::Clip) {
     let sk = walker.skeleton();
     let body = osteon::rig::body(sk, &osteon::rig::BodyOptions::default()).expect("a body");
     let (weights, _) = osteon::rig::heat_weights(&body, sk, &Default::default()).expect("weights");
@@ -29,15 +47,16 @@ fn main() {
                 .collect()
         })
         .collect();
-    measure(
-        "walker (generated body, heat weights)",
-        &body.positions,
-        &weights,
-        &inverse_bind,
-        &palettes,
-    );
-    for path in std::env::args().skip(1) {
-        let g = read_gltf(&path).expect("a glTF file");
+    // Every fourth frame of the walk, every sixteenth of a 120 fps capture: the
+    // volumes hold these.
+    let every = if walker.fps() > 60.0 { 16 } else { 4 };
+    let palettes: Vec<Vec<Mat4>> = palettes.into_iter().step_by(every).collect();
+    measure(name, &body.positions, &weights, &inverse_bind, &palettes);
+}
+
+fn real(path: &str) {
+    {
+        let g = read_gltf(path).expect("a glTF file");
         for asset in &g.meshes {
             let (Some(s), Some(_)) = (asset.skin, &asset.weights) else {
                 continue;

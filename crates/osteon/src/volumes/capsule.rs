@@ -55,6 +55,7 @@ impl Capsule {
             [oa.x, oa.y, oa.z],
             [ba.x, ba.y, ba.z],
             self.radius * self.radius,
+            ba.length() + self.radius,
             [dir.x, dir.y, dir.z],
         );
         t.is_finite().then_some(t)
@@ -77,13 +78,23 @@ impl Capsule {
 }
 
 /// The ray against one capsule, branch free so that a loop over many vectorises:
-/// `oa` = origin − a, `ba` = b − a, `r2` = radius², `d` the unit direction. The
-/// first hit is the nearest of the cylinder's side (where it falls between the
-/// ends) and the two end balls (the end discs lie inside the balls, so they never
-/// come first); `+∞` for a miss, 0 when the origin is inside.
+/// `oa` = origin − a, `ba` = b − a, `r2` = radius², `reach` = |b − a| + radius, `d`
+/// the unit direction. The first hit is the nearest of the cylinder's side (where it
+/// falls between the ends) and the two end balls (the end discs lie inside the
+/// balls, so they never come first); `+∞` for a miss, 0 when the origin is inside.
+///
+/// A far origin is first moved along the ray to `reach` before the point nearest
+/// `a` (the whole capsule still ahead of it): the quadratic's terms then have the
+/// capsule's size, not the camera's distance, and f32 keeps its digits.
 #[inline(always)]
-pub(crate) fn ray_lane(oa: [f32; 3], ba: [f32; 3], r2: f32, d: [f32; 3]) -> f32 {
+pub(crate) fn ray_lane(oa: [f32; 3], ba: [f32; 3], r2: f32, reach: f32, d: [f32; 3]) -> f32 {
     let dot = |u: [f32; 3], v: [f32; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    let skip = (-dot(d, oa) - reach).max(0.0);
+    let oa = [
+        oa[0] + d[0] * skip,
+        oa[1] + d[1] * skip,
+        oa[2] + d[2] * skip,
+    ];
     let baba = dot(ba, ba);
     let bard = dot(ba, d);
     let baoa = dot(ba, oa);
@@ -114,9 +125,9 @@ pub(crate) fn ray_lane(oa: [f32; 3], ba: [f32; 3], r2: f32, d: [f32; 3]) -> f32 
         .min(if a_ok { t_a } else { inf })
         .min(if b_ok { t_b } else { inf });
     if inside {
-        0.0
+        skip
     } else {
-        t
+        t + skip
     }
 }
 

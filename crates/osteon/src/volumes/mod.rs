@@ -217,6 +217,11 @@ pub fn fit_skinned(
 /// on an unevenly sampled limb, which costs several percent of radius.
 fn fit_points(points: &[DVec3], vertices: usize) -> Option<BoneVolume> {
     let obb = obb::fit_obb(points)?;
+    // The axis is searched on at most 16k of the points (evenly taken), the capsule
+    // about it then fitted to all: the search's cost no longer grows with the frames.
+    let every = points.len().div_ceil(16_384).max(1);
+    let sample: Vec<DVec3> = points.iter().step_by(every).copied().collect();
+    let few = sample.as_slice();
     let candidates = [
         obb.axes.col(0).as_dvec3(),
         longest_axis(&obb).as_dvec3(),
@@ -228,7 +233,7 @@ fn fit_points(points: &[DVec3], vertices: usize) -> Option<BoneVolume> {
         .into_iter()
         .filter_map(|d| {
             let d = d.normalize_or(DVec3::Y);
-            capsule::fit_about(points, d).map(|c| (d, c))
+            capsule::fit_about(few, d).map(|c| (d, c))
         })
         .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))?;
     let mut step = 0.1;
@@ -238,7 +243,7 @@ fn fit_points(points: &[DVec3], vertices: usize) -> Option<BoneVolume> {
         let mut moved = false;
         for e in [u, -u, w, -w] {
             let d = (axis + e * step).normalize();
-            if let Some(c) = capsule::fit_about(points, d) {
+            if let Some(c) = capsule::fit_about(few, d) {
                 if c.1 < best.1 {
                     (axis, best, moved) = (d, c, true);
                     break;
@@ -249,6 +254,11 @@ fn fit_points(points: &[DVec3], vertices: usize) -> Option<BoneVolume> {
             step *= 0.5;
         }
     }
+    let best = if every > 1 {
+        capsule::fit_about(points, axis)?
+    } else {
+        best
+    };
     Some(BoneVolume {
         capsule: best.0,
         obb,

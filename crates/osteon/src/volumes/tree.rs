@@ -15,13 +15,15 @@ use glam::Vec3;
 /// Capsules a cluster holds.
 const LANES: usize = 8;
 
-/// Up to eight capsules, lane by lane: `a`, `b − a`, radius², joint (unused lanes
+/// Up to eight capsules, lane by lane: `a`, `b − a`, radius², reach, joint (unused lanes
 /// have radius² −1 and never hit).
 #[derive(Debug, Clone, Copy)]
 struct Cluster {
     a: [[f32; LANES]; 3],
     ba: [[f32; LANES]; 3],
     r2: [f32; LANES],
+    /// |b − a| + radius.
+    reach: [f32; LANES],
     joint: [u32; LANES],
 }
 
@@ -59,6 +61,7 @@ impl CapsuleTree {
                 a: [[0.0; LANES]; 3],
                 ba: [[0.0; LANES]; 3],
                 r2: [-1.0; LANES],
+                reach: [0.0; LANES],
                 joint: [0; LANES],
             };
             let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
@@ -70,6 +73,7 @@ impl CapsuleTree {
                     c.ba[k][lane] = ba[k];
                 }
                 c.r2[lane] = cap.radius * cap.radius;
+                c.reach[lane] = ba.length() + cap.radius;
                 c.joint[lane] = j as u32;
                 let (l, h) = cap.bounds();
                 lo = lo.min(l);
@@ -164,7 +168,7 @@ impl CapsuleTree {
                 for l in 0..LANES {
                     let oa = [o[0] - c.a[0][l], o[1] - c.a[1][l], o[2] - c.a[2][l]];
                     let ba = [c.ba[0][l], c.ba[1][l], c.ba[2][l]];
-                    let t = ray_lane(oa, ba, c.r2[l], d);
+                    let t = ray_lane(oa, ba, c.r2[l], c.reach[l], d);
                     ts[l] = if c.r2[l] >= 0.0 { t } else { f32::INFINITY };
                 }
                 for l in 0..LANES {
