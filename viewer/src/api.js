@@ -182,3 +182,23 @@ export async function key(m, c, frame, rotations, span) {
   });
   await ok(res, `${m.name}: key`);
 }
+
+/**
+ * The joint of scene `m` under a click at frame `frame` of clip `c`: the ray (scene
+ * coordinates: origin, direction) against the core's posed bounding volumes.
+ * Resolves to { joint, name, t } or { joint: null }.
+ */
+export async function pick(m, c, frame, origin, direction) {
+  const res = await fetch(`/api/scene/${m.id}/clip/${c}/pick`, {
+    method: 'POST',
+    headers: { 'content-type': 'application/json' },
+    body: JSON.stringify({ frame, origin, direction }),
+  });
+  return (await ok(res, `${m.name}: pick`)).json();
+}
+
+/** Scene `m`'s bounding capsules at frame `f` of clip `c`: [[joint, ax, ay, az, bx, by, bz, r], ...]. */
+export async function volumes(m, c, f) {
+  const res = await fetch(`/api/scene/${m.id}/clip/${c}/volumes/${f}`);
+  return (await (await ok(res, `${m.name}: volumes`)).json()).capsules;
+}

@@ -11,6 +11,7 @@ import { gpuSkin } from './readback.js';
 import { Stage } from './stage.js';
 import { Posing } from './posing.js';
 import { Gizmo } from './gizmo.js';
+import { Volumes, clickToPick, pickAt } from './volumes.js';
 import { Steering } from './steering.js';
 
 const params = new URLSearchParams(location.search);
@@ -41,6 +42,7 @@ const state = {
   method: params.get('method') || 'lbs', // lbs | dqs | cor | side
   heat: false,
   wrinkles: false,
+  volumes: false,
   lattice: false,
   follow: false,
   sameSize: false,
@@ -365,6 +367,7 @@ function updateScene(sc, follow) {
   applyMorph(sc, f);
   applyWrinkles(sc, f);
   applyLattice(sc, f);
+  volumes.update(sc, state.volumes, redraw);
   sc.skel.update(sc.clip.positions, f);
   if (follow && prevRoot) {
     const d = rootPosition(sc, f).sub(prevRoot);
@@ -516,6 +519,10 @@ function beginEdit(sc, joint, f) {
   $('undo').disabled = false;
   if (sc === current() && joint !== state.joint) selectJoint(joint);
 }
+
+// Bounding volumes drawn on demand; a click on the body selects the joint under it.
+const volumes = new Volumes();
+if (!SCREENSHOT) clickToPick(stage, () => current(), (j) => selectJoint(j));
 
 const posing = SCREENSHOT ? null : new Posing(
   stage,
@@ -680,6 +687,11 @@ function bindUi() {
   $('heat').onchange = (e) => {
     state.heat = e.target.checked;
     for (const s of state.scenes) for (const v of s.views) v.uniforms.osteonHeatMap.value = state.heat;
+    redraw();
+  };
+  $('volumes').onchange = (e) => {
+    state.volumes = e.target.checked;
+    for (const s of state.scenes) volumes.update(s, state.volumes, redraw);
     redraw();
   };
   $('lattice').onchange = (e) => {
@@ -895,6 +907,10 @@ window.osteon = {
       return Array.from(all.subarray(4 * (py * w + px), 4 * (py * w + px) + 4));
     });
   },
+  /** Capsules drawn for scene i now. */
+  volumeCount: (i) => volumes.count(state.scenes[i]),
+  /** The server's pick under CSS pixel (x, y) in scene i. */
+  pickAt: (i, x, y) => pickAt(stage, state.scenes[i], x, y),
   errors: () => Array.from(document.querySelectorAll('#errors .error')).map((e) => e.textContent.replace(/^×/, '')),
   ready: null,
   firstFrame: null,

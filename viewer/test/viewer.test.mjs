@@ -446,6 +446,52 @@ describe('viewer', { skip: skip || false }, () => {
       assert.equal(await page.evaluate(() => window.osteon.state.follow), false);
     });
   });
+  it('selects the joint under a click by the core\'s bounding volumes, and draws them', async () => {
+    const dir2 = tempDir();
+    const walker = path.join(dir2, 'walker.bvh');
+    osteon('example', 'walker', walker);
+    await withPage(browser, [walker], async ({ v, page }) => {
+      await page.selectOption('#display', 'none');
+      await scrub(page, 0.5);
+      await page.waitForFunction(() => window.osteon.loading() === 0);
+      const meta = await (await fetch(`${v.url}api/scene/0`)).json();
+      // The top of the head and the lowest point of the feet, as the GPU skins them.
+      const [head, foot] = await page.evaluate(() => {
+        const o = window.osteon, p = o.readback(0, 0), c = o.camera(), off = o.offset(0), k = o.scale(0);
+        let top = 0, low = 0;
+        for (let i = 0; i < p.length / 3; i++) {
+          if (p[3 * i + 1] > p[3 * top + 1]) top = i;
+          if (p[3 * i + 1] < p[3 * low + 1]) low = i;
+        }
+        const m = c.viewProjection;
+        return [top, low].map((i) => {
+          const x = p[3 * i] * k + off[0], y = p[3 * i + 1] * k + off[1], z = p[3 * i + 2] * k + off[2];
+          const w = m[3] * x + m[7] * y + m[11] * z + m[15];
+          return [((m[0] * x + m[4] * y + m[8] * z + m[12]) / w + 1) / 2 * c.width, (1 - (m[1] * x + m[5] * y + m[9] * z + m[13]) / w) / 2 * c.height];
+        });
+      });
+      const box = await page.locator('#view canvas').boundingBox();
+      for (const [[x, y], names] of [[head, ['Head', 'Neck']], [foot, ['LeftFoot', 'LeftToe', 'LeftLeg', 'RightFoot', 'RightToe', 'RightLeg']]]) {
+        // A pixel inside the silhouette, just below the topmost vertex / above the lowest.
+        const py = names[0] === 'Head' ? y + 3 : y - 3;
+        await page.evaluate(() => { window.osteon.state.joint = -1; });
+        await page.mouse.click(box.x + x, box.y + py);
+        await page.waitForFunction(() => window.osteon.state.joint >= 0, null, { timeout: 10000 });
+        const j = await page.evaluate(() => window.osteon.state.joint);
+        // The joint or its end site (heat gives end sites the tips of the body).
+        assert.ok(names.some((n) => meta.joints[j].name.startsWith(n)), `clicked at ${names[0]}, selected ${meta.joints[j].name}`);
+      }
+      // Far off the body: nothing.
+      const miss = await page.evaluate(() => window.osteon.pickAt(0, 2, 2));
+      assert.equal(miss.joint, null);
+      // The volumes drawn: a capsule for every joint that carries vertices.
+      await page.check('#volumes');
+      await page.waitForFunction(() => window.osteon.volumeCount(0) > 0, null, { timeout: 20000 });
+      const drawn = await page.evaluate(() => window.osteon.volumeCount(0));
+      assert.ok(drawn >= 15 && drawn <= meta.joints.length, `${drawn} capsules`);
+    });
+  });
+
   it('drags a hand to a pixel by IK, keys the pose and downloads the clip as BVH', async () => {
     const dir2 = tempDir();
     const walker = path.join(dir2, 'walker.bvh');

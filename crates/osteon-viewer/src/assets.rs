@@ -32,6 +32,7 @@ pub static ASSETS: &[Asset] = &[
     asset!("/posing.js", JS, "src/posing.js"),
     asset!("/steering.js", JS, "src/steering.js"),
     asset!("/gizmo.js", JS, "src/gizmo.js"),
+    asset!("/volumes.js", JS, "src/volumes.js"),
     asset!("/favicon.svg", "image/svg+xml", "src/favicon.svg"),
     asset!(
         "/vendor/three.module.min.js",

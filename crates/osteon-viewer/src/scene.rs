@@ -177,6 +177,9 @@ pub struct Scene {
     /// Each vertex's centre of rotation (skinning by CoR), computed on the first
     /// request: a scene whose page never shows CoR never pays for them.
     pub centers: Arc<std::sync::OnceLock<Option<osteon::skin::Prepared>>>,
+    /// Bounding volumes per bone for picking, fitted on the first request (over the
+    /// bind pose and frames of every clip).
+    pub volumes: Arc<std::sync::OnceLock<Option<osteon::volumes::BoneVolumes>>>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -687,8 +690,9 @@ impl Scene {
             morph: self.morph.clone(),
             wrinkling: self.wrinkling.clone(),
             lattice: self.lattice.clone(),
-            // New weights, new centres.
+            // New weights, new centres and volumes.
             centers: Default::default(),
+            volumes: Default::default(),
         }
     }
 
@@ -731,6 +735,7 @@ impl Scene {
             wrinkling: None,
             lattice: None,
             centers: Default::default(),
+            volumes: Default::default(),
         };
         let served = clips
             .into_iter()
@@ -1287,6 +1292,67 @@ impl Scene {
 
     /// The bind mesh's centres of rotation (CoR's preparation),
     /// computed once; `None` without a skinned mesh.
+    /// The volumes, fitted once: over the bind pose and up to 64 frames spread over
+    /// the clips, so that they hold the mesh as the page plays it.
+    pub fn bone_volumes(&self) -> Option<&osteon::volumes::BoneVolumes> {
+        self.volumes
+            .get_or_init(|| {
+                let (mesh, weights) = (self.mesh.as_ref()?, self.weights.as_ref()?);
+                let total: usize = self.clips.iter().map(|c| c.clip.num_frames()).sum();
+                let every = total.div_ceil(64).max(1);
+                let mut palettes = Vec::new();
+                let mut k = 0usize;
+                for c in self.clips.iter() {
+                    self.each_palette(&c.clip, |pal| {
+                        if k % every == 0 {
+                            palettes.push(pal.to_vec());
+                        }
+                        k += 1;
+                        Ok(())
+                    })
+                    .ok()?;
+                }
+                let refs: Vec<&[Mat4]> = palettes.iter().map(|p| p.as_slice()).collect();
+                osteon::volumes::fit(
+                    &mesh.positions,
+                    weights,
+                    &self.inverse_bind,
+                    &refs,
+                    Default::default(),
+                )
+                .ok()
+            })
+            .as_ref()
+    }
+
+    /// Frame `frame` of clip `clip`'s skinning palette.
+    pub fn frame_palette(&self, clip: usize, frame: usize) -> Option<Vec<Mat4>> {
+        self.rig()?.palette(self.served_frame(clip, frame)?).ok()
+    }
+
+    /// The joint whose volume the ray (scene coordinates) meets first at that frame,
+    /// and how far along the ray.
+    pub fn pick(
+        &self,
+        clip: usize,
+        frame: usize,
+        origin: Vec3,
+        dir: Vec3,
+    ) -> Option<Option<(usize, f32)>> {
+        let vols = self.bone_volumes()?;
+        let pal = self.frame_palette(clip, frame)?;
+        let mut tree = osteon::volumes::CapsuleTree::default();
+        vols.pose_into(&pal, &mut tree).ok()?;
+        let dir = dir.normalize_or_zero();
+        if dir == Vec3::ZERO || !origin.is_finite() {
+            return None;
+        }
+        Some(
+            tree.raycast(origin, dir, f32::INFINITY)
+                .map(|h| (h.joint, h.t)),
+        )
+    }
+
     pub fn cor_prepared(&self) -> Option<&osteon::skin::Prepared> {
         self.centers
             .get_or_init(|| {

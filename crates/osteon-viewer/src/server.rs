@@ -150,6 +150,8 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}/clip/{clip}/joint/{joint}", get(joint))
         .route("/api/scene/{id}/clip/{clip}/skinned/{frame}", get(skinned))
         .route("/api/scene/{id}/clip/{clip}/pose", post(pose))
+        .route("/api/scene/{id}/clip/{clip}/pick", post(pick))
+        .route("/api/scene/{id}/clip/{clip}/volumes/{frame}", get(volumes))
         .route("/api/scene/{id}/clip/{clip}/key", post(key))
         .route("/api/scene/{id}/undo", post(undo_key))
         .route("/api/scene/{id}/steer", post(steer))
@@ -592,6 +594,67 @@ async fn skinned(
             binary(out)
         }
         None => refuse(StatusCode::NOT_FOUND, "no such clip, frame or mesh"),
+    }
+}
+
+#[derive(Deserialize)]
+struct PickRequest {
+    frame: usize,
+    origin: [f32; 3],
+    direction: [f32; 3],
+}
+
+/// The joint under a click: the ray (scene coordinates) against the posed bounding
+/// volumes of the frame; `{"joint": null}` when it meets none.
+async fn pick(
+    State(s): State<Arc<AppState>>,
+    Path((id, c)): Path<(usize, usize)>,
+    Json(q): Json<PickRequest>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let found = tokio::task::spawn_blocking(move || {
+        let hit = sc.pick(c, q.frame, q.origin.into(), q.direction.into())?;
+        Some(match hit {
+            Some((j, t)) => json!({"joint": j, "name": sc.skeleton.names()[j], "t": t}),
+            None => json!({"joint": null}),
+        })
+    })
+    .await;
+    match found {
+        Ok(Some(v)) => Json(v).into_response(),
+        _ => refuse(
+            StatusCode::NOT_FOUND,
+            "no skinned mesh, clip or frame, or a ray of no direction",
+        ),
+    }
+}
+
+/// The posed capsules of a frame, for drawing: `{"capsules": [[joint, ax, ay, az, bx,
+/// by, bz, radius], ...]}` in scene coordinates.
+async fn volumes(
+    State(s): State<Arc<AppState>>,
+    Path((id, c, f)): Path<(usize, usize, usize)>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    let found = tokio::task::spawn_blocking(move || {
+        let pal = sc.frame_palette(c, f)?;
+        let caps = sc.bone_volumes()?.posed_capsules(&pal).ok()?;
+        let rows: Vec<Value> = caps
+            .iter()
+            .map(|(j, k)| json!([j, k.a.x, k.a.y, k.a.z, k.b.x, k.b.y, k.b.z, k.radius]))
+            .collect();
+        Some(json!({ "capsules": rows }))
+    })
+    .await;
+    match found {
+        Ok(Some(v)) => Json(v).into_response(),
+        _ => refuse(StatusCode::NOT_FOUND, "no skinned mesh, clip or frame"),
     }
 }
 
