@@ -1304,7 +1304,7 @@ impl Scene {
                 let mut k = 0usize;
                 for c in self.clips.iter() {
                     self.each_palette(&c.clip, |pal| {
-                        if k % every == 0 {
+                        if k.is_multiple_of(every) {
                             palettes.push(pal.to_vec());
                         }
                         k += 1;
