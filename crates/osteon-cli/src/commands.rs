@@ -1009,11 +1009,12 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
                 | Example::Wrinkles
                 | Example::Elbow
                 | Example::Curl
+                | Example::Jiggle
                 | Example::Blendshapes
         )
     {
         return usage(
-            "--png is a picture of the twist, lattice, wrinkles, elbow, curl and blendshapes examples",
+            "--png is a picture of the twist, lattice, wrinkles, elbow, curl, jiggle and blendshapes examples",
         );
     }
     if let Some(p) = png.filter(|p| !has_ext(p, &["png"])) {
@@ -1045,7 +1046,7 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
             }
             return Ok(0);
         }
-        Example::Lattice | Example::Wrinkles | Example::Elbow | Example::Curl => {
+        Example::Lattice | Example::Wrinkles | Example::Elbow | Example::Curl | Example::Jiggle => {
             if !is_obj(output) {
                 return usage(format!(
                     "{}: the {} example is OBJ (.obj)",
@@ -1063,6 +1064,11 @@ pub fn example(name: Example, output: &Path, png: Option<&Path>) -> Result<u8> {
                     osteon::builtin::wrinkle_picture(),
                     "the cylinder bent 60 degrees with wrinkles inside the bend",
                     "LBS without (left) and with wrinkles (right)",
+                ),
+                Example::Jiggle => (
+                    (osteon::builtin::jiggle_picture()?, osteon::builtin::jiggle_mesh()?),
+                    "the cylinder's upper bone swung 90 degrees, its skin on springs, where it lags most",
+                    "the top ring's lag over three seconds at 24 (blue), 60 (green) and 240 (red) frames a second",
                 ),
                 Example::Curl => (
                     osteon::builtin::curl_picture()?,

@@ -118,6 +118,10 @@ pub enum Example {
     /// (OBJ): the biceps keeps its volume and lifts the skin; --png: without (left)
     /// and with muscles (right, coloured by the rise).
     Curl,
+    /// The skinned cylinder's upper bone swung 90 degrees and stopped, its upper half
+    /// on springs (OBJ: the frame where it lags most); --png: the top ring's lag over
+    /// time at 24, 60 and 240 frames a second.
+    Jiggle,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

@@ -250,3 +250,28 @@ fn the_foxs_tail_sways_and_settles_at_any_frame_time() {
         .fold((f32::INFINITY, 0.0f32), |(l, h), p| (l.min(*p), h.max(*p)));
     assert!(hi < 1.5 * lo, "peaks {peaks:?} differ between frame rates");
 }
+
+#[test]
+fn the_cylinders_swing_lags_alike_at_every_frame_rate_and_settles() {
+    let traces: Vec<Vec<(f32, f32)>> = [24.0, 60.0, 240.0]
+        .iter()
+        .map(|&f| osteon::builtin::jiggle_trace(f).unwrap())
+        .collect();
+    let peak = traces[2].iter().map(|p| p.1).fold(0.0f32, f32::max);
+    assert!(peak > 0.05, "the top lags {peak}: the swing should show");
+    // At every 24 fps step, the 240 fps trace at the same time (every tenth step).
+    for (k, &(t, lag)) in traces[0].iter().enumerate() {
+        let (t2, fine) = traces[2][10 * k];
+        assert!((t - t2).abs() < 1e-4);
+        assert!((lag - fine).abs() < 0.06 * peak, "t {t}: {lag} at 24 fps, {fine} at 240");
+        let (_, mid) = traces[1][(k as f32 * 2.5).round() as usize];
+        if k % 2 == 0 {
+            assert!((mid - fine).abs() < 0.06 * peak, "t {t}: {mid} at 60 fps, {fine} at 240");
+        }
+    }
+    for t in &traces {
+        assert!(t.last().unwrap().1 < 0.03 * peak, "still lagging after three seconds");
+    }
+    let mesh = osteon::builtin::jiggle_mesh().unwrap();
+    assert!(mesh.validate().is_ok());
+}
