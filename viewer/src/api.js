@@ -202,3 +202,8 @@ export async function volumes(m, c, f) {
   const res = await fetch(`/api/scene/${m.id}/clip/${c}/volumes/${f}`);
   return (await (await ok(res, `${m.name}: volumes`)).json()).capsules;
 }
+
+/** Skin on springs at frame `f` of clip `c`: each vertex's offset from its skinned position (3V f32). */
+export async function springs(m, c, f) {
+  return new Float32Array(await bytes(`/api/scene/${m.id}/clip/${c}/springs/${f}`, `${m.name}: springs`));
+}

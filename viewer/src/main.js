@@ -43,6 +43,7 @@ const state = {
   heat: false,
   wrinkles: false,
   volumes: false,
+  springs: false,
   lattice: false,
   follow: false,
   sameSize: false,
@@ -368,6 +369,7 @@ function updateScene(sc, follow) {
   applyWrinkles(sc, f);
   applyLattice(sc, f);
   volumes.update(sc, state.volumes, redraw);
+  applySprings(sc, f);
   sc.skel.update(sc.clip.positions, f);
   if (follow && prevRoot) {
     const d = rootPosition(sc, f).sub(prevRoot);
@@ -420,6 +422,31 @@ function applyLattice(sc, f) {
   const pos = sc.cage.geometry.attributes.position;
   pos.array.set(sc.clip.control.subarray(3 * count * f, 3 * count * (f + 1)));
   pos.needsUpdate = true;
+}
+
+/** Skin on springs: frame f's offsets from the core (stepped through the clip there)
+ * into the geometry, zero when the box is unticked. One request at a time; the frame
+ * shown when it comes back is asked next. */
+function applySprings(sc, f) {
+  if (!sc.geometry || !sc.clip) return;
+  const attr = sc.geometry.attributes.osteonSpring;
+  if (!state.springs) {
+    if (sc.springFrame !== undefined) { attr.array.fill(0); attr.needsUpdate = true; sc.springFrame = undefined; sc.springs = null; }
+    return;
+  }
+  if (sc.springFrame === f || sc.springBusy) return;
+  sc.springBusy = true;
+  api.springs(sc.meta, sc.clipIndex, f).then((off) => {
+    if (!state.springs || off.length !== attr.array.length) return;
+    attr.array.set(off);
+    attr.needsUpdate = true;
+    sc.springs = off;
+    sc.springFrame = f;
+  }).catch((err) => console.warn(err)).finally(() => {
+    sc.springBusy = false;
+    if (state.springs && Math.max(0, sc.frame) !== sc.springFrame) applySprings(sc, Math.max(0, sc.frame));
+    redraw();
+  });
 }
 
 /** Frame f's wrinkle amplitudes on the GPU, raised when the wrinkles box is ticked. */
@@ -689,6 +716,11 @@ function bindUi() {
     for (const s of state.scenes) for (const v of s.views) v.uniforms.osteonHeatMap.value = state.heat;
     redraw();
   };
+  $('springs').onchange = (e) => {
+    state.springs = e.target.checked;
+    for (const s of state.scenes) applySprings(s, Math.max(0, s.frame));
+    redraw();
+  };
   $('volumes').onchange = (e) => {
     state.volumes = e.target.checked;
     for (const s of state.scenes) volumes.update(s, state.volumes, redraw);
@@ -883,7 +915,8 @@ window.osteon = {
     const count = sc.lattice ? latticeCount(sc.lattice) : 0, f = Math.max(0, sc.frame);
     const lattice = state.lattice && sc.lattice && sc.clip.control
       ? { ...sc.lattice, control: sc.clip.control.subarray(3 * count * f, 3 * count * (f + 1)) } : null;
-    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled, lattice));
+    const springs = state.springs && sc.springFrame === f ? sc.springs : null;
+    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled, lattice, springs));
   },
   /** Scene i's blend shapes: names and the weights drawn now (null without). */
   morph: (i) => {
@@ -907,6 +940,8 @@ window.osteon = {
       return Array.from(all.subarray(4 * (py * w + px), 4 * (py * w + px) + 4));
     });
   },
+  /** The frame whose spring offsets scene i shows (undefined: none). */
+  springFrame: (i) => state.scenes[i].springFrame,
   /** Capsules drawn for scene i now. */
   volumeCount: (i) => volumes.count(state.scenes[i]),
   /** The server's pick under CSS pixel (x, y) in scene i. */

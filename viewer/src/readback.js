@@ -18,7 +18,7 @@ function compile(gl, type, src) {
  * ({ control: 3C floats, divisions, min, max }) instead of skinned when given.
  * Returns 3V floats.
  */
-export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null, lattice = null) {
+export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null, lattice = null, springs = null) {
   const gl = document.createElement('canvas').getContext('webgl2');
   if (!gl) throw new Error('no WebGL2');
   const k = mesh.influences;
@@ -33,6 +33,7 @@ in vec4 osteonJoints0;
 in vec4 osteonWeights0;
 in vec2 osteonWrinkle;
 in vec3 osteonCenter;
+in vec3 osteonSpring;
 ${k > 4 ? 'in vec4 osteonJoints1;\nin vec4 osteonWeights1;' : '#define osteonJoints1 vec4(0.0)\n#define osteonWeights1 vec4(0.0)'}
 out vec3 skinnedPosition;
 out vec3 skinnedNormal;
@@ -46,6 +47,7 @@ void main() {
   if (osteonFfd) osteonLattice(p, n, skinnedPosition, skinnedNormal);
   else osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, skinnedPosition, skinnedNormal);
   osteonWrinkled(osteonWrinkle, skinnedNormal, skinnedPosition);
+  skinnedPosition += osteonSpring;
   gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
 }`;
   const fs = `#version 300 es
@@ -81,6 +83,7 @@ void main() { color = vec4(0.0); }`;
   attribute('osteonWeights0', part(mesh.weights, true), 4);
   attribute('osteonWrinkle', mesh.wrinkles ?? new Float32Array(2 * v), 2);
   attribute('osteonCenter', mesh.centers ?? new Float32Array(3 * v), 3);
+  attribute('osteonSpring', springs ?? new Float32Array(3 * v), 3);
   if (k > 4) {
     attribute('osteonJoints1', part(mesh.joints, false), 4);
     attribute('osteonWeights1', part(mesh.weights, false), 4);

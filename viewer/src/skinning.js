@@ -290,6 +290,9 @@ attribute vec4 osteonJoints0;
 attribute vec4 osteonWeights0;
 attribute vec2 osteonWrinkle;
 attribute vec3 osteonCenter;
+// Skin on springs (crates/osteon/src/deform/jiggle.rs): the core steps the springs and
+// sends each vertex's offset from its skinned position a frame; zero when off.
+attribute vec3 osteonSpring;
 #if OSTEON_K > 4
 attribute vec4 osteonJoints1;
 attribute vec4 osteonWeights1;
@@ -314,6 +317,7 @@ void osteonRun() {
   if (osteonFfd) osteonLattice(p, n, osteonPosition, osteonNormal);
   else osteonSkin(p, n, osteonJoints0, osteonWeights0, osteonJoints1, osteonWeights1, osteonPosition, osteonNormal);
   osteonWrinkled(osteonWrinkle, osteonNormal, osteonPosition);
+  osteonPosition += osteonSpring;
   osteonSkinned = true;
 }
 `;
@@ -416,6 +420,7 @@ export function skinnedGeometry(mesh) {
   g.setAttribute('osteonWrinkle', new THREE.BufferAttribute(mesh.wrinkles ?? new Float32Array(2 * mesh.vertices), 2));
   // The centres of rotation come later (api.centers), when CoR is first shown.
   g.setAttribute('osteonCenter', new THREE.BufferAttribute(mesh.centers ?? new Float32Array(3 * mesh.vertices), 3));
+  g.setAttribute('osteonSpring', new THREE.BufferAttribute(new Float32Array(3 * mesh.vertices), 3));
   g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
   if (mesh.uvs) g.setAttribute('uv', new THREE.BufferAttribute(mesh.uvs, 2));
   return g;

@@ -492,6 +492,34 @@ describe('viewer', { skip: skip || false }, () => {
     });
   });
 
+  it('puts the skin on springs as the core steps them, and takes them off', async () => {
+    const dir2 = tempDir();
+    const walker = path.join(dir2, 'walker.bvh');
+    osteon('example', 'walker', walker);
+    await withPage(browser, [walker], async ({ v, page }) => {
+      await page.waitForFunction(() => window.osteon.loading() === 0);
+      await page.check('#springs');
+      await scrub(page, 1.0);
+      await page.waitForFunction(() => window.osteon.springFrame(0) === window.osteon.frameOf(0), null, { timeout: 20000 });
+      const f = await page.evaluate(() => window.osteon.frameOf(0));
+      const gpu = await page.evaluate(() => window.osteon.readback(0, 0));
+      // The core's LBS of the frame plus its springs' offsets (fetched anew: the server
+      // keeps stepping from where it is).
+      const lbs = new Float32Array(await (await fetch(`${v.url}api/scene/0/clip/0/skinned/${f}?method=lbs`)).arrayBuffer());
+      const off = new Float32Array(await (await fetch(`${v.url}api/scene/0/clip/0/springs/${f}`)).arrayBuffer());
+      const cpu = lbs.map((x, i) => x + off[i]);
+      const { worst, diag } = apart(gpu, Array.from(cpu));
+      assert.ok(worst < 1e-4 * diag, `GPU ${worst} from the core (diagonal ${diag})`);
+      const moved = off.reduce((m, x) => Math.max(m, Math.abs(x)), 0);
+      assert.ok(moved > 1e-5 * diag, `the walker's belly does not move on its springs (${moved})`);
+      // Off: the plain skinning again.
+      await page.uncheck('#springs');
+      await page.evaluate(() => window.osteon.render());
+      const plain = await page.evaluate(() => window.osteon.readback(0, 0));
+      assert.ok(apart(plain, Array.from(lbs)).worst < 1e-4 * diag);
+    });
+  });
+
   it('drags a hand to a pixel by IK, keys the pose and downloads the clip as BVH', async () => {
     const dir2 = tempDir();
     const walker = path.join(dir2, 'walker.bvh');

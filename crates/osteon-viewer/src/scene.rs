@@ -180,6 +180,18 @@ pub struct Scene {
     /// Bounding volumes per bone for picking, fitted on the first request (over the
     /// bind pose and frames of every clip).
     pub volumes: Arc<std::sync::OnceLock<Option<osteon::volumes::BoneVolumes>>>,
+    /// Skin on springs, stepped frame after frame as the page asks (a frame before
+    /// the last starts the clip again from rest).
+    pub springs: Arc<std::sync::Mutex<Option<Springs>>>,
+}
+
+/// The springs of one clip at one frame.
+pub struct Springs {
+    clip: usize,
+    frame: usize,
+    jiggle: osteon::deform::Jiggle,
+    skinned: Vec<Vec3>,
+    shown: Vec<Vec3>,
 }
 
 /// A motion-matching database and the character playing it.
@@ -693,6 +705,7 @@ impl Scene {
             // New weights, new centres and volumes.
             centers: Default::default(),
             volumes: Default::default(),
+            springs: Default::default(),
         }
     }
 
@@ -736,6 +749,7 @@ impl Scene {
             lattice: None,
             centers: Default::default(),
             volumes: Default::default(),
+            springs: Default::default(),
         };
         let served = clips
             .into_iter()
@@ -1323,6 +1337,55 @@ impl Scene {
                 .ok()
             })
             .as_ref()
+    }
+
+    /// The springs' offsets from the skinned mesh at frame `frame` of clip `clip`
+    /// (3V; zero where the skin is not soft): the springs stepped from the clip's
+    /// start at its frame time, on from the last frame asked when it is before this.
+    pub fn spring_offsets(&self, clip: usize, frame: usize) -> Option<Vec<Vec3>> {
+        let (mesh, weights) = (self.mesh.as_ref()?, self.weights.as_ref()?);
+        let c = &self.clips.get(clip)?.clip;
+        if frame >= c.num_frames() {
+            return None;
+        }
+        let mut slot = self.springs.lock().ok()?;
+        let fresh = !matches!(slot.as_ref(), Some(s) if s.clip == clip && s.frame <= frame);
+        if fresh {
+            let strength = osteon::deform::soft_parts(&self.skeleton, weights);
+            let n = mesh.num_vertices();
+            *slot = Some(Springs {
+                clip,
+                frame: 0,
+                jiggle: osteon::deform::Jiggle::new(strength, Default::default()).ok()?,
+                skinned: vec![Vec3::ZERO; n],
+                shown: vec![Vec3::ZERO; n],
+            });
+        }
+        let s = slot.as_mut()?;
+        let dt = c.frame_time() as f32;
+        let start = if fresh { 0 } else { s.frame + 1 };
+        for f in start..=frame {
+            let pal = self.frame_palette(clip, f)?;
+            osteon::skin::lbs(
+                &pal,
+                weights,
+                &mesh.positions,
+                &[],
+                &mut s.skinned,
+                &mut [],
+                osteon::skin::NormalMode::Rigid,
+            )
+            .ok()?;
+            s.jiggle.step(&s.skinned, dt, &mut s.shown).ok()?;
+        }
+        s.frame = frame;
+        Some(
+            s.shown
+                .iter()
+                .zip(&s.skinned)
+                .map(|(a, b)| *a - *b)
+                .collect(),
+        )
     }
 
     /// Frame `frame` of clip `clip`'s skinning palette.

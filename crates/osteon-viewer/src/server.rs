@@ -151,6 +151,7 @@ pub fn router(state: Arc<AppState>, max_upload: usize) -> Router {
         .route("/api/scene/{id}/clip/{clip}/skinned/{frame}", get(skinned))
         .route("/api/scene/{id}/clip/{clip}/pose", post(pose))
         .route("/api/scene/{id}/clip/{clip}/pick", post(pick))
+        .route("/api/scene/{id}/clip/{clip}/springs/{frame}", get(springs))
         .route("/api/scene/{id}/clip/{clip}/volumes/{frame}", get(volumes))
         .route("/api/scene/{id}/clip/{clip}/key", post(key))
         .route("/api/scene/{id}/undo", post(undo_key))
@@ -629,6 +630,26 @@ async fn pick(
             StatusCode::NOT_FOUND,
             "no skinned mesh, clip or frame, or a ray of no direction",
         ),
+    }
+}
+
+/// Skin on springs at a frame: each vertex's offset from its skinned position (3V
+/// f32), the springs stepped through the clip up to it.
+async fn springs(
+    State(s): State<Arc<AppState>>,
+    Path((id, c, f)): Path<(usize, usize, usize)>,
+) -> Response {
+    let sc = match ready(&s, id) {
+        Ok(sc) => sc,
+        Err(r) => return r,
+    };
+    match tokio::task::spawn_blocking(move || sc.spring_offsets(c, f)).await {
+        Ok(Some(p)) => {
+            let mut out = Vec::with_capacity(p.len() * 12);
+            push_f32(&mut out, p.iter().flat_map(|p| p.to_array()));
+            binary(out)
+        }
+        _ => refuse(StatusCode::NOT_FOUND, "no skinned mesh, clip or frame"),
     }
 }
 

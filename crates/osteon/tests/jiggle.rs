@@ -263,14 +263,23 @@ fn the_cylinders_swing_lags_alike_at_every_frame_rate_and_settles() {
     for (k, &(t, lag)) in traces[0].iter().enumerate() {
         let (t2, fine) = traces[2][10 * k];
         assert!((t - t2).abs() < 1e-4);
-        assert!((lag - fine).abs() < 0.06 * peak, "t {t}: {lag} at 24 fps, {fine} at 240");
+        assert!(
+            (lag - fine).abs() < 0.06 * peak,
+            "t {t}: {lag} at 24 fps, {fine} at 240"
+        );
         let (_, mid) = traces[1][(k as f32 * 2.5).round() as usize];
         if k % 2 == 0 {
-            assert!((mid - fine).abs() < 0.06 * peak, "t {t}: {mid} at 60 fps, {fine} at 240");
+            assert!(
+                (mid - fine).abs() < 0.06 * peak,
+                "t {t}: {mid} at 60 fps, {fine} at 240"
+            );
         }
     }
     for t in &traces {
-        assert!(t.last().unwrap().1 < 0.03 * peak, "still lagging after three seconds");
+        assert!(
+            t.last().unwrap().1 < 0.03 * peak,
+            "still lagging after three seconds"
+        );
     }
     let mesh = osteon::builtin::jiggle_mesh().unwrap();
     assert!(mesh.validate().is_ok());

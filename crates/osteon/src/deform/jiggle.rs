@@ -192,3 +192,37 @@ pub fn strength_from_joints(weights: &SkinWeights, joints: &[(usize, f32)]) -> V
         })
         .collect()
 }
+
+/// A default weight map for a character nobody painted: the soft parts by joint name.
+/// Joints named for soft tissue (belly, breast, cheek, jiggle, or a tail, whose later
+/// joints swing more) at 1, a humanoid's spine (the belly's bone, by
+/// [`crate::skeletonize::humanoid::role_of`]) at 0.5, everything else 0; then
+/// [`strength_from_joints`].
+pub fn soft_parts(skeleton: &crate::skeleton::Skeleton, weights: &SkinWeights) -> Vec<f32> {
+    let names = skeleton.names();
+    let mut joints = Vec::new();
+    for (j, name) in names.iter().enumerate() {
+        let lower = name.to_ascii_lowercase();
+        let soft = ["belly", "breast", "cheek", "jiggle"]
+            .iter()
+            .any(|w| lower.contains(w));
+        let strength = if soft {
+            1.0
+        } else if lower.contains("tail") {
+            // Deeper in the tail, freer.
+            let mut depth = 0;
+            let mut k = skeleton.parent(j);
+            while let Some(p) = k.filter(|&p| names[p].to_ascii_lowercase().contains("tail")) {
+                depth += 1;
+                k = skeleton.parent(p);
+            }
+            (0.5 + 0.25 * depth as f32).min(1.0)
+        } else if crate::skeletonize::humanoid::role_of(name) == Some("Spine") {
+            0.5
+        } else {
+            continue;
+        };
+        joints.push((j, strength));
+    }
+    strength_from_joints(weights, &joints)
+}

@@ -29,7 +29,7 @@ pub mod ssdr;
 pub mod wrinkles;
 
 pub use ffd::{ffd, Embedding, Lattice};
-pub use jiggle::{strength_from_joints, Jiggle, JiggleOptions};
+pub use jiggle::{soft_parts, strength_from_joints, Jiggle, JiggleOptions};
 pub use morph::{morph_mesh, MorphTargets, SparseTarget};
 pub use muscles::{humanoid_muscles, Muscle, Muscles};
 pub use skinned_lattice::SkinnedLattice;
