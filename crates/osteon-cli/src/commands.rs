@@ -1802,3 +1802,65 @@ pub fn footlock(input: &Path, joints: &[String], output: &Path, r: &ReadArgs) ->
     )?;
     Ok(0)
 }
+
+/// `osteon muscles`: humanoid muscles placed on a character, written as JSON.
+pub fn muscles(path: &Path, front: &str, output: &Path, r: &ReadArgs) -> Result<u8> {
+    let front = axis_arg("--front", front)?;
+    if !has_ext(output, &["json"]) {
+        return usage(format!(
+            "{}: muscles writes JSON (-o muscles.json)",
+            output.display()
+        ));
+    }
+    let (skeleton, mesh, weights, joints) = if is_gltf(path) {
+        let g = read_character_file(path)?;
+        let asset = g
+            .meshes
+            .iter()
+            .find(|m| m.weights.is_some() && m.skin.is_some())
+            .ok_or_else(|| format!("{}: no skinned mesh to place muscles in", path.display()))?;
+        let skin = &g.skins[asset.skin.expect("a skin")];
+        // The joints where the mesh was bound: the inverse binds' inverses.
+        let joints: Vec<Vec3> = skin
+            .inverse_bind
+            .iter()
+            .map(|m| m.inverse().w_axis.truncate())
+            .collect();
+        (
+            skin.skeleton.clone(),
+            asset.mesh.clone(),
+            asset.weights.clone().expect("weights"),
+            joints,
+        )
+    } else {
+        let skeleton = read(path, r)?.clip.skeleton().clone();
+        let (mesh, weights, _) =
+            osteon::rig::rigged_body(&skeleton, &Default::default(), &Default::default())?;
+        let joints = osteon::rig::rest_positions(&skeleton);
+        (skeleton, mesh, weights, joints)
+    };
+    let placed = osteon::deform::humanoid_muscles(&skeleton, &joints, &mesh, &weights, front)?;
+    if placed.is_empty() {
+        return Err(format!(
+            "{}: no humanoid limbs found by joint name (LeftArm, LeftForeArm, LeftUpLeg ... in any common naming)",
+            path.display()
+        )
+        .into());
+    }
+    let bound = osteon::deform::Muscles::new(placed, &mesh.positions, skeleton.len())?;
+    let text = serde_json::to_string_pretty(&bound.to_json(&skeleton)).expect("JSON");
+    osteon::io::atomic::write_atomic(output, |w| w.write_all(text.as_bytes()))?;
+    eprintln!(
+        "wrote {}: {} muscles ({}); {} (vertex, muscle) pairs of skin they lift",
+        output.display(),
+        bound.muscles.len(),
+        bound
+            .muscles
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        bound.bound()
+    );
+    Ok(0)
+}

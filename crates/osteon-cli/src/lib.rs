@@ -392,6 +392,20 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// Place muscles that keep their volume on a humanoid (biceps, triceps, forearm,
+    /// deltoid, pectoral, glute, quadriceps, hamstrings, calf a side, by joint names)
+    /// and write them as JSON to edit: a glTF character's first skinned mesh, or a
+    /// BVH skeleton in a generated body weighted by bone heat.
+    Muscles {
+        character: PathBuf,
+        /// The character's facing axis (+Z by osteon's convention).
+        #[arg(long, default_value = "z")]
+        front: String,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Read each file (BVH, glTF, OBJ; on all cores) and print every problem with its
     /// line and column on stderr; `FILE: ok` and the count of invalid files on stdout.
     Validate {
@@ -769,6 +783,12 @@ where
             },
             &read,
         ),
+        Command::Muscles {
+            character,
+            front,
+            output,
+            read,
+        } => commands::muscles(&character, &front, &output, &read),
         Command::Body {
             skeleton,
             resolution,

@@ -2060,3 +2060,53 @@ fn skeleton_refuses_bad_axes_outputs_and_empty_meshes() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
 }
+
+#[test]
+fn muscles_are_placed_on_a_humanoid_and_written_as_json() {
+    let dir = scratch("muscles");
+    let walker = dir.join("walker.bvh");
+    assert!(osteon(&["example", "walker", walker.to_str().unwrap()])
+        .status
+        .success());
+    let out = dir.join("m.json");
+    let o = osteon(&[
+        "muscles",
+        walker.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let list = v["muscles"].as_array().unwrap();
+    assert_eq!(list.len(), 18);
+    // Each between two of the walker's joints, the biceps from the upper arm to the forearm.
+    let biceps = list.iter().find(|m| m["name"] == "biceps_l").unwrap();
+    assert_eq!(biceps["origin"]["joint"], "LeftArm");
+    assert_eq!(biceps["insertion"]["joint"], "LeftForeArm");
+    assert!(biceps["radius"].as_f64().unwrap() > 0.0);
+    // Not a humanoid by its names: exit 1, nothing written; a wrong output: exit 2.
+    if let Some(fox) = shared("mesh/Fox.glb") {
+        let bad = dir.join("fox.json");
+        let o = osteon(&["muscles", &fox, "-o", bad.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(text(&o).1.contains("no humanoid limbs"));
+        assert!(!bad.exists());
+    }
+    let o = osteon(&[
+        "muscles",
+        walker.to_str().unwrap(),
+        "-o",
+        dir.join("m.txt").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = osteon(&[
+        "muscles",
+        walker.to_str().unwrap(),
+        "--front",
+        "w",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
