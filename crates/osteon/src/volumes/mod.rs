@@ -314,37 +314,37 @@ impl BoneVolumes {
             .filter_map(|(j, v)| v.as_ref().map(|v| (j, v)))
     }
 
+    /// Each joint's volumes placed by the palette: `place(volume, P_j, stretch)` with
+    /// the joint's posed matrix `P_j = M_j B_j` and how much it may stretch a length.
+    fn placed<'a, T>(
+        &'a self,
+        palette: &'a [Mat4],
+        place: impl Fn(&BoneVolume, &Mat4, f32) -> T + 'a,
+    ) -> Result<impl Iterator<Item = (usize, T)> + 'a, VolumeError> {
+        check("the palette", self.bind.len(), palette.len())?;
+        Ok(self.joints().map(move |(j, v)| {
+            let p = palette[j] * self.bind[j];
+            (j, place(v, &p, stretch(&p)))
+        }))
+    }
+
     /// Each joint's capsule placed by the palette.
     pub fn posed_capsules(&self, palette: &[Mat4]) -> Result<Vec<(usize, Capsule)>, VolumeError> {
-        check("the palette", self.bind.len(), palette.len())?;
         Ok(self
-            .joints()
-            .map(|(j, v)| {
-                let p = palette[j] * self.bind[j];
-                (j, v.capsule.transformed(&p, stretch(&p)))
-            })
+            .placed(palette, |v, p, s| v.capsule.transformed(p, s))?
             .collect())
     }
 
     /// Each joint's box placed by the palette.
     pub fn posed_boxes(&self, palette: &[Mat4]) -> Result<Vec<(usize, Obb)>, VolumeError> {
-        check("the palette", self.bind.len(), palette.len())?;
         Ok(self
-            .joints()
-            .map(|(j, v)| {
-                let p = palette[j] * self.bind[j];
-                (j, v.obb.transformed(&p, stretch(&p)))
-            })
+            .placed(palette, |v, p, s| v.obb.transformed(p, s))?
             .collect())
     }
 
     /// The volumes placed by `palette` in a ray tree (its buffers reused).
     pub fn pose_into(&self, palette: &[Mat4], tree: &mut CapsuleTree) -> Result<(), VolumeError> {
-        check("the palette", self.bind.len(), palette.len())?;
-        tree.rebuild(self.joints().map(|(j, v)| {
-            let p = palette[j] * self.bind[j];
-            (j, v.capsule.transformed(&p, stretch(&p)))
-        }));
+        tree.rebuild(self.placed(palette, |v, p, s| v.capsule.transformed(p, s))?);
         Ok(())
     }
 
