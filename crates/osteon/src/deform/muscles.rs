@@ -249,15 +249,15 @@ impl Muscles {
                 });
             }
         }
-        // The growth factor of each muscle: r / r₀ − 1.
-        let grow: Vec<f32> = self
-            .muscles
-            .iter()
-            .map(|m| m.posed(palette).radius / m.radius - 1.0)
-            .collect();
+        // The bindings are grouped by muscle (made muscle after muscle): each muscle's
+        // growth factor r / r₀ − 1 is computed once, when its group starts, so that
+        // a frame allocates nothing.
+        let (mut current, mut g) = (u32::MAX, 0.0f32);
         for &(v, k, s, f) in &self.bound {
             let m = &self.muscles[k as usize];
-            let g = grow[k as usize];
+            if k != current {
+                (current, g) = (k, m.posed(palette).radius / m.radius - 1.0);
+            }
             if g > 0.0 {
                 let rise = g * m.radius * m.shape.p2(s).sqrt() * f;
                 positions[v as usize] += normals[v as usize] * rise;

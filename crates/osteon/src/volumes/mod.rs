@@ -342,7 +342,8 @@ impl BoneVolumes {
             .collect())
     }
 
-    /// The volumes placed by `palette` in a ray tree (its buffers reused).
+    /// The volumes placed by `palette` in a ray tree (its buffers reused: no allocation
+    /// once the tree has been built once).
     pub fn pose_into(&self, palette: &[Mat4], tree: &mut CapsuleTree) -> Result<(), VolumeError> {
         tree.rebuild(self.placed(palette, |v, p, s| v.capsule.transformed(p, s))?);
         Ok(())

@@ -34,6 +34,10 @@ pub struct CapsuleTree {
     /// Per group of eight clusters: lo x, y, z then hi x, y, z (unused lanes empty).
     boxes: Vec<[[f32; LANES]; 6]>,
     capsules: Vec<(usize, Capsule)>,
+    /// Scratch kept between rebuilds, so that posing allocates nothing once warm.
+    order: Vec<u32>,
+    groups: Vec<(usize, usize)>,
+    cluster_boxes: Vec<(Vec3, Vec3)>,
 }
 
 /// The nearest surface a ray meets.
@@ -52,10 +56,16 @@ impl CapsuleTree {
         self.clusters.clear();
         self.boxes.clear();
         let n = self.capsules.len();
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        let mut groups: Vec<(usize, usize)> = Vec::new();
+        let (mut order, mut groups, mut boxes) = (
+            std::mem::take(&mut self.order),
+            std::mem::take(&mut self.groups),
+            std::mem::take(&mut self.cluster_boxes),
+        );
+        order.clear();
+        order.extend(0..n as u32);
+        groups.clear();
+        boxes.clear();
         split(&self.capsules, &mut order, 0, &mut groups);
-        let mut boxes: Vec<(Vec3, Vec3)> = Vec::with_capacity(groups.len());
         for &(first, count) in &groups {
             let mut c = Cluster {
                 a: [[0.0; LANES]; 3],
@@ -96,6 +106,7 @@ impl CapsuleTree {
             }
             self.boxes.push(g);
         }
+        (self.order, self.groups, self.cluster_boxes) = (order, groups, boxes);
     }
 
     pub fn is_empty(&self) -> bool {
