@@ -559,9 +559,13 @@ impl Builder {
 
     /// Writes everything but the arrays' chunks: arrays' metadata, groups' attributes,
     /// offsets, windows, statistics, the root's attributes, and the manifest last (a
-    /// store without it is an unfinished first build).
+    /// store without it is an unfinished first build); first removes what killed
+    /// writers left behind.
     pub fn finish(&mut self) -> Result<Summary, Error> {
         let out = self.out.clone();
+        // Every write task is done: a writer killed midway (a Dask worker, its task
+        // then retried elsewhere) left the temporary file of the chunk it was writing.
+        crate::io::atomic::remove_leftovers(&out).map_err(|e| Error::io(&out, e))?;
         let chunk = self.options.chunk_frames;
         // The statistics: the stored ones, then each new clip's, in clip order (the
         // same bits whichever process computed which clip).

@@ -54,9 +54,70 @@ pub fn write_atomic_with(
     })
 }
 
+/// Whether `name` is one of [`temp_path`]'s: `.NAME.PID.N.tmp`.
+fn is_temp_name(name: &str) -> bool {
+    let Some(inner) = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")) else {
+        return false;
+    };
+    let mut parts = inner.rsplitn(3, '.');
+    let digits =
+        |p: Option<&str>| p.is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+    digits(parts.next()) && digits(parts.next()) && parts.next().is_some_and(|n| !n.is_empty())
+}
+
+/// Removes, anywhere below `dir`, the temporary files of writes that never finished
+/// (a process killed between creating and renaming one: a Dask worker killed while
+/// it wrote a chunk). Only for a folder nobody writes to any more. How many went.
+pub fn remove_leftovers(dir: &Path) -> std::io::Result<usize> {
+    let mut gone = 0;
+    for entry in fs::read_dir(dir)? {
+        let entry = entry?;
+        let kind = entry.file_type()?;
+        if kind.is_dir() {
+            gone += remove_leftovers(&entry.path())?;
+        } else if kind.is_file() && is_temp_name(&entry.file_name().to_string_lossy()) {
+            fs::remove_file(entry.path())?;
+            gone += 1;
+        }
+    }
+    Ok(gone)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn leftovers_of_killed_writes_go_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("osteon-leftovers-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(dir.join("a/b")).unwrap();
+        let keep = [
+            ".zattrs",
+            ".zarray",
+            "0.0.0",
+            "x.1.2.tmp",
+            ".x.1.tmp",
+            ".x.a.2.tmp",
+            ".1.2.tmp",
+        ];
+        for k in keep {
+            fs::write(dir.join("a/b").join(k), b"k").unwrap();
+        }
+        // What temp_path makes, as a killed writer leaves it.
+        let left = temp_path(&dir.join("a/b/2.0.0"));
+        fs::write(&left, b"half").unwrap();
+        fs::write(dir.join("a/.manifest.parquet.77.3.tmp"), b"half").unwrap();
+        for k in keep {
+            assert!(!is_temp_name(k), "{k}");
+        }
+        assert_eq!(remove_leftovers(&dir).unwrap(), 2);
+        assert!(!left.exists());
+        for k in keep {
+            assert!(dir.join("a/b").join(k).exists(), "{k} removed");
+        }
+        fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn failed_write_leaves_old_file_and_no_temporary() {
