@@ -1820,12 +1820,7 @@ pub fn muscles(path: &Path, front: &str, output: &Path, r: &ReadArgs) -> Result<
             .find(|m| m.weights.is_some() && m.skin.is_some())
             .ok_or_else(|| format!("{}: no skinned mesh to place muscles in", path.display()))?;
         let skin = &g.skins[asset.skin.expect("a skin")];
-        // The joints where the mesh was bound: the inverse binds' inverses.
-        let joints: Vec<Vec3> = skin
-            .inverse_bind
-            .iter()
-            .map(|m| m.inverse().w_axis.truncate())
-            .collect();
+        let joints = osteon::rig::bind_positions(&skin.inverse_bind);
         (
             skin.skeleton.clone(),
             asset.mesh.clone(),

@@ -4,10 +4,14 @@ use crate::*;
 
 pub(crate) fn palette_arg(palette: &Bound<'_, PyAny>) -> PyResult<Vec<Mat4>> {
     let (p, _) = float_array(palette, "palette", "(J, 4, 4)", 3, &[4, 4])?;
-    // numpy matrices are m[row][col]; glam is column-major.
-    Ok(p.chunks_exact(16)
+    Ok(mats_from(&p))
+}
+
+/// 4x4 matrices from numpy's row-major values (m[row][col]; glam is column-major).
+pub(crate) fn mats_from(flat: &[f32]) -> Vec<Mat4> {
+    flat.chunks_exact(16)
         .map(|c| Mat4::from_cols_array(&c.try_into().expect("16 values")).transpose())
-        .collect())
+        .collect()
 }
 
 pub(crate) fn skin_with(

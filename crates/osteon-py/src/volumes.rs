@@ -23,11 +23,7 @@ fn inverse_bind_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Mat4>> {
 fn palettes_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<Mat4>>> {
     if let Ok((p, shape)) = float_array(obj, "palettes", "(F, J, 4, 4)", 4, &[4, 4]) {
         let j = shape[1];
-        let all: Vec<Mat4> = p
-            .chunks_exact(16)
-            .map(|c| Mat4::from_cols_array(&c.try_into().expect("16 values")).transpose())
-            .collect();
-        return Ok(all.chunks(j.max(1)).map(|c| c.to_vec()).collect());
+        return Ok(mats_from(&p).chunks(j.max(1)).map(|c| c.to_vec()).collect());
     }
     obj.try_iter()?.map(|p| palette_arg(&p?)).collect()
 }
@@ -185,13 +181,12 @@ impl Volumes {
         let (joints, ts): (Vec<i64>, Vec<f32>) = py.detach(|| {
             o.chunks_exact(3)
                 .zip(d.chunks_exact(3))
-                .map(|(o, d)| {
-                    let dir = Vec3::from_slice(d).normalize_or_zero();
-                    match tree.raycast(Vec3::from_slice(o), dir, max_t) {
-                        Some(h) if dir != Vec3::ZERO => (h.joint as i64, h.t),
-                        _ => (-1, f32::INFINITY),
-                    }
-                })
+                .map(
+                    |(o, d)| match tree.pick(Vec3::from_slice(o), Vec3::from_slice(d), max_t) {
+                        Some(h) => (h.joint as i64, h.t),
+                        None => (-1, f32::INFINITY),
+                    },
+                )
                 .unzip()
         });
         Ok((joints.into_pyarray(py), ts.into_pyarray(py)))
@@ -294,11 +289,6 @@ pub(crate) struct Muscles {
     skeleton: Arc<osteon::Skeleton>,
 }
 
-/// Joint positions in the bind pose: from the inverse binds.
-fn bind_positions(ib: &[Mat4]) -> Vec<Vec3> {
-    ib.iter().map(|m| m.inverse().w_axis.truncate()).collect()
-}
-
 #[pymethods]
 impl Muscles {
     /// The humanoid muscles (biceps, triceps, forearm, deltoid, pectoral, glute,
@@ -322,7 +312,7 @@ impl Muscles {
             .map(|f| crate::deform::vec3_arg(f, "front"))
             .transpose()?
             .unwrap_or(Vec3::Z);
-        let joints = bind_positions(&ib);
+        let joints = osteon::rig::bind_positions(&ib);
         let placed =
             mu::humanoid_muscles(&skeleton.inner, &joints, &mesh.inner, &weights.inner, front)
                 .map_err(value_error)?;

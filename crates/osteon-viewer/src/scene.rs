@@ -1406,12 +1406,11 @@ impl Scene {
         let pal = self.frame_palette(clip, frame)?;
         let mut tree = osteon::volumes::CapsuleTree::default();
         vols.pose_into(&pal, &mut tree).ok()?;
-        let dir = dir.normalize_or_zero();
-        if dir == Vec3::ZERO || !origin.is_finite() {
+        if dir.normalize_or_zero() == Vec3::ZERO {
             return None;
         }
         Some(
-            tree.raycast(origin, dir, f32::INFINITY)
+            tree.pick(origin, dir, f32::INFINITY)
                 .map(|h| (h.joint, h.t)),
         )
     }

@@ -464,7 +464,7 @@ pub fn humanoid_muscles(
         (0..n).find(|&j| crate::skeletonize::humanoid::role_of(&skeleton.names()[j]) == Some(role))
     };
     // A joint's bone: from it to its first child (or on along its parent's line).
-    let child = |j: usize| (0..n).find(|&c| skeleton.parent(c) == Some(j));
+    let child = |j: usize| skeleton.children(j).next();
     let radius = limb_radii(skeleton, joints, mesh, weights);
     let front = front.normalize_or(Vec3::Z);
     let mut out = Vec::new();
@@ -534,9 +534,7 @@ fn limb_radii(
             continue;
         };
         let a = joints[j];
-        let b = (0..n)
-            .find(|&c| skeleton.parent(c) == Some(j))
-            .map_or(a, |c| joints[c]);
+        let b = skeleton.children(j).next().map_or(a, |c| joints[c]);
         let ab = b - a;
         let t = ((*p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
         dist[j].push((*p - (a + ab * t)).length());

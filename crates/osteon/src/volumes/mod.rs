@@ -26,13 +26,15 @@ pub use hull::convex_hull_volume;
 pub use obb::Obb;
 pub use tree::{CapsuleTree, Hit};
 
-use crate::skin::{lbs, NormalMode, SkinError, SkinWeights};
+use crate::skin::{lbs, NormalMode, SkinError, SkinWeights, WeightsError};
 use glam::{DVec3, Mat3, Mat4, Vec3};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum VolumeError {
     #[error(transparent)]
     Skin(#[from] SkinError),
+    #[error(transparent)]
+    Weights(#[from] WeightsError),
     #[error("the weight threshold {0} is outside (0, 1]")]
     Threshold(f32),
     #[error("{what} has {found} entries, expected {expected}")]
@@ -127,10 +129,7 @@ pub fn fit_skinned(
     let joints = inverse_bind.len();
     let v = positions.len();
     check("the weights", v, weights.num_vertices())?;
-    weights.validate(joints).map_err(|_| SkinError::Joint {
-        joint: weights.max_joint().unwrap_or(0),
-        palette: joints,
-    })?;
+    weights.validate(joints)?;
     let mut bind = Vec::with_capacity(joints);
     for (j, ib) in inverse_bind.iter().enumerate() {
         let det = ib.determinant();

@@ -196,6 +196,17 @@ impl CapsuleTree {
         hit
     }
 
+    /// [`CapsuleTree::raycast`] for a direction of any length (normalised here; `t`
+    /// along the unit direction): what a click's ray or a caller's array gives. `None`
+    /// also for a zero or non-finite direction or origin.
+    pub fn pick(&self, origin: Vec3, dir: Vec3, max_t: f32) -> Option<Hit> {
+        let dir = dir.normalize_or_zero();
+        if dir == Vec3::ZERO || !origin.is_finite() {
+            return None;
+        }
+        self.raycast(origin, dir, max_t)
+    }
+
     /// The box around every capsule (empty tree: `None`).
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         self.capsules
