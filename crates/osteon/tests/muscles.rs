@@ -86,6 +86,11 @@ fn a_shorter_muscle_is_thicker_and_lifts_the_skin_over_it_only() {
     assert!(
         ((p.radius * p.radius * l) / (m.radius * m.radius * m.rest_length()) - 1.0).abs() < 1e-4
     );
+    println!(
+        "left biceps at 110 degrees: {:.1} % shorter, {:.1} % thicker",
+        100.0 * (1.0 - l / m.rest_length()),
+        100.0 * (p.radius / m.radius - 1.0)
+    );
     // The skin rises along its normal, never more than the belly grew.
     let grew = p.radius - m.radius;
     let mut top = 0.0f32;
@@ -104,6 +109,10 @@ fn a_shorter_muscle_is_thicker_and_lifts_the_skin_over_it_only() {
         }
         top = top.max(rise);
     }
+    println!(
+        "the skin rises up to {:.1} % of the biceps' rest radius",
+        100.0 * top / m.radius
+    );
     // Several muscles swell in this pose (the biceps most); none lifts skin by more
     // than its own growth.
     let most = c
