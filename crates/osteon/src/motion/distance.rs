@@ -69,8 +69,13 @@ pub struct WindowFrames {
     pub joints: usize,
     pub window: usize,
     pub starts: Vec<usize>,
-    /// A row a frame: `[x; J] [z; J]`, and `[y; J]` (the products' `[z; J] [-x; J]`
-    /// rows are made from the first for each block).
+    /// Distinct points a frame: joints that share a point in every frame (a zero
+    /// offset and no translation: CMU's hip, shoulder and finger joints, 10 of 38)
+    /// are one point weighing their number, the same sums from fewer products.
+    points: usize,
+    /// A row a frame: `[x; D] [z; D]`, and `[y; D]` (the products' `[z; D] [-x; D]`
+    /// rows are made from the first for each block), each point scaled by the square
+    /// root of its weight.
     xz: Vec<f32>,
     y: Vec<f32>,
     /// Window starting at `i` (a window leaving) and window ending at `j` (one
@@ -101,7 +106,9 @@ impl WindowFrames {
         let n = *starts.last().unwrap_or(&0);
         assert_eq!(positions.len(), n * joints, "a position a joint a frame");
         let j = joints;
-        let (mut xz, mut y) = (vec![0f32; n * 2 * j], vec![0f32; n * j]);
+        let groups = shared_points(positions, j, n);
+        let dp = groups.len();
+        let (mut xz, mut y) = (vec![0f32; n * 2 * dp], vec![0f32; n * dp]);
         // Per-frame sums (f64), and their running totals for window sums.
         let (mut sx, mut sz, mut sq) = (vec![0f64; n + 1], vec![0f64; n + 1], vec![0f64; n + 1]);
         for c in 0..starts.len() - 1 {
@@ -112,12 +119,17 @@ impl WindowFrames {
             let mz = pts.iter().map(|p| p.z as f64).sum::<f64>() / count;
             for f in frames {
                 let (mut ax, mut az, mut aq) = (0f64, 0f64, 0f64);
+                for (d, &(q, weight)) in groups.iter().enumerate() {
+                    let p = positions[f * j + q];
+                    let (px, pz) = (p.x as f64 - mx, p.z as f64 - mz);
+                    let scale = (weight as f64).sqrt();
+                    xz[f * 2 * dp + d] = (px * scale) as f32;
+                    xz[f * 2 * dp + dp + d] = (pz * scale) as f32;
+                    y[f * dp + d] = (p.y as f64 * scale) as f32;
+                }
                 for q in 0..j {
                     let p = positions[f * j + q];
                     let (px, pz) = ((p.x as f64 - mx) as f32, (p.z as f64 - mz) as f32);
-                    xz[f * 2 * j + q] = px;
-                    xz[f * 2 * j + j + q] = pz;
-                    y[f * j + q] = p.y;
                     ax += px as f64;
                     az += pz as f64;
                     aq += (px as f64).powi(2) + (pz as f64).powi(2) + (p.y as f64).powi(2);
@@ -161,6 +173,7 @@ impl WindowFrames {
             joints: j,
             window: k,
             starts: starts.to_vec(),
+            points: dp,
             xz,
             y,
             leaving,
@@ -228,7 +241,7 @@ impl WindowFrames {
         stride: usize,
         scratch: &mut BlockScratch,
     ) {
-        let (n, j, k) = (self.frames, self.joints, self.window);
+        let (n, j, k) = (self.frames, self.points, self.window);
         // The frames the windows touch.
         let fr = rows.start..(rows.end + k - 1).min(n);
         let fc = cols.start.saturating_sub(k - 1)..cols.end;
@@ -251,7 +264,7 @@ impl WindowFrames {
             j,
             yy,
         );
-        let w = (k * j) as f32;
+        let w = (k * self.joints) as f32;
         let width = cols.len();
         // Column c is the window ending at e = cols.start + c: its m-th frame is
         // e + 1 - k + m, at index c + off_m in the block's frames, off_m = off_0 + m.
@@ -298,9 +311,14 @@ impl WindowFrames {
             let mut c = c_lo;
             #[cfg(target_arch = "x86_64")]
             if crate::cpu::has_avx2() {
+                let (arriving, leaving) = ([eb, bx, bz], [ea, ax, az, w]);
+                if crate::cpu::has_avx512() {
+                    // SAFETY: AVX-512 F is there (checked), and as below for 16.
+                    c = unsafe { row_avx512(pq, yy, bases, arriving, leaving, row, c) };
+                }
                 // SAFETY: AVX2 and FMA are there (checked); every base + column + 8 is
                 // inside pq and yy (the block's frames cover every window it reads).
-                c = unsafe { row_avx2(pq, yy, bases, [eb, bx, bz], [ea, ax, az, w], row, c_lo) };
+                c = unsafe { row_avx2(pq, yy, bases, arriving, leaving, row, c) };
             }
             while c < width {
                 let (sp, sq, sy) = one(c);
@@ -309,6 +327,21 @@ impl WindowFrames {
             }
         }
     }
+}
+
+/// Which joints share one point in every frame of `positions` (`frames × joints`):
+/// each distinct point's first joint and how many joints are there.
+fn shared_points(positions: &[Vec3], joints: usize, frames: usize) -> Vec<(usize, u32)> {
+    let mut groups: Vec<(usize, u32)> = Vec::with_capacity(joints);
+    for q in 0..joints {
+        let same =
+            |r: usize| (0..frames).all(|f| positions[f * joints + r] == positions[f * joints + q]);
+        match groups.iter_mut().find(|(r, _)| frames > 0 && same(*r)) {
+            Some(group) => group.1 += 1,
+            None => groups.push((q, 1)),
+        }
+    }
+    groups
 }
 
 /// Columns `c_lo..` of one row, eight at a time: the k frames' P, Q and Y summed in
@@ -361,6 +394,58 @@ unsafe fn row_avx2(
         let d = _mm256_sqrt_ps(_mm256_max_ps(zero, d2));
         _mm256_storeu_ps(row.as_mut_ptr().add(c), d);
         c += 8;
+    }
+    c
+}
+
+/// [`row_avx2`] sixteen columns at a time. Returns the first column left (fewer than
+/// 16).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn row_avx512(
+    pq: &[f32],
+    yy: &[f32],
+    bases: &[(usize, usize, usize)],
+    arriving: [&[f32]; 3],
+    [ea, ax, az, w]: [f32; 4],
+    row: &mut [f32],
+    c_lo: usize,
+) -> usize {
+    use std::arch::x86_64::*;
+    let [eb, bx, bz] = arriving;
+    let width = row.len();
+    let (pp, yp) = (pq.as_ptr(), yy.as_ptr());
+    let (wax, waz) = (_mm512_set1_ps(w * ax), _mm512_set1_ps(w * az));
+    let (eav, inv_w, two) = (
+        _mm512_set1_ps(ea),
+        _mm512_set1_ps(1.0 / w),
+        _mm512_set1_ps(2.0),
+    );
+    let zero = _mm512_setzero_ps();
+    let mut c = c_lo;
+    while c + 16 <= width {
+        let (mut sp, mut sq, mut sy) = (zero, zero, zero);
+        for &(a, b, y) in bases {
+            debug_assert!(a.max(b) + c + 16 <= pq.len() && y + c + 16 <= yy.len());
+            sp = _mm512_add_ps(sp, _mm512_loadu_ps(pp.add(a + c)));
+            sq = _mm512_add_ps(sq, _mm512_loadu_ps(pp.add(b + c)));
+            sy = _mm512_add_ps(sy, _mm512_loadu_ps(yp.add(y + c)));
+        }
+        let (vx, vz, ve) = (
+            _mm512_loadu_ps(bx.as_ptr().add(c)),
+            _mm512_loadu_ps(bz.as_ptr().add(c)),
+            _mm512_loadu_ps(eb.as_ptr().add(c)),
+        );
+        let cc = _mm512_fnmadd_ps(waz, vz, _mm512_fnmadd_ps(wax, vx, sp));
+        let ss = _mm512_fmadd_ps(waz, vx, _mm512_fnmadd_ps(wax, vz, sq));
+        let r = _mm512_sqrt_ps(_mm512_fmadd_ps(cc, cc, _mm512_mul_ps(ss, ss)));
+        let d2 = _mm512_mul_ps(
+            _mm512_fnmadd_ps(two, _mm512_add_ps(sy, r), _mm512_add_ps(eav, ve)),
+            inv_w,
+        );
+        let d = _mm512_sqrt_ps(_mm512_max_ps(zero, d2));
+        _mm512_storeu_ps(row.as_mut_ptr().add(c), d);
+        c += 16;
     }
     c
 }
@@ -482,24 +567,54 @@ impl DistanceMatrix {
         let n = frames.frames;
         // The matrix is symmetric in window starts: d(i, e) = d(e - k + 1, i + k - 1).
         // Each tile of rows computes the columns of windows starting at or after its
-        // own first row; the rest is copied from the rows above.
+        // own first row, and writes each block's entries again, transposed, where
+        // the rows below want them (while the block is still in the cache).
         let mut d = vec![0f32; n * n];
         huge_pages(&mut d);
+        let shared = Shared(d.as_mut_ptr());
         crate::parallel::for_each_with(
-            d.chunks_mut(TILE * n.max(1)).enumerate(),
+            0..n.div_ceil(TILE),
             n > TILE,
-            BlockScratch::default,
-            |scratch, (t, out)| {
+            <(BlockScratch, Vec<f32>)>::default,
+            |(scratch, block), t| {
                 let rows = t * TILE..((t + 1) * TILE).min(n);
                 let c0 = (rows.start + k - 1).min(n);
+                for i in rows.clone() {
+                    // Entries no other tile writes: windows arriving before frame 0,
+                    // and the whole left part of rows whose window leaves the end.
+                    let end = if i + k > n { c0 } else { (k - 1).min(c0) };
+                    // SAFETY: row i is this tile's, and columns ..c0 of it that no
+                    // mirrored block reaches (they start at column k - 1, and none
+                    // comes from a window past the end).
+                    unsafe { shared.row(i * n, end) }.fill(f32::NAN);
+                }
                 // Blocks of COLS columns: a block's products stay in the core's cache.
                 for c in (c0..n).step_by(COLS) {
                     let cols = c..(c + COLS).min(n);
-                    frames.block_into(rows.clone(), cols, &mut out[c..], n, scratch);
+                    let width = cols.len();
+                    block.resize(rows.len() * width, 0.0);
+                    frames.block_into(rows.clone(), cols.clone(), block, width, scratch);
+                    for (a, i) in rows.clone().enumerate() {
+                        // SAFETY: columns c0.. of this tile's rows are its alone.
+                        unsafe { shared.row(i * n + c, width) }
+                            .copy_from_slice(&block[a * width..(a + 1) * width]);
+                    }
+                    // Column e holds d(i, e) = d(e - k + 1, i + k - 1) for the rows
+                    // below this tile's (e >= rows.end + k - 1): their entries left of
+                    // their own tiles' first computed column.
+                    for e in cols.start.max(rows.end + k - 1)..cols.end {
+                        // SAFETY: row e - k + 1 >= rows.end is another tile's, and
+                        // columns rows.start + k - 1 .. rows.end + k - 1 of it are left
+                        // of that tile's first computed column and right of its NaN
+                        // part: only this tile writes them.
+                        let dst = unsafe { shared.row((e + 1 - k) * n + c0, rows.len()) };
+                        for (a, v) in dst.iter_mut().enumerate() {
+                            *v = block[a * width + e - c];
+                        }
+                    }
                 }
             },
         );
-        mirror(&mut d, n, k);
         Ok(DistanceMatrix {
             frames: n,
             window: k,
@@ -540,56 +655,23 @@ fn huge_pages(buf: &mut [f32]) {
     let _ = buf;
 }
 
-/// The entries left of each tile's first computed column, `d(i, e)` for
-/// `e < t0 + k - 1` (`t0` the first row of `i`'s tile), from the symmetric entry
-/// `d(e - k + 1, i + k - 1)` (NaN where either window is not one): blocks of 64 rows
-/// on all cores, 64 columns at a time so that the transposed reads stay in cache.
-fn mirror(d: &mut [f32], n: usize, k: usize) {
-    const B: usize = 64;
-    /// The matrix shared by the row blocks (see the SAFETY note below).
-    struct Shared(*mut f32);
-    unsafe impl Sync for Shared {}
-    unsafe impl Send for Shared {}
-    let shared = Shared(d.as_mut_ptr());
-    let total = d.len();
-    crate::parallel::for_each_with(
-        (0..n).step_by(B),
-        n > 4 * B,
-        || (),
-        |_, ib| {
-            let base = &shared;
-            for eb in (0..n).step_by(B) {
-                for i in ib..(ib + B).min(n) {
-                    let limit = ((i / TILE) * TILE + k - 1).min(n);
-                    let end = (eb + B).min(limit);
-                    if eb >= end {
-                        continue;
-                    }
-                    // Windows that are not ones: the leaving one runs past the end, or
-                    // the arriving one would start before frame 0.
-                    let first = if i + k > n {
-                        end
-                    } else {
-                        eb.max(k - 1).min(end)
-                    };
-                    for e in eb..first {
-                        // SAFETY: row i belongs to this block alone; i * n + e < n².
-                        unsafe { *base.0.add(i * n + e) = f32::NAN };
-                    }
-                    let col = i + k - 1;
-                    for e in first..end {
-                        let from = (e + 1 - k) * n + col;
-                        debug_assert!(from < total);
-                        // SAFETY: the entry read, (s, c) = (e-k+1, i+k-1), has
-                        // s < t0(i) <= i, so c >= t0(s) + k - 1: it is in the part the
-                        // tiles computed, which no block writes; the entry written is
-                        // in row i, which only this block writes.
-                        unsafe { *base.0.add(i * n + e) = *base.0.add(from) };
-                    }
-                }
-            }
-        },
-    );
+/// The matrix, shared by the tiles that write disjoint parts of it (see the SAFETY
+/// notes where it is used).
+struct Shared(*mut f32);
+// SAFETY: the tiles write disjoint entries through it; nothing reads an entry another
+// tile writes.
+unsafe impl Sync for Shared {}
+unsafe impl Send for Shared {}
+impl Shared {
+    /// The `len` entries from `offset` (a method, so that closures capture the whole
+    /// wrapper).
+    ///
+    /// # Safety
+    /// They lie inside the matrix, and no other tile touches them meanwhile.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn row(&self, offset: usize, len: usize) -> &mut [f32] {
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(offset), len) }
+    }
 }
 
 /// Clips of one skeleton, each at least a window long.
@@ -611,4 +693,69 @@ pub(crate) fn check(clips: &[Clip], k: usize) -> Result<(), MotionError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joints_share_a_point_only_when_they_do_in_every_frame() {
+        // Joints 0 and 2 coincide in both frames, 1 and 3 only in the first.
+        let p = |x: f32| Vec3::new(x, 1.0, -x);
+        let positions = [
+            p(0.0),
+            p(1.0),
+            p(0.0),
+            p(1.0),
+            p(2.0),
+            p(3.0),
+            p(2.0),
+            p(4.0),
+        ];
+        assert_eq!(
+            shared_points(&positions, 4, 2),
+            vec![(0, 2), (1, 1), (3, 1)]
+        );
+        // The matrix is the one of the points counted once each, with weights: the
+        // window sums do not change when a duplicate joint is added.
+        let clip_points = |dup: bool| -> Vec<Vec3> {
+            (0..30)
+                .flat_map(|f| {
+                    let t = f as f32 * 0.1;
+                    let mut v = vec![Vec3::new(t.sin(), 1.0, t), Vec3::new(t.cos(), 0.5, 2.0 * t)];
+                    if dup {
+                        v.push(v[0]);
+                    }
+                    v
+                })
+                .collect()
+        };
+        let (one, two) = (clip_points(false), clip_points(true));
+        let a = WindowFrames::new(&one, 2, &[0, 30], 4);
+        let b = WindowFrames::new(&two, 3, &[0, 30], 4);
+        assert_eq!(b.points, 2);
+        let (mut da, mut db) = (vec![0f32; 30 * 30], vec![0f32; 30 * 30]);
+        a.block(0..30, 0..30, &mut da);
+        b.block(0..30, 0..30, &mut db);
+        // Each against the plain alignment of its own joints (b weighs joint 0 twice:
+        // its distances are not a's).
+        for (frames, pts, d) in [(&one, 2, &da), (&two, 3, &db)] {
+            for i in 0..27 {
+                for e in 3..30 {
+                    let g = e - 3;
+                    let (_, rms) = super::super::align::align(
+                        &frames[i * pts..(i + 4) * pts],
+                        &frames[g * pts..(g + 4) * pts],
+                    );
+                    let got = d[i * 30 + e];
+                    // Squared: f32's cancellation leaves ~1e-6 in a zero's square.
+                    assert!(
+                        (got * got - rms * rms).abs() < 1e-4,
+                        "({i}, {e}): {got} vs {rms}"
+                    );
+                }
+            }
+        }
+    }
 }

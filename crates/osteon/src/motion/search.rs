@@ -21,6 +21,12 @@
 pub const LEAF: usize = 16;
 const FAN: usize = 8;
 
+/// The instruction sets a search is compiled for (a const parameter, so that each
+/// path is one function with its loops inlined).
+const PORTABLE: u8 = 0;
+const AVX2: u8 = 1;
+const AVX512: u8 = 2;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchIndex {
     pub dim: usize,
@@ -136,13 +142,16 @@ impl SearchIndex {
         scratch.padded.clear();
         scratch.padded.extend_from_slice(query);
         scratch.padded.resize(self.pad, 0.0);
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::has_avx2() {
-            // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { self.nearest_avx2(k, limit, scratch, out) };
-        }
         let top = self.boxes.len();
-        self.visit::<false>(top, 0, k, limit, scratch, out)
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_avx512() {
+            // SAFETY: the processor has AVX-512 F, AVX2 and FMA (checked just above).
+            return unsafe { self.visit_avx512(top, 0, k, limit, scratch, out) };
+        } else if crate::cpu::has_avx2() {
+            // SAFETY: the processor has AVX2 and FMA (checked just above).
+            return unsafe { self.visit_avx2(top, 0, k, limit, scratch, out) };
+        }
+        self.visit::<PORTABLE>(top, 0, k, limit, scratch, out)
     }
 
     /// Every row compared (the leaves' vector loop without the boxes): the brute
@@ -154,43 +163,39 @@ impl SearchIndex {
             return;
         }
         #[cfg(target_arch = "x86_64")]
-        if crate::cpu::has_avx2() {
+        if crate::cpu::has_avx512() {
+            // SAFETY: the processor has AVX-512 F, AVX2 and FMA (checked just above).
+            return unsafe { self.brute_avx512(query, k, out) };
+        } else if crate::cpu::has_avx2() {
             // SAFETY: the processor has AVX2 and FMA (checked just above).
             return unsafe { self.brute_avx2(query, k, out) };
         }
-        self.brute_with::<false>(query, k, out)
+        self.brute_with::<PORTABLE>(query, k, out)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn brute_avx2(&self, query: &[f32], k: usize, out: &mut Vec<(f32, usize)>) {
-        self.brute_with::<true>(query, k, out)
-    }
-
-    #[inline(always)]
-    fn brute_with<const FMA: bool>(&self, query: &[f32], k: usize, out: &mut Vec<(f32, usize)>) {
-        for leaf in 0..self.leaves.len() / (self.dim * LEAF) {
-            self.scan_leaf::<FMA>(leaf, query, k, f32::INFINITY, out);
-        }
+        self.brute_with::<AVX2>(query, k, out)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn nearest_avx2(
-        &self,
-        k: usize,
-        limit: f32,
-        scratch: &mut SearchScratch,
-        out: &mut Vec<(f32, usize)>,
-    ) {
-        let top = self.boxes.len();
-        self.visit::<true>(top, 0, k, limit, scratch, out)
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn brute_avx512(&self, query: &[f32], k: usize, out: &mut Vec<(f32, usize)>) {
+        self.brute_with::<AVX512>(query, k, out)
+    }
+
+    #[inline(always)]
+    fn brute_with<const ISA: u8>(&self, query: &[f32], k: usize, out: &mut Vec<(f32, usize)>) {
+        for leaf in 0..self.leaves.len() / (self.dim * LEAF) {
+            self.scan_leaf::<ISA>(leaf, query, k, f32::INFINITY, out);
+        }
     }
 
     /// Box `i` of `level` (level 0: the leaves; `boxes.len()`: the whole index): its
     /// children nearest first, until one is bound to be no better.
     #[inline(always)]
-    fn visit<const FMA: bool>(
+    fn visit<const ISA: u8>(
         &self,
         level: usize,
         i: usize,
@@ -215,7 +220,7 @@ impl SearchIndex {
         let mut kids = [(0f32, 0u32); FAN];
         let mut m = 0;
         for c in first..last {
-            let b = self.bound::<FMA>(&below[c * 2 * pad..(c + 1) * 2 * pad], &scratch.padded);
+            let b = self.bound::<ISA>(&below[c * 2 * pad..(c + 1) * 2 * pad], &scratch.padded);
             // Insertion into the few children, least bound first.
             let mut at = m;
             while at > 0 && kids[at - 1].0 > b {
@@ -225,22 +230,60 @@ impl SearchIndex {
             kids[at] = (b, c as u32);
             m += 1;
         }
-        for &(b, c) in &kids[..m] {
+        // The memory of the first two children to be opened is asked for now, and each
+        // next one's while the one before is searched: a search at 500k rows is a
+        // walk through memory (leaves of 1.7 kB, boxes of 2 kB), mostly waiting on it.
+        let w = worst(out, k, limit);
+        for &(b, c) in kids[..m].iter().take(2) {
+            if b <= w {
+                self.prefetch(level, c as usize);
+            }
+        }
+        for (at, &(b, c)) in kids[..m].iter().enumerate() {
             if b > worst(out, k, limit) {
                 break;
             }
+            if let Some(&(bn, cn)) = kids[..m].get(at + 2) {
+                if bn <= worst(out, k, limit) {
+                    self.prefetch(level, cn as usize);
+                }
+            }
             if level == 1 {
                 scratch.leaves += 1;
-                self.scan_leaf::<FMA>(c as usize, &scratch.padded[..self.dim], k, limit, out);
+                self.scan_leaf::<ISA>(c as usize, &scratch.padded[..self.dim], k, limit, out);
             } else {
-                self.visit_deeper::<FMA>(level - 1, c as usize, k, limit, scratch, out);
+                self.visit_deeper::<ISA>(level - 1, c as usize, k, limit, scratch, out);
             }
         }
     }
 
+    /// Asks for the memory child `c` of a box of `level` is read from (its leaf's
+    /// values, or its own children's boxes) to be brought into the cache.
+    #[inline(always)]
+    fn prefetch(&self, level: usize, c: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let span = if level == 1 {
+                &self.leaves[c * self.dim * LEAF..(c + 1) * self.dim * LEAF]
+            } else {
+                let below = &self.boxes[level - 2];
+                let n = below.len() / (2 * self.pad);
+                let (first, last) = (c * FAN, ((c + 1) * FAN).min(n));
+                &below[first * 2 * self.pad..last * 2 * self.pad]
+            };
+            for line in span.chunks(16) {
+                // SAFETY: a prefetch reads nothing and cannot fault.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(line.as_ptr().cast()) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (level, c);
+    }
+
     /// [`Self::visit`] one level down (not inlined: it recurses).
     #[inline(never)]
-    fn visit_deeper<const FMA: bool>(
+    fn visit_deeper<const ISA: u8>(
         &self,
         level: usize,
         i: usize,
@@ -250,11 +293,27 @@ impl SearchIndex {
         out: &mut Vec<(f32, usize)>,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if FMA {
-            // SAFETY: FMA is only set on the AVX2 path.
-            return unsafe { self.visit_avx2(level, i, k, limit, scratch, out) };
+        match ISA {
+            // SAFETY: ISA is only AVX512 (AVX2) on the path that checked for it.
+            AVX512 => return unsafe { self.visit_avx512(level, i, k, limit, scratch, out) },
+            AVX2 => return unsafe { self.visit_avx2(level, i, k, limit, scratch, out) },
+            _ => {}
         }
-        self.visit::<false>(level, i, k, limit, scratch, out)
+        self.visit::<PORTABLE>(level, i, k, limit, scratch, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn visit_avx512(
+        &self,
+        level: usize,
+        i: usize,
+        k: usize,
+        limit: f32,
+        scratch: &mut SearchScratch,
+        out: &mut Vec<(f32, usize)>,
+    ) {
+        self.visit::<AVX512>(level, i, k, limit, scratch, out)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -268,17 +327,19 @@ impl SearchIndex {
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
-        self.visit::<true>(level, i, k, limit, scratch, out)
+        self.visit::<AVX2>(level, i, k, limit, scratch, out)
     }
 
     /// A box's lower bound for the (padded) query `q`.
     #[inline(always)]
-    fn bound<const FMA: bool>(&self, bx: &[f32], q: &[f32]) -> f32 {
+    fn bound<const ISA: u8>(&self, bx: &[f32], q: &[f32]) -> f32 {
+        // SAFETY (both): ISA is only AVX512 (AVX2) on the path that checked for it;
+        // the box has `2 q.len()` values, a multiple of 8.
         #[cfg(target_arch = "x86_64")]
-        if FMA {
-            // SAFETY: FMA is only set on the AVX2 path; the box has `2 q.len()`
-            // values, a multiple of 8.
-            return unsafe { bound_avx2(bx, q) };
+        match ISA {
+            AVX512 => return unsafe { bound_avx512(bx, q) },
+            AVX2 => return unsafe { bound_avx2(bx, q) },
+            _ => {}
         }
         let (lo, hi) = bx.split_at(q.len());
         let mut acc = [0f32; 8];
@@ -291,7 +352,7 @@ impl SearchIndex {
 
     /// The 16 rows of `leaf` against `q`, kept where they beat the k-th best.
     #[inline(always)]
-    fn scan_leaf<const FMA: bool>(
+    fn scan_leaf<const ISA: u8>(
         &self,
         leaf: usize,
         q: &[f32],
@@ -301,20 +362,29 @@ impl SearchIndex {
     ) {
         let dim = self.dim;
         let cols = &self.leaves[leaf * dim * LEAF..(leaf + 1) * dim * LEAF];
+        let w = worst(out, k, limit);
         let mut acc = [0f32; LEAF];
-        for (col, &qd) in cols.chunks_exact(LEAF).zip(q) {
-            for r in 0..LEAF {
-                let e = col[r] - qd;
-                acc[r] = if FMA {
-                    e.mul_add(e, acc[r])
-                } else {
-                    acc[r] + e * e
-                };
+        #[cfg(target_arch = "x86_64")]
+        if ISA == AVX512 {
+            // SAFETY: only on the path that checked for AVX-512 F.
+            if unsafe { leaf_avx512(cols, q, w, &mut acc) } {
+                return;
             }
         }
-        let w = worst(out, k, limit);
-        if acc.iter().all(|&d| d > w) {
-            return;
+        if ISA != AVX512 {
+            for (col, &qd) in cols.chunks_exact(LEAF).zip(q) {
+                for r in 0..LEAF {
+                    let e = col[r] - qd;
+                    acc[r] = if ISA == AVX2 {
+                        e.mul_add(e, acc[r])
+                    } else {
+                        acc[r] + e * e
+                    };
+                }
+            }
+            if acc.iter().all(|&d| d > w) {
+                return;
+            }
         }
         let first = leaf * LEAF;
         for (r, &d) in acc.iter().enumerate() {
@@ -350,6 +420,60 @@ unsafe fn bound_avx2(bx: &[f32], q: &[f32]) -> f32 {
     let h = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps::<1>(acc));
     let h = _mm_add_ps(h, _mm_movehl_ps(h, h));
     _mm_cvtss_f32(_mm_add_ss(h, _mm_movehdup_ps(h)))
+}
+
+/// [`bound_avx2`] sixteen values at a time (and eight for the rest).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn bound_avx512(bx: &[f32], q: &[f32]) -> f32 {
+    use std::arch::x86_64::*;
+    let n = q.len();
+    debug_assert!(n.is_multiple_of(8) && bx.len() == 2 * n);
+    let (lo, hi, qp) = (bx.as_ptr(), bx.as_ptr().add(n), q.as_ptr());
+    let zero = _mm512_setzero_ps();
+    let mut acc = zero;
+    let mut c = 0;
+    while c + 16 <= n {
+        let v = _mm512_loadu_ps(qp.add(c));
+        let below = _mm512_max_ps(_mm512_sub_ps(_mm512_loadu_ps(lo.add(c)), v), zero);
+        let above = _mm512_max_ps(_mm512_sub_ps(v, _mm512_loadu_ps(hi.add(c))), zero);
+        let e = _mm512_add_ps(below, above);
+        acc = _mm512_fmadd_ps(e, e, acc);
+        c += 16;
+    }
+    let mut sum = _mm512_reduce_add_ps(acc);
+    if c < n {
+        // The last eight (n is a multiple of 8).
+        let z = _mm256_setzero_ps();
+        let v = _mm256_loadu_ps(qp.add(c));
+        let below = _mm256_max_ps(_mm256_sub_ps(_mm256_loadu_ps(lo.add(c)), v), z);
+        let above = _mm256_max_ps(_mm256_sub_ps(v, _mm256_loadu_ps(hi.add(c))), z);
+        let e = _mm256_add_ps(below, above);
+        let t = _mm512_castps256_ps512(_mm256_mul_ps(e, e));
+        sum += _mm512_mask_reduce_add_ps(0xff, t);
+    }
+    sum
+}
+
+/// A leaf's 16 squared distances to `q` into `acc` (values of a leaf: `dim` columns
+/// of 16); true when all exceed `worst`, so that none is looked at.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[inline]
+unsafe fn leaf_avx512(cols: &[f32], q: &[f32], worst: f32, acc: &mut [f32; LEAF]) -> bool {
+    use std::arch::x86_64::*;
+    debug_assert!(cols.len() == q.len() * LEAF);
+    let mut sum = _mm512_setzero_ps();
+    for (d, &qd) in q.iter().enumerate() {
+        let e = _mm512_sub_ps(
+            _mm512_loadu_ps(cols.as_ptr().add(d * LEAF)),
+            _mm512_set1_ps(qd),
+        );
+        sum = _mm512_fmadd_ps(e, e, sum);
+    }
+    _mm512_storeu_ps(acc.as_mut_ptr(), sum);
+    _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, _mm512_set1_ps(worst)) == 0
 }
 
 /// `order` (rows) rearranged in the order of a k-d tree's leaves: each range split at
