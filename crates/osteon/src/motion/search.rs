@@ -230,23 +230,9 @@ impl SearchIndex {
             kids[at] = (b, c as u32);
             m += 1;
         }
-        // The memory of the first two children to be opened is asked for now, and each
-        // next one's while the one before is searched: a search at 500k rows is a
-        // walk through memory (leaves of 1.7 kB, boxes of 2 kB), mostly waiting on it.
-        let w = worst(out, k, limit);
-        for &(b, c) in kids[..m].iter().take(2) {
-            if b <= w {
-                self.prefetch(level, c as usize);
-            }
-        }
-        for (at, &(b, c)) in kids[..m].iter().enumerate() {
+        for &(b, c) in &kids[..m] {
             if b > worst(out, k, limit) {
                 break;
-            }
-            if let Some(&(bn, cn)) = kids[..m].get(at + 2) {
-                if bn <= worst(out, k, limit) {
-                    self.prefetch(level, cn as usize);
-                }
             }
             if level == 1 {
                 scratch.leaves += 1;
@@ -255,30 +241,6 @@ impl SearchIndex {
                 self.visit_deeper::<ISA>(level - 1, c as usize, k, limit, scratch, out);
             }
         }
-    }
-
-    /// Asks for the memory child `c` of a box of `level` is read from (its leaf's
-    /// values, or its own children's boxes) to be brought into the cache.
-    #[inline(always)]
-    fn prefetch(&self, level: usize, c: usize) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let span = if level == 1 {
-                &self.leaves[c * self.dim * LEAF..(c + 1) * self.dim * LEAF]
-            } else {
-                let below = &self.boxes[level - 2];
-                let n = below.len() / (2 * self.pad);
-                let (first, last) = (c * FAN, ((c + 1) * FAN).min(n));
-                &below[first * 2 * self.pad..last * 2 * self.pad]
-            };
-            for line in span.chunks(16) {
-                // SAFETY: a prefetch reads nothing and cannot fault.
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(line.as_ptr().cast()) };
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = (level, c);
     }
 
     /// [`Self::visit`] one level down (not inlined: it recurses).
