@@ -19,7 +19,7 @@
 
 /// Rows a leaf; boxes of one level in a box of the next.
 pub const LEAF: usize = 16;
-const FAN: usize = 8;
+const FAN: usize = 4;
 
 /// The instruction sets a search is compiled for (a const parameter, so that each
 /// path is one function with its loops inlined).
