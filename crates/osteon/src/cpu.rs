@@ -1,12 +1,12 @@
 //! What the processor offers, checked once: the kernels built for the AVX2 generation
-//! of x86 (AVX2, FMA, BMI1, BMI2, POPCNT: every such processor since 2013 has all
-//! five) run only where all exist, and a portable path runs everywhere else; the few
+//! of x86 (AVX2, FMA, BMI1, BMI2, POPCNT, F16C: every such processor since 2013 has
+//! all six) run only where all exist, and a portable path runs everywhere else; the few
 //! built for AVX-512 (F, with the AVX2 set) only where it is there too.
 
 #[cfg(target_arch = "x86_64")]
 static HAVE_AVX2: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
 
-/// Whether this processor has AVX2, FMA, BMI1, BMI2 and POPCNT.
+/// Whether this processor has AVX2, FMA, BMI1, BMI2, POPCNT and F16C.
 #[inline]
 pub fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -18,7 +18,8 @@ pub fn has_avx2() -> bool {
                     && is_x86_feature_detected!("avx2")
                     && is_x86_feature_detected!("bmi1")
                     && is_x86_feature_detected!("bmi2")
-                    && is_x86_feature_detected!("popcnt");
+                    && is_x86_feature_detected!("popcnt")
+                    && is_x86_feature_detected!("f16c");
                 HAVE_AVX2.store(yes as u8, Ordering::Relaxed);
                 yes
             }

@@ -5,9 +5,10 @@
 //! value that spreads most, again and again, down to 16 rows), so that rows side by
 //! side are close in feature space, and stored in leaves of 16 rows value-major: one
 //! leaf's 16 squared distances are `D` vector subtractions and multiply-adds.
-//! Bounding boxes cover each leaf, then each 8 boxes of the level below, up to a
-//! level of at most 8 (Holden's boxes over blocks of frames, which he takes in time
-//! order: the tree's order makes them tighter). The lower bound of a box,
+//! Bounding boxes cover each leaf, then each 4 boxes of the level below, up to a
+//! level of at most 4 (Holden's boxes over blocks of frames, which he takes in time
+//! order: the tree's order makes them tighter), stored in half precision rounded
+//! outward. The lower bound of a box,
 //!
 //! `b(q) = Σ_d max(lo_d - q_d, 0, q_d - hi_d)²`,
 //!
@@ -16,6 +17,11 @@
 //! goes depth first, each box's children in the order of their bounds, and leaves a
 //! box at the first child whose bound exceeds that distance (the rest are further
 //! still). Ties are broken by the lower row, as a scan in order breaks them.
+//!
+//! At 500k rows a query reads about 1,100 boxes and 160 leaves, half a megabyte: the
+//! search runs at the speed of memory, so the boxes take 2 bytes a value (a box of
+//! 27 values in two cache lines, not four), and a looser box only costs a little more
+//! searching, never a wrong answer.
 
 /// Rows a leaf; boxes of one level in a box of the next.
 pub const LEAF: usize = 16;
@@ -38,8 +44,9 @@ pub struct SearchIndex {
     order: Vec<u32>,
     /// Boxes of leaves, of 8 leaves, of 64 and so on to at most 8: `[lo; pad]` then
     /// `[hi; pad]` each, `pad` the values rounded up to 8 (zeros after them, which
-    /// bound nothing), so that a bound is a few whole vectors.
-    boxes: Vec<Vec<f32>>,
+    /// bound nothing), so that a bound is a few whole vectors. Half-precision bits, `lo`
+    /// rounded down and `hi` up.
+    boxes: Vec<Vec<u16>>,
     pad: usize,
 }
 
@@ -96,11 +103,24 @@ impl SearchIndex {
             }
             out
         };
-        let mut boxes = vec![level0];
-        while boxes.last().unwrap().len() > FAN * 2 * pad {
-            let up = merge(boxes.last().unwrap());
-            boxes.push(up);
+        let mut levels = vec![level0];
+        while levels.last().unwrap().len() > FAN * 2 * pad {
+            let up = merge(levels.last().unwrap());
+            levels.push(up);
         }
+        let boxes = levels
+            .iter()
+            .map(|level| {
+                level
+                    .chunks_exact(pad)
+                    .enumerate()
+                    .flat_map(|(half, values)| {
+                        let upper = half % 2 == 1;
+                        values.iter().map(move |&v| half_outward(v, upper))
+                    })
+                    .collect()
+            })
+            .collect();
         SearchIndex {
             dim,
             rows,
@@ -294,7 +314,7 @@ impl SearchIndex {
 
     /// A box's lower bound for the (padded) query `q`.
     #[inline(always)]
-    fn bound<const ISA: u8>(&self, bx: &[f32], q: &[f32]) -> f32 {
+    fn bound<const ISA: u8>(&self, bx: &[u16], q: &[f32]) -> f32 {
         // SAFETY (both): ISA is only AVX512 (AVX2) on the path that checked for it;
         // the box has `2 q.len()` values, a multiple of 8.
         #[cfg(target_arch = "x86_64")]
@@ -304,9 +324,10 @@ impl SearchIndex {
             _ => {}
         }
         let (lo, hi) = bx.split_at(q.len());
+        let value = |bits: u16| half::f16::from_bits(bits).to_f32();
         let mut acc = [0f32; 8];
         for d in 0..q.len() {
-            let e = positive(lo[d] - q[d]) + positive(q[d] - hi[d]);
+            let e = positive(value(lo[d]) - q[d]) + positive(q[d] - value(hi[d]));
             acc[d % 8] += e * e;
         }
         acc.iter().sum()
@@ -363,19 +384,21 @@ impl SearchIndex {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2,fma,f16c")]
 #[inline]
-unsafe fn bound_avx2(bx: &[f32], q: &[f32]) -> f32 {
+unsafe fn bound_avx2(bx: &[u16], q: &[f32]) -> f32 {
     use std::arch::x86_64::*;
     let n = q.len();
     debug_assert!(n.is_multiple_of(8) && bx.len() == 2 * n);
     let (lo, hi, qp) = (bx.as_ptr(), bx.as_ptr().add(n), q.as_ptr());
+    // Eight half-precision values from `p` as floats.
+    let load = |p: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(p.cast()));
     let zero = _mm256_setzero_ps();
     let mut acc = zero;
     for c in (0..n).step_by(8) {
         let v = _mm256_loadu_ps(qp.add(c));
-        let below = _mm256_max_ps(_mm256_sub_ps(_mm256_loadu_ps(lo.add(c)), v), zero);
-        let above = _mm256_max_ps(_mm256_sub_ps(v, _mm256_loadu_ps(hi.add(c))), zero);
+        let below = _mm256_max_ps(_mm256_sub_ps(load(lo.add(c)), v), zero);
+        let above = _mm256_max_ps(_mm256_sub_ps(v, load(hi.add(c))), zero);
         let e = _mm256_add_ps(below, above);
         acc = _mm256_fmadd_ps(e, e, acc);
     }
@@ -386,20 +409,22 @@ unsafe fn bound_avx2(bx: &[f32], q: &[f32]) -> f32 {
 
 /// [`bound_avx2`] sixteen values at a time (and eight for the rest).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
+#[target_feature(enable = "avx512f,avx2,fma,f16c")]
 #[inline]
-unsafe fn bound_avx512(bx: &[f32], q: &[f32]) -> f32 {
+unsafe fn bound_avx512(bx: &[u16], q: &[f32]) -> f32 {
     use std::arch::x86_64::*;
     let n = q.len();
     debug_assert!(n.is_multiple_of(8) && bx.len() == 2 * n);
     let (lo, hi, qp) = (bx.as_ptr(), bx.as_ptr().add(n), q.as_ptr());
+    let load = |p: *const u16| _mm512_cvtph_ps(_mm256_loadu_si256(p.cast()));
+    let load8 = |p: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(p.cast()));
     let zero = _mm512_setzero_ps();
     let mut acc = zero;
     let mut c = 0;
     while c + 16 <= n {
         let v = _mm512_loadu_ps(qp.add(c));
-        let below = _mm512_max_ps(_mm512_sub_ps(_mm512_loadu_ps(lo.add(c)), v), zero);
-        let above = _mm512_max_ps(_mm512_sub_ps(v, _mm512_loadu_ps(hi.add(c))), zero);
+        let below = _mm512_max_ps(_mm512_sub_ps(load(lo.add(c)), v), zero);
+        let above = _mm512_max_ps(_mm512_sub_ps(v, load(hi.add(c))), zero);
         let e = _mm512_add_ps(below, above);
         acc = _mm512_fmadd_ps(e, e, acc);
         c += 16;
@@ -409,8 +434,8 @@ unsafe fn bound_avx512(bx: &[f32], q: &[f32]) -> f32 {
         // The last eight (n is a multiple of 8).
         let z = _mm256_setzero_ps();
         let v = _mm256_loadu_ps(qp.add(c));
-        let below = _mm256_max_ps(_mm256_sub_ps(_mm256_loadu_ps(lo.add(c)), v), z);
-        let above = _mm256_max_ps(_mm256_sub_ps(v, _mm256_loadu_ps(hi.add(c))), z);
+        let below = _mm256_max_ps(_mm256_sub_ps(load8(lo.add(c)), v), z);
+        let above = _mm256_max_ps(_mm256_sub_ps(v, load8(hi.add(c))), z);
         let e = _mm256_add_ps(below, above);
         let t = _mm512_castps256_ps512(_mm256_mul_ps(e, e));
         sum += _mm512_mask_reduce_add_ps(0xff, t);
@@ -463,6 +488,34 @@ fn kd_order(features: &[f32], dim: usize, order: &mut [u32]) {
     kd_order(features, dim, b);
 }
 
+/// `v` in half precision (its bits), rounded down (`up`: up) where it is not exact:
+/// a box's low and high ends so that it still holds what it held.
+fn half_outward(v: f32, up: bool) -> u16 {
+    use half::f16;
+    let h = f16::from_f32(v);
+    let back = h.to_f32();
+    if back == v || v.is_nan() {
+        return h.to_bits();
+    }
+    let bits = h.to_bits();
+    // One half-precision step up or down (through zero's two signs).
+    let step = |b: u16, toward_up: bool| -> u16 {
+        match (b, toward_up) {
+            (0x0000, false) => 0x8001,
+            (0x8000, true) => 0x0001,
+            (b, true) if b & 0x8000 != 0 => b - 1,
+            (b, true) => b + 1,
+            (b, false) if b & 0x8000 != 0 => b + 1,
+            (b, false) => b - 1,
+        }
+    };
+    match (up, back < v) {
+        (true, true) => step(bits, true),
+        (false, false) => step(bits, false),
+        _ => bits,
+    }
+}
+
 /// `max(x, 0)` as one vector instruction (NaN never reaches here: rows are finite).
 #[inline(always)]
 fn positive(x: f32) -> f32 {
@@ -502,6 +555,36 @@ fn insert(out: &mut Vec<(f32, usize)>, k: usize, d: f32, row: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn half_precision_ends_hold_the_value() {
+        let mut x = 7u32;
+        let mut values = vec![
+            0.0, -0.0, 1.0, -1.0, 1e-9, -1e-9, 7e-6, 65504.0, 1e5, -1e5, 3.4e38,
+        ];
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            // Any sign, exponents from 2^-30 to 2^20.
+            let e = (x % 50) as i32 - 30;
+            values.push(
+                f32::from_bits(x >> 9 | 0x3f80_0000)
+                    * 2f32.powi(e)
+                    * if x & 1 == 0 { 1.0 } else { -1.0 },
+            );
+        }
+        for v in values {
+            let (lo, hi) = (
+                half::f16::from_bits(half_outward(v, false)).to_f32(),
+                half::f16::from_bits(half_outward(v, true)).to_f32(),
+            );
+            assert!(lo <= v && v <= hi, "{v}: {lo} {hi}");
+            // At most one half-precision step apart (none when v is one).
+            let nearest = half::f16::from_f32(v).to_f32();
+            assert!(lo == nearest || hi == nearest, "{v}: {lo} {hi} {nearest}");
+        }
+    }
 
     #[test]
     fn agrees_with_a_plain_scan_on_random_rows() {
