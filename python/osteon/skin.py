@@ -6,6 +6,8 @@
     v, n = osteon.skin.dqs(g.mesh, g.weights, g.skin.palette(pose), normals=True)
     c = osteon.skin.centers_of_rotation(g.mesh, g.weights)               # once
     v = osteon.skin.cor(g.mesh, g.weights, g.skin.palette(pose), centers=c)
+    v = osteon.skin.delta_mush(g.mesh, g.weights, g.skin.palette(pose))
+    v = osteon.skin.direct_delta_mush(g.mesh, g.weights, g.skin.palette(pose))
 """
 
 from ._osteon import skin as _skin
@@ -15,5 +17,6 @@ dqs = _skin.dqs
 cor = _skin.cor
 centers_of_rotation = _skin.centers_of_rotation
 delta_mush = _skin.delta_mush
+direct_delta_mush = _skin.direct_delta_mush
 
-__all__ = ["lbs", "dqs", "cor", "centers_of_rotation", "delta_mush"]
+__all__ = ["lbs", "dqs", "cor", "centers_of_rotation", "delta_mush", "direct_delta_mush"]

@@ -19,3 +19,6 @@ def centers_of_rotation(mesh: Mesh, weights: SkinWeights, sigma: float = 0.1, ma
 
 def delta_mush(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool = False) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
     """LBS corrected by Delta Mush: (V, 3) positions, or (positions, normals)."""
+
+def direct_delta_mush(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool = False) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
+    """Direct Delta Mush (smoothing folded into per-vertex matrices): (V, 3) positions, or (positions, normals)."""

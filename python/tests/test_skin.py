@@ -163,6 +163,33 @@ def test_centres_of_rotation_and_cor_match_numpy(data_dir):
         osteon.skin.centers_of_rotation(mesh, w, sigma=0)
 
 
+def test_direct_delta_mush_is_the_identity_at_rest_moves_rigidly_and_lands_near_delta_mush(data_dir):
+    g = osteon.read_gltf(data_dir / "mesh" / "Fox.glb")
+    mesh, w = g.mesh, g.weights
+    diag = np.linalg.norm(np.ptp(mesh.positions, axis=0))
+    eye = np.repeat(np.eye(4, dtype=np.float32)[None], 24, axis=0)
+    p, n = osteon.skin.direct_delta_mush(mesh, w, eye, normals=True)
+    assert np.abs(p - mesh.positions).max() < 1e-5 * diag
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-4)
+    # Every joint by one rigid motion: the whole mesh by it.
+    c, s_ = np.cos(2.2), np.sin(2.2)
+    m = np.array([[c, 0, s_, 10], [0, 1, 0, -5], [-s_, 0, c, 2], [0, 0, 0, 1]], np.float32)
+    moved = osteon.skin.direct_delta_mush(mesh, w, np.repeat(m[None], 24, axis=0))
+    want = mesh.positions @ m[:3, :3].T + m[:3, 3]
+    assert np.abs(moved - want).max() < 1e-4 * diag
+    # A walk pose: near delta mush's result, nearer than LBS is.
+    pal = g.skin.palette(g.skin.clip("Walk").sample(0.3))
+    direct = osteon.skin.direct_delta_mush(mesh, w, pal)
+    mush = osteon.skin.delta_mush(mesh, w, pal)
+    lbs = osteon.skin.lbs(mesh, w, pal)
+    gap = np.linalg.norm(direct - mush, axis=1)
+    assert np.median(gap) < 0.5 * np.median(np.linalg.norm(lbs - mush, axis=1))
+    scene = g.scene_mesh("Walk", 0.3, method="direct-delta-mush")
+    assert scene.positions.shape[0] >= 1728
+    with pytest.raises(ValueError, match="direct-delta-mush"):
+        g.scene_mesh("Walk", 0.3, method="direct")
+
+
 def test_delta_mush_is_the_identity_at_rest_and_moves_with_a_rigid_palette(data_dir):
     g = osteon.read_gltf(data_dir / "mesh" / "Fox.glb")
     mesh, w = g.mesh, g.weights

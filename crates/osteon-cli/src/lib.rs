@@ -79,6 +79,10 @@ pub enum SkinMethod {
     /// LBS corrected by Delta Mush (Mancewicz et al. 2014): smoothed, the rest mesh's
     /// detail put back in the smoothed surface's frames.
     DeltaMush,
+    /// Direct Delta Mush (Le and Lewis 2019): delta mush's smoothing folded into
+    /// per-vertex matrices computed once; each vertex the rigid fit of its smoothed
+    /// neighbourhood.
+    DirectDeltaMush,
 }
 
 impl From<SkinMethod> for osteon::skin::Method {
@@ -88,6 +92,7 @@ impl From<SkinMethod> for osteon::skin::Method {
             SkinMethod::Dqs => osteon::skin::Method::Dqs,
             SkinMethod::Cor => osteon::skin::Method::Cor,
             SkinMethod::DeltaMush => osteon::skin::Method::DeltaMush,
+            SkinMethod::DirectDeltaMush => osteon::skin::Method::DirectDeltaMush,
         }
     }
 }

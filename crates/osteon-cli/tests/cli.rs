@@ -597,6 +597,8 @@ fn skin_by_centres_of_rotation_keeps_the_twisted_cylinder_whole() {
     // Delta mush takes --method too: at rest it gives the rest mesh back.
     let mush = volume("delta-mush", "none");
     assert!((mush / rest - 1.0).abs() < 1e-4, "{mush} of {rest}");
+    let direct = volume("direct-delta-mush", "none");
+    assert!((direct / rest - 1.0).abs() < 1e-4, "{direct} of {rest}");
 }
 
 #[test]

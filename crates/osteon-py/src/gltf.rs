@@ -385,9 +385,10 @@ impl Gltf {
             "dqs" => osteon::skin::Method::Dqs,
             "cor" => osteon::skin::Method::Cor,
             "delta-mush" => osteon::skin::Method::DeltaMush,
+            "direct-delta-mush" => osteon::skin::Method::DirectDeltaMush,
             m => {
                 return Err(PyValueError::new_err(format!(
-                    "method {m:?}: lbs, dqs, cor or delta-mush"
+                    "method {m:?}: lbs, dqs, cor, delta-mush or direct-delta-mush"
                 )))
             }
         };

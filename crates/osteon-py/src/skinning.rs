@@ -175,6 +175,29 @@ pub(crate) fn cor(
     )
 }
 
+/// direct_delta_mush(mesh, weights, palette, normals=False): Direct Delta Mush (Le
+/// and Lewis 2019): delta mush's smoothing folded into per-vertex matrices computed
+/// once (here, on each call: who poses a mesh many times uses Gltf.scene_mesh or the
+/// command line); same arguments and results as lbs.
+#[pyfunction]
+#[pyo3(signature = (mesh, weights, palette, normals=false))]
+pub(crate) fn direct_delta_mush(
+    py: Python<'_>,
+    mesh: &Mesh,
+    weights: &SkinWeights,
+    palette: &Bound<'_, PyAny>,
+    normals: bool,
+) -> PyResult<Py<PyAny>> {
+    skin_with(
+        py,
+        mesh,
+        weights,
+        palette,
+        osteon::skin::Method::DirectDeltaMush,
+        normals,
+    )
+}
+
 /// delta_mush(mesh, weights, palette, normals=False): LBS corrected by Delta Mush
 /// (Mancewicz et al. 2014): the skinned mesh smoothed, the rest mesh's detail put back
 /// in the smoothed surface's frames; same arguments and results as lbs.

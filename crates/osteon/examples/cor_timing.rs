@@ -1,15 +1,15 @@
 //! Skinning about optimized centres of rotation: the precomputation on generated
 //! bodies of the walker of about 50k and 200k vertices (bone heat weights), and the
-//! run-time kernel against LBS, DQS and LBS + delta mush on the 50k body, one thread
-//! (best of 20 calls each, a pose of the walk).
+//! run-time kernel against LBS, DQS, LBS + delta mush and direct delta mush on the 50k
+//! body, one thread (best of 20 calls each, a pose of the walk).
 //!
 //!     cargo run --release -p osteon --features parallel --example cor_timing
 
 use osteon::glam::{Mat4, Vec3};
 use osteon::rig::{body, heat_weights, BodyOptions, HeatOptions};
 use osteon::skin::{
-    centers_of_rotation, cor, dqs, lbs, CorOptions, CorPalette, DeltaMush, DqsPalette, MushScratch,
-    NormalMode,
+    centers_of_rotation, cor, dqs, lbs, CorOptions, CorPalette, DeltaMush, DirectDeltaMush,
+    DqsPalette, MushScratch, NormalMode,
 };
 use std::time::Instant;
 
@@ -74,8 +74,12 @@ fn main() {
             lbs(&pal, &w, mp, &[], &mut p, &mut [], NormalMode::Rigid).unwrap();
             mush.apply(&mut p, &mut n, &mut scratch).unwrap();
         });
+        let t = Instant::now();
+        let direct = DirectDeltaMush::new(&mesh, &w, osteon::skin::delta_mush::ITERATIONS).unwrap();
+        let tdp = t.elapsed().as_secs_f64();
+        let tdd = best(|| direct.apply(&cp, mp, mn, &mut p, &mut n).unwrap());
         println!(
-            "  one thread: LBS {:.3} ms, DQS {:.3} ms ({:.2}x), CoR {:.3} ms ({:.2}x LBS), delta mush {:.2} ms ({:.1}x LBS; precomputed in {:.3} s)",
+            "  one thread: LBS {:.3} ms, DQS {:.3} ms ({:.2}x), CoR {:.3} ms ({:.2}x LBS), delta mush {:.2} ms ({:.1}x LBS; precomputed in {:.3} s), direct delta mush {:.2} ms ({:.1}x LBS; precomputed in {:.2} s)",
             1e3 * tl,
             1e3 * td,
             td / tl,
@@ -83,7 +87,10 @@ fn main() {
             tr / tl,
             1e3 * tm,
             tm / tl,
-            tp
+            tp,
+            1e3 * tdd,
+            tdd / tl,
+            tdp
         );
     }
 }

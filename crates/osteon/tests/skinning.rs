@@ -367,6 +367,7 @@ fn centres_of_rotation_keep_the_twist_the_volume_and_no_bulge() {
     let (ct, _) = cor_cylinder(&c, twist);
     let (cb, nb) = cor_cylinder(&c, bend);
     let (mt, mb) = (mush_cylinder(&c, twist).0, mush_cylinder(&c, bend).0);
+    let (ddt, ddb) = (direct_cylinder(&c, twist).0, direct_cylinder(&c, bend).0);
     let ring = |p: &[Vec3]| {
         let r: Vec<Vec3> = c.middle_ring.iter().map(|&i| p[i as usize]).collect();
         ring_area(&r)
@@ -384,6 +385,7 @@ fn centres_of_rotation_keep_the_twist_the_volume_and_no_bulge() {
         ("DQS", &dt, &db),
         ("CoR", &ct, &cb),
         ("delta mush", &mt, &mb),
+        ("direct delta mush", &ddt, &ddb),
     ] {
         eprintln!(
             "| {name} | {:.4} | {:.2} % | {:.2} % |",
@@ -451,6 +453,115 @@ fn mush_cylinder(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> (Vec<Vec3>, V
         .apply(&mut p, &mut n, &mut Default::default())
         .unwrap();
     (p, n)
+}
+
+/// The cylinder by direct delta mush, joint 1 at `q`.
+fn direct_cylinder(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> (Vec<Vec3>, Vec<Vec3>) {
+    use osteon::skin::{delta_mush, CorPalette, DirectDeltaMush};
+    let v = c.mesh.num_vertices();
+    let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    let palette = CorPalette::new(&c.palette(q));
+    DirectDeltaMush::new(&c.mesh, &c.weights, delta_mush::ITERATIONS)
+        .unwrap()
+        .apply(&palette, &c.mesh.positions, &c.mesh.normals, &mut p, &mut n)
+        .unwrap();
+    (p, n)
+}
+
+#[test]
+fn direct_delta_mush_gives_the_rest_pose_and_any_rigid_motion_back() {
+    use osteon::skin::{delta_mush, CorPalette, DirectDeltaMush};
+    let c = cylinder(21, 24);
+    let (p, n) = direct_cylinder(&c, Quat::IDENTITY);
+    for ((a, b), (na, nb)) in p
+        .iter()
+        .zip(&c.mesh.positions)
+        .zip(n.iter().zip(&c.mesh.normals))
+    {
+        assert!(a.abs_diff_eq(*b, 1e-4), "{a} vs {b}");
+        assert!(na.abs_diff_eq(*nb, 1e-4), "{na} vs {nb}");
+    }
+    // One rigid motion for every joint: every vertex moves with it, far from the
+    // origin too (the moments are taken about each vertex).
+    let m = Mat4::from_rotation_translation(
+        Quat::from_axis_angle(Vec3::new(0.3, 1.0, -0.2).normalize(), 2.9),
+        Vec3::new(100.0, 200.0, -300.0),
+    );
+    let ddm = DirectDeltaMush::new(&c.mesh, &c.weights, delta_mush::ITERATIONS).unwrap();
+    let v = c.mesh.num_vertices();
+    let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+    let (all, short) = (CorPalette::new(&[m; 3]), CorPalette::new(&[m; 1]));
+    ddm.apply(&all, &c.mesh.positions, &c.mesh.normals, &mut p, &mut n)
+        .unwrap();
+    for (i, (a, b)) in p.iter().zip(&c.mesh.positions).enumerate() {
+        assert!(a.abs_diff_eq(m.transform_point3(*b), 2e-3), "{a}");
+        let want = m.transform_vector3(c.mesh.normals[i]);
+        assert!(n[i].abs_diff_eq(want, 1e-4), "{} vs {want}", n[i]);
+    }
+    // Wrong sizes and a palette too short are errors.
+    let err = ddm.apply(&all, &c.mesh.positions[1..], &[], &mut p[1..], &mut []);
+    assert!(matches!(err, Err(SkinError::Length { .. })), "{err:?}");
+    let err = ddm.apply(&short, &c.mesh.positions, &[], &mut p, &mut []);
+    assert!(matches!(err, Err(SkinError::Joint { .. })), "{err:?}");
+}
+
+/// Direct delta mush is delta mush's smoothing folded into matrices: on the bent
+/// cylinder every vertex lands near where delta mush puts it (the two take the local
+/// frame differently: a tangent frame there, a rigid fit here).
+#[test]
+fn direct_delta_mush_lands_where_delta_mush_does() {
+    let c = cylinder(41, 48);
+    let bend = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
+    let (direct, _) = direct_cylinder(&c, bend);
+    let (mush, _) = mush_cylinder(&c, bend);
+    let (lbs, _) = {
+        let v = c.mesh.num_vertices();
+        let mut p = vec![Vec3::ZERO; v];
+        lbs(
+            &c.palette(bend),
+            &c.weights,
+            &c.mesh.positions,
+            &[],
+            &mut p,
+            &mut [],
+            NormalMode::Cofactor,
+        )
+        .unwrap();
+        (p, ())
+    };
+    let gap = |a: &[Vec3], b: &[Vec3]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0, f32::max)
+    };
+    let (to_mush, lbs_to_mush) = (gap(&direct, &mush), gap(&lbs, &mush));
+    eprintln!(
+        "bend 90°: direct delta mush within {:.4} radii of delta mush (LBS {:.4})",
+        to_mush / c.radius,
+        lbs_to_mush / c.radius
+    );
+    assert!(to_mush < 0.05 * c.radius && to_mush < 0.25 * lbs_to_mush);
+    // All cores give the same numbers as one.
+    #[cfg(feature = "parallel")]
+    {
+        use osteon::skin::{delta_mush, CorPalette, DirectDeltaMush};
+        let big = cylinder(201, 96);
+        let ddm = DirectDeltaMush::new(&big.mesh, &big.weights, delta_mush::ITERATIONS).unwrap();
+        let pal = CorPalette::new(&big.palette(bend));
+        let v = big.mesh.num_vertices();
+        let run = |parallel: bool| {
+            let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+            let (m, nn) = (&big.mesh.positions, &big.mesh.normals);
+            if parallel {
+                ddm.apply_parallel(&pal, m, nn, &mut p, &mut n).unwrap();
+            } else {
+                ddm.apply(&pal, m, nn, &mut p, &mut n).unwrap();
+            }
+            (p, n)
+        };
+        assert_eq!(run(false), run(true));
+    }
 }
 
 #[test]

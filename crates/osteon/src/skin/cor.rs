@@ -323,6 +323,16 @@ impl CorPalette {
         self.matrices.len()
     }
 
+    /// The palette's matrices.
+    pub(crate) fn matrices(&self) -> &[Mat4] {
+        &self.matrices
+    }
+
+    /// Each joint's rotation (its matrix's, scale taken out).
+    pub(crate) fn rotation(&self, j: usize) -> Quat {
+        self.rotations.rigid()[j].real
+    }
+
     pub fn is_empty(&self) -> bool {
         self.matrices.is_empty()
     }

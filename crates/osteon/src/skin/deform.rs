@@ -1,5 +1,5 @@
 //! A whole skinned mesh deformed by a pose in one call: forward kinematics, palette,
-//! then LBS, DQS, CoR or delta mush on positions and normals. For tools and front ends; engines with a
+//! then LBS, DQS, CoR, delta mush or direct delta mush on positions and normals. For tools and front ends; engines with a
 //! frame loop call the kernels on their own buffers.
 
 use super::{lbs_directions, palette, DqsPalette, NormalMode, SkinError, SkinWeights};
@@ -20,6 +20,9 @@ pub enum Method {
     Cor,
     /// LBS corrected by Delta Mush ([`super::delta_mush`]).
     DeltaMush,
+    /// Direct Delta Mush ([`super::direct_delta_mush`]): delta mush's smoothing
+    /// folded into matrices computed once.
+    DirectDeltaMush,
 }
 
 /// A mesh bound to a skeleton.
@@ -51,7 +54,7 @@ impl Rig<'_> {
     }
 
     /// The mesh in `pose`: positions, normals and tangents skinned; everything else
-    /// copied. [`Method::Cor`] and [`Method::DeltaMush`] prepare the bind mesh first:
+    /// copied. [`Method::Cor`] and the delta mushes prepare the bind mesh first:
     /// who poses a mesh many times prepares it once ([`Prepared::new`]) and calls
     /// [`Rig::deform_with`].
     pub fn deform(&self, pose: PoseRef<'_>, method: Method) -> Result<Mesh, SkinError> {
@@ -100,12 +103,14 @@ impl Rig<'_> {
 }
 
 /// What a method computes once from the bind mesh and its weights: nothing for LBS and
-/// DQS, each vertex's centre of rotation for CoR, the rest offsets for delta mush.
+/// DQS, each vertex's centre of rotation for CoR, the rest offsets for delta mush, the
+/// smoothed moments for direct delta mush.
 #[derive(Debug, Clone)]
 pub enum Prepared {
     Nothing,
     Centers(Vec<Vec3>),
     Mush(super::DeltaMush),
+    Direct(super::DirectDeltaMush),
 }
 
 impl Prepared {
@@ -120,6 +125,11 @@ impl Prepared {
             Method::DeltaMush => {
                 Prepared::Mush(super::DeltaMush::new(mesh, super::delta_mush::ITERATIONS)?)
             }
+            Method::DirectDeltaMush => Prepared::Direct(super::DirectDeltaMush::new(
+                mesh,
+                weights,
+                super::delta_mush::ITERATIONS,
+            )?),
         })
     }
 
@@ -138,6 +148,7 @@ impl Prepared {
             (Method::Lbs | Method::Dqs, _)
                 | (Method::Cor, Prepared::Centers(_))
                 | (Method::DeltaMush, Prepared::Mush(_))
+                | (Method::DirectDeltaMush, Prepared::Direct(_))
         )
     }
 }
@@ -159,7 +170,11 @@ pub fn skin_mesh(
     out_normals: &mut [Vec3],
 ) -> Result<(), SkinError> {
     #[cfg(not(feature = "parallel"))]
-    use super::{cor, dqs, lbs};
+    use super::{cor, dqs, lbs, DirectDeltaMush};
+    #[cfg(not(feature = "parallel"))]
+    let direct_apply = DirectDeltaMush::apply;
+    #[cfg(feature = "parallel")]
+    let direct_apply = super::DirectDeltaMush::apply_parallel;
     #[cfg(feature = "parallel")]
     use super::{cor::cor_parallel as cor, dqs::dqs_parallel as dqs, lbs::lbs_parallel as lbs};
     let normals: &[Vec3] = if out_normals.is_empty() { &[] } else { normals };
@@ -209,6 +224,14 @@ pub fn skin_mesh(
             };
             mush.apply(out_positions, n, &mut Default::default())
         }
+        (Method::DirectDeltaMush, Prepared::Direct(direct)) => direct_apply(
+            direct,
+            &super::CorPalette::new(palette),
+            &mesh.positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
         _ => lbs(
             palette,
             weights,

@@ -8,6 +8,7 @@
 pub mod cor;
 pub mod deform;
 pub mod delta_mush;
+pub mod direct_delta_mush;
 pub mod dqs;
 pub mod lbs;
 mod palette;
@@ -20,6 +21,7 @@ mod weights;
 pub use cor::{centers_of_rotation, cor, CorOptions, CorPalette};
 pub use deform::{skin_mesh, Method, Prepared, Rig};
 pub use delta_mush::{DeltaMush, MushScratch};
+pub use direct_delta_mush::DirectDeltaMush;
 pub use dqs::{dqs, DqsPalette};
 pub use lbs::{lbs, lbs_directions, NormalMode};
 pub use palette::{palette, rest_inverse_bind};
