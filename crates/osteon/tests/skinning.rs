@@ -541,7 +541,7 @@ fn direct_delta_mush_lands_where_delta_mush_does() {
         to_mush / c.radius,
         lbs_to_mush / c.radius
     );
-    assert!(to_mush < 0.05 * c.radius && to_mush < 0.25 * lbs_to_mush);
+    assert!(to_mush < 0.02 * c.radius && to_mush < 0.1 * lbs_to_mush);
     // All cores give the same numbers as one.
     #[cfg(feature = "parallel")]
     {

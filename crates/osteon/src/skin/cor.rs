@@ -333,6 +333,12 @@ impl CorPalette {
         self.rotations.rigid()[j].real
     }
 
+    /// Each joint's packed entry (its matrix's columns, the quaternion in the bottom
+    /// row), for palettes up to 256 joints.
+    pub(crate) fn packed(&self) -> Option<&[Entry]> {
+        (!self.entries.is_empty()).then(|| &self.entries[..self.len()])
+    }
+
     pub fn is_empty(&self) -> bool {
         self.matrices.is_empty()
     }
