@@ -311,14 +311,10 @@ impl WindowFrames {
             let mut c = c_lo;
             #[cfg(target_arch = "x86_64")]
             if crate::cpu::has_avx2() {
-                let (arriving, leaving) = ([eb, bx, bz], [ea, ax, az, w]);
-                if crate::cpu::has_avx512() {
-                    // SAFETY: AVX-512 F is there (checked), and as below for 16.
-                    c = unsafe { row_avx512(pq, yy, bases, arriving, leaving, row, c) };
-                }
                 // SAFETY: AVX2 and FMA are there (checked); every base + column + 8 is
                 // inside pq and yy (the block's frames cover every window it reads).
-                c = unsafe { row_avx2(pq, yy, bases, arriving, leaving, row, c) };
+                // (An AVX-512 version timed the same: the sums wait on their loads.)
+                c = unsafe { row_avx2(pq, yy, bases, [eb, bx, bz], [ea, ax, az, w], row, c) };
             }
             while c < width {
                 let (sp, sq, sy) = one(c);
@@ -394,58 +390,6 @@ unsafe fn row_avx2(
         let d = _mm256_sqrt_ps(_mm256_max_ps(zero, d2));
         _mm256_storeu_ps(row.as_mut_ptr().add(c), d);
         c += 8;
-    }
-    c
-}
-
-/// [`row_avx2`] sixteen columns at a time. Returns the first column left (fewer than
-/// 16).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn row_avx512(
-    pq: &[f32],
-    yy: &[f32],
-    bases: &[(usize, usize, usize)],
-    arriving: [&[f32]; 3],
-    [ea, ax, az, w]: [f32; 4],
-    row: &mut [f32],
-    c_lo: usize,
-) -> usize {
-    use std::arch::x86_64::*;
-    let [eb, bx, bz] = arriving;
-    let width = row.len();
-    let (pp, yp) = (pq.as_ptr(), yy.as_ptr());
-    let (wax, waz) = (_mm512_set1_ps(w * ax), _mm512_set1_ps(w * az));
-    let (eav, inv_w, two) = (
-        _mm512_set1_ps(ea),
-        _mm512_set1_ps(1.0 / w),
-        _mm512_set1_ps(2.0),
-    );
-    let zero = _mm512_setzero_ps();
-    let mut c = c_lo;
-    while c + 16 <= width {
-        let (mut sp, mut sq, mut sy) = (zero, zero, zero);
-        for &(a, b, y) in bases {
-            debug_assert!(a.max(b) + c + 16 <= pq.len() && y + c + 16 <= yy.len());
-            sp = _mm512_add_ps(sp, _mm512_loadu_ps(pp.add(a + c)));
-            sq = _mm512_add_ps(sq, _mm512_loadu_ps(pp.add(b + c)));
-            sy = _mm512_add_ps(sy, _mm512_loadu_ps(yp.add(y + c)));
-        }
-        let (vx, vz, ve) = (
-            _mm512_loadu_ps(bx.as_ptr().add(c)),
-            _mm512_loadu_ps(bz.as_ptr().add(c)),
-            _mm512_loadu_ps(eb.as_ptr().add(c)),
-        );
-        let cc = _mm512_fnmadd_ps(waz, vz, _mm512_fnmadd_ps(wax, vx, sp));
-        let ss = _mm512_fmadd_ps(waz, vx, _mm512_fnmadd_ps(wax, vz, sq));
-        let r = _mm512_sqrt_ps(_mm512_fmadd_ps(cc, cc, _mm512_mul_ps(ss, ss)));
-        let d2 = _mm512_mul_ps(
-            _mm512_fnmadd_ps(two, _mm512_add_ps(sy, r), _mm512_add_ps(eav, ve)),
-            inv_w,
-        );
-        let d = _mm512_sqrt_ps(_mm512_max_ps(zero, d2));
-        _mm512_storeu_ps(row.as_mut_ptr().add(c), d);
-        c += 16;
     }
     c
 }
