@@ -8,6 +8,8 @@
     v = osteon.skin.cor(g.mesh, g.weights, g.skin.palette(pose), centers=c)
     v = osteon.skin.delta_mush(g.mesh, g.weights, g.skin.palette(pose))
     v = osteon.skin.direct_delta_mush(g.mesh, g.weights, g.skin.palette(pose))
+    ddm = osteon.skin.DirectDeltaMush(g.mesh, g.weights)                 # once
+    v = ddm.apply(g.skin.palette(pose))
 """
 
 from ._osteon import skin as _skin
@@ -18,5 +20,6 @@ cor = _skin.cor
 centers_of_rotation = _skin.centers_of_rotation
 delta_mush = _skin.delta_mush
 direct_delta_mush = _skin.direct_delta_mush
+DirectDeltaMush = _skin.DirectDeltaMush
 
-__all__ = ["lbs", "dqs", "cor", "centers_of_rotation", "delta_mush", "direct_delta_mush"]
+__all__ = ["lbs", "dqs", "cor", "centers_of_rotation", "delta_mush", "direct_delta_mush", "DirectDeltaMush"]

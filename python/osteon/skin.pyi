@@ -22,3 +22,8 @@ def delta_mush(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals
 
 def direct_delta_mush(mesh: Mesh, weights: SkinWeights, palette: npt.ArrayLike, normals: bool = False) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
     """Direct Delta Mush (smoothing folded into per-vertex matrices): (V, 3) positions, or (positions, normals)."""
+
+class DirectDeltaMush:
+    """Direct delta mush's per-vertex matrices, computed once; apply() skins by them."""
+    def __init__(self, mesh: Mesh, weights: SkinWeights) -> None: ...
+    def apply(self, palette: npt.ArrayLike, normals: bool = False) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]: ...

@@ -184,6 +184,14 @@ def test_direct_delta_mush_is_the_identity_at_rest_moves_rigidly_and_lands_near_
     lbs = osteon.skin.lbs(mesh, w, pal)
     gap = np.linalg.norm(direct - mush, axis=1)
     assert np.median(gap) < 0.5 * np.median(np.linalg.norm(lbs - mush, axis=1))
+    # Computed once, applied to many poses: the same numbers.
+    ddm = osteon.skin.DirectDeltaMush(mesh, w)
+    np.testing.assert_array_equal(ddm.apply(pal), direct)
+    p2, n2 = ddm.apply(pal, normals=True)
+    np.testing.assert_array_equal(p2, direct)
+    np.testing.assert_allclose(np.linalg.norm(n2, axis=1), 1, atol=1e-4)
+    with pytest.raises(ValueError, match="palette"):
+        ddm.apply(pal[:3])
     scene = g.scene_mesh("Walk", 0.3, method="direct-delta-mush")
     assert scene.positions.shape[0] >= 1728
     with pytest.raises(ValueError, match="direct-delta-mush"):

@@ -88,6 +88,7 @@ fn _osteon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     skin.add_function(wrap_pyfunction!(skinning::cor, &skin)?)?;
     skin.add_function(wrap_pyfunction!(skinning::delta_mush, &skin)?)?;
     skin.add_function(wrap_pyfunction!(skinning::direct_delta_mush, &skin)?)?;
+    skin.add_class::<skinning::DirectDeltaMush>()?;
     skin.add_function(wrap_pyfunction!(skinning::centers_of_rotation, &skin)?)?;
     m.add_submodule(&skin)?;
     // osteon.rig: a body and weights for a bare skeleton, a skeleton for a bare mesh.

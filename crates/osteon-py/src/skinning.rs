@@ -25,8 +25,9 @@ pub(crate) fn skin_with(
     skin_about(py, mesh, weights, palette, method, normals, None)
 }
 
-/// [`skin_with`], with the centres of rotation of [`osteon::skin::Method::Cor`] given
-/// (else computed here).
+/// [`skin_with`], with the method's preparation of the bind mesh given (the centres of
+/// rotation of [`osteon::skin::Method::Cor`], direct delta mush's matrices), else made
+/// here.
 fn skin_about(
     py: Python<'_>,
     mesh: &Mesh,
@@ -34,7 +35,7 @@ fn skin_about(
     palette: &Bound<'_, PyAny>,
     method: osteon::skin::Method,
     normals: bool,
-    centers: Option<Vec<Vec3>>,
+    prepared: Option<&osteon::skin::Prepared>,
 ) -> PyResult<Py<PyAny>> {
     let pal = palette_arg(palette)?;
     let (m, w) = (mesh.inner.clone(), weights.inner.clone());
@@ -48,12 +49,9 @@ fn skin_about(
         bytemuck::cast_slice_mut(&mut pf),
         bytemuck::cast_slice_mut(&mut nf),
     );
-    let prepared = centers.map(osteon::skin::Prepared::Centers);
     // Large meshes are split over the cores (the core decides from what size).
-    py.detach(|| {
-        osteon::skin::skin_mesh(&pal, &w, &m, &m.normals, method, prepared.as_ref(), p, n)
-    })
-    .map_err(value_error)?;
+    py.detach(|| osteon::skin::skin_mesh(&pal, &w, &m, &m.normals, method, prepared, p, n))
+        .map_err(value_error)?;
     let pos = shaped(py, pf, &[v], &[3]);
     if normals {
         Ok((pos, shaped(py, nf, &[v], &[3]))
@@ -164,6 +162,7 @@ pub(crate) fn cor(
         }
         None => None,
     };
+    let prepared = centers.map(osteon::skin::Prepared::Centers);
     skin_about(
         py,
         mesh,
@@ -171,8 +170,54 @@ pub(crate) fn cor(
         palette,
         osteon::skin::Method::Cor,
         normals,
-        centers,
+        prepared.as_ref(),
     )
+}
+
+/// DirectDeltaMush(mesh, weights): direct delta mush's per-vertex matrices, computed
+/// once (a fifth of a second for 57k vertices); .apply(palette, normals=False) skins
+/// the mesh by them, as direct_delta_mush does, without computing them again.
+#[pyclass(module = "osteon.skin", frozen)]
+pub(crate) struct DirectDeltaMush {
+    mesh: Mesh,
+    weights: SkinWeights,
+    prepared: osteon::skin::Prepared,
+}
+
+#[pymethods]
+impl DirectDeltaMush {
+    #[new]
+    fn new(py: Python<'_>, mesh: &Mesh, weights: &SkinWeights) -> PyResult<Self> {
+        let (m, w) = (mesh.inner.clone(), weights.inner.clone());
+        let method = osteon::skin::Method::DirectDeltaMush;
+        let prepared = py
+            .detach(|| osteon::skin::Prepared::new(&m, &w, method))
+            .map_err(value_error)?;
+        Ok(DirectDeltaMush {
+            mesh: Mesh { inner: m },
+            weights: SkinWeights { inner: w },
+            prepared,
+        })
+    }
+
+    /// apply(palette, normals=False) -> (V, 3) positions, or (positions, normals).
+    #[pyo3(signature = (palette, normals=false))]
+    fn apply(
+        &self,
+        py: Python<'_>,
+        palette: &Bound<'_, PyAny>,
+        normals: bool,
+    ) -> PyResult<Py<PyAny>> {
+        skin_about(
+            py,
+            &self.mesh,
+            &self.weights,
+            palette,
+            osteon::skin::Method::DirectDeltaMush,
+            normals,
+            Some(&self.prepared),
+        )
+    }
 }
 
 /// direct_delta_mush(mesh, weights, palette, normals=False): Direct Delta Mush (Le
