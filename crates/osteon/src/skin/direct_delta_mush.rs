@@ -42,16 +42,12 @@ const CONVERGED: f32 = 1e-6;
 /// The precomputed matrices of a mesh, for [`DirectDeltaMush::apply`].
 #[derive(Debug, Clone)]
 pub struct DirectDeltaMush {
-    /// Each vertex's welded number.
-    rep: Vec<u32>,
-    /// Per welded vertex, `INFLUENCES` slots: the joint and its `Ω` (upper triangle,
-    /// `xx xy xz x yy yz y zz z 1`); an unused slot has weight 0.
-    joints: Vec<u16>,
-    omega: Vec<[f32; 10]>,
-    /// Per welded vertex, `p`: the smoothed neighbourhood's centre about it.
-    centre: Vec<Vec3>,
-    /// The same, per block of sixteen vertices (not welded), value-major: what the
-    /// sixteen-lane kernel reads in whole vectors.
+    vertices: usize,
+    /// Each vertex's `INFLUENCES` slots (the joint and its `Ω`, upper triangle
+    /// `xx xy xz x yy yz y zz z 1`; an unused slot has weight 0) and `p`, the smoothed
+    /// neighbourhood's centre about it, by blocks of sixteen vertices, value-major:
+    /// what the sixteen-lane kernel reads in whole vectors, and the one-vertex path
+    /// lane by lane.
     blocks: Blocks,
 }
 
@@ -91,6 +87,21 @@ impl Blocks {
             }
         }
         b
+    }
+
+    /// Vertex `i`'s joint and `Ω` in slot `s`.
+    fn slot(&self, i: usize, s: usize) -> (u32, [f32; 10]) {
+        let (slot, l) = ((i / LANES) * INFLUENCES + s, i % LANES);
+        let omega = std::array::from_fn(|m| self.omega[(slot * 10 + m) * LANES + l]);
+        (self.joints[slot * LANES + l], omega)
+    }
+
+    /// Vertex `i`'s centre `p`.
+    fn centre(&self, i: usize) -> Vec3 {
+        let (b, l) = (i / LANES, i % LANES);
+        Vec3::from_array(std::array::from_fn(|c| {
+            self.centre[(b * 3 + c) * LANES + l]
+        }))
     }
 }
 
@@ -172,13 +183,9 @@ impl DirectDeltaMush {
             }
             centre[w] = c.as_vec3();
         }
-        let blocks = Blocks::new(&surface.rep, &joints, &omega, &centre);
         Ok(DirectDeltaMush {
-            rep: surface.rep,
-            joints,
-            omega,
-            centre,
-            blocks,
+            vertices: v,
+            blocks: Blocks::new(&surface.rep, &joints, &omega, &centre),
         })
     }
 
@@ -242,14 +249,14 @@ impl DirectDeltaMush {
         out_positions: &[Vec3],
         out_normals: &[Vec3],
     ) -> Result<(), SkinError> {
-        let v = self.rep.len();
+        let v = self.vertices;
         check_len("positions", v, positions.len())?;
         check_len("position output", v, out_positions.len())?;
         if !normals.is_empty() || !out_normals.is_empty() {
             check_len("normals", v, normals.len())?;
             check_len("normal output", v, out_normals.len())?;
         }
-        match self.joints.iter().max() {
+        match self.blocks.joints.iter().max() {
             Some(&j) if j as usize >= palette.len() => Err(SkinError::Joint {
                 joint: j as usize,
                 palette: palette.len(),
@@ -323,8 +330,7 @@ impl DirectDeltaMush {
     ) {
         let with_normals = !normals.is_empty();
         for i in 0..positions.len() {
-            let w = self.rep[first + i] as usize;
-            let (u, rotation) = self.vertex(palette, positions[i], w);
+            let (u, rotation) = self.vertex(palette, positions[i], first + i);
             out_positions[i] = u;
             if with_normals {
                 out_normals[i] = rotation * normals[i];
@@ -332,21 +338,21 @@ impl DirectDeltaMush {
         }
     }
 
-    /// Vertex at rest `u` (welded number `w`) in the pose: its place and rotation.
+    /// Vertex `i`, at rest `u`, in the pose: its place and rotation.
     #[inline]
-    fn vertex(&self, palette: &CorPalette, u: Vec3, w: usize) -> (Vec3, Quat) {
+    fn vertex(&self, palette: &CorPalette, u: Vec3, i: usize) -> (Vec3, Quat) {
         let matrices = palette.matrices();
-        let slots = w * INFLUENCES..(w + 1) * INFLUENCES;
-        let (joints, omega) = (&self.joints[slots.clone()], &self.omega[slots]);
+        let slots: [(u32, [f32; 10]); INFLUENCES] = std::array::from_fn(|s| self.blocks.slot(i, s));
         // A = Σ [R_j | o_j] Ω_ij, column by column, with each o_j taken from the first
         // joint's, o_j - o_1: the large part of o_j cancels out of A₃ - q pᵀ exactly
         // (Σ_j Ω_ij's moments about i are p and 1), and f32 keeps the small one. And
         // the blended rotation.
-        let reference = matrices[joints[0] as usize].transform_point3(u);
+        let reference = matrices[slots[0].0 as usize].transform_point3(u);
         let mut cols = [Vec3::ZERO; 4];
         let mut blend = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
         let mut first: Option<Quat> = None;
-        for (&j, o) in joints.iter().zip(omega) {
+        for (j, o) in &slots {
+            let j = *j;
             if o[9] == 0.0 {
                 break;
             }
@@ -366,7 +372,7 @@ impl DirectDeltaMush {
                 one
             };
         }
-        let (q, p) = (cols[3], self.centre[w]);
+        let (q, p) = (cols[3], self.blocks.centre(i));
         let cov = Mat3::from_cols(cols[0] - q * p.x, cols[1] - q * p.y, cols[2] - q * p.z);
         let start = if blend.length_squared() > 1e-12 {
             blend.normalize()
