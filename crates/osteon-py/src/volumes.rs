@@ -32,6 +32,23 @@ fn palettes_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<Mat4>>> {
 type Hits<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f32>>);
 
 /// Bounding volumes per bone (capsules and oriented boxes in each joint's frame).
+/// A capsule as a row: end a, end b, radius.
+fn capsule_row(c: &osteon::volumes::Capsule) -> [f32; 7] {
+    [c.a.x, c.a.y, c.a.z, c.b.x, c.b.y, c.b.z, c.radius]
+}
+
+/// `joints` rows of `N` values, NaN but where `rows` gives one (joint, values).
+fn joint_rows<const N: usize>(
+    joints: usize,
+    rows: impl Iterator<Item = (usize, [f32; N])>,
+) -> Vec<f32> {
+    let mut flat = vec![f32::NAN; joints * N];
+    for (k, r) in rows {
+        flat[k * N..(k + 1) * N].copy_from_slice(&r);
+    }
+    flat
+}
+
 #[pyclass(module = "osteon.volumes", frozen)]
 pub(crate) struct Volumes {
     inner: vo::BoneVolumes,
@@ -79,44 +96,28 @@ impl Volumes {
     /// NaN for a joint without vertices.
     #[getter]
     fn capsules<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let flat: Vec<f32> = self
-            .inner
-            .volumes
-            .iter()
-            .flat_map(|v| match v {
-                Some(v) => {
-                    let c = v.capsule;
-                    [c.a.x, c.a.y, c.a.z, c.b.x, c.b.y, c.b.z, c.radius]
-                }
-                None => [f32::NAN; 7],
-            })
-            .collect();
-        shaped(py, flat, &[self.inner.volumes.len()], &[7])
+        let vols = &self.inner.volumes;
+        let rows = vols.iter().enumerate();
+        let rows = rows.filter_map(|(k, v)| Some((k, capsule_row(&v.as_ref()?.capsule))));
+        shaped(py, joint_rows(vols.len(), rows), &[vols.len()], &[7])
     }
 
     /// (J, 15): per joint its box in its own frame: centre (3), axes as rows (9),
     /// half extents (3); NaN for a joint without vertices.
     #[getter]
     fn boxes<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let flat: Vec<f32> = self
-            .inner
-            .volumes
-            .iter()
-            .flat_map(|v| match v {
-                Some(v) => {
-                    let b = v.obb;
-                    let mut o = [0.0f32; 15];
-                    o[..3].copy_from_slice(&b.centre.to_array());
-                    for k in 0..3 {
-                        o[3 + 3 * k..6 + 3 * k].copy_from_slice(&b.axes.col(k).to_array());
-                    }
-                    o[12..].copy_from_slice(&b.half.to_array());
-                    o
-                }
-                None => [f32::NAN; 15],
-            })
-            .collect();
-        shaped(py, flat, &[self.inner.volumes.len()], &[15])
+        let vols = &self.inner.volumes;
+        let rows = vols.iter().enumerate().filter_map(|(k, v)| {
+            let b = v.as_ref()?.obb;
+            let mut o = [0.0f32; 15];
+            o[..3].copy_from_slice(&b.centre.to_array());
+            for a in 0..3 {
+                o[3 + 3 * a..6 + 3 * a].copy_from_slice(&b.axes.col(a).to_array());
+            }
+            o[12..].copy_from_slice(&b.half.to_array());
+            Some((k, o))
+        });
+        shaped(py, joint_rows(vols.len(), rows), &[vols.len()], &[15])
     }
 
     /// (J,) float64: the convex hull volume of the points each joint's volumes were
@@ -148,12 +149,8 @@ impl Volumes {
         let pal = palette_arg(palette)?;
         let posed = self.inner.posed_capsules(&pal).map_err(value_error)?;
         let j = self.inner.volumes.len();
-        let mut flat = vec![f32::NAN; j * 7];
-        for (k, c) in posed {
-            flat[k * 7..k * 7 + 7]
-                .copy_from_slice(&[c.a.x, c.a.y, c.a.z, c.b.x, c.b.y, c.b.z, c.radius]);
-        }
-        Ok(shaped(py, flat, &[j], &[7]))
+        let rows = posed.into_iter().map(|(k, c)| (k, capsule_row(&c)));
+        Ok(shaped(py, joint_rows(j, rows), &[j], &[7]))
     }
 
     /// raycast(palette, origins, directions, max_t=inf) -> (joints, t): for each ray
