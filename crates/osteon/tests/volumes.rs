@@ -100,6 +100,7 @@ fn a_ray_meets_a_capsule_where_sphere_tracing_does() {
 fn the_tree_gives_the_brute_force_answer() {
     let mut rng = Rng(11);
     let mut tree = CapsuleTree::default();
+    let mut worst = 0.0f32;
     for n in [0usize, 1, 5, 8, 9, 17, 30, 64, 70] {
         let caps: Vec<(usize, Capsule)> = (0..n)
             .map(|j| {
@@ -127,8 +128,13 @@ fn the_tree_gives_the_brute_force_answer() {
             let got = tree.raycast(o, d, max_t);
             match (got, brute) {
                 (Some(h), Some((j, t))) => {
+                    // The tree runs the AVX2 lanes (estimated roots, fused
+                    // multiply-adds) where the processor has them, the brute force the
+                    // one-lane form: both f32, rounded differently in the quadratic's
+                    // constant term (measured up to 1.0e-5 of the distance).
+                    worst = worst.max((h.t - t).abs() / t.max(1.0));
                     assert!(
-                        (h.t - t).abs() <= 1e-5 * t.max(1.0),
+                        (h.t - t).abs() <= 5e-5 * t.max(1.0),
                         "{n}: {} against {t}",
                         h.t
                     );
@@ -141,6 +147,7 @@ fn the_tree_gives_the_brute_force_answer() {
             }
         }
     }
+    eprintln!("tree against brute force: at most {worst:.2e} of the distance");
 }
 
 #[test]

@@ -105,20 +105,26 @@ pub(crate) fn ray_lane(oa: [f32; 3], ba: [f32; 3], r2: f32, reach: f32, d: [f32;
     let qb = baba * rdoa - baoa * bard;
     let qc = baba * oaoa - baoa * baoa - r2 * baba;
     let h = qb * qb - qa * qc;
-    let t_side = (-qb - h.max(0.0).sqrt()) / qa.max(f32::MIN_POSITIVE);
+    // Each smaller root as the product of the roots over the larger one, `c / (−b +
+    // √h)`: `−b − √h` cancels where the ray grazes. Where that denominator is not
+    // positive both roots lie behind the origin.
+    let den = h.max(0.0).sqrt() - qb;
+    let t_side = qc / den.max(f32::MIN_POSITIVE);
     let y = baoa + t_side * bard;
-    let side_ok = h >= 0.0 && qa > 1e-6 * baba && y > 0.0 && y < baba && t_side >= 0.0;
+    let side_ok = h >= 0.0 && den > 0.0 && qa > 1e-6 * baba && y > 0.0 && y < baba && t_side >= 0.0;
     // Ball at a.
     let ca = oaoa - r2;
     let ha = rdoa * rdoa - ca;
-    let t_a = -rdoa - ha.max(0.0).sqrt();
-    let a_ok = ha >= 0.0 && t_a >= 0.0;
+    let den_a = ha.max(0.0).sqrt() - rdoa;
+    let t_a = ca / den_a.max(f32::MIN_POSITIVE);
+    let a_ok = ha >= 0.0 && den_a > 0.0 && t_a >= 0.0;
     // Ball at b: origin − b = oa − ba.
     let rdob = rdoa - bard;
     let cb = oaoa - 2.0 * baoa + baba - r2;
     let hb = rdob * rdob - cb;
-    let t_b = -rdob - hb.max(0.0).sqrt();
-    let b_ok = hb >= 0.0 && t_b >= 0.0;
+    let den_b = hb.max(0.0).sqrt() - rdob;
+    let t_b = cb / den_b.max(f32::MIN_POSITIVE);
+    let b_ok = hb >= 0.0 && den_b > 0.0 && t_b >= 0.0;
     let inside = (qc < 0.0 && baoa >= 0.0 && baoa <= baba) || ca <= 0.0 || cb <= 0.0;
     let inf = f32::INFINITY;
     let t = (if side_ok { t_side } else { inf })
@@ -129,6 +135,125 @@ pub(crate) fn ray_lane(oa: [f32; 3], ba: [f32; 3], r2: f32, reach: f32, d: [f32;
     } else {
         t + skip
     }
+}
+
+/// [`ray_lane`] for eight capsules at once with AVX2 (`a`, `ba` lane by lane), the
+/// square roots and the divisions by the hardware's estimates and one Newton step each
+/// (`√x = x y (3 − x y²) / 2` with `y ≈ 1/√x`; `1/q = r (2 − q r)`, 22 bits): three roots
+/// and three divisions a lane on the divider take 5 to 6 cycles for each instruction
+/// while the multiply-add ports wait; the estimates go to those ports.
+/// Lanes whose `r2` is negative are empty and give `+∞`.
+///
+/// Safety: the processor has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(crate) unsafe fn ray_lanes_avx2(
+    a: &[[f32; 8]; 3],
+    ba: &[[f32; 8]; 3],
+    r2: &[f32; 8],
+    reach: &[f32; 8],
+    origin: [f32; 3],
+    d: [f32; 3],
+) -> [f32; 8] {
+    use std::arch::x86_64::*;
+    let ld = |x: &[f32; 8]| _mm256_loadu_ps(x.as_ptr());
+    let set = _mm256_set1_ps;
+    let (zero, inf) = (_mm256_setzero_ps(), set(f32::INFINITY));
+    let dot = |u: &[__m256; 3], v: &[__m256; 3]| {
+        _mm256_fmadd_ps(
+            u[0],
+            v[0],
+            _mm256_fmadd_ps(u[1], v[1], _mm256_mul_ps(u[2], v[2])),
+        )
+    };
+    // √x for x >= 0 (0 stays 0: the estimate of 1/√tiny is finite).
+    let sqrt = |x: __m256| {
+        let y = _mm256_rsqrt_ps(_mm256_max_ps(x, set(f32::MIN_POSITIVE)));
+        let xy = _mm256_mul_ps(x, y);
+        _mm256_mul_ps(
+            _mm256_mul_ps(set(0.5), xy),
+            _mm256_fnmadd_ps(xy, y, set(3.0)),
+        )
+    };
+    let ge = |x: __m256, y: __m256| _mm256_cmp_ps::<_CMP_GE_OQ>(x, y);
+    let gt = |x: __m256, y: __m256| _mm256_cmp_ps::<_CMP_GT_OQ>(x, y);
+    let (and, or) = (_mm256_and_ps, _mm256_or_ps);
+    let dv = [set(d[0]), set(d[1]), set(d[2])];
+    let mut oa = [
+        _mm256_sub_ps(set(origin[0]), ld(&a[0])),
+        _mm256_sub_ps(set(origin[1]), ld(&a[1])),
+        _mm256_sub_ps(set(origin[2]), ld(&a[2])),
+    ];
+    let ba = [ld(&ba[0]), ld(&ba[1]), ld(&ba[2])];
+    let (r2, reach) = (ld(r2), ld(reach));
+    // A far origin moved up to the capsule first (see ray_lane).
+    let skip = _mm256_max_ps(
+        _mm256_sub_ps(_mm256_sub_ps(zero, dot(&dv, &oa)), reach),
+        zero,
+    );
+    for k in 0..3 {
+        oa[k] = _mm256_fmadd_ps(dv[k], skip, oa[k]);
+    }
+    let baba = dot(&ba, &ba);
+    let bard = dot(&ba, &dv);
+    let baoa = dot(&ba, &oa);
+    let rdoa = dot(&dv, &oa);
+    let oaoa = dot(&oa, &oa);
+    let qa = _mm256_fnmadd_ps(bard, bard, baba);
+    let qb = _mm256_fmsub_ps(baba, rdoa, _mm256_mul_ps(baoa, bard));
+    let qc = _mm256_fmsub_ps(
+        baba,
+        oaoa,
+        _mm256_fmadd_ps(baoa, baoa, _mm256_mul_ps(r2, baba)),
+    );
+    let h = _mm256_fmsub_ps(qb, qb, _mm256_mul_ps(qa, qc));
+    // The smaller roots as in ray_lane, `c / (−b + √h)`, with 1/x estimated.
+    let recip = |x: __m256| {
+        let q = _mm256_max_ps(x, set(f32::MIN_POSITIVE));
+        let r = _mm256_rcp_ps(q);
+        _mm256_mul_ps(r, _mm256_fnmadd_ps(q, r, set(2.0)))
+    };
+    let den = _mm256_sub_ps(sqrt(_mm256_max_ps(h, zero)), qb);
+    let t_side = _mm256_mul_ps(qc, recip(den));
+    let y = _mm256_fmadd_ps(t_side, bard, baoa);
+    let side_ok = and(
+        and(
+            and(ge(h, zero), gt(den, zero)),
+            gt(qa, _mm256_mul_ps(set(1e-6), baba)),
+        ),
+        and(and(gt(y, zero), gt(baba, y)), ge(t_side, zero)),
+    );
+    let ca = _mm256_sub_ps(oaoa, r2);
+    let ha = _mm256_fmsub_ps(rdoa, rdoa, ca);
+    let den_a = _mm256_sub_ps(sqrt(_mm256_max_ps(ha, zero)), rdoa);
+    let t_a = _mm256_mul_ps(ca, recip(den_a));
+    let a_ok = and(and(ge(ha, zero), gt(den_a, zero)), ge(t_a, zero));
+    let rdob = _mm256_sub_ps(rdoa, bard);
+    let cb = _mm256_sub_ps(
+        _mm256_add_ps(_mm256_fnmadd_ps(set(2.0), baoa, oaoa), baba),
+        r2,
+    );
+    let hb = _mm256_fmsub_ps(rdob, rdob, cb);
+    let den_b = _mm256_sub_ps(sqrt(_mm256_max_ps(hb, zero)), rdob);
+    let t_b = _mm256_mul_ps(cb, recip(den_b));
+    let b_ok = and(and(ge(hb, zero), gt(den_b, zero)), ge(t_b, zero));
+    let inside = or(
+        and(gt(zero, qc), and(ge(baoa, zero), ge(baba, baoa))),
+        or(ge(zero, ca), ge(zero, cb)),
+    );
+    let t = _mm256_min_ps(
+        _mm256_blendv_ps(inf, t_side, side_ok),
+        _mm256_min_ps(
+            _mm256_blendv_ps(inf, t_a, a_ok),
+            _mm256_blendv_ps(inf, t_b, b_ok),
+        ),
+    );
+    let t = _mm256_blendv_ps(_mm256_add_ps(t, skip), skip, inside);
+    let t = _mm256_blendv_ps(inf, t, ge(r2, zero));
+    let mut out = [0.0f32; 8];
+    _mm256_storeu_ps(out.as_mut_ptr(), t);
+    out
 }
 
 /// The closest distance between the segments `p0`–`p1` and `q0`–`q1` (Ericson,
@@ -287,4 +412,81 @@ fn circumcircle(a: DVec2, b: DVec2, c: DVec2) -> (DVec2, f64) {
     let (b2, c2) = (ab.length_squared(), ac.length_squared());
     let centre = DVec2::new(ac.y * b2 - ab.y * c2, ab.x * c2 - ac.x * b2) / d;
     (a + centre, centre.length_squared())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 lanes (estimated roots and division) against the one-lane form on
+    /// random capsules: spheres (`a == b`), thin and fat ones, origins far away,
+    /// near and inside, rays along the axis, empty lanes.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn eight_lanes_give_what_one_lane_gives() {
+        if !crate::cpu::has_avx2() {
+            return;
+        }
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut f = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut hits, mut inside) = (0, 0);
+        for round in 0..4000 {
+            let (mut a, mut ba) = ([[0.0f32; 8]; 3], [[0.0f32; 8]; 3]);
+            let (mut r2, mut reach) = ([0.0f32; 8], [0.0f32; 8]);
+            for l in 0..8 {
+                let p = Vec3::new(f(), f(), f()) * 2.0 - 1.0;
+                let q = if l == 3 {
+                    p
+                } else {
+                    p + (Vec3::new(f(), f(), f()) - 0.5)
+                };
+                let r = 0.01 + 0.4 * f();
+                for k in 0..3 {
+                    a[k][l] = p[k];
+                    ba[k][l] = q[k] - p[k];
+                }
+                r2[l] = if l == 7 && round % 3 == 0 {
+                    -1.0
+                } else {
+                    r * r
+                };
+                reach[l] = (q - p).length() + r;
+            }
+            let scale = [0.5f32, 3.0, 400.0][round % 3];
+            let origin = (Vec3::new(f(), f(), f()) - 0.5) * scale;
+            let d = if round % 11 == 0 {
+                Vec3::new(ba[0][0], ba[1][0], ba[2][0]).normalize_or(Vec3::X)
+            } else {
+                ((Vec3::new(f(), f(), f()) - 0.5) - origin).normalize_or(Vec3::Y)
+            };
+            let (o, dv) = ([origin.x, origin.y, origin.z], [d.x, d.y, d.z]);
+            // SAFETY: checked above.
+            let got = unsafe { ray_lanes_avx2(&a, &ba, &r2, &reach, o, dv) };
+            for l in 0..8 {
+                let oa = [o[0] - a[0][l], o[1] - a[1][l], o[2] - a[2][l]];
+                let want = if r2[l] < 0.0 {
+                    f32::INFINITY
+                } else {
+                    ray_lane(oa, [ba[0][l], ba[1][l], ba[2][l]], r2[l], reach[l], dv)
+                };
+                if want.is_finite() {
+                    hits += 1;
+                    inside += (want == 0.0) as usize;
+                    assert!(
+                        (got[l] - want).abs() <= 2e-5 * want.max(1.0),
+                        "round {round} lane {l}: {} against {want}",
+                        got[l]
+                    );
+                } else {
+                    assert_eq!(got[l], f32::INFINITY, "round {round} lane {l}");
+                }
+            }
+        }
+        assert!(hits > 2000 && inside > 50, "{hits} hits, {inside} inside");
+    }
 }
