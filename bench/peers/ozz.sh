@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # The runtime side by side with ozz-animation (make bench-ozz): builds ozz's harness
 # from ../shared/peers/ozz into target/ozz, then runs it and osteon's runtime_rows on
-# the same inputs, interleaved, ROUNDS rounds (default 5); prints osteon / ozz (over 1:
+# the same inputs, interleaved, ROUNDS rounds (default 9); prints osteon / ozz (over 1:
 # osteon faster), the median over the rounds of each round's ratio of medians, and the
 # range over the rounds; then skinning at 1M vertices against the copy bandwidth
 # (STREAM copy, one thread) over osteon's 72 bytes a vertex. The last line reads
 # `lowest osteon/ozz median ratio: R (task)`.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-rounds=${ROUNDS:-5}
+rounds=${ROUNDS:-9}
 data="${OSTEON_DATA:-../shared/data}"
 case "$data" in /*) ;; *) data="$root/$data" ;; esac
 cmu="$data/bvh/cmu_01_03.bvh"
