@@ -106,6 +106,14 @@ export async function skinned(m, c, f, method) {
   return new Float32Array(await bytes(`/api/scene/${m.id}/clip/${c}/skinned/${f}?method=${method}`, 'skinned'));
 }
 
+/** The core's CPU skinning of frame `f` with its normals: { positions, normals }, 3V
+ * floats each (what the page draws for delta mush and direct delta mush). */
+export async function given(m, c, f, method) {
+  const all = new Float32Array(await bytes(`/api/scene/${m.id}/clip/${c}/skinned/${f}?method=${method}&normals=1`, `${m.name}: ${method}`));
+  const half = all.length / 2;
+  return { positions: all.subarray(0, half), normals: all.subarray(half) };
+}
+
 /** Sends a dropped file; resolves to the new scene id or throws the reader's error. */
 export async function upload(file) {
   const res = await fetch(`/api/upload?name=${encodeURIComponent(file.name)}`, {

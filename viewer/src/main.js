@@ -39,7 +39,7 @@ const state = {
   loop: true,
   display: params.get('display') || 'shaded', // shaded | wireframe | both | none
   skeleton: params.get('skeleton') !== '0',
-  method: params.get('method') || 'lbs', // lbs | dqs | cor | side
+  method: params.get('method') || 'lbs', // lbs | dqs | cor | delta-mush | direct-delta-mush | side
   heat: false,
   wrinkles: false,
   volumes: false,
@@ -196,14 +196,21 @@ async function setClip(sc, c) {
   refreshUi();
 }
 
-/** The skinning methods in the shader's order (osteonMethod). */
+/** The skinning methods in the shader's order (osteonMethod); the methods the core
+ * skins on the CPU for the page (method 3, the positions and normals given). */
 const METHODS = ['lbs', 'dqs', 'cor'];
+const CPU_METHODS = ['delta-mush', 'direct-delta-mush'];
+
+/** The shader method (and view) that draws skinning method m. */
+function viewOf(m) {
+  return CPU_METHODS.includes(m) ? 3 : METHODS.indexOf(m);
+}
 
 /** Which of a scene's meshes and skeleton the display options show. */
 function showViews(sc) {
   const side = state.method === 'side';
   for (const v of sc.views) {
-    const shown = side ? v.method < 2 : v.method === METHODS.indexOf(state.method);
+    const shown = side ? v.method < 2 : v.method === viewOf(state.method);
     v.shaded.visible = shown && (state.display === 'shaded' || state.display === 'both');
     v.wire.visible = shown && (state.display === 'wireframe' || state.display === 'both');
     v.wire.material.opacity = state.display === 'wireframe' ? 0.9 : 0.45;
@@ -211,7 +218,8 @@ function showViews(sc) {
   if (sc.skel) sc.skel.group.visible = state.skeleton;
 }
 
-/** The skinned meshes of a scene: one for LBS, DQS or CoR, LBS and DQS side by side. */
+/** The skinned meshes of a scene: one for LBS, DQS, CoR or the core's given positions,
+ * LBS and DQS side by side. */
 function buildViews(sc, texels) {
   for (const v of sc.views) {
     sc.group.remove(v.shaded, v.wire);
@@ -220,7 +228,7 @@ function buildViews(sc, texels) {
   sc.views = [];
   if (!sc.geometry) return;
   const k = sc.mesh.influences;
-  for (const method of [0, 1, 2]) {
+  for (const method of [0, 1, 2, 3]) {
     const uniforms = skinUniforms(sc.tex, method, { texture: sc.morphTex, vertices: sc.morph ? sc.mesh.vertices : 0 },
       { texture: sc.controlTex, ...(sc.lattice ?? {}) });
     if (sc.weights) setMorphWeights(uniforms, sc.weights);
@@ -251,13 +259,47 @@ function current() {
   return state.scenes[state.selected];
 }
 
-/** Shows skinning method `m` (lbs, dqs, cor, side), with what it needs. */
+/** Shows skinning method `m` (lbs, dqs, cor, delta-mush, direct-delta-mush, side),
+ * with what it needs. */
 async function setMethod(m) {
   state.method = m;
   $('method').value = m;
   await withCenters();
+  await Promise.all(state.scenes.map((sc) => applyGiven(sc, Math.max(0, sc.frame))));
   layout();
   refreshUi();
+}
+
+/** Delta mush and direct delta mush: frame f's positions and normals skinned by the
+ * core (api.given) into the geometry. One request at a time a scene, the latest frame
+ * asked next; resolves once the frame asked last is in (or nothing is to do: another
+ * method shown, an error). */
+function applyGiven(sc, f) {
+  if (!sc.geometry || !sc.clip || !CPU_METHODS.includes(state.method)) return Promise.resolve();
+  sc.givenWanted = f;
+  const holds = (f) => sc.given?.geometry === sc.geometry && sc.given.clip === sc.clipIndex
+    && sc.given.frame === f && sc.given.method === state.method;
+  sc.givenLoop ??= (async () => {
+    for (;;) {
+      const [f, method, geometry, clip] = [sc.givenWanted, state.method, sc.geometry, sc.clipIndex];
+      if (!CPU_METHODS.includes(method) || holds(f)) break;
+      try {
+        const got = await api.given(sc.meta, clip, f, method);
+        const [p, n] = [geometry.attributes.osteonGiven, geometry.attributes.osteonGivenNormal];
+        if (got.positions.length !== p.array.length) throw new Error(`${sc.meta.name}: ${method}: ${got.positions.length / 3} vertices, the mesh has ${p.array.length / 3}`);
+        p.array.set(got.positions);
+        n.array.set(got.normals);
+        p.needsUpdate = n.needsUpdate = true;
+        sc.given = { geometry, clip, frame: f, method, ...got };
+      } catch (err) {
+        showError(err.message);
+        break;
+      }
+      redraw();
+    }
+    sc.givenLoop = null;
+  })();
+  return sc.givenLoop;
 }
 
 /** When CoR is shown: every skinned scene's centres of rotation, fetched once into
@@ -370,6 +412,7 @@ function updateScene(sc, follow) {
   applyLattice(sc, f);
   volumes.update(sc, state.volumes, redraw);
   applySprings(sc, f);
+  applyGiven(sc, f);
   sc.skel.update(sc.clip.positions, f);
   if (follow && prevRoot) {
     const d = rootPosition(sc, f).sub(prevRoot);
@@ -859,6 +902,8 @@ async function start() {
   fetch('/api/drawn', { method: 'POST' }).catch(() => {});
   if (SCREENSHOT) {
     await Promise.allSettled(fullClips);
+    // The core's positions for the frame shown (the scenes take it at the render).
+    await Promise.all(state.scenes.map((sc) => sc.clip && applyGiven(sc, frameAt(sc.clip, state.time))));
     layout(); // framed on the frame shown, now that whole clips are in
     renderNow();
     const png = await new Promise((r) => renderer.domElement.toBlob(r, 'image/png'));
@@ -907,7 +952,8 @@ window.osteon = {
     return Array.from(sc.clip.positions.subarray(3 * j * f, 3 * j * (f + 1)));
   },
   /** The skinned positions of scene i's current frame, computed by the GPU. */
-  /** Shows skinning method m (lbs, dqs, cor, side); resolves once it is drawable. */
+  /** Shows skinning method m (lbs, dqs, cor, delta-mush, direct-delta-mush, side);
+   * resolves once it is drawable. */
   setMethod,
   readback: (i, method) => {
     const sc = state.scenes[i];
@@ -916,7 +962,13 @@ window.osteon = {
     const lattice = state.lattice && sc.lattice && sc.clip.control
       ? { ...sc.lattice, control: sc.clip.control.subarray(3 * count * f, 3 * count * (f + 1)) } : null;
     const springs = state.springs && sc.springFrame === f ? sc.springs : null;
-    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled, lattice, springs));
+    const given = method === 3 && sc.given?.frame === f && sc.given.clip === sc.clipIndex ? sc.given : null;
+    return Array.from(gpuSkin(sc.mesh, sc.tex.image.data, sc.meta.joints.length, sc.clip.texels, method, sc.morph, sc.weights, wrinkled, lattice, springs, given));
+  },
+  /** The frame and method of the core's positions scene i holds (null: none). */
+  given: (i) => {
+    const g = state.scenes[i].given;
+    return g ? { clip: g.clip, frame: g.frame, method: g.method } : null;
   },
   /** Scene i's blend shapes: names and the weights drawn now (null without). */
   morph: (i) => {

@@ -13,12 +13,13 @@ function compile(gl, type, src) {
 
 /**
  * Skins `mesh` (api.js arrays) with one frame's palette (4 texels J floats) on the GPU;
- * method 0 LBS, 1 DQS, 2 CoR (about `mesh.centers`); morphed first by `morph` (api.morph) at `weights` when given,
+ * method 0 LBS, 1 DQS, 2 CoR (about `mesh.centers`), 3 the core's positions and normals
+ * `given` ({ positions, normals }, 3V floats each); morphed first by `morph` (api.morph) at `weights` when given,
  * wrinkled after by `amplitudes` (one a wrinkle) when given; through `lattice`
  * ({ control: 3C floats, divisions, min, max }) instead of skinned when given.
  * Returns 3V floats.
  */
-export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null, lattice = null, springs = null) {
+export function gpuSkin(mesh, palette, joints, texels, method, morph = null, weights = null, amplitudes = null, lattice = null, springs = null, given = null) {
   const gl = document.createElement('canvas').getContext('webgl2');
   if (!gl) throw new Error('no WebGL2');
   const k = mesh.influences;
@@ -33,6 +34,8 @@ in vec4 osteonJoints0;
 in vec4 osteonWeights0;
 in vec2 osteonWrinkle;
 in vec3 osteonCenter;
+in vec3 osteonGiven;
+in vec3 osteonGivenNormal;
 in vec3 osteonSpring;
 ${k > 4 ? 'in vec4 osteonJoints1;\nin vec4 osteonWeights1;' : '#define osteonJoints1 vec4(0.0)\n#define osteonWeights1 vec4(0.0)'}
 out vec3 skinnedPosition;
@@ -84,6 +87,8 @@ void main() { color = vec4(0.0); }`;
   attribute('osteonWrinkle', mesh.wrinkles ?? new Float32Array(2 * v), 2);
   attribute('osteonCenter', mesh.centers ?? new Float32Array(3 * v), 3);
   attribute('osteonSpring', springs ?? new Float32Array(3 * v), 3);
+  attribute('osteonGiven', given?.positions ?? new Float32Array(3 * v), 3);
+  attribute('osteonGivenNormal', given?.normals ?? new Float32Array(3 * v), 3);
   if (k > 4) {
     attribute('osteonJoints1', part(mesh.joints, false), 4);
     attribute('osteonWeights1', part(mesh.weights, false), 4);

@@ -1,5 +1,6 @@
 // GPU skinning: the core's LBS, DQS and CoR kernels (crates/osteon/src/skin/{lbs,dqs,cor}.rs)
-// written again in GLSL, and the three.js materials patched to use them. The palette
+// written again in GLSL (delta mush and direct delta mush come from the core, a frame at
+// a time), and the three.js materials patched to use them. The palette
 // comes from the core, one texture row a joint:
 //   texels 0-2  rows of the LBS matrix M_j = P_j B_j^-1 (3x4)
 //   texels 3-4  M_j's rigid part as a unit dual quaternion (real, dual; x y z w)
@@ -10,7 +11,7 @@ import * as THREE from 'three';
 
 export const SKINNING_GLSL = /* glsl */ `
 uniform highp sampler2D osteonPalette;
-uniform int osteonMethod; // 0 LBS, 1 DQS, 2 CoR
+uniform int osteonMethod; // 0 LBS, 1 DQS, 2 CoR, 3 given by the core (osteonGiven)
 
 vec4 osteonTexel(int j, int i) { return texelFetch(osteonPalette, ivec2(i, j), 0); }
 
@@ -98,9 +99,13 @@ void osteonCor(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, 
   on = n + s * cross(q.xyz, cross(q.xyz, n) + q.w * n);
 }
 
+// Method 3: the methods without a shader here (delta mush's smoothing rounds run over
+// the whole mesh; direct delta mush's moments would need ten texels a vertex), skinned
+// by the core on the CPU and sent a frame at a time (osteonGiven, osteonGivenNormal).
 void osteonSkin(vec3 p, vec3 n, vec4 j0, vec4 w0, vec4 j1, vec4 w1, out vec3 op, out vec3 on) {
   if (osteonMethod == 1) osteonDqs(p, n, j0, w0, j1, w1, op, on);
   else if (osteonMethod == 2) osteonCor(p, n, j0, w0, j1, w1, op, on);
+  else if (osteonMethod == 3) { op = osteonGiven; on = osteonGivenNormal; }
   else osteonLbs(p, n, j0, w0, j1, w1, op, on);
 }
 
@@ -290,6 +295,8 @@ attribute vec4 osteonJoints0;
 attribute vec4 osteonWeights0;
 attribute vec2 osteonWrinkle;
 attribute vec3 osteonCenter;
+attribute vec3 osteonGiven;
+attribute vec3 osteonGivenNormal;
 // Skin on springs (crates/osteon/src/deform/jiggle.rs): the core steps the springs and
 // sends each vertex's offset from its skinned position a frame; zero when off.
 attribute vec3 osteonSpring;
@@ -374,7 +381,8 @@ export function skinMaterial(material, uniforms, influences, texels) {
   return material;
 }
 
-/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS, 2 CoR); `morph` the
+/** Uniforms for one skinned mesh instance (method 0 LBS, 1 DQS, 2 CoR, 3 given by the
+ * core); `morph` the
  * texture of its targets and its vertex count (none: no morphs). */
 export function skinUniforms(texture, method, morph = null, lattice = null) {
   return {
@@ -421,6 +429,9 @@ export function skinnedGeometry(mesh) {
   // The centres of rotation come later (api.centers), when CoR is first shown.
   g.setAttribute('osteonCenter', new THREE.BufferAttribute(mesh.centers ?? new Float32Array(3 * mesh.vertices), 3));
   g.setAttribute('osteonSpring', new THREE.BufferAttribute(new Float32Array(3 * mesh.vertices), 3));
+  // Delta mush and direct delta mush: the core's positions and normals a frame (api.given).
+  g.setAttribute('osteonGiven', new THREE.BufferAttribute(new Float32Array(3 * mesh.vertices), 3));
+  g.setAttribute('osteonGivenNormal', new THREE.BufferAttribute(new Float32Array(3 * mesh.vertices), 3));
   g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
   if (mesh.uvs) g.setAttribute('uv', new THREE.BufferAttribute(mesh.uvs, 2));
   return g;

@@ -49,6 +49,22 @@ function png(file) {
   return { w, h, colours: colours.size, warm, centre: warm ? [cx / warm / w, cy / warm / h] : null };
 }
 
+it('osteon view --screenshot draws delta mush as the core skins the frame shown', { skip: skip || false }, () => {
+  // The twist at 0.9 s: LBS and delta mush pinch the middle (the core's delta mush
+  // does not undo the collapse), DQS keeps it round: fewer body pixels.
+  const dir = tempDir();
+  const twist = path.join(dir, 'twist.glb');
+  osteon('example', 'twist', twist);
+  const body = (method) => {
+    const out = path.join(dir, `${method}.png`);
+    execFileSync(BIN, ['view', twist, '--screenshot', out, '--time', '0.9', '--size', '480x320', '--method', method], { stdio: 'pipe', env: { ...process.env, OSTEON_CHROMIUM: CHROMIUM } });
+    return png(out).warm;
+  };
+  const [dqs, mush, direct] = [body('dqs'), body('delta-mush'), body('direct-delta-mush')];
+  assert.ok(mush < 0.93 * dqs && direct < 0.93 * dqs, `body pixels: delta mush ${mush}, direct ${direct}, DQS ${dqs}`);
+  assert.ok(mush > 0.5 * dqs, `delta mush ${mush} against DQS ${dqs}: the body is drawn`);
+});
+
 it('osteon view --screenshot renders a frame into a PNG', { skip: skip || false }, () => {
   const dir = tempDir();
   const twist = path.join(dir, 'twist.glb'), out = path.join(dir, 'shot.png');

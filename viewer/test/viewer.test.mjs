@@ -492,6 +492,42 @@ describe('viewer', { skip: skip || false }, () => {
     });
   });
 
+  it('shows delta mush and direct delta mush as the core skins them on the CPU', async () => {
+    const files = [twist];
+    if (meshes) files.push(path.join(meshes, 'Fox.glb'));
+    await withPage(browser, files, async ({ v, page }) => {
+      await page.waitForFunction(() => window.osteon.loading() === 0);
+      for (const [name, t] of [['delta-mush', 0.7], ['direct-delta-mush', 1.3]]) {
+        await page.selectOption('#method', name);
+        await scrub(page, t);
+        for (let s = 0; s < files.length; s++) {
+          await page.waitForFunction(([s, name]) => {
+            const o = window.osteon, g = o.given(s);
+            return g && g.method === name && g.frame === o.frameOf(s);
+          }, [s, name], { timeout: 30000 });
+          const f = await page.evaluate((s) => window.osteon.frameOf(s), s);
+          const shown = await page.evaluate((s) => window.osteon.state.scenes[s].views.filter((v) => v.shaded.visible).map((v) => v.method), s);
+          assert.deepEqual(shown, [3], `${name}: the view of the core's positions is the one drawn`);
+          const gpu = await page.evaluate((s) => window.osteon.readback(s, 3), s);
+          const url = (m) => `${v.url}api/scene/${s}/clip/0/skinned/${f}?method=${m}`;
+          const cpu = new Float32Array(await (await fetch(url(name))).arrayBuffer());
+          const { worst, diag } = apart(gpu, Array.from(cpu));
+          assert.ok(worst < 1e-5 * diag, `${name}, scene ${s}, frame ${f}: the page ${worst} from the core (diagonal ${diag})`);
+          // And it is not LBS: the smoothing moved the mesh.
+          const lbs = new Float32Array(await (await fetch(url('lbs'))).arrayBuffer());
+          assert.ok(apart(gpu, Array.from(lbs)).worst > 1e-3 * diag, `${name}, scene ${s}: drawn as LBS`);
+        }
+      }
+      // With normals: positions then normals, unit length.
+      const both = new Float32Array(await (await fetch(`${v.url}api/scene/0/clip/0/skinned/0?method=delta-mush&normals=1`)).arrayBuffer());
+      const half = both.length / 2;
+      for (let i = half; i < both.length; i += 3) {
+        assert.ok(Math.abs(Math.hypot(both[i], both[i + 1], both[i + 2]) - 1) < 1e-3, `normal ${(i - half) / 3}`);
+      }
+      assert.equal((await fetch(`${v.url}api/scene/0/clip/0/skinned/0?method=mush`)).status, 400);
+    });
+  });
+
   it('puts the skin on springs as the core steps them, and takes them off', async () => {
     const dir2 = tempDir();
     const walker = path.join(dir2, 'walker.bvh');

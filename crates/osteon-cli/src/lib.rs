@@ -154,6 +154,10 @@ pub enum ViewMethod {
     Dqs,
     /// Optimized centres of rotation.
     Cor,
+    /// LBS corrected by delta mush (computed by the core on the CPU, frame by frame).
+    DeltaMush,
+    /// Direct delta mush (computed by the core on the CPU, frame by frame).
+    DirectDeltaMush,
     /// LBS and DQS, side by side.
     Side,
 }

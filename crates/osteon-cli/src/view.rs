@@ -36,6 +36,8 @@ fn method_name(m: ViewMethod) -> &'static str {
         ViewMethod::Lbs => "lbs",
         ViewMethod::Dqs => "dqs",
         ViewMethod::Cor => "cor",
+        ViewMethod::DeltaMush => "delta-mush",
+        ViewMethod::DirectDeltaMush => "direct-delta-mush",
         ViewMethod::Side => "side",
     }
 }

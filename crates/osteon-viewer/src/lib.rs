@@ -222,7 +222,8 @@ impl Viewer {
 
     /// Renders the page in headless Chromium at `time` seconds and writes the picture
     /// to `out` (PNG, through a temporary file).
-    /// `method` is the skinning shown: `lbs`, `dqs` or `side`.
+    /// `method` is the skinning shown: `lbs`, `dqs`, `cor`, `delta-mush`,
+    /// `direct-delta-mush` or `side`.
     pub fn screenshot(
         &self,
         out: &Path,

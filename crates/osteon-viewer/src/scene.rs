@@ -174,9 +174,10 @@ pub struct Scene {
     /// deformation driven by the skeleton): the page deforms the mesh through it on
     /// demand.
     pub lattice: Option<Arc<osteon::deform::SkinnedLattice>>,
-    /// Each vertex's centre of rotation (skinning by CoR), computed on the first
-    /// request: a scene whose page never shows CoR never pays for them.
-    pub centers: Arc<std::sync::OnceLock<Option<osteon::skin::Prepared>>>,
+    /// What the methods that need it compute once from the bind mesh, each on its
+    /// first request (a scene whose page never shows CoR never pays for its centres):
+    /// CoR's centres, delta mush's rest offsets, direct delta mush's moments.
+    pub prepared: Arc<[std::sync::OnceLock<Option<osteon::skin::Prepared>>; 3]>,
     /// Bounding volumes per bone for picking, fitted on the first request (over the
     /// bind pose and frames of every clip).
     pub volumes: Arc<std::sync::OnceLock<Option<osteon::volumes::BoneVolumes>>>,
@@ -703,7 +704,7 @@ impl Scene {
             wrinkling: self.wrinkling.clone(),
             lattice: self.lattice.clone(),
             // New weights, new centres and volumes.
-            centers: Default::default(),
+            prepared: Default::default(),
             volumes: Default::default(),
             springs: Default::default(),
         }
@@ -747,7 +748,7 @@ impl Scene {
             morph: None,
             wrinkling: None,
             lattice: None,
-            centers: Default::default(),
+            prepared: Default::default(),
             volumes: Default::default(),
             springs: Default::default(),
         };
@@ -1415,22 +1416,31 @@ impl Scene {
         )
     }
 
-    pub fn cor_prepared(&self) -> Option<&osteon::skin::Prepared> {
-        self.centers
-            .get_or_init(|| {
-                osteon::skin::Prepared::new(
-                    self.mesh.as_ref()?,
-                    self.weights.as_ref()?,
-                    Method::Cor,
-                )
-                .ok()
-            })
-            .as_ref()
+    /// What `method` computes once from the bind mesh (CoR, delta mush, direct delta
+    /// mush), made on the first request; `None` for a method without.
+    pub fn prepared(&self, method: Method) -> Option<&osteon::skin::Prepared> {
+        let cell = match method {
+            Method::Cor => &self.prepared[0],
+            Method::DeltaMush => &self.prepared[1],
+            Method::DirectDeltaMush => &self.prepared[2],
+            Method::Lbs | Method::Dqs => return None,
+        };
+        cell.get_or_init(|| {
+            osteon::skin::Prepared::new(self.mesh.as_ref()?, self.weights.as_ref()?, method).ok()
+        })
+        .as_ref()
     }
 
-    /// The mesh skinned on the CPU by the core's kernels at a frame of a clip: what the
-    /// GPU shaders are checked against.
-    pub fn skinned(&self, clip: usize, frame: usize, method: Method) -> Option<Vec<Vec3>> {
+    /// The mesh skinned on the CPU by the core's kernels at a frame of a clip, its
+    /// positions and normals: what the GPU shaders are checked against, and what the
+    /// page draws for the methods it has no shader for (delta mush, direct delta
+    /// mush).
+    pub fn skinned(
+        &self,
+        clip: usize,
+        frame: usize,
+        method: Method,
+    ) -> Option<(Vec<Vec3>, Vec<Vec3>)> {
         let c = &self.clips.get(clip)?.clip;
         if frame >= c.num_frames() {
             return None;
@@ -1449,14 +1459,11 @@ impl Scene {
             root: self.root,
         };
         let prepared = match method {
-            Method::Cor => Some(self.cor_prepared()?),
-            _ => None,
+            Method::Lbs | Method::Dqs => None,
+            _ => Some(self.prepared(method)?),
         };
-        Some(
-            rig.deform_with(c.frame(frame), method, prepared)
-                .ok()?
-                .positions,
-        )
+        let m = rig.deform_with(c.frame(frame), method, prepared).ok()?;
+        Some((m.positions, m.normals))
     }
 
     /// The bounding box of every joint over every clip: where the character goes (the
@@ -1681,7 +1688,7 @@ mod tests {
         .unwrap();
         assert_eq!(s.skeleton.len(), 1);
         assert_eq!(s.clips.len(), 1);
-        let p = s.skinned(0, 0, Method::Dqs).unwrap();
+        let (p, _) = s.skinned(0, 0, Method::Dqs).unwrap();
         assert!((p[1] - Vec3::X).length() < 1e-6);
     }
 }

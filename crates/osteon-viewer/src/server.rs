@@ -394,7 +394,7 @@ async fn centers(State(s): State<Arc<AppState>>, Path(id): Path<usize>) -> Respo
         Err(r) => return r,
     };
     let computed = tokio::task::spawn_blocking(move || {
-        sc.cor_prepared().and_then(|p| p.centers()).map(|c| {
+        sc.prepared(Method::Cor).and_then(|p| p.centers()).map(|c| {
             let mut out = Vec::with_capacity(c.len() * 12);
             push_f32(&mut out, c.iter().flat_map(|p| p.to_array()));
             out
@@ -558,9 +558,13 @@ struct MethodQuery {
     wrinkles: Option<u8>,
     /// 1: through the lattice instead.
     lattice: Option<u8>,
+    /// 1: the normals too (3V f32 after the positions).
+    normals: Option<u8>,
 }
 
-/// The mesh skinned by the core on the CPU (3V f32): the reference for the GPU.
+/// The mesh skinned by the core on the CPU (3V f32, then 3V normals with `normals=1`):
+/// the reference for the GPU, and what the page draws for delta mush and direct delta
+/// mush. Off the server's own threads: delta mush's first request prepares the mesh.
 async fn skinned(
     State(s): State<Arc<AppState>>,
     Path((id, c, f)): Path<(usize, usize, usize)>,
@@ -574,27 +578,36 @@ async fn skinned(
         None | Some("lbs") => Method::Lbs,
         Some("dqs") => Method::Dqs,
         Some("cor") => Method::Cor,
+        Some("delta-mush") => Method::DeltaMush,
+        Some("direct-delta-mush") => Method::DirectDeltaMush,
         Some(m) => {
             return refuse(
                 StatusCode::BAD_REQUEST,
-                &format!("method {m:?}: lbs, dqs or cor"),
+                &format!("method {m:?}: lbs, dqs, cor, delta-mush or direct-delta-mush"),
             )
         }
     };
-    let skinned = if q.lattice == Some(1) {
-        sc.through_lattice(c, f)
-    } else if q.wrinkles == Some(1) {
-        sc.wrinkled(c, f, method)
-    } else {
-        sc.skinned(c, f, method)
-    };
-    match skinned {
-        Some(p) => {
-            let mut out = Vec::with_capacity(p.len() * 12);
-            push_f32(&mut out, p.iter().flat_map(|p| p.to_array()));
-            binary(out)
+    let with_normals = q.normals == Some(1);
+    let computed = tokio::task::spawn_blocking(move || {
+        let (p, n) = if q.lattice == Some(1) {
+            (sc.through_lattice(c, f)?, Vec::new())
+        } else if q.wrinkles == Some(1) {
+            (sc.wrinkled(c, f, method)?, Vec::new())
+        } else {
+            sc.skinned(c, f, method)?
+        };
+        if with_normals && n.len() != p.len() {
+            return None;
         }
-        None => refuse(StatusCode::NOT_FOUND, "no such clip, frame or mesh"),
+        let n = if with_normals { &n[..] } else { &[] };
+        let mut out = Vec::with_capacity((p.len() + n.len()) * 12);
+        push_f32(&mut out, p.iter().chain(n).flat_map(|p| p.to_array()));
+        Some(out)
+    })
+    .await;
+    match computed {
+        Ok(Some(out)) => binary(out),
+        _ => refuse(StatusCode::NOT_FOUND, "no such clip, frame or mesh"),
     }
 }
 
