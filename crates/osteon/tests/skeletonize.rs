@@ -250,8 +250,11 @@ fn fit_body(sk: &Skeleton) -> Humanoid {
 #[test]
 fn the_template_lands_on_the_joints_of_generated_bodies() {
     // Bodies generated around known skeletons: the template's joints against the
-    // skeletons' own, matched by role. (The goal is a mean of 2 % of the
-    // height; these bounds are what the fit reaches today, a little above it.)
+    // skeletons' own, matched by role. The goal is a mean of 2 % of the
+    // height: met on the walker (1.75 %) and games105 (1.35 %); CMU's body reaches
+    // 3.96 % (its shoulders are at the end of long clavicles that the body does not
+    // show, and its root sits 6 % of the height above the hip joints, where the
+    // template's Hips, between them, does not go).
     let walker = osteon::builtin::walker();
     let h = fit_body(walker.skeleton());
     let (mean, worst, at, n) = against(walker.skeleton(), &h);
@@ -260,11 +263,14 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
         h.rest_pose
     );
     assert_eq!(n, 21);
-    assert!(mean < 0.025, "walker: mean {mean} (worst {worst} {at})");
+    assert!(mean < 0.02, "walker: mean {mean} (worst {worst} {at})");
     let Some(dir) = common::shared_data() else {
         return;
     };
-    for (file, bound) in [("games105_walk_forward.bvh", 0.03), ("cmu_01_03.bvh", 0.05)] {
+    for (file, bound) in [
+        ("games105_walk_forward.bvh", 0.02),
+        ("cmu_01_03.bvh", 0.045),
+    ] {
         let clip = osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
             .unwrap()
             .clip;
