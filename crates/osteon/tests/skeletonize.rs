@@ -401,7 +401,7 @@ fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin()
     // RiggedFigure (Khronos sample, Z up, facing -Y in its bind space): its mesh alone,
     // the template fitted, against its own bind joints matched by role by hand (its
     // names say only torso, neck, arm and leg with a number). The goal is 3 %
-    // of the height; this is what the fit reaches today.
+    // of the height; the fit reaches 4.8 % (its box of a head, its feet).
     let Some(dir) = common::shared_data() else {
         return;
     };
@@ -450,7 +450,7 @@ fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin()
         h.rest_pose
     );
     assert!((h.height - 1.45).abs() < 0.01, "height {}", h.height);
-    assert!(mean < 0.07, "mean {mean}");
+    assert!(mean < 0.055, "mean {mean}");
     // Its left is +X (up Z, front -Y): the left hand is there.
     let hand = h.joints.iter().find(|j| j.name == "LeftHand").unwrap();
     assert!(hand.position.x > 0.3, "{hand:?}");

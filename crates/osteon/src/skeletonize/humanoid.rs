@@ -260,6 +260,25 @@ impl Polyline {
         Some(mp + slope * (y - my))
     }
 
+    /// The first arc length from `s0` on where `f` of the path reaches `level`,
+    /// between nodes where it crosses (`f` linear along each segment): `s0` if it is
+    /// there already.
+    fn reaches(&self, s0: f64, f: impl Fn(DVec3) -> f64, level: f64) -> Option<f64> {
+        if f(self.point(s0)) >= level {
+            return Some(s0);
+        }
+        let mut prev = (s0, f(self.point(s0)));
+        for (p, &s) in self.points.iter().zip(&self.at).filter(|(_, &s)| s > s0) {
+            let v = f(*p);
+            if v >= level {
+                let t = (level - prev.1) / (v - prev.1).max(1e-300);
+                return Some(prev.0 + t * (s - prev.0));
+            }
+            prev = (s, v);
+        }
+        None
+    }
+
     /// That point.
     fn at_height(&self, y: f64) -> Option<DVec3> {
         self.arc_at_height(y).map(|s| self.point(s))
@@ -505,15 +524,15 @@ pub fn fit_humanoid(
         .unwrap_or(0.35 * neck_head.length());
     place.push(("Head".into(), neck_head.point(head_s)));
     place.push(("HeadEnd".into(), neck_head.point(neck_head.length())));
-    let mut arms = Vec::new();
+    // The shoulders: on each arm's path, where its thickness comes down to the arm's
+    // (the median over the path's outer half, the hand excepted), going out from the
+    // trunk; the trunk's nodes gather the chest and are thicker.
+    let mut sides = Vec::new();
     for (side, hand_end, root, sign) in [
         ("Left", hand_l, root_l, 1.0),
         ("Right", hand_r, root_r, -1.0),
     ] {
         let arm = line(root, hand_end)?;
-        // The shoulder: where the path's thickness comes down to the arm's (the
-        // median over the path's outer half, the hand excepted), going out from the
-        // trunk; the trunk's nodes gather the chest and are thicker.
         let len = arm.length();
         let mut outer: Vec<f64> = arm
             .at
@@ -535,6 +554,22 @@ pub fn fit_humanoid(
             .or_else(|| arm.first(0.0, |p| (p.x - axis_x) * sign >= trunk_radius))
             .unwrap_or(0.0)
             .min(0.5 * len);
+        sides.push((side, arm, sign, shoulder_s));
+    }
+    // Both at the same distance from the plane of symmetry, the farther of the two:
+    // the thickness errs only inward (where the chest's nodes reach onto the arm, as
+    // they do on one side more than the other: 2 to 10 % of the height on the bodies
+    // measured, never outward).
+    let out_of = |(_, arm, sign, s): &(&str, Polyline, f64, f64)| (arm.point(*s).x - hips.x) * sign;
+    let lateral = sides.iter().map(out_of).fold(f64::NEG_INFINITY, f64::max);
+    for (_, arm, sign, s) in sides.iter_mut() {
+        let sign = *sign;
+        if let Some(t) = arm.reaches(*s, |p| (p.x - hips.x) * sign, lateral) {
+            *s = t.min(0.5 * arm.length());
+        }
+    }
+    let mut arms = Vec::new();
+    for (side, arm, _, shoulder_s) in sides {
         let shoulder = arm.point(shoulder_s);
         let reach = arm.length() - shoulder_s;
         // Upper arm, forearm and hand: 0.186, 0.146, 0.108 of the height.
