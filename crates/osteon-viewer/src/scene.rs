@@ -193,7 +193,15 @@ pub struct Springs {
     jiggle: osteon::deform::Jiggle,
     skinned: Vec<Vec3>,
     shown: Vec<Vec3>,
+    /// The springs' state at every `spacing`-th frame stepped (frame, state, shown),
+    /// so that going back in the clip starts from the nearest before, not from rest
+    /// at frame 0 (a 4,500-frame clip re-stepped took seconds).
+    checkpoints: Vec<(usize, osteon::deform::Jiggle, Vec<Vec3>)>,
+    spacing: usize,
 }
+
+/// Spring checkpoints kept for a clip at most (each holds four vectors a vertex).
+const CHECKPOINTS: usize = 32;
 
 /// A motion-matching database and the character playing it.
 pub struct Steering {
@@ -1342,7 +1350,8 @@ impl Scene {
 
     /// The springs' offsets from the skinned mesh at frame `frame` of clip `clip`
     /// (3V; zero where the skin is not soft): the springs stepped from the clip's
-    /// start at its frame time, on from the last frame asked when it is before this.
+    /// start at its frame time, on from the last frame asked when it is before this,
+    /// from the nearest checkpoint before it when it is after.
     pub fn spring_offsets(&self, clip: usize, frame: usize) -> Option<Vec<Vec3>> {
         let (mesh, weights) = (self.mesh.as_ref()?, self.weights.as_ref()?);
         let c = &self.clips.get(clip)?.clip;
@@ -1350,7 +1359,7 @@ impl Scene {
             return None;
         }
         let mut slot = self.springs.lock().ok()?;
-        let fresh = !matches!(slot.as_ref(), Some(s) if s.clip == clip && s.frame <= frame);
+        let fresh = !matches!(slot.as_ref(), Some(s) if s.clip == clip);
         if fresh {
             let strength = osteon::deform::soft_parts(&self.skeleton, weights);
             let n = mesh.num_vertices();
@@ -1360,12 +1369,33 @@ impl Scene {
                 jiggle: osteon::deform::Jiggle::new(strength, Default::default()).ok()?,
                 skinned: vec![Vec3::ZERO; n],
                 shown: vec![Vec3::ZERO; n],
+                checkpoints: Vec::new(),
+                spacing: c.num_frames().div_ceil(CHECKPOINTS).max(8),
             });
         }
         let s = slot.as_mut()?;
         let dt = c.frame_time() as f32;
-        let start = if fresh { 0 } else { s.frame + 1 };
-        for f in start..=frame {
+        // Back in time: from the last checkpoint at or before the frame (the state
+        // after stepping it), else from rest.
+        let mut start = if fresh { 0 } else { s.frame + 1 };
+        if !fresh && frame < s.frame {
+            let k = s.checkpoints.partition_point(|(f, _, _)| *f <= frame);
+            match k.checked_sub(1).map(|k| &s.checkpoints[k]) {
+                Some((f, jiggle, shown)) => {
+                    s.jiggle.clone_from(jiggle);
+                    s.shown.clone_from(shown);
+                    start = f + 1;
+                }
+                None => {
+                    let strength = osteon::deform::soft_parts(&self.skeleton, weights);
+                    s.jiggle = osteon::deform::Jiggle::new(strength, Default::default()).ok()?;
+                    start = 0;
+                }
+            }
+        }
+        // The skinned mesh of every frame stepped, and of the frame asked when a
+        // checkpoint there leaves nothing to step.
+        for f in start.min(frame)..=frame {
             let pal = self.frame_palette(clip, f)?;
             osteon::skin::lbs(
                 &pal,
@@ -1377,7 +1407,14 @@ impl Scene {
                 osteon::skin::NormalMode::Rigid,
             )
             .ok()?;
+            if f < start {
+                continue;
+            }
             s.jiggle.step(&s.skinned, dt, &mut s.shown).ok()?;
+            let last = s.checkpoints.last().map(|c| c.0);
+            if f % s.spacing == 0 && last.is_none_or(|l| l < f) {
+                s.checkpoints.push((f, s.jiggle.clone(), s.shown.clone()));
+            }
         }
         s.frame = frame;
         Some(
@@ -1656,6 +1693,43 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.contains("not a motion graph"), "{e}");
+    }
+
+    #[test]
+    fn springs_taken_back_in_time_give_what_stepping_from_rest_gives() {
+        // The walker's body: its belly is soft. Forward to the end, then back to
+        // frames before, between and on checkpoints: each the state stepped from
+        // frame 0, to the bit.
+        let s = walker_scene();
+        let frames = s.clips[0].clip.num_frames();
+        let fresh = |f: usize| {
+            *s.springs.lock().unwrap() = None;
+            s.spring_offsets(0, f).unwrap()
+        };
+        let truth: Vec<Vec<Vec3>> = [0, 7, 40, 41, frames - 1].map(fresh).to_vec();
+        assert!(
+            truth[2].iter().any(|o| o.length() > 1e-4),
+            "the springs do not move"
+        );
+        *s.springs.lock().unwrap() = None;
+        s.spring_offsets(0, frames - 1).unwrap();
+        for (f, want) in [frames - 1, 41, 40, 7, 0]
+            .into_iter()
+            .zip(truth.iter().rev())
+        {
+            let got = s.spring_offsets(0, f).unwrap();
+            let apart = got
+                .iter()
+                .zip(want)
+                .map(|(a, b)| (*a - *b).length())
+                .fold(0.0, f32::max);
+            assert!(apart == 0.0, "frame {f}: {apart} from stepping from rest");
+        }
+        let spacing = s.springs.lock().unwrap().as_ref().unwrap().spacing;
+        assert!(
+            spacing < 40,
+            "spacing {spacing}: frame 41 is not after a checkpoint"
+        );
     }
 
     #[test]
