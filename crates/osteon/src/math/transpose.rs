@@ -7,37 +7,63 @@
 /// `dst[c * rows + r] = src[r * cols + c]` for the `rows × cols` matrix in `src`.
 pub fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
     let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+    let d = dst.as_mut_ptr();
+    // SAFETY: row r of `src` is `cols` floats from r * cols, row c of the result
+    // `rows` floats from c * rows, all inside the slices; distinct rows are disjoint.
+    unsafe { transpose_rows(src.as_ptr(), cols, rows, cols, |c| d.add(c * rows)) }
+}
+
+/// Strided: `dst(c)[r] = src[r * stride + c]` for `r < rows`, `c < cols`, `dst(c)` the
+/// start of result row c (rows of a larger matrix, or scattered: the distance
+/// matrix's mirrored columns).
+///
+/// # Safety
+/// `src` is readable at `r * stride + c` for every `r < rows`, `c < cols`; each
+/// `dst(c)` writable for `rows` floats, none overlapping another or the source, and
+/// nothing else accesses them meanwhile.
+pub(crate) unsafe fn transpose_rows(
+    src: *const f32,
+    stride: usize,
+    rows: usize,
+    cols: usize,
+    dst: impl Fn(usize) -> *mut f32,
+) {
     let (mut r0, mut c0) = (0, 0);
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::has_avx2() {
-        // SAFETY: the processor has AVX2; every tile is inside both slices.
-        unsafe { tiles_avx2(src, rows, cols, dst) };
+        // SAFETY: the processor has AVX2; the tiles are inside (the caller's promise).
+        unsafe { tiles_avx2(src, stride, rows, cols, &dst) };
         (r0, c0) = (rows / 8 * 8, cols / 8 * 8);
     }
     // What the tiles left: the columns right of them, then the rows below.
     for r in 0..r0 {
         for c in c0..cols {
-            dst[c * rows + r] = src[r * cols + c];
+            unsafe { *dst(c).add(r) = *src.add(r * stride + c) };
         }
     }
     for r in r0..rows {
         for c in 0..cols {
-            dst[c * rows + r] = src[r * cols + c];
+            unsafe { *dst(c).add(r) = *src.add(r * stride + c) };
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn tiles_avx2(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+unsafe fn tiles_avx2(
+    s: *const f32,
+    stride: usize,
+    rows: usize,
+    cols: usize,
+    dst: &impl Fn(usize) -> *mut f32,
+) {
     use std::arch::x86_64::*;
-    let (s, d) = (src.as_ptr(), dst.as_mut_ptr());
     for r in (0..rows / 8 * 8).step_by(8) {
         for c in (0..cols / 8 * 8).step_by(8) {
             let tile: [__m256; 8] =
-                std::array::from_fn(|i| _mm256_loadu_ps(s.add((r + i) * cols + c)));
+                std::array::from_fn(|i| _mm256_loadu_ps(s.add((r + i) * stride + c)));
             for (i, v) in transpose8(&tile).into_iter().enumerate() {
-                _mm256_storeu_ps(d.add((c + i) * rows + r), v);
+                _mm256_storeu_ps(dst(c + i).add(r), v);
             }
         }
     }

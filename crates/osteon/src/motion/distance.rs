@@ -208,6 +208,25 @@ impl WindowFrames {
         assert!(
             stride >= cols.len() && out.len() >= rows.len().saturating_sub(1) * stride + cols.len()
         );
+        // SAFETY: the rows lie inside `out` (asserted), and `out` is this call's alone.
+        unsafe { self.block_raw(rows, cols, out.as_mut_ptr(), stride, scratch) }
+    }
+
+    /// [`Self::block_into`] into rows of a matrix others write too (its own rows of
+    /// the whole distance matrix, straight: no block copied in afterwards).
+    ///
+    /// # Safety
+    /// `out + r * stride` is writable for `cols.len()` floats for each row `r` of the
+    /// block, and nothing else touches those meanwhile; the ranges are as
+    /// [`Self::block_into`] asserts.
+    unsafe fn block_raw(
+        &self,
+        rows: std::ops::Range<usize>,
+        cols: std::ops::Range<usize>,
+        out: *mut f32,
+        stride: usize,
+        scratch: &mut BlockScratch,
+    ) {
         if rows.is_empty() || cols.is_empty() {
             return;
         }
@@ -216,7 +235,7 @@ impl WindowFrames {
             // SAFETY: the processor has AVX2 and FMA (checked just above).
             return unsafe { self.block_avx2(rows, cols, out, stride, scratch) };
         }
-        self.block_with(rows, cols, out, stride, scratch)
+        unsafe { self.block_with(rows, cols, out, stride, scratch) }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -225,19 +244,20 @@ impl WindowFrames {
         &self,
         rows: std::ops::Range<usize>,
         cols: std::ops::Range<usize>,
-        out: &mut [f32],
+        out: *mut f32,
         stride: usize,
         scratch: &mut BlockScratch,
     ) {
-        self.block_with(rows, cols, out, stride, scratch)
+        unsafe { self.block_with(rows, cols, out, stride, scratch) }
     }
 
+    /// Safety: as [`Self::block_raw`].
     #[inline(always)]
-    fn block_with(
+    unsafe fn block_with(
         &self,
         rows: std::ops::Range<usize>,
         cols: std::ops::Range<usize>,
-        out: &mut [f32],
+        out: *mut f32,
         stride: usize,
         scratch: &mut BlockScratch,
     ) {
@@ -277,7 +297,8 @@ impl WindowFrames {
             &self.arriving[2][cols.clone()],
         );
         for (r, i) in rows.clone().enumerate() {
-            let row = &mut out[r * stride..r * stride + width];
+            // SAFETY: row r of the block is the caller's (block_raw's contract).
+            let row = unsafe { std::slice::from_raw_parts_mut(out.add(r * stride), width) };
             let [ea, ax, az] = self.leaving[i];
             if ea.is_nan() {
                 row.fill(f32::NAN);
@@ -519,8 +540,8 @@ impl DistanceMatrix {
         crate::parallel::for_each_with(
             0..n.div_ceil(TILE),
             n > TILE,
-            <(BlockScratch, Vec<f32>)>::default,
-            |(scratch, block), t| {
+            BlockScratch::default,
+            |scratch, t| {
                 let rows = t * TILE..((t + 1) * TILE).min(n);
                 let c0 = (rows.start + k - 1).min(n);
                 for i in rows.clone() {
@@ -535,26 +556,38 @@ impl DistanceMatrix {
                 // Blocks of COLS columns: a block's products stay in the core's cache.
                 for c in (c0..n).step_by(COLS) {
                     let cols = c..(c + COLS).min(n);
-                    let width = cols.len();
-                    block.resize(rows.len() * width, 0.0);
-                    frames.block_into(rows.clone(), cols.clone(), block, width, scratch);
-                    for (a, i) in rows.clone().enumerate() {
-                        // SAFETY: columns c0.. of this tile's rows are its alone.
-                        unsafe { shared.row(i * n + c, width) }
-                            .copy_from_slice(&block[a * width..(a + 1) * width]);
-                    }
+                    // SAFETY: columns c0.. of this tile's rows are its alone; the
+                    // ranges are inside the matrix.
+                    unsafe {
+                        frames.block_raw(
+                            rows.clone(),
+                            cols.clone(),
+                            shared.0.add(rows.start * n + c),
+                            n,
+                            scratch,
+                        )
+                    };
                     // Column e holds d(i, e) = d(e - k + 1, i + k - 1) for the rows
                     // below this tile's (e >= rows.end + k - 1): their entries left of
-                    // their own tiles' first computed column.
-                    for e in cols.start.max(rows.end + k - 1)..cols.end {
-                        // SAFETY: row e - k + 1 >= rows.end is another tile's, and
-                        // columns rows.start + k - 1 .. rows.end + k - 1 of it are left
-                        // of that tile's first computed column and right of its NaN
-                        // part: only this tile writes them.
-                        let dst = unsafe { shared.row((e + 1 - k) * n + c0, rows.len()) };
-                        for (a, v) in dst.iter_mut().enumerate() {
-                            *v = block[a * width + e - c];
-                        }
+                    // their own tiles' first computed column; written eight by eight
+                    // through registers (one by one, reading down a column, they took
+                    // a tenth of the time).
+                    let e0 = cols.start.max(rows.end + k - 1);
+                    if e0 < cols.end {
+                        // SAFETY: the source is this tile's block, just written; row
+                        // e - k + 1 >= rows.end is another tile's, and columns
+                        // rows.start + k - 1 .. rows.end + k - 1 of it are left of that
+                        // tile's first computed column and right of its NaN part: only
+                        // this tile writes them.
+                        unsafe {
+                            crate::math::transpose::transpose_rows(
+                                shared.0.add(rows.start * n + e0),
+                                n,
+                                rows.len(),
+                                cols.end - e0,
+                                |t| shared.0.add((e0 + t + 1 - k) * n + c0),
+                            )
+                        };
                     }
                 }
             },
