@@ -427,13 +427,8 @@ mod tests {
         if !crate::cpu::has_avx2() {
             return;
         }
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
-        let mut f = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::skin::testing::Rng::new(0x9E37_79B9_7F4A_7C15);
+        let mut f = move || rng.next();
         let (mut hits, mut inside) = (0, 0);
         for round in 0..4000 {
             let (mut a, mut ba) = ([[0.0f32; 8]; 3], [[0.0f32; 8]; 3]);
