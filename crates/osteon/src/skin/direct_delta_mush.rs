@@ -215,28 +215,21 @@ impl DirectDeltaMush {
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
     ) -> Result<(), SkinError> {
-        use rayon::prelude::*;
-        const CHUNK: usize = 2048;
         self.check(palette, positions, normals, out_positions, out_normals)?;
-        if normals.is_empty() {
-            out_positions
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(|(c, p)| {
-                    let at = c * CHUNK;
-                    self.run(palette, at, &positions[at..at + p.len()], &[], p, &mut []);
-                });
-        } else {
-            out_positions
-                .par_chunks_mut(CHUNK)
-                .zip(out_normals.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, (p, n))| {
-                    let at = c * CHUNK;
-                    let (rp, rn) = (&positions[at..at + p.len()], &normals[at..at + p.len()]);
-                    self.run(palette, at, rp, rn, p, n);
-                });
-        }
+        let out = super::Out {
+            positions: out_positions,
+            normals: out_normals,
+        };
+        // Pieces of a multiple of sixteen: whole blocks each.
+        super::par_pieces(out, 2048, |at, o| {
+            let end = at + o.positions.len();
+            let rn = if normals.is_empty() {
+                &[][..]
+            } else {
+                &normals[at..end]
+            };
+            self.run(palette, at, &positions[at..end], rn, o.positions, o.normals);
+        });
         Ok(())
     }
 
@@ -734,13 +727,8 @@ mod tests {
 
     #[test]
     fn the_nearest_rotation_of_a_rotated_stretch_is_the_rotation() {
-        let mut s = 5u32;
-        let mut r = || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            (s >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut rng = crate::skin::testing::Rng::new(5);
+        let mut r = || rng.next() * 2.0 - 1.0;
         let mut worst = 0f32;
         for _ in 0..500 {
             let axis = Vec3::new(r(), r(), r()).normalize_or(Vec3::X);

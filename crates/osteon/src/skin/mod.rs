@@ -116,8 +116,6 @@ pub(crate) fn prepare<'a, 'b>(
     ))
 }
 
-/// Runs `kernel` on chunks of 4k vertices over threads (rayon); a batch of fewer than
-/// 16k vertices in one piece here (the same numbers either way).
 /// The vertices of a batch and its outputs from `from` on: what a kernel working in
 /// whole blocks leaves to another.
 pub(crate) fn tail<'a, 'b>(
@@ -125,19 +123,9 @@ pub(crate) fn tail<'a, 'b>(
     out: &'b mut Out<'_>,
     from: usize,
 ) -> (Batch<'a>, Out<'b>) {
-    let (k, with_normals) = (b.k, !b.normals.is_empty());
+    let with_normals = !b.normals.is_empty();
     (
-        Batch {
-            k,
-            joints: &b.joints[from * k..],
-            weights: &b.weights[from * k..],
-            positions: &b.positions[from..],
-            normals: if with_normals {
-                &b.normals[from..]
-            } else {
-                &[]
-            },
-        },
+        b.range(from, b.positions.len()),
         Out {
             positions: &mut out.positions[from..],
             normals: if with_normals {
@@ -149,13 +137,32 @@ pub(crate) fn tail<'a, 'b>(
     )
 }
 
+impl<'a> Batch<'a> {
+    /// Vertices `a..b` of the batch.
+    fn range(&self, a: usize, b: usize) -> Batch<'a> {
+        let k = self.k;
+        Batch {
+            k,
+            joints: &self.joints[a * k..b * k],
+            weights: &self.weights[a * k..b * k],
+            positions: &self.positions[a..b],
+            normals: if self.normals.is_empty() {
+                &[]
+            } else {
+                &self.normals[a..b]
+            },
+        }
+    }
+}
+
+/// Runs `kernel` on chunks of 4k vertices over threads (rayon); a batch of fewer than
+/// 16k vertices in one piece here (the same numbers either way).
 #[cfg(feature = "parallel")]
 pub(crate) fn par_for_each(
     batch: Batch<'_>,
     out: Out<'_>,
     kernel: impl Fn(&Batch<'_>, &mut Out<'_>) + Sync,
 ) {
-    use rayon::prelude::*;
     const CHUNK: usize = 4 * 1024;
     // Below a few chunks, waking the other threads costs more than they save.
     if batch.positions.len() < 4 * CHUNK {
@@ -163,48 +170,43 @@ pub(crate) fn par_for_each(
         kernel(&batch, &mut out);
         return;
     }
-    let k = batch.k;
-    let with_normals = !batch.normals.is_empty();
-    let chunk = |c: usize, n: usize| {
-        let (a, b) = (c * CHUNK, c * CHUNK + n);
-        Batch {
-            k,
-            joints: &batch.joints[a * k..b * k],
-            weights: &batch.weights[a * k..b * k],
-            positions: &batch.positions[a..b],
-            normals: if with_normals {
-                &batch.normals[a..b]
-            } else {
-                &[]
-            },
-        }
-    };
-    if with_normals {
+    par_pieces(out, CHUNK, |first, o| {
+        kernel(&batch.range(first, first + o.positions.len()), o)
+    });
+}
+
+/// Runs `kernel(first, out)` over threads (rayon) on the outputs in pieces of `chunk`
+/// vertices, `first` the piece's first vertex (the kernel reads its inputs from
+/// there); normals split alongside the positions when there are any.
+#[cfg(feature = "parallel")]
+pub(crate) fn par_pieces(out: Out<'_>, chunk: usize, kernel: impl Fn(usize, &mut Out<'_>) + Sync) {
+    use rayon::prelude::*;
+    if out.normals.is_empty() {
         out.positions
-            .par_chunks_mut(CHUNK)
-            .zip(out.normals.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (p, n))| {
-                kernel(
-                    &chunk(c, p.len()),
-                    &mut Out {
-                        positions: p,
-                        normals: n,
-                    },
-                );
-            });
-    } else {
-        out.positions
-            .par_chunks_mut(CHUNK)
+            .par_chunks_mut(chunk)
             .enumerate()
             .for_each(|(c, p)| {
                 kernel(
-                    &chunk(c, p.len()),
+                    c * chunk,
                     &mut Out {
                         positions: p,
                         normals: &mut [],
                     },
-                );
+                )
+            });
+    } else {
+        out.positions
+            .par_chunks_mut(chunk)
+            .zip(out.normals.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(c, (p, n))| {
+                kernel(
+                    c * chunk,
+                    &mut Out {
+                        positions: p,
+                        normals: n,
+                    },
+                )
             });
     }
 }
