@@ -163,20 +163,26 @@ def test_centres_of_rotation_and_cor_match_numpy(data_dir):
         osteon.skin.centers_of_rotation(mesh, w, sigma=0)
 
 
-def test_direct_delta_mush_is_the_identity_at_rest_moves_rigidly_and_lands_near_delta_mush(data_dir):
-    g = osteon.read_gltf(data_dir / "mesh" / "Fox.glb")
-    mesh, w = g.mesh, g.weights
+def identity_at_rest_and_rigid(skin, mesh, w, angle):
+    """`skin` (an osteon.skin function) leaves the Fox where it is at rest, normals unit,
+    and moves it rigidly when every joint makes one rigid motion."""
     diag = np.linalg.norm(np.ptp(mesh.positions, axis=0))
     eye = np.repeat(np.eye(4, dtype=np.float32)[None], 24, axis=0)
-    p, n = osteon.skin.direct_delta_mush(mesh, w, eye, normals=True)
+    p, n = skin(mesh, w, eye, normals=True)
     assert np.abs(p - mesh.positions).max() < 1e-5 * diag
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-4)
     # Every joint by one rigid motion: the whole mesh by it.
-    c, s_ = np.cos(2.2), np.sin(2.2)
+    c, s_ = np.cos(angle), np.sin(angle)
     m = np.array([[c, 0, s_, 10], [0, 1, 0, -5], [-s_, 0, c, 2], [0, 0, 0, 1]], np.float32)
-    moved = osteon.skin.direct_delta_mush(mesh, w, np.repeat(m[None], 24, axis=0))
+    moved = skin(mesh, w, np.repeat(m[None], 24, axis=0))
     want = mesh.positions @ m[:3, :3].T + m[:3, 3]
     assert np.abs(moved - want).max() < 1e-4 * diag
+
+
+def test_direct_delta_mush_is_the_identity_at_rest_moves_rigidly_and_lands_near_delta_mush(data_dir):
+    g = osteon.read_gltf(data_dir / "mesh" / "Fox.glb")
+    mesh, w = g.mesh, g.weights
+    identity_at_rest_and_rigid(osteon.skin.direct_delta_mush, mesh, w, 2.2)
     # A walk pose: near delta mush's result, nearer than LBS is.
     pal = g.skin.palette(g.skin.clip("Walk").sample(0.3))
     direct = osteon.skin.direct_delta_mush(mesh, w, pal)
@@ -201,17 +207,7 @@ def test_direct_delta_mush_is_the_identity_at_rest_moves_rigidly_and_lands_near_
 def test_delta_mush_is_the_identity_at_rest_and_moves_with_a_rigid_palette(data_dir):
     g = osteon.read_gltf(data_dir / "mesh" / "Fox.glb")
     mesh, w = g.mesh, g.weights
-    diag = np.linalg.norm(np.ptp(mesh.positions, axis=0))
-    eye = np.repeat(np.eye(4, dtype=np.float32)[None], 24, axis=0)
-    p, n = osteon.skin.delta_mush(mesh, w, eye, normals=True)
-    assert np.abs(p - mesh.positions).max() < 1e-5 * diag
-    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-4)
-    # Every joint by one rigid motion: the whole mesh by it.
-    c, s_ = np.cos(0.7), np.sin(0.7)
-    m = np.array([[c, 0, s_, 10], [0, 1, 0, -5], [-s_, 0, c, 2], [0, 0, 0, 1]], np.float32)
-    moved = osteon.skin.delta_mush(mesh, w, np.repeat(m[None], 24, axis=0))
-    want = mesh.positions @ m[:3, :3].T + m[:3, 3]
-    assert np.abs(moved - want).max() < 1e-4 * diag
+    identity_at_rest_and_rigid(osteon.skin.delta_mush, mesh, w, 0.7)
     pal = g.skin.palette(g.skin.clip("Walk").sample(0.3))
     assert osteon.skin.delta_mush(mesh, w, pal).shape == (1728, 3)
     assert g.scene_mesh("Walk", 0.3, method="delta-mush").positions.shape[0] >= 1728

@@ -222,8 +222,8 @@ impl DirectDeltaMush {
 
 /// direct_delta_mush(mesh, weights, palette, normals=False): Direct Delta Mush (Le
 /// and Lewis 2019): delta mush's smoothing folded into per-vertex matrices computed
-/// once (here, on each call: who poses a mesh many times uses Gltf.scene_mesh or the
-/// command line); same arguments and results as lbs.
+/// once (here, on each call: for many poses of one mesh, DirectDeltaMush(mesh, weights)
+/// computes them once); same arguments and results as lbs.
 #[pyfunction]
 #[pyo3(signature = (mesh, weights, palette, normals=false))]
 pub(crate) fn direct_delta_mush(

@@ -433,11 +433,9 @@ fn sharpest_fold(mesh: &osteon::Mesh, positions: &[Vec3]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The cylinder by LBS corrected by delta mush, joint 1 at `q`.
-fn mush_cylinder(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> (Vec<Vec3>, Vec<Vec3>) {
-    use osteon::skin::{delta_mush, DeltaMush};
-    let v = c.mesh.num_vertices();
-    let (mut p, mut n) = (vec![Vec3::ZERO; v], vec![Vec3::ZERO; v]);
+/// The cylinder's positions by LBS, joint 1 at `q`.
+fn lbs_positions(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> Vec<Vec3> {
+    let mut p = vec![Vec3::ZERO; c.mesh.num_vertices()];
     lbs(
         &c.palette(q),
         &c.weights,
@@ -448,6 +446,14 @@ fn mush_cylinder(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> (Vec<Vec3>, V
         NormalMode::Cofactor,
     )
     .unwrap();
+    p
+}
+
+/// The cylinder by LBS corrected by delta mush, joint 1 at `q`.
+fn mush_cylinder(c: &osteon::builtin::SkinnedCylinder, q: Quat) -> (Vec<Vec3>, Vec<Vec3>) {
+    use osteon::skin::{delta_mush, DeltaMush};
+    let mut p = lbs_positions(c, q);
+    let mut n = vec![Vec3::ZERO; p.len()];
     DeltaMush::new(&c.mesh, delta_mush::ITERATIONS)
         .unwrap()
         .apply(&mut p, &mut n, &mut Default::default())
@@ -514,21 +520,7 @@ fn direct_delta_mush_lands_where_delta_mush_does() {
     let bend = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
     let (direct, _) = direct_cylinder(&c, bend);
     let (mush, _) = mush_cylinder(&c, bend);
-    let (lbs, _) = {
-        let v = c.mesh.num_vertices();
-        let mut p = vec![Vec3::ZERO; v];
-        lbs(
-            &c.palette(bend),
-            &c.weights,
-            &c.mesh.positions,
-            &[],
-            &mut p,
-            &mut [],
-            NormalMode::Cofactor,
-        )
-        .unwrap();
-        (p, ())
-    };
+    let lbs = lbs_positions(&c, bend);
     let gap = |a: &[Vec3], b: &[Vec3]| {
         a.iter()
             .zip(b)
