@@ -380,18 +380,7 @@ impl Gltf {
         time: f64,
         method: &str,
     ) -> PyResult<Mesh> {
-        let method = match method {
-            "lbs" => osteon::skin::Method::Lbs,
-            "dqs" => osteon::skin::Method::Dqs,
-            "cor" => osteon::skin::Method::Cor,
-            "delta-mush" => osteon::skin::Method::DeltaMush,
-            "direct-delta-mush" => osteon::skin::Method::DirectDeltaMush,
-            m => {
-                return Err(PyValueError::new_err(format!(
-                    "method {m:?}: lbs, dqs, cor, delta-mush or direct-delta-mush"
-                )))
-            }
-        };
+        let method = osteon::skin::Method::from_name(method).map_err(PyValueError::new_err)?;
         if !time.is_finite() {
             return Err(PyValueError::new_err("time must be finite"));
         }

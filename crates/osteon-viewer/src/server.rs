@@ -574,18 +574,9 @@ async fn skinned(
         Ok(sc) => sc,
         Err(r) => return r,
     };
-    let method = match q.method.as_deref() {
-        None | Some("lbs") => Method::Lbs,
-        Some("dqs") => Method::Dqs,
-        Some("cor") => Method::Cor,
-        Some("delta-mush") => Method::DeltaMush,
-        Some("direct-delta-mush") => Method::DirectDeltaMush,
-        Some(m) => {
-            return refuse(
-                StatusCode::BAD_REQUEST,
-                &format!("method {m:?}: lbs, dqs, cor, delta-mush or direct-delta-mush"),
-            )
-        }
+    let method = match Method::from_name(q.method.as_deref().unwrap_or("lbs")) {
+        Ok(m) => m,
+        Err(why) => return refuse(StatusCode::BAD_REQUEST, &why),
     };
     let with_normals = q.normals == Some(1);
     let computed = tokio::task::spawn_blocking(move || {

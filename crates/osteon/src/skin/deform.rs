@@ -25,6 +25,29 @@ pub enum Method {
     DirectDeltaMush,
 }
 
+impl Method {
+    /// Every method by the name the command line, the viewer and Python take.
+    pub const NAMES: [(&'static str, Method); 5] = [
+        ("lbs", Method::Lbs),
+        ("dqs", Method::Dqs),
+        ("cor", Method::Cor),
+        ("delta-mush", Method::DeltaMush),
+        ("direct-delta-mush", Method::DirectDeltaMush),
+    ];
+
+    /// The method of that name, or an error that names them all.
+    pub fn from_name(name: &str) -> Result<Method, String> {
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, m)| *m)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::NAMES.iter().map(|(n, _)| *n).collect();
+                format!("method {name:?}: {}", names.join(", "))
+            })
+    }
+}
+
 /// A mesh bound to a skeleton.
 #[derive(Clone, Copy, Debug)]
 pub struct Rig<'a> {
@@ -241,5 +264,22 @@ pub fn skin_mesh(
             out_normals,
             NormalMode::Cofactor,
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Method;
+
+    #[test]
+    fn every_method_by_its_name_and_a_wrong_name_lists_them() {
+        for (name, m) in Method::NAMES {
+            assert_eq!(Method::from_name(name), Ok(m));
+        }
+        let err = Method::from_name("mush").unwrap_err();
+        assert!(
+            err.contains("\"mush\"") && err.contains("direct-delta-mush"),
+            "{err}"
+        );
     }
 }
