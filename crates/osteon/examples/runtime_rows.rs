@@ -111,6 +111,15 @@ fn ltm_pose(name: &str, sk: &Skeleton, r: &mut Rng) {
 }
 
 fn main() {
+    // Two threads as the harness has them: this one and one worker, this one doing its
+    // share (rayon's `use_current_thread`), rather than this one asleep while two pool
+    // threads work, which costs two wake-ups a call instead of one.
+    #[cfg(feature = "parallel")]
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .use_current_thread()
+        .build_global()
+        .expect("the global pool is built first");
     let args: Vec<String> = std::env::args().collect();
     let path = args.get(1).expect("a BVH file");
     // `--only ltm` or `--only skin`, as the harness's groups.

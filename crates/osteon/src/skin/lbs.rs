@@ -45,6 +45,9 @@ pub fn lbs(
 }
 
 /// [`lbs`] with the vertices split over threads (rayon) in chunks of 4k vertices.
+/// Called from outside rayon's pool, the caller sleeps while the pool works: an engine
+/// whose frame thread is in the pool (`ThreadPoolBuilder::use_current_thread`) saves
+/// a wake-up a call, which at 100 k vertices on two cores was worth 10-30 %.
 #[cfg(feature = "parallel")]
 pub fn lbs_parallel(
     palette: &[Mat4],

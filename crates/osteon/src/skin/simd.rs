@@ -27,6 +27,49 @@ use crate::math::DualQuat;
 use glam::{Mat4, Vec3};
 use std::arch::x86_64::*;
 
+/// `[body with l = 0, …, body with l = 7]`, written out. A loop filling an array
+/// is left a loop over the stack (the array zeroed, stored and reloaded every block:
+/// 20 % of LBS's time on a Zen 3), and closures are not compiled with the kernel's
+/// target features, so they are inlined only while small.
+macro_rules! eight {
+    ($l:ident => $body:expr) => {
+        [
+            {
+                let $l = 0usize;
+                $body
+            },
+            {
+                let $l = 1usize;
+                $body
+            },
+            {
+                let $l = 2usize;
+                $body
+            },
+            {
+                let $l = 3usize;
+                $body
+            },
+            {
+                let $l = 4usize;
+                $body
+            },
+            {
+                let $l = 5usize;
+                $body
+            },
+            {
+                let $l = 6usize;
+                $body
+            },
+            {
+                let $l = 7usize;
+                $body
+            },
+        ]
+    };
+}
+
 #[inline(always)]
 unsafe fn splat<const L: i32>(v: __m128) -> __m128 {
     _mm_shuffle_ps::<L>(v, v)
@@ -299,13 +342,11 @@ unsafe fn lbs_blocks_k<const K: usize>(
     let zero = _mm256_setzero_ps();
     for block in 0..s.blocks {
         let v0 = block * 8;
-        let (mut lo, mut hi) = ([zero; 8], [zero; 8]);
-        for l in 0..8 {
+        let rows = eight!(l => {
             let v = v0 + l;
-            let js = joints.as_ptr().add(v * k);
-            let ws = w.as_ptr().add(v * k);
-            (lo[l], hi[l]) = blend_matrix(m, js, ws, k);
-        }
+            blend_matrix(m, joints.as_ptr().add(v * k), w.as_ptr().add(v * k), k)
+        });
+        let (lo, hi) = (eight!(l => rows[l].0), eight!(l => rows[l].1));
         // Columns: a = c0.xyzw c1.xyzw, c = c2.xyzw c3.xyzw, q = p.xyz_ n.xyz_.
         let (a, c) = (transpose8(&lo), transpose8(&hi));
         let p = load_soa3(s.pin.add(3 * v0));
@@ -459,14 +500,13 @@ unsafe fn dqs_blocks_k<const K: usize>(
     let zero = _mm256_setzero_ps();
     for block in 0..s.blocks {
         let v0 = block * 8;
-        let mut dq = [zero; 8];
-        for l in 0..8 {
+        let dq = eight!(l => {
             let v = v0 + l;
             let js = joints.as_ptr().add(v * k);
             let ws = w.as_ptr().add(v * k);
             let signs = sign_row(hemisphere, rigid.len(), *js);
-            dq[l] = blend_dual_quat(q, signs, js, ws, k);
-        }
+            blend_dual_quat(q, signs, js, ws, k)
+        });
         // Columns: t = real x y z w, dual x y z w; u = p.xyz_ n.xyz_.
         let t = transpose8(&dq);
         let pv = load_soa3(s.pin.add(3 * v0));
