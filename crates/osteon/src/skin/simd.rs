@@ -296,10 +296,18 @@ unsafe fn lbs_blocks(
     out_normals: &mut [Vec3],
     mode: NormalMode,
 ) -> usize {
-    // A constant influence count unrolls the blend (4, glTF's, is the common case).
-    match b.k {
-        4 => lbs_blocks_k::<4>(palette, b, out_positions, out_normals, mode),
-        _ => lbs_blocks_k::<0>(palette, b, out_positions, out_normals, mode),
+    // A constant influence count unrolls the blend (4, glTF's, is the common case);
+    // a constant normal mode leaves the cofactor's registers out of the rigid loop
+    // (6 % faster on a Zen 3, where the loop is short of registers).
+    match (b.k, mode) {
+        (4, NormalMode::Rigid) => lbs_blocks_k::<4, true>(palette, b, out_positions, out_normals),
+        (4, NormalMode::Cofactor) => {
+            lbs_blocks_k::<4, false>(palette, b, out_positions, out_normals)
+        }
+        (_, NormalMode::Rigid) => lbs_blocks_k::<0, true>(palette, b, out_positions, out_normals),
+        (_, NormalMode::Cofactor) => {
+            lbs_blocks_k::<0, false>(palette, b, out_positions, out_normals)
+        }
     }
 }
 
@@ -326,14 +334,14 @@ fn streams(b: &Batch<'_>, out_positions: &mut [Vec3], out_normals: &mut [Vec3]) 
     }
 }
 
-/// [`lbs_blocks`] with `K` influences a vertex (0: `b.k`, read at run time).
+/// [`lbs_blocks`] with `K` influences a vertex (0: `b.k`, read at run time), normals
+/// by the blended matrix (`RIGID`) or its cofactor.
 #[inline(always)]
-unsafe fn lbs_blocks_k<const K: usize>(
+unsafe fn lbs_blocks_k<const K: usize, const RIGID: bool>(
     palette: &[Mat4],
     b: &Batch<'_>,
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
-    mode: NormalMode,
 ) -> usize {
     let (joints, w) = (b.joints, b.weights);
     let k = if K == 0 { b.k } else { K };
@@ -367,9 +375,10 @@ unsafe fn lbs_blocks_k<const K: usize>(
         let (mut nx, mut ny, mut nz) = (zero, zero, zero);
         if s.with_normals {
             let (x, y, z) = (q[0], q[1], q[2]);
-            let (u, v, t) = match mode {
-                NormalMode::Cofactor => (cross8(c1, c2), cross8(c2, c0), cross8(c0, c1)),
-                NormalMode::Rigid => (c0, c1, c2),
+            let (u, v, t) = if RIGID {
+                (c0, c1, c2)
+            } else {
+                (cross8(c1, c2), cross8(c2, c0), cross8(c0, c1))
             };
             let comb = |r: usize| {
                 _mm256_fmadd_ps(u[r], x, _mm256_fmadd_ps(v[r], y, _mm256_mul_ps(t[r], z)))
