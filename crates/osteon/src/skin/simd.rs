@@ -29,44 +29,17 @@ use std::arch::x86_64::*;
 
 /// `[body with l = 0, …, body with l = 7]`, written out. A loop filling an array
 /// is left a loop over the stack (the array zeroed, stored and reloaded every block:
-/// 20 % of LBS's time on a Zen 3), and closures are not compiled with the kernel's
+/// LBS 10-15 % slower on a Zen 3), and closures are not compiled with the kernel's
 /// target features, so they are inlined only while small.
 macro_rules! eight {
     ($l:ident => $body:expr) => {
-        [
-            {
-                let $l = 0usize;
-                $body
-            },
-            {
-                let $l = 1usize;
-                $body
-            },
-            {
-                let $l = 2usize;
-                $body
-            },
-            {
-                let $l = 3usize;
-                $body
-            },
-            {
-                let $l = 4usize;
-                $body
-            },
-            {
-                let $l = 5usize;
-                $body
-            },
-            {
-                let $l = 6usize;
-                $body
-            },
-            {
-                let $l = 7usize;
-                $body
-            },
-        ]
+        eight!(@ $l => $body; 0 1 2 3 4 5 6 7)
+    };
+    (@ $l:ident => $body:expr; $($i:literal)*) => {
+        [$({
+            let $l: usize = $i;
+            $body
+        }),*]
     };
 }
 
