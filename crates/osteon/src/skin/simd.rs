@@ -366,44 +366,40 @@ unsafe fn lbs_blocks_k<const K: usize, const RIGID: bool>(
     s.blocks * 8
 }
 
-/// Eight consecutive 3-vectors (24 floats at `p`) as three registers x, y, z: three
-/// loads, each lane blended from the right load, then put in order.
+/// Eight consecutive 3-vectors (24 floats at `p`) as three registers x, y, z: vectors
+/// 0-3 in the low halves and 4-7 in the high ones (six 128-bit loads), then five
+/// in-lane shuffles. No index vectors: the loops that call this are short of registers.
 #[inline(always)]
 unsafe fn load_soa3(p: *const f32) -> [__m256; 3] {
-    let (a, b, c) = (
-        _mm256_loadu_ps(p),
-        _mm256_loadu_ps(p.add(8)),
-        _mm256_loadu_ps(p.add(16)),
-    );
-    // x0..x7 sit at lanes 0 3 6 of a, 1 4 7 of b, 2 5 of c (y and z shifted by one).
-    let tx = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(a, b), c);
-    let ty = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(a, b), c);
-    let tz = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(a, b), c);
+    let pair = |k: usize| {
+        _mm256_insertf128_ps::<1>(
+            _mm256_castps128_ps256(_mm_loadu_ps(p.add(4 * k))),
+            _mm_loadu_ps(p.add(4 * k + 12)),
+        )
+    };
+    // Per half: a = x0 y0 z0 x1, b = y1 z1 x2 y2, c = z2 x3 y3 z3.
+    let (a, b, c) = (pair(0), pair(1), pair(2));
+    let xy = _mm256_shuffle_ps::<0b10_01_11_10>(b, c); // x2 y2 x3 y3
+    let yz = _mm256_shuffle_ps::<0b01_00_10_01>(a, b); // y0 z0 y1 z1
     [
-        _mm256_permutevar8x32_ps(tx, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5)),
-        _mm256_permutevar8x32_ps(ty, _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6)),
-        _mm256_permutevar8x32_ps(tz, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7)),
+        _mm256_shuffle_ps::<0b10_00_11_00>(a, xy),
+        _mm256_shuffle_ps::<0b11_01_10_00>(yz, xy),
+        _mm256_shuffle_ps::<0b11_00_11_01>(yz, c),
     ]
 }
 
 /// The inverse of [`load_soa3`]: x, y, z registers written as eight 3-vectors at `p`.
 #[inline(always)]
 unsafe fn store_soa3(p: *mut f32, v: [__m256; 3]) {
-    let tx = _mm256_permutevar8x32_ps(v[0], _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
-    let ty = _mm256_permutevar8x32_ps(v[1], _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
-    let tz = _mm256_permutevar8x32_ps(v[2], _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
-    _mm256_storeu_ps(
-        p,
-        _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(tx, ty), tz),
-    );
-    _mm256_storeu_ps(
-        p.add(8),
-        _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(tz, tx), ty),
-    );
-    _mm256_storeu_ps(
-        p.add(16),
-        _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(ty, tz), tx),
-    );
+    let xy = _mm256_shuffle_ps::<0b10_00_10_00>(v[0], v[1]); // x0 x2 y0 y2
+    let yz = _mm256_shuffle_ps::<0b11_01_11_01>(v[1], v[2]); // y1 y3 z1 z3
+    let zx = _mm256_shuffle_ps::<0b11_01_10_00>(v[2], v[0]); // z0 z2 x1 x3
+    let a = _mm256_shuffle_ps::<0b10_00_10_00>(xy, zx); // x0 y0 z0 x1
+    let b = _mm256_shuffle_ps::<0b11_01_10_00>(yz, xy); // y1 z1 x2 y2
+    let c = _mm256_shuffle_ps::<0b11_01_11_01>(zx, yz); // z2 x3 y3 z3
+    _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(a, b));
+    _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x30>(c, a));
+    _mm256_storeu_ps(p.add(16), _mm256_permute2f128_ps::<0x31>(b, c));
 }
 
 /// `v / |v|` eight lanes wide (zero for a zero vector), as [`normalize3`].
