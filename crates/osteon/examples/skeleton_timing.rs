@@ -1,10 +1,11 @@
 //! Time of the curve skeleton and the humanoid fit on generated bodies, and the
-//! fitted joints against the skeletons' own (mean and worst, in % of the height).
+//! fitted joints against the skeletons' own by role (mean and worst, in % of the
+//! height; `Hips` between the hip joints, as the template has it).
 //!
 //! `cargo run --release -p osteon --example skeleton_timing [BVH...]` (the walker, the
 //! bodies of the files' skeletons, and the walker at a finer grid)
 use osteon::glam::Vec3;
-use osteon::skeletonize::humanoid::role_of;
+use osteon::skeletonize::humanoid::joints_by_role;
 use osteon::skeletonize::{skeleton_of, CurveOptions, Want};
 
 fn main() {
@@ -51,11 +52,11 @@ fn main() {
             );
             continue;
         };
-        let truth = osteon::rig::rest_positions(&sk);
+        let truth = joints_by_role(&sk);
         let (mut sum, mut n, mut worst) = (0.0f32, 0, (0.0f32, String::new()));
         for j in &h.joints {
-            if let Some(k) = (0..sk.len()).find(|&k| role_of(sk.name(k)) == Some(j.name.as_str())) {
-                let e = 100.0 * truth[k].distance(j.position) / h.height as f32;
+            if let Some(&(_, t)) = truth.iter().find(|t| t.0 == j.name) {
+                let e = 100.0 * t.distance(j.position) / h.height as f32;
                 sum += e;
                 n += 1;
                 if e > worst.0 {

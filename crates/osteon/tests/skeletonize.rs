@@ -6,7 +6,7 @@ mod common;
 
 use osteon::builtin::cylinder;
 use osteon::glam::{Mat4, Vec3};
-use osteon::skeletonize::humanoid::role_of;
+use osteon::skeletonize::humanoid::{joints_by_role, role_of};
 use osteon::skeletonize::*;
 use osteon::{forward_kinematics, Mesh, Skeleton};
 
@@ -213,14 +213,13 @@ fn units_do_not_matter() {
 /// Mean and worst distance, over the joints both have by role, from the fitted
 /// template's joints to `truth`'s rest joints, as fractions of the height.
 fn against(truth: &Skeleton, fitted: &Humanoid) -> (f32, String, f32, usize) {
-    let pos = osteon::rig::rest_positions(truth);
+    let by_role = joints_by_role(truth);
     let (mut sum, mut n, mut worst, mut name) = (0.0, 0, 0.0f32, String::new());
     for j in &fitted.joints {
-        let Some(k) = (0..truth.len()).find(|&k| role_of(truth.name(k)) == Some(j.name.as_str()))
-        else {
+        let Some(&(_, t)) = by_role.iter().find(|r| r.0 == j.name) else {
             continue;
         };
-        let e = pos[k].distance(j.position) / fitted.height as f32;
+        let e = t.distance(j.position) / fitted.height as f32;
         sum += e;
         n += 1;
         if e > worst {
@@ -250,11 +249,12 @@ fn fit_body(sk: &Skeleton) -> Humanoid {
 #[test]
 fn the_template_lands_on_the_joints_of_generated_bodies() {
     // Bodies generated around known skeletons: the template's joints against the
-    // skeletons' own, matched by role. The goal is a mean of 2 % of the
-    // height: met on the walker (1.75 %) and games105 (1.35 %); CMU's body reaches
-    // 3.96 % (its shoulders are at the end of long clavicles that the body does not
-    // show, and its root sits 6 % of the height above the hip joints, where the
-    // template's Hips, between them, does not go).
+    // skeletons' own, matched by role (Hips between the hip joints, where the
+    // template puts it). The goal is a mean of 2 % of the height: met on the
+    // walker (1.32 %) and games105 (1.06 %); CMU's body reaches 2.25 % (its
+    // shoulders sit at the end of long clavicles that the body does not show, inside
+    // one tube with the upper arm, and its neck's base 4 % of the height below them,
+    // inside the shoulders' mass, where the surface shows the neck's base above).
     let walker = osteon::builtin::walker();
     let h = fit_body(walker.skeleton());
     let (mean, worst, at, n) = against(walker.skeleton(), &h);
@@ -269,7 +269,7 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
     };
     for (file, bound) in [
         ("games105_walk_forward.bvh", 0.02),
-        ("cmu_01_03.bvh", 0.045),
+        ("cmu_01_03.bvh", 0.025),
     ] {
         let clip = osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
             .unwrap()
@@ -322,6 +322,30 @@ fn joint_names_of_every_convention_get_their_roles() {
     ] {
         assert_eq!(role_of(name), role, "{name}");
     }
+}
+
+#[test]
+fn the_hips_role_is_between_the_hip_joints() {
+    // CMU's root sits above its hip joints (LHipJoint, RHipJoint at zero offset, then
+    // LeftUpLeg and RightUpLeg): Hips by role is their middle, from the file's
+    // offsets; the other roles keep their joints' rest positions.
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    let clip = osteon::io::bvh::read_bvh(dir.join("bvh/cmu_01_03.bvh"))
+        .unwrap()
+        .clip;
+    let by_role = joints_by_role(clip.skeleton());
+    let at = |role: &str| by_role.iter().find(|r| r.0 == role).unwrap().1;
+    let (l, r) = (
+        Vec3::new(1.36306, -1.79463, 0.83929),
+        Vec3::new(-1.30552, -1.79463, 0.83929),
+    );
+    assert!(at("Hips").distance(0.5 * (l + r)) < 1e-5, "{}", at("Hips"));
+    assert!(at("LeftUpLeg").distance(l) < 1e-5);
+    // Spine: LowerBack (no role) at the root, then Spine's offset.
+    assert!(at("Spine").distance(Vec3::new(0.02827, 2.03559, -0.19338)) < 1e-5);
+    assert_eq!(by_role.len(), 21, "{by_role:?}");
 }
 
 fn world(sk: &Skeleton, clip: &osteon::Clip, f: usize) -> Vec<Vec3> {
@@ -400,8 +424,10 @@ fn retargeted_bones_point_where_the_source_bones_point() {
 fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin() {
     // RiggedFigure (Khronos sample, Z up, facing -Y in its bind space): its mesh alone,
     // the template fitted, against its own bind joints matched by role by hand (its
-    // names say only torso, neck, arm and leg with a number). The goal is 3 %
-    // of the height; the fit reaches 4.8 % (its box of a head, its feet).
+    // names say only torso, neck, arm and leg with a number; Hips between the hip
+    // joints). The goal is 3 % of the height; the fit reaches 2.6 % (worst:
+    // its chest joint, at the clavicles' height, and its toe joint, a third of the
+    // way along the foot).
     let Some(dir) = common::shared_data() else {
         return;
     };
@@ -418,7 +444,6 @@ fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin()
     .unwrap();
     let h = found.humanoid.unwrap();
     let roles = [
-        ("torso_joint_1", "Hips"),
         ("torso_joint_2", "Spine"),
         ("torso_joint_3", "Chest"),
         ("neck_joint_1", "Neck"),
@@ -438,19 +463,24 @@ fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin()
         ("leg_joint_R_3", "RightFoot"),
         ("leg_joint_R_5", "RightToeBase"),
     ];
+    let at = |name: &str| bind[skin.skeleton.find(name).unwrap()];
+    let hips = 0.5 * (at("leg_joint_L_1") + at("leg_joint_R_1"));
     let mut sum = 0.0;
-    for (name, role) in roles {
-        let t = bind[skin.skeleton.find(name).unwrap()];
+    for (t, role) in roles
+        .iter()
+        .map(|&(name, role)| (at(name), role))
+        .chain([(hips, "Hips")])
+    {
         let j = h.joints.iter().find(|j| j.name == role).unwrap();
         sum += t.distance(j.position) / h.height as f32;
     }
-    let mean = sum / roles.len() as f32;
+    let mean = sum / (roles.len() + 1) as f32;
     eprintln!(
         "RiggedFigure: mean {mean:.4} of the height, {:?}",
         h.rest_pose
     );
     assert!((h.height - 1.45).abs() < 0.01, "height {}", h.height);
-    assert!(mean < 0.055, "mean {mean}");
+    assert!(mean < 0.03, "mean {mean}");
     // Its left is +X (up Z, front -Y): the left hand is there.
     let hand = h.joints.iter().find(|j| j.name == "LeftHand").unwrap();
     assert!(hand.position.x > 0.3, "{hand:?}");

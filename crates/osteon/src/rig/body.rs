@@ -109,13 +109,7 @@ fn part_shapes(skeleton: &Skeleton, pos: &[Vec3], size: f32, thickness: f32) -> 
         let Some(part) = part_of(skeleton.name(j)) else {
             continue;
         };
-        let kids: Vec<usize> = skeleton.children(j).collect();
-        // Along the bone to the children, or on from the parent for a leaf.
-        let towards = if kids.is_empty() {
-            skeleton.parent(j).map_or(Vec3::Y, |p| pos[j] - pos[p])
-        } else {
-            kids.iter().map(|&c| pos[c]).sum::<Vec3>() / kids.len() as f32 - pos[j]
-        };
+        let towards = onward(skeleton, pos, j, 1e-4 * size);
         let Some(dir) = towards.try_normalize() else {
             continue;
         };
@@ -163,6 +157,22 @@ fn part_shapes(skeleton: &Skeleton, pos: &[Vec3], size: f32, thickness: f32) -> 
         }
     }
     out
+}
+
+/// Where the body goes on from joint `j`: toward the middle of its children, or of
+/// the first generation of descendants off the joint where the children sit on it
+/// (CMU's `LeftHand` has `LeftFingerBase` and `LThumb` at zero offset, and had no
+/// hand); on from the parent for a leaf or when every descendant sits on the joint.
+fn onward(skeleton: &Skeleton, pos: &[Vec3], j: usize, eps: f32) -> Vec3 {
+    let mut level: Vec<usize> = skeleton.children(j).collect();
+    while !level.is_empty() {
+        let mean = level.iter().map(|&c| pos[c]).sum::<Vec3>() / level.len() as f32 - pos[j];
+        if mean.length() > eps {
+            return mean;
+        }
+        level = level.iter().flat_map(|&c| skeleton.children(c)).collect();
+    }
+    skeleton.parent(j).map_or(Vec3::Y, |p| pos[j] - pos[p])
 }
 
 fn smin(a: f32, b: f32, k: f32) -> f32 {
@@ -366,6 +376,42 @@ mod tests {
         let width = above.iter().map(|p| p.x).fold(f32::MIN, f32::max)
             - above.iter().map(|p| p.x).fold(f32::MAX, f32::min);
         assert!(width > 0.085 * size, "head width {width} of {size}");
+    }
+
+    #[test]
+    fn a_hand_whose_children_sit_on_the_wrist_still_gets_its_paddle() {
+        // CMU's hands: `LeftFingerBase` and `LThumb` at zero offset from `LeftHand`,
+        // the fingers' bone past them. The paddle goes on along the fingers, 0.09 of
+        // the size past the wrist (the fingers' own bones reach 0.03 and their
+        // capsules' radii).
+        use crate::skeleton::JointDef;
+        let sk = Skeleton::new(vec![
+            JointDef::new("Chest", None, Vec3::ZERO),
+            JointDef::new("LeftArm", Some(0), Vec3::new(10.0, 0.0, 0.0)),
+            JointDef::new("LeftHand", Some(1), Vec3::new(20.0, 0.0, 0.0)),
+            JointDef::new("LeftFingerBase", Some(2), Vec3::ZERO),
+            JointDef::new("LThumb", Some(2), Vec3::ZERO),
+            JointDef::end_site("LFingersEnd", 3, Vec3::new(1.0, 0.0, 0.0)),
+            JointDef::end_site("LThumbEnd", 4, Vec3::new(0.7, 0.0, 0.7)),
+        ])
+        .unwrap();
+        let m = body(&sk, &BodyOptions::default()).unwrap();
+        let pos = crate::rig::rest_positions(&sk);
+        let (lo, hi) = pos
+            .iter()
+            .fold((pos[0], pos[0]), |(a, b), &p| (a.min(p), b.max(p)));
+        let size = (hi - lo).length();
+        let wrist = pos[2];
+        let reach = m
+            .positions
+            .iter()
+            .filter(|p| p.x > wrist.x)
+            .map(|p| p.distance(wrist))
+            .fold(f32::MIN, f32::max);
+        assert!(
+            reach > 0.08 * size && reach < 0.1 * size,
+            "the hand reaches {reach} past the wrist ({size})"
+        );
     }
 
     #[test]

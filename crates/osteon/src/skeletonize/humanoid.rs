@@ -21,6 +21,8 @@
 //! for a humanoid, and the error says what was found.
 
 use super::curve::{CurveTree, PlacedJoint};
+use super::section::Sections;
+use crate::mesh::Mesh;
 use glam::{DMat3, DVec3, Vec3};
 
 /// The template's joints, parents first, with their parents' names (`None`: the root).
@@ -107,6 +109,32 @@ pub fn role_of(name: &str) -> Option<&'static str> {
     TEMPLATE.iter().map(|t| t.0).find(|&t| t == full)
 }
 
+/// The template's joints that `skeleton` (of any convention [`role_of`] reads) has, by
+/// role, at their rest positions: what a fitted template is measured against. `Hips`
+/// is taken between the two hip joints, where the template puts it, when the
+/// skeleton has both (CMU's and the walker's roots sit 3 to 6 % of the height
+/// above them, games105's at their height).
+pub fn joints_by_role(skeleton: &crate::Skeleton) -> Vec<(&'static str, Vec3)> {
+    let rest = crate::rig::rest_positions(skeleton);
+    let mut found: Vec<(&'static str, Vec3)> = Vec::new();
+    for (k, &p) in rest.iter().enumerate() {
+        if let Some(role) = role_of(skeleton.name(k)) {
+            if !found.iter().any(|f| f.0 == role) {
+                found.push((role, p));
+            }
+        }
+    }
+    let at = |role: &str| found.iter().find(|f| f.0 == role).map(|f| f.1);
+    if let (Some(l), Some(r)) = (at("LeftUpLeg"), at("RightUpLeg")) {
+        let mid = 0.5 * (l + r);
+        match found.iter_mut().find(|f| f.0 == "Hips") {
+            Some(h) => h.1 = mid,
+            None => found.push(("Hips", mid)),
+        }
+    }
+    found
+}
+
 /// A limb bends at its middle joint when its path leaves the chord by this fraction
 /// of the height; less is the curve's own waviness, and the joint goes by proportion.
 const BENT: f64 = 0.05;
@@ -178,12 +206,23 @@ impl Polyline {
             .iter()
             .map(|&i| *frame * tree.nodes[i as usize])
             .collect();
-        let radius = path.iter().map(|&i| tree.radius[i as usize]).collect();
+        Polyline {
+            radius: path.iter().map(|&i| tree.radius[i as usize]).collect(),
+            ..Polyline::through(points)
+        }
+    }
+
+    /// A polyline through `points` (no radii).
+    fn through(points: Vec<DVec3>) -> Polyline {
         let mut at = vec![0.0];
         for w in points.windows(2) {
             at.push(at.last().unwrap() + w[0].distance(w[1]));
         }
-        Polyline { points, radius, at }
+        Polyline {
+            radius: vec![0.0; points.len()],
+            points,
+            at,
+        }
     }
 
     fn length(&self) -> f64 {
@@ -248,16 +287,13 @@ impl Polyline {
     /// (`p` as a function of the height: a limb that is not horizontal), at `y`; `None`
     /// with fewer than two such nodes.
     fn line_at(&self, y0: f64, y1: f64, y: f64) -> Option<DVec3> {
-        let nodes = || self.points.iter().filter(|p| p.y >= y0 && p.y <= y1);
-        let n = nodes().count();
-        if n < 2 {
-            return None;
-        }
-        let my = nodes().map(|p| p.y).sum::<f64>() / n as f64;
-        let mp = nodes().copied().sum::<DVec3>() / n as f64;
-        let var: f64 = nodes().map(|p| (p.y - my) * (p.y - my)).sum();
-        let slope = nodes().map(|p| (p.y - my) * (*p - mp)).sum::<DVec3>() / var.max(1e-300);
-        Some(mp + slope * (y - my))
+        let nodes: Vec<DVec3> = self
+            .points
+            .iter()
+            .filter(|p| p.y >= y0 && p.y <= y1)
+            .copied()
+            .collect();
+        line_through(&nodes, y)
     }
 
     /// The first arc length from `s0` on where `f` of the path reaches `level`,
@@ -294,6 +330,89 @@ impl Polyline {
     }
 }
 
+/// The least-squares line `p(y)` through `points` (`p` as a function of the height: a
+/// limb that is not horizontal), at `y`; `None` with fewer than two points.
+fn line_through(points: &[DVec3], y: f64) -> Option<DVec3> {
+    if points.len() < 2 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let my = points.iter().map(|p| p.y).sum::<f64>() / n;
+    let mp = points.iter().copied().sum::<DVec3>() / n;
+    let var: f64 = points.iter().map(|p| (p.y - my) * (p.y - my)).sum();
+    let slope = points.iter().map(|p| (p.y - my) * (*p - mp)).sum::<DVec3>() / var.max(1e-300);
+    Some(mp + slope * (y - my))
+}
+
+/// `n + 1` heights evenly from `a` to `b`.
+fn heights(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
+    (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
+}
+
+/// The neck's two ends, on the path from the arms' junction to the top of the head:
+/// going up and down from the neck's narrowest horizontal section (in the lower 60 %
+/// of the way, above a tenth of the height below the junction), the first heights
+/// where the section is half as wide again, the skull above (`Head`, the base of the
+/// skull) and the shoulders or trunk below (`Neck`, its base); each at the centre of
+/// the last narrow section. `None` when the neck does not narrow so.
+fn neck_ends(cuts: &Sections, path: &Polyline, height: f64) -> Option<(DVec3, DVec3)> {
+    let start = path.points[0];
+    let top = path.points.last()?.y;
+    // The path's point at height `y` (going up), the junction's below it.
+    let near = |y: f64| {
+        path.points
+            .windows(2)
+            .find_map(|w| {
+                (w[0].y <= y && w[1].y >= y && w[1].y > w[0].y)
+                    .then(|| w[0].lerp(w[1], (y - w[0].y) / (w[1].y - w[0].y)))
+            })
+            .unwrap_or(DVec3::new(start.x, y, start.z))
+    };
+    let step = 0.003 * height;
+    let (y0, y1) = (start.y - 0.1 * height, start.y + 0.6 * (top - start.y));
+    let n = ((y1 - y0) / step).ceil().max(1.0) as usize;
+    let cut: Vec<(f64, Option<super::section::Cut>)> = (0..=n)
+        .map(|k| {
+            let y = y0 + step * k as f64;
+            let p = near(y);
+            (
+                y,
+                cuts.cut(DVec3::new(0.0, y, 0.0), DVec3::Y, p, 0.1 * height),
+            )
+        })
+        .collect();
+    let (narrowest, r_min) = cut
+        .iter()
+        .enumerate()
+        .filter_map(|(k, (_, c))| c.map(|c| (k, c.radius)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let wide = 1.5 * r_min;
+    // From the narrowest section toward `dir`, the height where the radius reaches
+    // `wide` (between steps) and the last narrow section's centre.
+    let end = |dir: isize| -> Option<DVec3> {
+        let mut k = narrowest as isize;
+        loop {
+            let next = k + dir;
+            if next < 0 || next as usize >= cut.len() {
+                return None;
+            }
+            let (y, c) = cut[next as usize];
+            let c = c?;
+            if c.radius >= wide {
+                let (y_in, c_in) = (cut[k as usize].0, cut[k as usize].1?);
+                let t = (wide - c_in.radius) / (c.radius - c_in.radius).max(1e-300);
+                return Some(DVec3::new(
+                    c_in.centre.x,
+                    y_in + t * (y - y_in),
+                    c_in.centre.z,
+                ));
+            }
+            k = next;
+        }
+    };
+    Some((end(-1)?, end(1)?))
+}
+
 /// The node where the paths between three nodes meet.
 fn median(tree: &CurveTree, a: usize, b: usize, c: usize) -> Option<usize> {
     let ab = tree.path(a, b)?;
@@ -302,14 +421,15 @@ fn median(tree: &CurveTree, a: usize, b: usize, c: usize) -> Option<usize> {
     Some(ab[common.max(1) - 1] as usize)
 }
 
-/// The template fitted into the largest piece of `tree`; `bounds` are the mesh's box,
+/// The template fitted into the largest piece of `tree`, the curve skeleton of `mesh`;
 /// `up` and `front` unit axes of the mesh.
 pub fn fit_humanoid(
     tree: &CurveTree,
-    bounds: (Vec3, Vec3),
+    mesh: &Mesh,
     up: Vec3,
     front: Vec3,
 ) -> Result<Humanoid, HumanoidError> {
+    let bounds = mesh.bounds().ok_or_else(|| not("the mesh is empty"))?;
     let (up, front) = (up.as_dvec3().normalize(), front.as_dvec3().normalize());
     if up.dot(front).abs() > 1e-6 {
         return Err(not("the up and front axes are not perpendicular"));
@@ -318,6 +438,7 @@ pub fn fit_humanoid(
     // Canonical coordinates: x left, y up, z front.
     let frame = DMat3::from_cols(left, up, front).transpose();
     let back = frame.transpose();
+    let cuts = Sections::new(mesh, &frame);
     let corners: Vec<DVec3> = (0..8)
         .map(|k| {
             let (lo, hi) = (bounds.0.as_dvec3(), bounds.1.as_dvec3());
@@ -447,21 +568,47 @@ pub fn fit_humanoid(
         .get(thigh_r.len() / 2)
         .copied()
         .unwrap_or(0.05 * height);
+    // The crotch: going down from the pelvis, the first height where the mesh's
+    // horizontal section around the two legs' paths is two loops, not one.
+    let apart = |y: f64| {
+        let (a, b) = (paths[0].0.at_height(y)?, paths[1].0.at_height(y)?);
+        let o = DVec3::new(0.0, y, 0.0);
+        let (ca, cb) = (
+            cuts.cut(o, DVec3::Y, a, height)?,
+            cuts.cut(o, DVec3::Y, b, height)?,
+        );
+        (ca.centre.distance(cb.centre) > 1e-9 * height).then_some(())
+    };
+    // Else (a skirt, legs that touch all the way down), where the legs' paths are two
+    // thighs' radii apart.
+    let paths_apart = |y: f64| match (paths[0].0.at_height(y), paths[1].0.at_height(y)) {
+        (Some(a), Some(b)) => DVec3::new(a.x - b.x, 0.0, a.z - b.z).length() >= 2.0 * thigh_radius,
+        _ => false,
+    };
     let steps = 200;
-    let crotch = (0..=steps)
-        .map(|k| pelvis_y - 0.5 * drop * k as f64 / steps as f64)
-        .find(
-            |&y| match (paths[0].0.at_height(y), paths[1].0.at_height(y)) {
-                (Some(a), Some(b)) => {
-                    DVec3::new(a.x - b.x, 0.0, a.z - b.z).length() >= 2.0 * thigh_radius
-                }
-                _ => false,
-            },
-        )
-        .unwrap_or(pelvis_y);
-    // The hip joints at the crotch's height: a thigh radius above it (the first
-    // rule) put them 2 to 3.6 % of the height too high on every body measured.
-    let hip_y = crotch.min(pelvis_y);
+    let down = || (0..=steps).map(|k| pelvis_y - 0.5 * drop * k as f64 / steps as f64);
+    // The hip joints a hundredth of the height above the surface's crotch (0.005 to
+    // 0.018 on the four bodies measured, generated and real; the paths' parting, the
+    // first rule, was 0.3 to 3.3 % off); at the paths' parting where the surface has
+    // none.
+    let hip_y = down()
+        .find(|&y| apart(y).is_some())
+        .map(|y| y + 0.01 * height)
+        .or_else(|| down().find(|&y| paths_apart(y)))
+        .unwrap_or(pelvis_y)
+        .min(pelvis_y);
+    // The centres of a leg's horizontal sections at heights `ys`, each around the
+    // curve's point at its height, where the section is the leg's alone (no wider than
+    // two thighs' radii: not merged with the other leg or a hand).
+    let widest = 2.0 * thigh_radius;
+    let centres = |leg: &Polyline, ys: &mut dyn Iterator<Item = f64>| -> Vec<DVec3> {
+        ys.filter_map(|y| {
+            let near = leg.at_height(y)?;
+            let c = cuts.cut(DVec3::new(0.0, y, 0.0), DVec3::Y, near, widest)?;
+            (c.reach <= widest).then_some(c.centre)
+        })
+        .collect()
+    };
     let mut legs = Vec::new();
     for ((side, _), (leg, ankle_s)) in [("Left", foot_l), ("Right", foot_r)]
         .into_iter()
@@ -470,40 +617,81 @@ pub fn fit_humanoid(
         let (leg, ankle_s) = (leg, *ankle_s);
         let len = leg.length();
         let ankle = leg.point(ankle_s);
-        // The thigh's line, fitted to the thigh's nodes, taken to the hips' height.
-        let hip = leg
-            .line_at(y1, y0, hip_y)
+        // The leg's axis: its sections' centres from the hips' height to the ankle's
+        // (the curve's nodes lean toward the crotch, where the legs' curves meet, and
+        // toward the foot).
+        let fall = hip_y - ankle.y;
+        let axis = centres(
+            leg,
+            &mut heights(hip_y - 0.1 * fall, ankle.y + 0.1 * fall, 16),
+        );
+        // The thigh's line, fitted to the axis above the knee, taken to the hips' height.
+        let (t0, t1) = (hip_y - 0.45 * fall, hip_y - 0.15 * fall);
+        let thigh: Vec<DVec3> = axis
+            .iter()
+            .copied()
+            .filter(|p| p.y >= t0 && p.y <= t1)
+            .collect();
+        let hip = line_through(&thigh, hip_y)
+            .or_else(|| leg.line_at(y1, y0, hip_y))
             .unwrap_or_else(|| leg.point(0.15 * len));
         let hip = DVec3::new(hip.x, hip_y, hip.z);
-        // The knee: the bend between hip and ankle, or halfway.
-        let hip_s = leg.first(0.0, |p| p.y <= hip_y).unwrap_or(0.0);
-        // Only the middle half: the path turns at its ends into the pelvis and foot.
-        let span = ankle_s - hip_s;
-        let (bend_s, bend) = leg.corner(hip_s, ankle_s);
-        let bent = bend > BENT * height && (bend_s - hip_s - 0.5 * span).abs() < 0.25 * span;
+        // The knee: where the axis bends between hip and ankle (only in its middle
+        // half: it turns at its ends into the pelvis and foot), or halfway.
+        let axis = Polyline::through(axis);
+        let span = axis.length();
+        let (bend_s, bend) = axis.corner(0.0, span);
+        let bent = axis.points.len() > 2
+            && bend > BENT * height
+            && (bend_s - 0.5 * span).abs() < 0.25 * span;
         let knee_y = if bent {
-            leg.point(bend_s).y
+            axis.point(bend_s).y
         } else {
             0.5 * (hip.y + ankle.y)
         };
-        // The ankle on the shin's line (its middle half's nodes) at the ankle's height:
-        // the path turns toward the toes above the ankle, drawn by the foot's mass (the
-        // point on the path was 2.7 to 9 % of the height forward of the joint).
+        // The ankle on the shin's line (its sections' centres over the middle half of
+        // the shin) at the ankle's height: the curve's path turns toward the toes above
+        // the ankle, drawn by the foot's mass (2.7 to 9 % of the height forward of the
+        // joint).
         let reach = knee_y - ankle.y;
-        let ankle = leg
-            .line_at(ankle.y + 0.25 * reach, knee_y - 0.25 * reach, ankle.y)
+        let (s0, s1) = (ankle.y + 0.25 * reach, knee_y - 0.25 * reach);
+        let shin = centres(leg, &mut heights(s0, s1, 8));
+        let ankle = line_through(&shin, ankle.y)
+            .or_else(|| leg.line_at(s0, s1, ankle.y))
             .unwrap_or(ankle);
         let knee = if bent {
-            leg.point(bend_s)
+            axis.point(bend_s)
         } else {
-            hip.lerp(ankle, 0.5)
+            // On the leg's axis at the knee's height: its section's centre there.
+            centres(leg, &mut std::iter::once(knee_y))
+                .pop()
+                .unwrap_or_else(|| hip.lerp(ankle, 0.5))
         };
-        let toe = leg.point(ankle_s + 0.6 * (len - ankle_s));
+        // The toes' tip: the foot's point farthest forward (the mesh below the ankle,
+        // on this side, within a foot's length of it); the toe base halfway there
+        // from the ankle (0.47 to 0.54 of the way on the skeletons measured, the path
+        // of the curve often stopping short or at the heel), at the centre of the
+        // foot's section across it.
+        let sign = if side == "Left" { 1.0 } else { -1.0 };
+        let flat = |p: DVec3| DVec3::new(p.x, 0.0, p.z);
+        let tip = cuts
+            .points()
+            .iter()
+            .filter(|p| p.y < ankle.y && (p.x - cx) * sign > 0.0)
+            .filter(|p| flat(**p - ankle).length() < 0.3 * height)
+            .max_by(|a, b| a.z.total_cmp(&b.z))
+            .copied()
+            .unwrap_or_else(|| leg.point(len));
+        let toe_near = ankle.lerp(tip, 0.5);
+        let toe = flat(tip - ankle)
+            .try_normalize()
+            .and_then(|along| cuts.cut(toe_near, along, toe_near, 0.1 * height))
+            .map_or(toe_near, |c| c.centre);
         place.push((format!("{side}UpLeg"), hip));
         place.push((format!("{side}Leg"), knee));
         place.push((format!("{side}Foot"), ankle));
         place.push((format!("{side}ToeBase"), toe));
-        place.push((format!("{side}ToeBaseEnd"), leg.point(len)));
+        place.push((format!("{side}ToeBaseEnd"), DVec3::new(tip.x, toe.y, tip.z)));
         legs.push((hip, knee, ankle));
     }
     let hips = 0.5 * (legs[0].0 + legs[1].0);
@@ -517,12 +705,19 @@ pub fn fit_humanoid(
     let neck_p = mid(trunk.point(trunk.length()));
     place.push(("Spine".into(), mid(trunk.point(trunk_from + 0.3 * span))));
     place.push(("Chest".into(), mid(trunk.point(trunk_from + 0.65 * span))));
-    place.push(("Neck".into(), neck_p));
-    // Head: the narrowest node of the neck, in the lower half of the way to the top.
-    let head_s = neck_head
-        .narrowest(0.1 * neck_head.length(), 0.6 * neck_head.length())
-        .unwrap_or(0.35 * neck_head.length());
-    place.push(("Head".into(), neck_head.point(head_s)));
+    // Neck and head where the neck's own section ends, below and above; else the
+    // arms' junction and the curve's narrowest node of the neck.
+    let (neck, head) = match neck_ends(&cuts, &neck_head, height) {
+        Some((n, h)) => (mid(n), mid(h)),
+        None => {
+            let head_s = neck_head
+                .narrowest(0.1 * neck_head.length(), 0.6 * neck_head.length())
+                .unwrap_or(0.35 * neck_head.length());
+            (neck_p, neck_head.point(head_s))
+        }
+    };
+    place.push(("Neck".into(), neck));
+    place.push(("Head".into(), head));
     place.push(("HeadEnd".into(), neck_head.point(neck_head.length())));
     // The shoulders: on each arm's path, where its thickness comes down to the arm's
     // (the median over the path's outer half, the hand excepted), going out from the

@@ -11,6 +11,7 @@ pub mod curve;
 pub mod holes;
 pub mod humanoid;
 pub mod remesh;
+pub mod section;
 pub mod surgery;
 
 pub use contraction::{contract, Contracted, ContractionError, ContractionOptions};
@@ -263,9 +264,8 @@ pub fn skeleton_of(
     front: glam::Vec3,
 ) -> Result<Found, CurveError> {
     let (_, tree, report) = curve_skeleton(mesh, options)?;
-    let bounds = mesh.bounds().ok_or(CurveError::Empty)?;
     let humanoid = match want {
-        Want::Auto => fit_humanoid(&tree, bounds, up, front),
+        Want::Auto => fit_humanoid(&tree, mesh, up, front),
         Want::Curve => Err(HumanoidError::NotHumanoid(
             "the curve skeleton was asked for".into(),
         )),
