@@ -934,6 +934,7 @@ window.osteon = {
   forward: () => camera.getWorldDirection(new THREE.Vector3()).toArray(),
   /** Steered frames drawn so far (osteon view --steer). */
   steps: () => steering?.steps ?? 0,
+  steeredFrames: () => steering?.frames ?? 0,
   /** Posing requests not yet answered. */
   posing: () => posing?.busy() ?? 0,
   /** Turns joint `joint` of the selected scene by `by` ([x, y, z, w], scene frame), as

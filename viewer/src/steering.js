@@ -18,6 +18,7 @@ export class Steering {
     this.owed = 0; // seconds of motion not yet asked for
     this.inFlight = false;
     this.steps = 0; // answers drawn (tests wait on them)
+    this.frames = 0; // frames of motion drawn: the steered clock (a busy machine runs it slow)
     const key = (down) => (e) => {
       if (e.target instanceof HTMLInputElement) return;
       if (e.key === 'Shift') this.run = down;
@@ -54,7 +55,7 @@ export class Steering {
     this.owed -= frames / 60;
     this.inFlight = true;
     this.ask(this.stick(), this.run, frames)
-      .then((posed) => { this.show(posed); this.steps++; })
+      .then((posed) => { this.show(posed); this.steps++; this.frames += frames; })
       .catch((err) => console.warn(err))
       .finally(() => { this.inFlight = false; });
   }

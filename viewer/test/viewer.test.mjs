@@ -672,29 +672,34 @@ describe('viewer', { skip: skip || false }, () => {
       const fwd = await page.evaluate(() => window.osteon.forward());
       const flat = (v) => { const l = Math.hypot(v[0], v[2]); return [v[0] / l, v[2] / l]; };
       const [fx, fz] = flat(fwd);
-      const hold = async (keys, ms) => {
+      // Keys held for `seconds` of the steered clock (frames drawn at 60 a second), not
+      // of the wall's: a busy machine draws fewer frames a second and gives up motion
+      // it falls behind on (a wall-clock hold once moved the root 0.39 m for 2.5 s).
+      const hold = async (keys, seconds) => {
         const a = await root();
+        const f0 = await page.evaluate(() => window.osteon.steeredFrames());
         for (const k of keys) await page.keyboard.down(k);
-        await page.waitForTimeout(ms);
+        await page.waitForFunction((f) => window.osteon.steeredFrames() >= f,
+          f0 + Math.round(seconds * 60), { timeout: 180000 });
         for (const k of keys) await page.keyboard.up(k);
         const b = await root();
         return [b[0] - a[0], b[2] - a[2]];
       };
       // W: away from the camera, at a walk (games105 is in metres: about 1.3 m/s).
-      const w = await hold(['w'], 2500);
+      const w = await hold(['w'], 2.5);
       const dw = Math.hypot(...w);
       assert.ok(dw > 0.8, `W moved the root ${dw.toFixed(2)} m`);
       assert.ok((w[0] * fx + w[1] * fz) / dw > 0.8, `W went ${w}, the camera looks along ${[fx, fz]}`);
       // D: to the right of the view (the captures only turn left: the right turns are
       // their mirror images).
-      const d = await hold(['d'], 3000);
+      const d = await hold(['d'], 3);
       const dd = Math.hypot(...d);
       assert.ok(dd > 0.8 && (d[0] * -fz + d[1] * fx) / dd > 0.5, `D went ${d}`);
       // Shift+W runs: further in the same time than walking.
-      await hold(['w'], 1500);
-      const walked = Math.hypot(...(await hold(['w'], 1500)));
-      await hold(['Shift', 'w'], 1500);
-      const ran = Math.hypot(...(await hold(['Shift', 'w'], 1500)));
+      await hold(['w'], 1.5);
+      const walked = Math.hypot(...(await hold(['w'], 1.5)));
+      await hold(['Shift', 'w'], 1.5);
+      const ran = Math.hypot(...(await hold(['Shift', 'w'], 1.5)));
       assert.ok(ran > 1.3 * walked, `ran ${ran.toFixed(2)} m, walked ${walked.toFixed(2)} m in 1.5 s`);
       // The camera followed: the character is still in view.
       assert.ok(await page.evaluate(() => window.osteon.steps()) > 20);
