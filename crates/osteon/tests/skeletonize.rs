@@ -250,11 +250,10 @@ fn fit_body(sk: &Skeleton) -> Humanoid {
 fn the_template_lands_on_the_joints_of_generated_bodies() {
     // Bodies generated around known skeletons: the template's joints against the
     // skeletons' own, matched by role (Hips between the hip joints, where the
-    // template puts it). The goal is a mean of 2 % of the height: met on the
-    // walker (1.32 %) and games105 (1.06 %); CMU's body reaches 2.25 % (its
-    // shoulders sit at the end of long clavicles that the body does not show, inside
-    // one tube with the upper arm, and its neck's base 4 % of the height below them,
-    // inside the shoulders' mass, where the surface shows the neck's base above).
+    // template puts it). The goal is a mean of 2 % of the height: the walker
+    // 1.18 %, games105 1.22 %, CMU 1.84 % (worst: its neck, whose base CMU puts 4 %
+    // of the height below the shoulders, inside their mass, where the surface shows
+    // the neck's base above them).
     let walker = osteon::builtin::walker();
     let h = fit_body(walker.skeleton());
     let (mean, worst, at, n) = against(walker.skeleton(), &h);
@@ -267,10 +266,7 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
     let Some(dir) = common::shared_data() else {
         return;
     };
-    for (file, bound) in [
-        ("games105_walk_forward.bvh", 0.02),
-        ("cmu_01_03.bvh", 0.025),
-    ] {
+    for (file, bound) in [("games105_walk_forward.bvh", 0.02), ("cmu_01_03.bvh", 0.02)] {
         let clip = osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
             .unwrap()
             .clip;
@@ -356,7 +352,7 @@ fn world(sk: &Skeleton, clip: &osteon::Clip, f: usize) -> Vec<Vec3> {
 
 #[test]
 fn retargeted_bones_point_where_the_source_bones_point() {
-    // A CMU clip onto the template fitted into the walker's body (an A-pose with
+    // A CMU clip onto the template fitted into the walker's body (arms down, with
     // other proportions): every target bone whose source bone joins the same two
     // joints directly points the same way at every frame, the rest poses' difference
     // removed; the root travels as far, scaled by the hips' heights.
@@ -425,7 +421,7 @@ fn the_template_lands_near_the_joints_of_a_real_character_stripped_of_its_skin()
     // RiggedFigure (Khronos sample, Z up, facing -Y in its bind space): its mesh alone,
     // the template fitted, against its own bind joints matched by role by hand (its
     // names say only torso, neck, arm and leg with a number; Hips between the hip
-    // joints). The goal is 3 % of the height; the fit reaches 2.6 % (worst:
+    // joints). The goal is 3 % of the height; the fit reaches 2.3 % (worst:
     // its chest joint, at the clavicles' height, and its toe joint, a third of the
     // way along the foot).
     let Some(dir) = common::shared_data() else {

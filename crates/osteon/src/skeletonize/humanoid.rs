@@ -4,17 +4,27 @@
 //! curve's ends by position relative to the body (feet lowest on either side, head
 //! highest near the middle, hands farthest out), its branch points found as the
 //! curve's medians of those ends (the pelvis is where the paths between both feet and
-//! the head meet), and each joint placed on the path of its limb:
+//! the head meet), and each joint placed along its limb.
 //!
-//! - hips where the line through the thigh reaches the pelvis' height; knee and elbow
-//!   at the limb's bend when it bends, else at the anthropometric fraction (Drillis
-//!   and Contini: thigh and shin alike long; upper arm, forearm and hand as 0.186,
-//!   0.146 and 0.108 of the height); ankle at the corner where the leg turns into the
-//!   foot; `Hips` between the two hip joints;
-//! - shoulder (`LeftArm`) where the arm's path leaves the trunk (its distance from the
-//!   trunk's axis reaches the trunk's radius), clavicle (`LeftShoulder`) between the
-//!   neck and the shoulder; spine and chest along the trunk; `Head` at the narrowest
-//!   point of the neck, the base of the skull.
+//! The curve says which limb is which; where a joint sits along it comes from the
+//! mesh's own cross-sections ([`super::section`]), whose centres are the limb's axis
+//! (the curve's nodes drift toward a limb's mass):
+//!
+//! - hips a hundredth of the height above the crotch (the first height, going down,
+//!   where the horizontal section is two loops), on the line through the thigh's
+//!   section centres; knee at the bend of the leg's axis when it bends, else halfway;
+//!   ankle on the shin's axis at the ankle's height; toe base halfway from the ankle to
+//!   the foot's farthest point forward; `Hips` between the two hip joints;
+//! - the arm's axis followed through its sections from the elbow's region in to the
+//!   chest and out to the fingertips; shoulder (`LeftArm`) at the first step of the
+//!   section's radius past the chest, else the farther out of where the arm leaves
+//!   the chest and where the curve's thickness comes down to the arm's; wrist and
+//!   elbow at the anthropometric fractions (Drillis and Contini: upper arm, forearm
+//!   and hand as 0.186, 0.146 and 0.108 of the height), moved to the nearest step of
+//!   the radius where there is one; clavicle (`LeftShoulder`) between the arms'
+//!   junction and the shoulder;
+//! - spine and chest along the trunk; `Neck` and `Head` where the neck's section ends,
+//!   below (its base) and above (the base of the skull).
 //!
 //! The frame: `up` and `front` (Y and +Z by default), the character's left is
 //! `up × front` (+X). A shape whose ends do not fall in these places is not taken
@@ -142,6 +152,10 @@ const BENT: f64 = 0.05;
 /// The ankle's height above the sole, as a fraction of the height.
 const ANKLE: f64 = 0.045;
 
+/// A limb's section changes radius by this fraction at a joint, on the bodies it does
+/// so (4 to 14 % on generated bodies and RiggedFigure's segments).
+const STEP: f64 = 0.04;
+
 /// The shoulder is where the arm's path is no thicker than this many times the arm.
 const SHOULDER_WIDTH: f64 = 1.3;
 
@@ -260,6 +274,45 @@ impl Polyline {
         best
     }
 
+    /// The radius at arc length `s` (between nodes, linearly).
+    fn radius_at(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, self.length());
+        let k = self
+            .at
+            .partition_point(|&a| a < s)
+            .clamp(1, self.points.len() - 1);
+        let (a, b) = (self.at[k - 1], self.at[k]);
+        let t = if b > a { (s - a) / (b - a) } else { 0.0 };
+        self.radius[k - 1] + (self.radius[k] - self.radius[k - 1]) * t
+    }
+
+    /// The steps of the radius from `s0` to `s1`, in order: where it changes by
+    /// `least` or more of itself between `w` behind and `w` ahead, each where that
+    /// change is largest (the middle of the step).
+    fn steps(&self, s0: f64, s1: f64, w: f64, least: f64) -> Vec<f64> {
+        let change = |s: f64| {
+            let (a, b) = (self.radius_at(s - w), self.radius_at(s + w));
+            (b - a).abs() / a.max(b).max(1e-300)
+        };
+        let ds = 0.25 * w;
+        let (mut s, end) = (s0.max(0.0), s1.min(self.length() - w));
+        let mut found = Vec::new();
+        while s <= end {
+            if change(s) >= least {
+                while s + ds <= end && change(s + ds) > change(s) {
+                    s += ds;
+                }
+                found.push(s);
+                // On past this step.
+                while s <= end && change(s) >= least {
+                    s += ds;
+                }
+            }
+            s += ds;
+        }
+        found
+    }
+
     /// The arc length, between `s0` and `s1`, of the node of least radius.
     fn narrowest(&self, s0: f64, s1: f64) -> Option<f64> {
         self.at
@@ -347,6 +400,29 @@ fn line_through(points: &[DVec3], y: f64) -> Option<DVec3> {
 /// `n + 1` heights evenly from `a` to `b`.
 fn heights(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
     (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
+}
+
+/// An arm's axis on the mesh: its sections followed (`Sections::follow`) from the
+/// curve's arm path at arc length `s` (inside the arm), in to where the arm joins the
+/// chest (the section half as wide again, and more, as its first) and out to the
+/// fingertips; the centres from the inner end to the tip, with the sections' radii.
+/// `None` when fewer than five sections could be followed out.
+fn arm_axis(cuts: &Sections, arm: &Polyline, s: f64, height: f64) -> Option<Polyline> {
+    let w = 0.01 * height;
+    let (a, b) = (arm.point(s - w), arm.point(s + w));
+    let from = arm.point(s);
+    let step = 0.5 * w;
+    let most = (2.0 * height / step) as usize;
+    let out = cuts.follow(from, b - a, step, 1.8, most);
+    let inward = cuts.follow(from, a - b, step, 1.8, most);
+    if out.len() < 5 || inward.is_empty() {
+        return None;
+    }
+    let sections: Vec<_> = inward.iter().rev().chain(&out[1..]).collect();
+    Some(Polyline {
+        radius: sections.iter().map(|c| c.radius).collect(),
+        ..Polyline::through(sections.iter().map(|c| c.centre).collect())
+    })
 }
 
 /// The neck's two ends, on the path from the arms' junction to the top of the head:
@@ -751,31 +827,75 @@ pub fn fit_humanoid(
             .min(0.5 * len);
         sides.push((side, arm, sign, shoulder_s));
     }
-    // Both at the same distance from the plane of symmetry, the farther of the two:
-    // the thickness errs only inward (where the chest's nodes reach onto the arm, as
-    // they do on one side more than the other: 2 to 10 % of the height on the bodies
-    // measured, never outward).
-    let out_of = |(_, arm, sign, s): &(&str, Polyline, f64, f64)| (arm.point(*s).x - hips.x) * sign;
-    let lateral = sides.iter().map(out_of).fold(f64::NEG_INFINITY, f64::max);
-    for (_, arm, sign, s) in sides.iter_mut() {
-        let sign = *sign;
-        if let Some(t) = arm.reaches(*s, |p| (p.x - hips.x) * sign, lateral) {
-            *s = t.min(0.5 * arm.length());
+    // The arms' axes on the mesh where its sections can be followed (`arm_axis`),
+    // and each shoulder's distance from the plane of symmetry: at the first step of
+    // the section's radius past where the arm leaves the chest (a segmented figure's
+    // shoulder, a generated body's long clavicle), else the farther out of there and
+    // of the curve's rule (where the arm leaves the chest, the shoulder's centre is
+    // hidden in it on a body with short clavicles; the curve's thickness errs only
+    // inward).
+    let w = 0.01 * height;
+    let mut limbs = Vec::new();
+    for (side, arm, sign, s) in sides {
+        let out_of = |line: &Polyline, s: f64| (line.point(s).x - hips.x) * sign;
+        let on_curve = out_of(&arm, s);
+        match arm_axis(&cuts, &arm, s + 0.4 * (arm.length() - s), height) {
+            Some(axis) => {
+                let lateral = match axis.steps(1.5 * w, 10.0 * w, w, STEP).first() {
+                    Some(&t) => out_of(&axis, t),
+                    None => out_of(&axis, 0.0).max(on_curve),
+                };
+                limbs.push((side, axis, sign, lateral, true));
+            }
+            None => limbs.push((side, arm, sign, on_curve, false)),
         }
     }
+    // Both at the same distance from the plane of symmetry, the farther of the two:
+    // each rule errs inward more often than out (the curve's thickness only inward,
+    // where the chest's nodes reach onto the arm, as they do on one side more than the
+    // other: 2 to 10 % of the height on the bodies measured).
+    let lateral = limbs.iter().map(|l| l.3).fold(f64::NEG_INFINITY, f64::max);
+    let sides: Vec<(&str, Polyline, f64, bool)> = limbs
+        .into_iter()
+        .map(|(side, line, sign, _, mesh)| {
+            let s = line
+                .reaches(0.0, |p| (p.x - hips.x) * sign, lateral)
+                .unwrap_or(0.0)
+                .min(0.5 * line.length());
+            (side, line, s, mesh)
+        })
+        .collect();
     let mut arms = Vec::new();
-    for (side, arm, _, shoulder_s) in sides {
+    for (side, arm, shoulder_s, mesh) in sides {
         let shoulder = arm.point(shoulder_s);
         let reach = arm.length() - shoulder_s;
+        // On the mesh's axis, wrist and elbow at the step of the section's radius
+        // nearest where the proportions put them (a generated body's and a segmented
+        // figure's limbs change thickness at their joints), if there is one.
+        let step_near = |s: f64, within: f64| {
+            if !mesh {
+                return s;
+            }
+            arm.steps(s - within, s + within, w, STEP)
+                .into_iter()
+                .min_by(|a, b| (a - s).abs().total_cmp(&(b - s).abs()))
+                .unwrap_or(s)
+        };
         // Upper arm, forearm and hand: 0.186, 0.146, 0.108 of the height.
-        let wrist_s = shoulder_s + reach * (0.186 + 0.146) / (0.186 + 0.146 + 0.108);
+        let wrist_s = step_near(
+            shoulder_s + reach * (0.186 + 0.146) / (0.186 + 0.146 + 0.108),
+            5.0 * w,
+        );
         let span = wrist_s - shoulder_s;
         let (bend_s, bend) = arm.corner(shoulder_s, wrist_s);
         let elbow_s =
             if bend > BENT * height && (bend_s - shoulder_s - 0.5 * span).abs() < 0.25 * span {
                 bend_s
             } else {
-                shoulder_s + (wrist_s - shoulder_s) * 0.186 / (0.186 + 0.146)
+                step_near(
+                    shoulder_s + (wrist_s - shoulder_s) * 0.186 / (0.186 + 0.146),
+                    5.0 * w,
+                )
             };
         let clavicle = neck_p.lerp(shoulder, 0.25);
         place.push((format!("{side}Shoulder"), clavicle));

@@ -139,6 +139,43 @@ impl Sections {
     }
 }
 
+impl Sections {
+    /// A limb's axis, followed from `from` (inside it) along `dir`: each next plane a
+    /// `step` on along the axis found so far, perpendicular to it, and its loop's
+    /// centre the next axis point (the direction turning halfway toward the last
+    /// two centres' each time). Stops at the limb's tip (the plane's nearest loop
+    /// farther than the last loop's reach from the axis), where the loop grows past
+    /// `merged` times the first loop's reach (the limb joins something wider: an arm
+    /// the chest), or after `most` steps. The loops in order from `from` (`from`'s
+    /// own first).
+    pub fn follow(&self, from: DVec3, dir: DVec3, step: f64, merged: f64, most: usize) -> Vec<Cut> {
+        let mut out: Vec<Cut> = Vec::new();
+        let (mut p, mut d) = (from, dir.normalize_or_zero());
+        if d == DVec3::ZERO {
+            return out;
+        }
+        for _ in 0..most {
+            let within = out.last().map_or(f64::INFINITY, |c| c.reach);
+            let Some(c) = self.cut(p, d, p, within) else {
+                break;
+            };
+            if out.first().is_some_and(|f| c.reach > merged * f.reach) {
+                break;
+            }
+            if let Some(last) = out.last() {
+                if let Some(nd) = (c.centre - last.centre).try_normalize() {
+                    if nd.dot(d) > 0.0 {
+                        d = (d + nd).normalize();
+                    }
+                }
+            }
+            p = c.centre + d * step;
+            out.push(c);
+        }
+        out
+    }
+}
+
 fn find(parent: &mut [usize], mut i: usize) -> usize {
     while parent[i] != i {
         parent[i] = parent[parent[i]];
@@ -191,6 +228,64 @@ mod tests {
             idx.extend([cb, top + i0, top + i1]);
         }
         Mesh::new(pos, idx).unwrap()
+    }
+
+    /// A closed surface of revolution about the x axis through rings `(x, r)`
+    /// (`n` sides, capped at both ends).
+    fn revolution(rings: &[(f32, f32)], n: usize) -> Mesh {
+        let mut pos = Vec::new();
+        for &(x, r) in rings {
+            for i in 0..n {
+                let t = std::f32::consts::TAU * i as f32 / n as f32;
+                pos.push(Vec3::new(x, r * t.cos(), r * t.sin()));
+            }
+        }
+        let (ca, cb) = (pos.len() as u32, pos.len() as u32 + 1);
+        pos.push(Vec3::new(rings[0].0, 0.0, 0.0));
+        pos.push(Vec3::new(rings[rings.len() - 1].0, 0.0, 0.0));
+        let mut idx = Vec::new();
+        for k in 0..rings.len() - 1 {
+            for i in 0..n {
+                let (i0, i1) = ((k * n + i) as u32, (k * n + (i + 1) % n) as u32);
+                let (j0, j1) = (i0 + n as u32, i1 + n as u32);
+                idx.extend([i0, i1, j1, i0, j1, j0]);
+            }
+        }
+        let top = ((rings.len() - 1) * n) as u32;
+        for i in 0..n as u32 {
+            let i1 = (i + 1) % n as u32;
+            idx.extend([ca, i1, i, cb, top + i, top + i1]);
+        }
+        Mesh::new(pos, idx).unwrap()
+    }
+
+    #[test]
+    fn a_limb_is_followed_to_its_tip_and_to_where_it_widens() {
+        // A thin arm (radius 0.2 from x = 0.5 to 3) out of a wide chest (radius 1 to
+        // x = 0), a cone between: followed from x = 2 out along a tilted first
+        // direction, the centres come onto the axis and end at the tip; in, they stop
+        // where the section is 1.8 times the first one's reach (r = 0.36, at x = 0.4).
+        let mut rings = vec![(-2.0, 1.0), (0.0, 1.0)];
+        rings.extend((1..=60).map(|k| {
+            let x = 0.5 + 2.5 * k as f32 / 60.0;
+            (x, 0.2)
+        }));
+        rings.insert(2, (0.5, 0.2));
+        rings.insert(2, (0.25, 0.6));
+        let m = revolution(&rings, 32);
+        let s = Sections::new(&m, &DMat3::IDENTITY);
+        let from = DVec3::new(2.0, 0.05, 0.0);
+        let out = s.follow(from, DVec3::new(1.0, 0.3, 0.0), 0.05, 1.8, 500);
+        let last = out.last().unwrap();
+        assert!(last.centre.x > 2.9 && last.centre.x <= 3.0, "{last:?}");
+        for c in &out[3..] {
+            assert!(c.centre.y.abs() < 0.01 && c.centre.z.abs() < 0.01, "{c:?}");
+        }
+        let inward = s.follow(from, -DVec3::X, 0.05, 1.8, 500);
+        let end = inward.last().unwrap();
+        // The cone's radius reaches 0.36 at x = 0.4 (0.2 at 0.5, 0.6 at 0.25).
+        assert!(end.centre.x > 0.38 && end.centre.x < 0.5, "{end:?}");
+        assert!(inward.iter().all(|c| c.reach < 1.8 * 0.2 + 1e-3));
     }
 
     fn joined(a: Mesh, b: Mesh) -> Mesh {
