@@ -1414,13 +1414,21 @@ pub fn skeleton(
         return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let (up, front) = axes_args(up, front)?;
-    let file = read_mesh(mesh_path)?;
+    // A glTF file's meshes all together, at rest in world space: a character made of
+    // parts (RobotExpressive's rigid pieces and skinned hands) is one figure.
+    let mesh = if is_gltf(mesh_path) {
+        read_gltf(mesh_path)?
+            .figure_at_rest()
+            .map_err(|e| format!("{}: {e}", mesh_path.display()))?
+    } else {
+        read_mesh(mesh_path)?.mesh
+    };
     let want = if plain {
         osteon::skeletonize::Want::Curve
     } else {
         osteon::skeletonize::Want::Auto
     };
-    let found = find_skeleton(mesh_path, &file.mesh, want, up, front)?;
+    let found = find_skeleton(mesh_path, &mesh, want, up, front)?;
     write_bvh(output, &osteon::skeletonize::rest_clip(&found.skeleton))?;
     eprintln!(
         "wrote {}: {} joints",
@@ -1434,7 +1442,7 @@ pub fn skeleton(
     }
     if let Some(p) = png {
         let picture =
-            osteon::builtin::skeleton_picture(&file.mesh, &found.tree, &found.joints, up, front);
+            osteon::builtin::skeleton_picture(&mesh, &found.tree, &found.joints, up, front);
         osteon::io::atomic::write_atomic(p, |w| w.write_all(&picture))?;
         eprintln!("wrote {}", p.display());
     }

@@ -322,9 +322,10 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// The skeleton of a bare mesh (OBJ or glTF): its curve skeleton by mesh
-    /// contraction, and the humanoid template (Hips, Spine, Chest, Neck, Head, arms,
-    /// legs) fitted into it when the shape is one. Writes BVH in the mesh's rest pose.
+    /// The skeleton of a bare mesh (OBJ, or a glTF file's meshes all together at rest
+    /// in world space): its curve skeleton by mesh contraction, and the humanoid
+    /// template (Hips, Spine, Chest, Neck, Head, arms, legs) fitted into it when the
+    /// shape is one. Writes BVH in the mesh's rest pose.
     Skeleton {
         mesh: PathBuf,
         /// The skeleton (BVH).

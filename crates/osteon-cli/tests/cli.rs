@@ -2017,6 +2017,47 @@ fn skeleton_finds_a_humanoid_in_a_bare_body_and_rig_makes_it_walk() {
 }
 
 #[test]
+fn skeleton_of_a_gltf_character_takes_every_mesh_at_rest() {
+    // RiggedFigure's mesh is Z up in its own space; at rest in the world (the figure
+    // the command now takes) it stands along Y, so the default axes find the humanoid.
+    let Some(rf) = shared("mesh/RiggedFigure.glb") else {
+        return;
+    };
+    let dir = scratch("skeleton-gltf");
+    let out = dir.join("rf.bvh");
+    let o = osteon(&["skeleton", &rf, "-o", out.to_str().unwrap()]);
+    let err = text(&o).1;
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("humanoid: APose"), "{err}");
+    let found = osteon::io::bvh::read_bvh(&out).unwrap().clip;
+    let rest = osteon::rig::rest_positions(found.skeleton());
+    let at = |n: &str| rest[found.skeleton().find(n).unwrap()];
+    assert!(
+        at("Head").y > at("Hips").y + 0.4,
+        "{} {}",
+        at("Head"),
+        at("Hips")
+    );
+    // RobotExpressive: its 14 meshes together (the first alone is a foot): the
+    // skeleton found spans most of the figure's height (the fit does not take it for a
+    // humanoid: hands against the legs, rods for arms; its curve skeleton is written).
+    let robot = shared("mesh/RobotExpressive.glb").unwrap();
+    let out = dir.join("r.bvh");
+    let o = osteon(&["skeleton", &robot, "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let g = osteon::io::gltf::read_gltf(&robot).unwrap();
+    let (lo, hi) = g.figure_at_rest().unwrap().bounds().unwrap();
+    let found = osteon::io::bvh::read_bvh(&out).unwrap().clip;
+    let ys: Vec<f32> = osteon::rig::rest_positions(found.skeleton())
+        .iter()
+        .map(|p| p.y)
+        .collect();
+    let span =
+        ys.iter().copied().fold(f32::MIN, f32::max) - ys.iter().copied().fold(f32::MAX, f32::min);
+    assert!(span > 0.6 * (hi.y - lo.y), "{span} of {}", hi.y - lo.y);
+}
+
+#[test]
 fn skeleton_refuses_bad_axes_outputs_and_empty_meshes() {
     let dir = scratch("skeleton-bad");
     let empty = dir.join("points.obj");

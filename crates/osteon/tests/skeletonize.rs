@@ -321,6 +321,65 @@ fn joint_names_of_every_convention_get_their_roles() {
 }
 
 #[test]
+fn a_gltf_figure_at_rest_is_every_mesh_in_world_space() {
+    let Some(dir) = common::shared_data() else {
+        return;
+    };
+    // RiggedFigure: one skinned mesh. At rest each vertex is the sum over its
+    // influences of w (R P_j B_j^-1) v, summed here in f64 from the file's matrices
+    // (P_j: the joints' world matrices at rest by forward kinematics); the figure
+    // stands along +Y (its mesh space is Z up, the nodes above turn it).
+    let g = osteon::io::gltf::read_gltf(dir.join("mesh/RiggedFigure.glb")).unwrap();
+    let figure = g.figure_at_rest().unwrap();
+    let (mesh, skin) = g.character().unwrap();
+    let weights = mesh.weights.as_ref().unwrap();
+    let mut model = vec![Mat4::IDENTITY; skin.skeleton.len()];
+    forward_kinematics(
+        &skin.skeleton,
+        osteon::Pose::rest(&skin.skeleton).as_ref(),
+        &mut model,
+    )
+    .unwrap();
+    let m64 = |m: Mat4| m.as_dmat4();
+    assert_eq!(figure.num_vertices(), mesh.mesh.num_vertices());
+    for (v, (&p, &q)) in mesh
+        .mesh
+        .positions
+        .iter()
+        .zip(&figure.positions)
+        .enumerate()
+    {
+        let mut sum = osteon::glam::DVec3::ZERO;
+        for (j, w) in weights.vertex(v) {
+            let palette = m64(skin.root_transform) * m64(model[j]) * m64(skin.inverse_bind[j]);
+            sum += w as f64 * palette.transform_point3(p.as_dvec3());
+        }
+        assert!(
+            sum.distance(q.as_dvec3()) < 1e-5,
+            "vertex {v}: {q} vs {sum}"
+        );
+    }
+    let (lo, hi) = figure.bounds().unwrap();
+    assert!((hi.y - lo.y - 1.45).abs() < 0.01, "{lo} {hi}");
+    assert_eq!(figure.indices, mesh.mesh.indices);
+    // RobotExpressive: 14 meshes (12 rigid under its joints, its two hands skinned),
+    // all of them, each triangle on its own mesh's vertices.
+    let g = osteon::io::gltf::read_gltf(dir.join("mesh/RobotExpressive.glb")).unwrap();
+    let figure = g.figure_at_rest().unwrap();
+    assert_eq!(g.meshes.len(), 14);
+    let total: usize = g.meshes.iter().map(|m| m.mesh.num_vertices()).sum();
+    assert_eq!(figure.num_vertices(), total);
+    let rigid = g.meshes.iter().position(|m| m.skin.is_none()).unwrap();
+    let first: usize = g.meshes[..rigid]
+        .iter()
+        .map(|m| m.mesh.num_vertices())
+        .sum();
+    let p = g.meshes[rigid].mesh.positions[0];
+    let moved = g.meshes[rigid].transform.transform_point3(p);
+    assert!(figure.positions[first].distance(moved) < 1e-6);
+}
+
+#[test]
 fn the_hips_role_is_between_the_hip_joints() {
     // CMU's root sits above its hip joints (LHipJoint, RHipJoint at zero offset, then
     // LeftUpLeg and RightUpLeg): Hips by role is their middle, from the file's
