@@ -243,15 +243,21 @@ impl Polyline {
         *self.at.last().unwrap()
     }
 
-    /// The point at arc length `s` (clamped).
-    fn point(&self, s: f64) -> DVec3 {
+    /// Where arc length `s` (clamped) falls: the node `k` ending its segment and the
+    /// fraction of the way from node `k - 1`.
+    fn segment(&self, s: f64) -> (usize, f64) {
         let s = s.clamp(0.0, self.length());
         let k = self
             .at
             .partition_point(|&a| a < s)
             .clamp(1, self.points.len() - 1);
         let (a, b) = (self.at[k - 1], self.at[k]);
-        let t = if b > a { (s - a) / (b - a) } else { 0.0 };
+        (k, if b > a { (s - a) / (b - a) } else { 0.0 })
+    }
+
+    /// The point at arc length `s` (clamped).
+    fn point(&self, s: f64) -> DVec3 {
+        let (k, t) = self.segment(s);
         self.points[k - 1].lerp(self.points[k], t)
     }
 
@@ -276,13 +282,7 @@ impl Polyline {
 
     /// The radius at arc length `s` (between nodes, linearly).
     fn radius_at(&self, s: f64) -> f64 {
-        let s = s.clamp(0.0, self.length());
-        let k = self
-            .at
-            .partition_point(|&a| a < s)
-            .clamp(1, self.points.len() - 1);
-        let (a, b) = (self.at[k - 1], self.at[k]);
-        let t = if b > a { (s - a) / (b - a) } else { 0.0 };
+        let (k, t) = self.segment(s);
         self.radius[k - 1] + (self.radius[k] - self.radius[k - 1]) * t
     }
 
@@ -297,6 +297,9 @@ impl Polyline {
         let ds = 0.25 * w;
         let (mut s, end) = (s0.max(0.0), s1.min(self.length() - w));
         let mut found = Vec::new();
+        if ds.is_nan() || ds <= 0.0 {
+            return found; // a flat mesh: no length to step along
+        }
         while s <= end {
             if change(s) >= least {
                 while s + ds <= end && change(s + ds) > change(s) {
@@ -445,6 +448,9 @@ fn neck_ends(cuts: &Sections, path: &Polyline, height: f64) -> Option<(DVec3, DV
             .unwrap_or(DVec3::new(start.x, y, start.z))
     };
     let step = 0.003 * height;
+    if step.is_nan() || step <= 0.0 {
+        return None;
+    }
     let (y0, y1) = (start.y - 0.1 * height, start.y + 0.6 * (top - start.y));
     let n = ((y1 - y0) / step).ceil().max(1.0) as usize;
     let cut: Vec<(f64, Option<super::section::Cut>)> = (0..=n)
@@ -714,17 +720,18 @@ pub fn fit_humanoid(
         let hip = DVec3::new(hip.x, hip_y, hip.z);
         // The knee: where the axis bends between hip and ankle (only in its middle
         // half: it turns at its ends into the pelvis and foot), or halfway.
-        let axis = Polyline::through(axis);
-        let span = axis.length();
-        let (bend_s, bend) = axis.corner(0.0, span);
-        let bent = axis.points.len() > 2
-            && bend > BENT * height
-            && (bend_s - 0.5 * span).abs() < 0.25 * span;
-        let knee_y = if bent {
-            axis.point(bend_s).y
-        } else {
-            0.5 * (hip.y + ankle.y)
-        };
+        // (Three sections at least: a mesh whose legs cannot be cut keeps halfway.)
+        let bend = (axis.len() > 2).then(|| {
+            let axis = Polyline::through(axis);
+            let span = axis.length();
+            let (s, d) = axis.corner(0.0, span);
+            (
+                axis.point(s),
+                d > BENT * height && (s - 0.5 * span).abs() < 0.25 * span,
+            )
+        });
+        let bent = bend.filter(|b| b.1).map(|b| b.0);
+        let knee_y = bent.map_or(0.5 * (hip.y + ankle.y), |p| p.y);
         // The ankle on the shin's line (its sections' centres over the middle half of
         // the shin) at the ankle's height: the curve's path turns toward the toes above
         // the ankle, drawn by the foot's mass (2.7 to 9 % of the height forward of the
@@ -735,8 +742,8 @@ pub fn fit_humanoid(
         let ankle = line_through(&shin, ankle.y)
             .or_else(|| leg.line_at(s0, s1, ankle.y))
             .unwrap_or(ankle);
-        let knee = if bent {
-            axis.point(bend_s)
+        let knee = if let Some(p) = bent {
+            p
         } else {
             // On the leg's axis at the knee's height: its section's centre there.
             centres(leg, &mut std::iter::once(knee_y))
