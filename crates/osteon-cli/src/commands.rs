@@ -1414,11 +1414,12 @@ pub fn skeleton(
         return usage(format!("{}: --png writes a .png file", p.display()));
     }
     let (up, front) = axes_args(up, front)?;
-    // A glTF file's meshes all together, at rest in world space: a character made of
-    // parts (RobotExpressive's rigid pieces and skinned hands) is one figure.
+    // A glTF file's meshes all together, at rest in world space (as `osteon skin`
+    // writes the rest pose): a character made of parts (RobotExpressive's rigid pieces
+    // and skinned hands) is one figure.
     let mesh = if is_gltf(mesh_path) {
-        read_gltf(mesh_path)?
-            .figure_at_rest()
+        let g = read_gltf(mesh_path)?;
+        osteon::deform::scene::scene_mesh(&g, None, 0.0, osteon::skin::Method::Lbs)
             .map_err(|e| format!("{}: {e}", mesh_path.display()))?
     } else {
         read_mesh(mesh_path)?.mesh

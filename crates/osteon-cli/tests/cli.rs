@@ -2046,7 +2046,10 @@ fn skeleton_of_a_gltf_character_takes_every_mesh_at_rest() {
     let o = osteon(&["skeleton", &robot, "-o", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o).1);
     let g = osteon::io::gltf::read_gltf(&robot).unwrap();
-    let (lo, hi) = g.figure_at_rest().unwrap().bounds().unwrap();
+    let (lo, hi) = osteon::deform::scene::scene_mesh(&g, None, 0.0, osteon::skin::Method::Lbs)
+        .unwrap()
+        .bounds()
+        .unwrap();
     let found = osteon::io::bvh::read_bvh(&out).unwrap().clip;
     let ys: Vec<f32> = osteon::rig::rest_positions(found.skeleton())
         .iter()

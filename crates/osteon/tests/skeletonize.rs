@@ -5,9 +5,11 @@
 mod common;
 
 use osteon::builtin::cylinder;
+use osteon::deform::scene::scene_mesh;
 use osteon::glam::{Mat4, Vec3};
 use osteon::skeletonize::humanoid::{joints_by_role, role_of};
 use osteon::skeletonize::*;
+use osteon::skin::Method;
 use osteon::{forward_kinematics, Mesh, Skeleton};
 
 /// What `skeleton_of` finds in `mesh`, taken as Y up and facing +Z.
@@ -321,7 +323,8 @@ fn joint_names_of_every_convention_get_their_roles() {
 }
 
 #[test]
-fn a_gltf_figure_at_rest_is_every_mesh_in_world_space() {
+fn a_gltf_scene_at_rest_is_every_mesh_in_world_space() {
+    // What `osteon skeleton` takes from a glTF file.
     let Some(dir) = common::shared_data() else {
         return;
     };
@@ -330,7 +333,7 @@ fn a_gltf_figure_at_rest_is_every_mesh_in_world_space() {
     // (P_j: the joints' world matrices at rest by forward kinematics); the figure
     // stands along +Y (its mesh space is Z up, the nodes above turn it).
     let g = osteon::io::gltf::read_gltf(dir.join("mesh/RiggedFigure.glb")).unwrap();
-    let figure = g.figure_at_rest().unwrap();
+    let figure = scene_mesh(&g, None, 0.0, Method::Lbs).unwrap();
     let (mesh, skin) = g.character().unwrap();
     let weights = mesh.weights.as_ref().unwrap();
     let mut model = vec![Mat4::IDENTITY; skin.skeleton.len()];
@@ -365,7 +368,7 @@ fn a_gltf_figure_at_rest_is_every_mesh_in_world_space() {
     // RobotExpressive: 14 meshes (12 rigid under its joints, its two hands skinned),
     // all of them, each triangle on its own mesh's vertices.
     let g = osteon::io::gltf::read_gltf(dir.join("mesh/RobotExpressive.glb")).unwrap();
-    let figure = g.figure_at_rest().unwrap();
+    let figure = scene_mesh(&g, None, 0.0, Method::Lbs).unwrap();
     assert_eq!(g.meshes.len(), 14);
     let total: usize = g.meshes.iter().map(|m| m.mesh.num_vertices()).sum();
     assert_eq!(figure.num_vertices(), total);

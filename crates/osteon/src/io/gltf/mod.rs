@@ -138,51 +138,6 @@ impl Gltf {
     }
 }
 
-impl Gltf {
-    /// Every mesh of the file as one surface at rest, in world space: a skinned mesh
-    /// skinned by its skin's rest palette (`R P_j B_j⁻¹`, the joints' nodes as they
-    /// stand), the others moved by their nodes' world transforms. A character made of
-    /// parts (a robot's rigid pieces under its joints and its skinned hands) is then
-    /// one figure, for what looks at its shape as a whole (`osteon skeleton`).
-    pub fn figure_at_rest(&self) -> Result<Mesh, crate::skin::SkinError> {
-        let (mut positions, mut indices) = (Vec::new(), Vec::new());
-        for m in &self.meshes {
-            let offset = positions.len() as u32;
-            match (m.skin.and_then(|s| self.skins.get(s)), &m.weights) {
-                (Some(skin), Some(weights)) => {
-                    let model = crate::pose::rest_model(&skin.skeleton);
-                    let mut palette = vec![Mat4::IDENTITY; model.len()];
-                    crate::skin::palette(
-                        &skin.root_transform,
-                        &model,
-                        &skin.inverse_bind,
-                        &mut palette,
-                    )?;
-                    let mut out = vec![Vec3::ZERO; m.mesh.positions.len()];
-                    crate::skin::lbs(
-                        &palette,
-                        weights,
-                        &m.mesh.positions,
-                        &[],
-                        &mut out,
-                        &mut [],
-                        crate::skin::NormalMode::default(),
-                    )?;
-                    positions.extend(out);
-                }
-                _ => positions.extend(
-                    m.mesh
-                        .positions
-                        .iter()
-                        .map(|&p| m.transform.transform_point3(p)),
-                ),
-            }
-            indices.extend(m.mesh.indices.iter().map(|&i| i + offset));
-        }
-        Ok(Mesh::new(positions, indices).expect("each mesh's indices within its own vertices"))
-    }
-}
-
 /// `m` with its translation times `s` (a rigid or similarity transform in other units).
 fn translation_scaled(m: Mat4, s: f32) -> Mat4 {
     let mut m = m;
