@@ -285,6 +285,38 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
 }
 
 #[test]
+fn the_fit_does_not_depend_on_units_or_axes() {
+    // The walker's body in kilometres, in millimetres, and turned Z up (facing -Y,
+    // told so): every joint by role within the goal of the true one, carried along.
+    let walker = osteon::builtin::walker();
+    let body = osteon::rig::body(walker.skeleton(), &Default::default()).unwrap();
+    let truth = joints_by_role(walker.skeleton());
+    let turn = osteon::glam::Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    for (scale, q, up, front) in [
+        (1e-5f32, osteon::glam::Quat::IDENTITY, Vec3::Y, Vec3::Z),
+        (10.0, osteon::glam::Quat::IDENTITY, Vec3::Y, Vec3::Z),
+        (1.0, turn, Vec3::Z, -Vec3::Y),
+    ] {
+        let mut m = body.clone();
+        for p in &mut m.positions {
+            *p = q * (*p * scale);
+        }
+        let found = skeleton_of(&m, &CurveOptions::default(), Want::Auto, up, front).unwrap();
+        let h = found.humanoid.unwrap();
+        let (mut sum, mut n) = (0.0, 0);
+        for j in &h.joints {
+            if let Some(t) = truth.iter().find(|t| t.0 == j.name) {
+                sum += (q * (t.1 * scale)).distance(j.position) / h.height as f32;
+                n += 1;
+            }
+        }
+        let mean = sum / n as f32;
+        assert_eq!(n, 21);
+        assert!(mean < 0.02, "scale {scale}, up {up}: mean {mean}");
+    }
+}
+
+#[test]
 fn a_fox_is_not_taken_for_a_humanoid() {
     let Some(dir) = common::shared_data() else {
         return;
