@@ -5,7 +5,6 @@
 //! `cargo run --release -p osteon --example skeleton_timing [BVH...]` (the walker, the
 //! bodies of the files' skeletons, and the walker at a finer grid)
 use osteon::glam::Vec3;
-use osteon::skeletonize::humanoid::joints_by_role;
 use osteon::skeletonize::{skeleton_of, CurveOptions, Want};
 
 fn main() {
@@ -52,24 +51,18 @@ fn main() {
             );
             continue;
         };
-        let truth = joints_by_role(&sk);
-        let (mut sum, mut n, mut worst) = (0.0f32, 0, (0.0f32, String::new()));
-        for j in &h.joints {
-            if let Some(&(_, t)) = truth.iter().find(|t| t.0 == j.name) {
-                let e = 100.0 * t.distance(j.position) / h.height as f32;
-                sum += e;
-                n += 1;
-                if e > worst.0 {
-                    worst = (e, j.name.clone());
-                }
-            }
-        }
+        let errors = h.errors_against(&sk);
+        let mean = 100.0 * errors.iter().map(|e| e.1).sum::<f64>() / errors.len().max(1) as f64;
+        let worst = errors
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(("", 0.0), |e| (e.0, 100.0 * e.1));
         println!(
             "| {name} | {} | {secs:.2} | {:.2} | {} {:.2} |",
             body.num_vertices(),
-            sum / n.max(1) as f32,
-            worst.1,
-            worst.0
+            mean,
+            worst.0,
+            worst.1
         );
     }
 }

@@ -215,21 +215,14 @@ fn units_do_not_matter() {
 /// Mean and worst distance, over the joints both have by role, from the fitted
 /// template's joints to `truth`'s rest joints, as fractions of the height.
 fn against(truth: &Skeleton, fitted: &Humanoid) -> (f32, String, f32, usize) {
-    let by_role = joints_by_role(truth);
-    let (mut sum, mut n, mut worst, mut name) = (0.0, 0, 0.0f32, String::new());
-    for j in &fitted.joints {
-        let Some(&(_, t)) = by_role.iter().find(|r| r.0 == j.name) else {
-            continue;
-        };
-        let e = t.distance(j.position) / fitted.height as f32;
-        sum += e;
-        n += 1;
-        if e > worst {
-            worst = e;
-            name = j.name.clone();
-        }
-    }
-    (sum / n.max(1) as f32, name, worst, n)
+    let errors = fitted.errors_against(truth);
+    let n = errors.len();
+    let mean = errors.iter().map(|e| e.1).sum::<f64>() / n.max(1) as f64;
+    let (name, worst) = errors
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or((String::new(), 0.0), |e| (e.0.to_string(), e.1));
+    (mean as f32, name, worst as f32, n)
 }
 
 fn fit_body(sk: &Skeleton) -> Humanoid {

@@ -145,6 +145,21 @@ pub fn joints_by_role(skeleton: &crate::Skeleton) -> Vec<(&'static str, Vec3)> {
     found
 }
 
+impl Humanoid {
+    /// Each fitted joint that `truth` has by role ([`joints_by_role`]): its name and
+    /// its distance from the true joint as a fraction of the height, in template order.
+    pub fn errors_against(&self, truth: &crate::Skeleton) -> Vec<(&str, f64)> {
+        let by_role = joints_by_role(truth);
+        self.joints
+            .iter()
+            .filter_map(|j| {
+                let t = by_role.iter().find(|r| r.0 == j.name)?.1;
+                Some((j.name.as_str(), t.distance(j.position) as f64 / self.height))
+            })
+            .collect()
+    }
+}
+
 /// A limb bends at its middle joint when its path leaves the chord by this fraction
 /// of the height; less is the curve's own waviness, and the joint goes by proportion.
 const BENT: f64 = 0.05;
@@ -327,16 +342,22 @@ impl Polyline {
     }
 
     /// The arc length of the first point of the path, from its start, at height `y`
-    /// (the path going down through it).
-    fn arc_at_height(&self, y: f64) -> Option<f64> {
+    /// where the path goes down through it (`down`) or up.
+    fn crossing(&self, y: f64, down: bool) -> Option<f64> {
         self.points
             .windows(2)
             .zip(self.at.windows(2))
             .find_map(|(w, s)| {
-                let (a, b) = (w[0], w[1]);
-                (a.y >= y && b.y <= y && a.y > b.y)
-                    .then(|| s[0] + (s[1] - s[0]) * (a.y - y) / (a.y - b.y))
+                let (a, b) = (w[0].y, w[1].y);
+                let (high, low) = if down { (a, b) } else { (b, a) };
+                (high >= y && low <= y && high > low)
+                    .then(|| s[0] + (s[1] - s[0]) * (a - y) / (a - b))
             })
+    }
+
+    /// [`Polyline::crossing`] going down.
+    fn arc_at_height(&self, y: f64) -> Option<f64> {
+        self.crossing(y, true)
     }
 
     /// The least-squares line `p(y)` through the nodes with heights from `y0` to `y1`
@@ -439,13 +460,8 @@ fn neck_ends(cuts: &Sections, path: &Polyline, height: f64) -> Option<(DVec3, DV
     let top = path.points.last()?.y;
     // The path's point at height `y` (going up), the junction's below it.
     let near = |y: f64| {
-        path.points
-            .windows(2)
-            .find_map(|w| {
-                (w[0].y <= y && w[1].y >= y && w[1].y > w[0].y)
-                    .then(|| w[0].lerp(w[1], (y - w[0].y) / (w[1].y - w[0].y)))
-            })
-            .unwrap_or(DVec3::new(start.x, y, start.z))
+        path.crossing(y, false)
+            .map_or(DVec3::new(start.x, y, start.z), |s| path.point(s))
     };
     let step = 0.003 * height;
     if step.is_nan() || step <= 0.0 {
@@ -456,11 +472,7 @@ fn neck_ends(cuts: &Sections, path: &Polyline, height: f64) -> Option<(DVec3, DV
     let cut: Vec<(f64, Option<super::section::Cut>)> = (0..=n)
         .map(|k| {
             let y = y0 + step * k as f64;
-            let p = near(y);
-            (
-                y,
-                cuts.cut(DVec3::new(0.0, y, 0.0), DVec3::Y, p, 0.1 * height),
-            )
+            (y, cuts.level(y, near(y), 0.1 * height))
         })
         .collect();
     let (narrowest, r_min) = cut
@@ -654,11 +666,7 @@ pub fn fit_humanoid(
     // horizontal section around the two legs' paths is two loops, not one.
     let apart = |y: f64| {
         let (a, b) = (paths[0].0.at_height(y)?, paths[1].0.at_height(y)?);
-        let o = DVec3::new(0.0, y, 0.0);
-        let (ca, cb) = (
-            cuts.cut(o, DVec3::Y, a, height)?,
-            cuts.cut(o, DVec3::Y, b, height)?,
-        );
+        let (ca, cb) = (cuts.level(y, a, height)?, cuts.level(y, b, height)?);
         (ca.centre.distance(cb.centre) > 1e-9 * height).then_some(())
     };
     // Else (a skirt, legs that touch all the way down), where the legs' paths are two
@@ -686,7 +694,7 @@ pub fn fit_humanoid(
     let centres = |leg: &Polyline, ys: &mut dyn Iterator<Item = f64>| -> Vec<DVec3> {
         ys.filter_map(|y| {
             let near = leg.at_height(y)?;
-            let c = cuts.cut(DVec3::new(0.0, y, 0.0), DVec3::Y, near, widest)?;
+            let c = cuts.level(y, near, widest)?;
             (c.reach <= widest).then_some(c.centre)
         })
         .collect()
@@ -707,13 +715,15 @@ pub fn fit_humanoid(
             leg,
             &mut heights(hip_y - 0.1 * fall, ankle.y + 0.1 * fall, 16),
         );
+        // The axis' centres with heights from `y0` to `y1`.
+        let between = |y0: f64, y1: f64| -> Vec<DVec3> {
+            axis.iter()
+                .copied()
+                .filter(|p| p.y >= y0 && p.y <= y1)
+                .collect()
+        };
         // The thigh's line, fitted to the axis above the knee, taken to the hips' height.
-        let (t0, t1) = (hip_y - 0.45 * fall, hip_y - 0.15 * fall);
-        let thigh: Vec<DVec3> = axis
-            .iter()
-            .copied()
-            .filter(|p| p.y >= t0 && p.y <= t1)
-            .collect();
+        let thigh = between(hip_y - 0.45 * fall, hip_y - 0.15 * fall);
         let hip = line_through(&thigh, hip_y)
             .or_else(|| leg.line_at(y1, y0, hip_y))
             .unwrap_or_else(|| leg.point(0.15 * len));
@@ -722,7 +732,7 @@ pub fn fit_humanoid(
         // half: it turns at its ends into the pelvis and foot), or halfway.
         // (Three sections at least: a mesh whose legs cannot be cut keeps halfway.)
         let bend = (axis.len() > 2).then(|| {
-            let axis = Polyline::through(axis);
+            let axis = Polyline::through(axis.clone());
             let span = axis.length();
             let (s, d) = axis.corner(0.0, span);
             (
@@ -738,7 +748,7 @@ pub fn fit_humanoid(
         // joint).
         let reach = knee_y - ankle.y;
         let (s0, s1) = (ankle.y + 0.25 * reach, knee_y - 0.25 * reach);
-        let shin = centres(leg, &mut heights(s0, s1, 8));
+        let shin = between(s0, s1);
         let ankle = line_through(&shin, ankle.y)
             .or_else(|| leg.line_at(s0, s1, ankle.y))
             .unwrap_or(ankle);
@@ -802,10 +812,19 @@ pub fn fit_humanoid(
     place.push(("Neck".into(), neck));
     place.push(("Head".into(), head));
     place.push(("HeadEnd".into(), neck_head.point(neck_head.length())));
-    // The shoulders: on each arm's path, where its thickness comes down to the arm's
-    // (the median over the path's outer half, the hand excepted), going out from the
-    // trunk; the trunk's nodes gather the chest and are thicker.
-    let mut sides = Vec::new();
+    // The shoulders. The curve's rule: on each arm's path, where its thickness comes
+    // down to the arm's (the median over the path's outer half, the hand excepted),
+    // going out from the trunk; the trunk's nodes gather the chest and are thicker.
+    // The mesh's, where its sections can be followed (`arm_axis`): at the first step
+    // of the section's radius past where the arm leaves the chest (a segmented
+    // figure's shoulder, a generated body's long clavicle), else the farther out of
+    // there and of the curve's rule (where the arm leaves the chest, the shoulder's
+    // centre is hidden in it on a body with short clavicles; the curve's thickness
+    // errs only inward). Each arm: its side, the line its joints go on, the sign of
+    // its side, the shoulder's distance from the plane of symmetry, and whether the
+    // line is the mesh's axis.
+    let w = 0.01 * height;
+    let mut limbs = Vec::new();
     for (side, hand_end, root, sign) in [
         ("Left", hand_l, root_l, 1.0),
         ("Right", hand_r, root_r, -1.0),
@@ -828,22 +847,10 @@ pub fn fit_humanoid(
             .zip(&arm.radius)
             .find(|(_, &r)| r <= SHOULDER_WIDTH * arm_radius)
             .map(|(&s, _)| s);
-        let shoulder_s = by_width
+        let s = by_width
             .or_else(|| arm.first(0.0, |p| (p.x - axis_x) * sign >= trunk_radius))
             .unwrap_or(0.0)
             .min(0.5 * len);
-        sides.push((side, arm, sign, shoulder_s));
-    }
-    // The arms' axes on the mesh where its sections can be followed (`arm_axis`),
-    // and each shoulder's distance from the plane of symmetry: at the first step of
-    // the section's radius past where the arm leaves the chest (a segmented figure's
-    // shoulder, a generated body's long clavicle), else the farther out of there and
-    // of the curve's rule (where the arm leaves the chest, the shoulder's centre is
-    // hidden in it on a body with short clavicles; the curve's thickness errs only
-    // inward).
-    let w = 0.01 * height;
-    let mut limbs = Vec::new();
-    for (side, arm, sign, s) in sides {
         let out_of = |line: &Polyline, s: f64| (line.point(s).x - hips.x) * sign;
         let on_curve = out_of(&arm, s);
         match arm_axis(&cuts, &arm, s + 0.4 * (arm.length() - s), height) {
@@ -862,18 +869,12 @@ pub fn fit_humanoid(
     // where the chest's nodes reach onto the arm, as they do on one side more than the
     // other: 2 to 10 % of the height on the bodies measured).
     let lateral = limbs.iter().map(|l| l.3).fold(f64::NEG_INFINITY, f64::max);
-    let sides: Vec<(&str, Polyline, f64, bool)> = limbs
-        .into_iter()
-        .map(|(side, line, sign, _, mesh)| {
-            let s = line
-                .reaches(0.0, |p| (p.x - hips.x) * sign, lateral)
-                .unwrap_or(0.0)
-                .min(0.5 * line.length());
-            (side, line, s, mesh)
-        })
-        .collect();
     let mut arms = Vec::new();
-    for (side, arm, shoulder_s, mesh) in sides {
+    for (side, arm, sign, _, mesh) in limbs {
+        let shoulder_s = arm
+            .reaches(0.0, |p| (p.x - hips.x) * sign, lateral)
+            .unwrap_or(0.0)
+            .min(0.5 * arm.length());
         let shoulder = arm.point(shoulder_s);
         let reach = arm.length() - shoulder_s;
         // On the mesh's axis, wrist and elbow at the step of the section's radius

@@ -55,6 +55,11 @@ impl Sections {
         &self.positions
     }
 
+    /// [`Sections::cut`] by the horizontal plane at height `y` (the frame's y axis up).
+    pub fn level(&self, y: f64, near: DVec3, within: f64) -> Option<Cut> {
+        self.cut(DVec3::new(0.0, y, 0.0), DVec3::Y, near, within)
+    }
+
     /// The loop of the cut by the plane through `origin` with normal `normal` whose
     /// nearest point is nearest `near`; `None` when the plane misses the mesh or that
     /// loop's nearest point is farther than `within` from `near`.
