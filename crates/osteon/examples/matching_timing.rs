@@ -139,7 +139,7 @@ fn main() {
         let mut brute = Vec::with_capacity(1);
         for (q, limit) in &queries {
             db.index.nearest(q, 1, &mut scratch, &mut found);
-            db.index.nearest_brute(q, 1, &mut brute);
+            db.index.nearest_brute(q, 1, &mut scratch, &mut brute);
             agree += usize::from(found == brute);
             // Within the limit: the same row when it is nearer, nothing otherwise.
             let mut within = Vec::new();
@@ -160,7 +160,7 @@ fn main() {
             black_box(&found);
         });
         let scan = time(&mut |q, _| {
-            db.index.nearest_brute(q, 1, &mut brute);
+            db.index.nearest_brute(q, 1, &mut scratch, &mut brute);
             black_box(&brute);
         });
         println!(

@@ -62,6 +62,7 @@ pub mod deform;
 pub mod ik;
 pub mod io;
 pub mod math;
+pub mod memory;
 pub mod mesh;
 mod model_matrices;
 pub mod motion;

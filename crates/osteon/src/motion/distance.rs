@@ -433,7 +433,7 @@ fn pose_matrix(pos: &[Vec3], j: usize, starts: &[usize], k: usize) -> Vec<f32> {
         .map(|r| r.iter().map(|v| v * v).sum())
         .collect();
     let mut d = vec![0f32; n * n];
-    huge_pages(&mut d);
+    crate::memory::huge_pages(&mut d);
     crate::parallel::for_each_with(
         d.chunks_mut(TILE * n.max(1)).enumerate(),
         n > TILE,
@@ -535,7 +535,7 @@ impl DistanceMatrix {
         // own first row, and writes each block's entries again, transposed, where
         // the rows below want them (while the block is still in the cache).
         let mut d = vec![0f32; n * n];
-        huge_pages(&mut d);
+        crate::memory::huge_pages(&mut d);
         let shared = Shared(d.as_mut_ptr());
         crate::parallel::for_each_with(
             0..n.div_ceil(TILE),
@@ -608,28 +608,6 @@ impl DistanceMatrix {
     pub fn locate(&self, f: usize) -> (usize, usize) {
         super::locate(&self.starts, f)
     }
-}
-
-/// Asks Linux for 2 MB pages under a large buffer not yet touched (a fresh zeroed
-/// allocation): a matrix of 4,500² floats takes 20,000 page faults in 4 kB pages, a
-/// third of the time of computing it here, and 40 in 2 MB pages. Only advice: where
-/// it is not followed nothing changes.
-fn huge_pages(buf: &mut [f32]) {
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let (start, len) = (buf.as_mut_ptr() as usize, std::mem::size_of_val(buf));
-        let first = start.next_multiple_of(HUGE);
-        let end = (start + len) / HUGE * HUGE;
-        if end > first {
-            // SAFETY: the range lies inside `buf`; MADV_HUGEPAGE changes no contents.
-            unsafe {
-                libc::madvise(first as *mut libc::c_void, end - first, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = buf;
 }
 
 /// The matrix, shared by the tiles that write disjoint parts of it (see the SAFETY

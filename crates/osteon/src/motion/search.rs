@@ -4,7 +4,11 @@
 //! The rows are put in the order of a k-d tree (split in two at the median of the
 //! value that spreads most, again and again, down to 16 rows), so that rows side by
 //! side are close in feature space, and stored in leaves of 16 rows value-major: one
-//! leaf's 16 squared distances are `D` vector subtractions and multiply-adds.
+//! leaf's 16 squared distances are `D` vector subtractions and multiply-adds. The
+//! values are stored widest spread first, and every 8 values the partial sums are
+//! compared with the best distance so far: they only grow, so a leaf whose 16 all
+//! exceed it is left there (at 500k rows a fifth of the searched leaves' values are
+//! never read; brute force at 100k rows, every leaf scanned, a quarter faster).
 //! Bounding boxes cover each leaf, then each 4 boxes of the level below, up to a
 //! level of at most 4 (Holden's boxes over blocks of frames, which he takes in time
 //! order: the tree's order makes them tighter), stored in half precision rounded
@@ -21,11 +25,16 @@
 //! At 500k rows a query reads about 1,100 boxes and 160 leaves, half a megabyte: the
 //! search runs at the speed of memory, so the boxes take 2 bytes a value (a box of
 //! 27 values in two cache lines, not four), and a looser box only costs a little more
-//! searching, never a wrong answer.
+//! searching, never a wrong answer. For the same reason the children a box may visit
+//! are all asked of memory before the first is visited: the first's subtree hides
+//! the latency of the others' reads (8 to 12 % faster at 500k rows).
 
 /// Rows a leaf; boxes of one level in a box of the next.
 pub const LEAF: usize = 16;
 const FAN: usize = 4;
+/// Values of a leaf summed between two looks at whether any of its rows can still
+/// beat the best (partial sums only grow: a leaf whose 16 all exceed it is left).
+const CHECK: usize = 8;
 
 /// The instruction sets a search is compiled for (a const parameter, so that each
 /// path is one function with its loops inlined).
@@ -48,6 +57,9 @@ pub struct SearchIndex {
     /// rounded down and `hi` up.
     boxes: Vec<Vec<u16>>,
     pad: usize,
+    /// The feature stored `i`-th (leaves and boxes): the widest spread first, so that
+    /// a leaf's partial sums pass the best distance early, when they do.
+    dims: Vec<u32>,
 }
 
 /// What a search reuses from one query to the next (no allocation once grown).
@@ -68,12 +80,13 @@ impl SearchIndex {
         let nleaves = rows.div_ceil(LEAF);
         let mut order: Vec<u32> = (0..rows as u32).collect();
         kd_order(features, dim, &mut order);
+        let dims = widest_first(features, dim);
         let mut leaves = vec![0f32; nleaves * dim * LEAF];
         for b in 0..nleaves {
             for r in 0..LEAF {
                 let row = order[(b * LEAF + r).min(rows - 1)] as usize;
-                for d in 0..dim {
-                    leaves[(b * dim + d) * LEAF + r] = features[row * dim + d];
+                for (d, &from) in dims.iter().enumerate() {
+                    leaves[(b * dim + d) * LEAF + r] = features[row * dim + from as usize];
                 }
             }
         }
@@ -128,7 +141,16 @@ impl SearchIndex {
             order,
             boxes,
             pad,
+            dims,
         }
+    }
+
+    /// `query` in the stored order of the features, padded with zeros to the boxes'.
+    fn arrange(&self, query: &[f32], padded: &mut Vec<f32>) {
+        assert_eq!(query.len(), self.dim, "a query has one value a feature");
+        padded.clear();
+        padded.extend(self.dims.iter().map(|&d| query[d as usize]));
+        padded.resize(self.pad, 0.0);
     }
 
     /// The `k` rows nearest `query` into `out` (squared distance, row), nearest first.
@@ -154,14 +176,11 @@ impl SearchIndex {
         scratch: &mut SearchScratch,
         out: &mut Vec<(f32, usize)>,
     ) {
-        assert_eq!(query.len(), self.dim, "a query has one value a feature");
+        self.arrange(query, &mut scratch.padded);
         out.clear();
         if k == 0 || self.rows == 0 {
             return;
         }
-        scratch.padded.clear();
-        scratch.padded.extend_from_slice(query);
-        scratch.padded.resize(self.pad, 0.0);
         let top = self.boxes.len();
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::has_avx512() {
@@ -176,12 +195,19 @@ impl SearchIndex {
 
     /// Every row compared (the leaves' vector loop without the boxes): the brute
     /// force the search must agree with, and what it is measured against.
-    pub fn nearest_brute(&self, query: &[f32], k: usize, out: &mut Vec<(f32, usize)>) {
-        assert_eq!(query.len(), self.dim, "a query has one value a feature");
+    pub fn nearest_brute(
+        &self,
+        query: &[f32],
+        k: usize,
+        scratch: &mut SearchScratch,
+        out: &mut Vec<(f32, usize)>,
+    ) {
+        self.arrange(query, &mut scratch.padded);
         out.clear();
         if k == 0 || self.rows == 0 {
             return;
         }
+        let query = &scratch.padded[..self.dim];
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::has_avx512() {
             // SAFETY: the processor has AVX-512 F, AVX2 and FMA (checked just above).
@@ -249,6 +275,23 @@ impl SearchIndex {
             }
             kids[at] = (b, c as u32);
             m += 1;
+        }
+        // Ask memory now for every child that may be visited (the search's time is
+        // memory's: the first child's subtree hides the others' latency).
+        let w = worst(out, k, limit);
+        for &(b, c) in &kids[..m] {
+            if b > w {
+                break;
+            }
+            let c = c as usize;
+            if level == 1 {
+                let leaf = self.dim * LEAF;
+                crate::memory::prefetch(&self.leaves[c * leaf..(c + 1) * leaf]);
+            } else {
+                let group = &self.boxes[level - 2];
+                let span = FAN * 2 * pad;
+                crate::memory::prefetch(&group[c * span..((c + 1) * span).min(group.len())]);
+            }
         }
         for &(b, c) in &kids[..m] {
             if b > worst(out, k, limit) {
@@ -355,18 +398,21 @@ impl SearchIndex {
             }
         }
         if ISA != AVX512 {
-            for (col, &qd) in cols.chunks_exact(LEAF).zip(q) {
-                for r in 0..LEAF {
-                    let e = col[r] - qd;
-                    acc[r] = if ISA == AVX2 {
-                        e.mul_add(e, acc[r])
-                    } else {
-                        acc[r] + e * e
-                    };
+            for (part, qs) in cols.chunks(CHECK * LEAF).zip(q.chunks(CHECK)) {
+                for (col, &qd) in part.chunks_exact(LEAF).zip(qs) {
+                    for r in 0..LEAF {
+                        let e = col[r] - qd;
+                        acc[r] = if ISA == AVX2 {
+                            e.mul_add(e, acc[r])
+                        } else {
+                            acc[r] + e * e
+                        };
+                    }
                 }
-            }
-            if acc.iter().all(|&d| d > w) {
-                return;
+                // Partial sums only grow (squares added, rounded to nearest).
+                if acc.iter().all(|&d| d > w) {
+                    return;
+                }
             }
         }
         let first = leaf * LEAF;
@@ -452,15 +498,37 @@ unsafe fn leaf_avx512(cols: &[f32], q: &[f32], worst: f32, acc: &mut [f32; LEAF]
     use std::arch::x86_64::*;
     debug_assert!(cols.len() == q.len() * LEAF);
     let mut sum = _mm512_setzero_ps();
+    let w = _mm512_set1_ps(worst);
     for (d, &qd) in q.iter().enumerate() {
         let e = _mm512_sub_ps(
             _mm512_loadu_ps(cols.as_ptr().add(d * LEAF)),
             _mm512_set1_ps(qd),
         );
         sum = _mm512_fmadd_ps(e, e, sum);
+        if (d + 1) % CHECK == 0 && _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, w) == 0 {
+            return true;
+        }
     }
     _mm512_storeu_ps(acc.as_mut_ptr(), sum);
-    _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, _mm512_set1_ps(worst)) == 0
+    _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, w) == 0
+}
+
+/// The features in order of their spread over the rows (variance, widest first).
+fn widest_first(features: &[f32], dim: usize) -> Vec<u32> {
+    let rows = (features.len() / dim).max(1) as f64;
+    let (mut sum, mut squares) = (vec![0f64; dim], vec![0f64; dim]);
+    for row in features.chunks_exact(dim) {
+        for (d, &v) in row.iter().enumerate() {
+            sum[d] += v as f64;
+            squares[d] += v as f64 * v as f64;
+        }
+    }
+    let spread: Vec<f64> = (0..dim)
+        .map(|d| squares[d] / rows - (sum[d] / rows).powi(2))
+        .collect();
+    let mut dims: Vec<u32> = (0..dim as u32).collect();
+    dims.sort_by(|&a, &b| spread[b as usize].total_cmp(&spread[a as usize]));
+    dims
 }
 
 /// `order` (rows) rearranged in the order of a k-d tree's leaves: each range split at
@@ -612,7 +680,7 @@ mod tests {
                 let q: Vec<f32> = (0..dim).map(|_| r() * 1.5 - 0.25).collect();
                 for k in [1, 3, 20] {
                     index.nearest(&q, k, &mut scratch, &mut got);
-                    index.nearest_brute(&q, k, &mut brute);
+                    index.nearest_brute(&q, k, &mut scratch, &mut brute);
                     // The reference: f64 distances, every row.
                     let mut naive: Vec<(f64, usize)> = (0..rows)
                         .map(|i| {
