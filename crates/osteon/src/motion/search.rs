@@ -32,6 +32,8 @@
 /// Rows a leaf; boxes of one level in a box of the next.
 pub const LEAF: usize = 16;
 const FAN: usize = 4;
+// The children's sorting network and the side-by-side bounds are written for four.
+const _: () = assert!(FAN == 4);
 /// Values of a leaf summed between two looks at whether any of its rows can still
 /// beat the best (partial sums only grow: a leaf whose 16 all exceed it is left).
 const CHECK: usize = 8;
@@ -263,19 +265,21 @@ impl SearchIndex {
         } else {
             ((i + 1) * FAN).min(n)
         };
-        let mut kids = [(0f32, 0u32); FAN];
-        let mut m = 0;
-        for c in first..last {
-            let b = self.bound::<ISA>(&below[c * 2 * pad..(c + 1) * 2 * pad], &scratch.padded);
-            // Insertion into the few children, least bound first.
-            let mut at = m;
-            while at > 0 && kids[at - 1].0 > b {
-                kids[at] = kids[at - 1];
-                at -= 1;
-            }
-            kids[at] = (b, c as u32);
-            m += 1;
+        let m = last - first;
+        let bounds = self.bounds::<ISA>(below, first, m, &scratch.padded);
+        // The children least bound first, ties by the lower child: bounds are not
+        // negative, so their bits order as they do, and a key is the bound's bits
+        // over the child's number, sorted by a network (no branch to mispredict).
+        let mut keys = [u64::MAX; FAN];
+        for j in 0..m {
+            keys[j] = (bounds[j].to_bits() as u64) << 32 | (first + j) as u64;
         }
+        for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+            let (x, y) = (keys[a], keys[b]);
+            keys[a] = x.min(y);
+            keys[b] = x.max(y);
+        }
+        let kids = keys.map(|key| (f32::from_bits((key >> 32) as u32), key as u32));
         // Ask memory now for every child that may be visited (the search's time is
         // memory's: the first child's subtree hides the others' latency).
         let w = worst(out, k, limit);
@@ -355,16 +359,38 @@ impl SearchIndex {
         self.visit::<AVX2>(level, i, k, limit, scratch, out)
     }
 
+    /// The lower bounds of the `m` (at most [`FAN`]) boxes from `first` of `boxes`.
+    #[inline(always)]
+    fn bounds<const ISA: u8>(
+        &self,
+        boxes: &[u16],
+        first: usize,
+        m: usize,
+        q: &[f32],
+    ) -> [f32; FAN] {
+        let span = 2 * self.pad;
+        let boxes = &boxes[first * span..(first + m) * span];
+        #[cfg(target_arch = "x86_64")]
+        if ISA == AVX512 {
+            // SAFETY: only on the path that checked for AVX-512 F; `m` whole boxes of
+            // `2 q.len()` values, a multiple of 8.
+            return unsafe { bounds_avx512(boxes, m, q) };
+        }
+        let mut out = [f32::INFINITY; FAN];
+        for (b, bx) in out.iter_mut().zip(boxes.chunks_exact(span)) {
+            *b = self.bound::<ISA>(bx, q);
+        }
+        out
+    }
+
     /// A box's lower bound for the (padded) query `q`.
     #[inline(always)]
     fn bound<const ISA: u8>(&self, bx: &[u16], q: &[f32]) -> f32 {
-        // SAFETY (both): ISA is only AVX512 (AVX2) on the path that checked for it;
-        // the box has `2 q.len()` values, a multiple of 8.
+        // SAFETY: ISA is only AVX2 on the path that checked for it; the box has
+        // `2 q.len()` values, a multiple of 8.
         #[cfg(target_arch = "x86_64")]
-        match ISA {
-            AVX512 => return unsafe { bound_avx512(bx, q) },
-            AVX2 => return unsafe { bound_avx2(bx, q) },
-            _ => {}
+        if ISA == AVX2 {
+            return unsafe { bound_avx2(bx, q) };
         }
         let (lo, hi) = bx.split_at(q.len());
         let value = |bits: u16| half::f16::from_bits(bits).to_f32();
@@ -453,64 +479,97 @@ unsafe fn bound_avx2(bx: &[u16], q: &[f32]) -> f32 {
     _mm_cvtss_f32(_mm_add_ss(h, _mm_movehdup_ps(h)))
 }
 
-/// [`bound_avx2`] sixteen values at a time (and eight for the rest).
+/// [`bound_avx2`] for `m` (1 to [`FAN`]) boxes side by side, sixteen values at a
+/// time (and eight for the rest): the boxes' sums are independent chains, so the
+/// processor runs them together. Past `m` the bounds are infinite.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma,f16c")]
 #[inline]
-unsafe fn bound_avx512(bx: &[u16], q: &[f32]) -> f32 {
+unsafe fn bounds_avx512(boxes: &[u16], m: usize, q: &[f32]) -> [f32; FAN] {
     use std::arch::x86_64::*;
     let n = q.len();
-    debug_assert!(n.is_multiple_of(8) && bx.len() == 2 * n);
-    let (lo, hi, qp) = (bx.as_ptr(), bx.as_ptr().add(n), q.as_ptr());
+    debug_assert!(n.is_multiple_of(8) && (1..=FAN).contains(&m) && boxes.len() == 2 * n * m);
+    // Children past `m` repeat the last one (their bounds are dropped).
+    let at = |j: usize| boxes.as_ptr().add(2 * n * j.min(m - 1));
+    let bx = [at(0), at(1), at(2), at(3)];
+    let qp = q.as_ptr();
     let load = |p: *const u16| _mm512_cvtph_ps(_mm256_loadu_si256(p.cast()));
-    let load8 = |p: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(p.cast()));
     let zero = _mm512_setzero_ps();
-    let mut acc = zero;
+    let mut acc = [zero; FAN];
     let mut c = 0;
     while c + 16 <= n {
         let v = _mm512_loadu_ps(qp.add(c));
-        let below = _mm512_max_ps(_mm512_sub_ps(load(lo.add(c)), v), zero);
-        let above = _mm512_max_ps(_mm512_sub_ps(v, load(hi.add(c))), zero);
-        let e = _mm512_add_ps(below, above);
-        acc = _mm512_fmadd_ps(e, e, acc);
+        for j in 0..FAN {
+            let below = _mm512_max_ps(_mm512_sub_ps(load(bx[j].add(c)), v), zero);
+            let above = _mm512_max_ps(_mm512_sub_ps(v, load(bx[j].add(n + c))), zero);
+            let e = _mm512_add_ps(below, above);
+            acc[j] = _mm512_fmadd_ps(e, e, acc[j]);
+        }
         c += 16;
     }
-    let mut sum = _mm512_reduce_add_ps(acc);
     if c < n {
-        // The last eight (n is a multiple of 8).
-        let z = _mm256_setzero_ps();
-        let v = _mm256_loadu_ps(qp.add(c));
-        let below = _mm256_max_ps(_mm256_sub_ps(load8(lo.add(c)), v), z);
-        let above = _mm256_max_ps(_mm256_sub_ps(v, load8(hi.add(c))), z);
-        let e = _mm256_add_ps(below, above);
-        let t = _mm512_castps256_ps512(_mm256_mul_ps(e, e));
-        sum += _mm512_mask_reduce_add_ps(0xff, t);
+        // The last eight (n is a multiple of 8), in the low half of the sums.
+        let load8 =
+            |p: *const u16| _mm512_castps256_ps512(_mm256_cvtph_ps(_mm_loadu_si128(p.cast())));
+        let v = _mm512_castps256_ps512(_mm256_loadu_ps(qp.add(c)));
+        for j in 0..FAN {
+            let below = _mm512_max_ps(_mm512_sub_ps(load8(bx[j].add(c)), v), zero);
+            let above = _mm512_max_ps(_mm512_sub_ps(v, load8(bx[j].add(n + c))), zero);
+            let e = _mm512_add_ps(below, above);
+            acc[j] = _mm512_mask3_fmadd_ps(e, e, acc[j], 0x00ff);
+        }
     }
-    sum
+    let mut out = [f32::INFINITY; FAN];
+    for j in 0..m {
+        out[j] = _mm512_reduce_add_ps(acc[j]);
+    }
+    out
 }
 
 /// A leaf's 16 squared distances to `q` into `acc` (values of a leaf: `dim` columns
-/// of 16); true when all exceed `worst`, so that none is looked at.
+/// of 16); true when all exceed `worst`, so that none is looked at. Even and odd
+/// values go to two sums (two chains of multiply-adds, not one twice as long), added
+/// every [`CHECK`] values to compare: each sum only grows, and so does their rounded
+/// total, so a leaf left early would have been left at the end.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
 #[inline]
 unsafe fn leaf_avx512(cols: &[f32], q: &[f32], worst: f32, acc: &mut [f32; LEAF]) -> bool {
     use std::arch::x86_64::*;
-    debug_assert!(cols.len() == q.len() * LEAF);
-    let mut sum = _mm512_setzero_ps();
-    let w = _mm512_set1_ps(worst);
-    for (d, &qd) in q.iter().enumerate() {
-        let e = _mm512_sub_ps(
+    let dim = q.len();
+    debug_assert!(cols.len() == dim * LEAF);
+    let e = |d: usize| {
+        _mm512_sub_ps(
             _mm512_loadu_ps(cols.as_ptr().add(d * LEAF)),
-            _mm512_set1_ps(qd),
-        );
-        sum = _mm512_fmadd_ps(e, e, sum);
-        if (d + 1) % CHECK == 0 && _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, w) == 0 {
+            _mm512_set1_ps(*q.get_unchecked(d)),
+        )
+    };
+    let w = _mm512_set1_ps(worst);
+    let (mut even, mut odd) = (_mm512_setzero_ps(), _mm512_setzero_ps());
+    let mut d = 0;
+    loop {
+        let end = (d + CHECK).min(dim);
+        while d + 2 <= end {
+            let (a, b) = (e(d), e(d + 1));
+            even = _mm512_fmadd_ps(a, a, even);
+            odd = _mm512_fmadd_ps(b, b, odd);
+            d += 2;
+        }
+        if d < end {
+            let a = e(d);
+            even = _mm512_fmadd_ps(a, a, even);
+            d += 1;
+        }
+        let sum = _mm512_add_ps(even, odd);
+        let none = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, w) == 0;
+        if d == dim {
+            _mm512_storeu_ps(acc.as_mut_ptr(), sum);
+            return none;
+        }
+        if none {
             return true;
         }
     }
-    _mm512_storeu_ps(acc.as_mut_ptr(), sum);
-    _mm512_cmp_ps_mask::<_CMP_LE_OQ>(sum, w) == 0
 }
 
 /// The features in order of their spread over the rows (variance, widest first).
@@ -663,7 +722,17 @@ mod tests {
             s ^= s << 17;
             (s >> 40) as f32 / (1u64 << 24) as f32
         };
-        for (rows, dim) in [(1, 3), (15, 5), (17, 27), (1000, 27), (5000, 8)] {
+        // Dimensions whose padding is eight values (3, 5, 8), sixteen and eight
+        // (20), whole sixteens (27, 41).
+        for (rows, dim) in [
+            (1, 3),
+            (15, 5),
+            (17, 27),
+            (1000, 27),
+            (5000, 8),
+            (3000, 20),
+            (700, 41),
+        ] {
             // Clustered rows, like frames of a clip.
             let mut f = Vec::new();
             let mut p: Vec<f32> = (0..dim).map(|_| r()).collect();
