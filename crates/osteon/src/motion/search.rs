@@ -22,12 +22,13 @@
 //! box at the first child whose bound exceeds that distance (the rest are further
 //! still). Ties are broken by the lower row, as a scan in order breaks them.
 //!
-//! At 500k rows a query reads about 1,100 boxes and 160 leaves, half a megabyte: the
-//! search runs at the speed of memory, so the boxes take 2 bytes a value (a box of
-//! 27 values in two cache lines, not four), and a looser box only costs a little more
-//! searching, never a wrong answer. For the same reason the children a box may visit
-//! are all asked of memory before the first is visited: the first's subtree hides
-//! the latency of the others' reads (8 to 12 % faster at 500k rows).
+//! At 500k rows a query reads about 1,100 boxes and 160 leaves, half a megabyte, and
+//! waits on memory: so the boxes take 2 bytes a value (a box of 27 values in two cache
+//! lines, not four), and a looser box only costs a little more searching, never a
+//! wrong answer; and the children a box may visit are all asked of memory before the
+//! first is visited, whose subtree hides the latency of the others' reads (about a
+//! tenth faster at 500k rows). In the cache the bounds are the work: a box's four
+//! children are bounded side by side and sorted without a branch.
 
 /// Rows a leaf; boxes of one level in a box of the next.
 pub const LEAF: usize = 16;
