@@ -281,6 +281,12 @@ pub unsafe fn lbs_avx512(palette: &[Mat4], b: &Batch<'_>, out: &mut Out<'_>, mod
     }
 }
 
+/// Blocks ahead whose inputs are asked of memory while this one is skinned: a block
+/// is 16 vertices, 768 bytes of four streams. The hardware's own prefetchers leave
+/// the kernel waiting at 1 M vertices; 2 to 8 blocks ahead all gave 5 to 14 % there
+/// (medians of twelve rounds, alternated in one process, three runs), 16 less.
+const AHEAD: usize = 4;
+
 /// Palettes up to this many joints are copied to a 64-byte boundary.
 const ALIGNED_JOINTS: usize = 256;
 
@@ -365,6 +371,16 @@ unsafe fn blocks<const K: usize>(
     let zero = _mm512_setzero_ps();
     for block in 0..count {
         let v0 = 16 * block;
+        if block + AHEAD < count {
+            // Block AHEAD's positions, normals, joints and weights.
+            let (a, e) = (v0 + 16 * AHEAD, v0 + 16 * AHEAD + 16);
+            crate::memory::prefetch(&b.positions[a..e]);
+            if with_normals {
+                crate::memory::prefetch(&b.normals[a..e]);
+            }
+            crate::memory::prefetch(&b.joints[a * k..e * k]);
+            crate::memory::prefetch(&b.weights[a * k..e * k]);
+        }
         // Step 1: x[g][c], column c of vertices 4g..4g+4, a 128-bit block each.
         let x = transposed::<K, _>(&Plain(m), js, ws, k, v0);
         // Step 2: column c's x, y, z for the sixteen vertices.
