@@ -246,7 +246,7 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
     // Bodies generated around known skeletons: the template's joints against the
     // skeletons' own, matched by role (Hips between the hip joints, where the
     // template puts it). The goal is a mean of 2 % of the height: the walker
-    // 1.18 %, games105 1.22 %, CMU 1.84 % (worst: its neck, whose base CMU puts 4 %
+    // 1.18 %, games105 1.18 %, CMU 1.84 % (worst: its neck, whose base CMU puts 4 %
     // of the height below the shoulders, inside their mass, where the surface shows
     // the neck's base above them).
     let walker = osteon::builtin::walker();
@@ -274,6 +274,61 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
         assert!(n >= 20, "{file}: {n} joints matched by role");
         assert!(mean < bound, "{file}: mean {mean} (worst {worst} {at})");
         assert_eq!(h.rest_pose, RestPose::TPose, "{file}");
+    }
+}
+
+#[test]
+fn the_fit_does_not_depend_on_the_order_of_the_vertices() {
+    // The same bodies with their vertices in other orders: reversed, and as an OBJ
+    // file reads them back (a vertex per position and normal pair, in the order the
+    // faces first use them). Within the goal each. Found by `osteon body cmu.bvh -o
+    // b.obj && osteon skeleton b.obj`: the curve then kept a spur up the shin from the
+    // ankle and lost the foot (no humanoid), and games105's bodies fitted at 4 to 7 %
+    // (an arm's sections followed in from the forearm stopped at the wider upper arm).
+    let mut skeletons = vec![(
+        "walker".to_string(),
+        osteon::builtin::walker().skeleton().clone(),
+    )];
+    if let Some(dir) = common::shared_data() {
+        for file in [
+            "cmu_01_03.bvh",
+            "games105_walk_forward.bvh",
+            "games105_run_forward.bvh",
+        ] {
+            let clip = osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
+                .unwrap()
+                .clip;
+            skeletons.push((file.to_string(), clip.skeleton().clone()));
+        }
+    }
+    for (name, sk) in &skeletons {
+        let body = osteon::rig::body(sk, &Default::default()).unwrap();
+        let n = body.num_vertices() as u32;
+        let mut reversed = body.clone();
+        reversed.positions.reverse();
+        reversed.normals.reverse();
+        for i in &mut reversed.indices {
+            *i = n - 1 - *i;
+        }
+        let mut text = Vec::new();
+        osteon::io::obj::write_obj_to(&mut text, &body).unwrap();
+        let read = osteon::io::obj::parse_obj(&text).unwrap();
+        assert_ne!(
+            read.positions, body.positions,
+            "{name}: the OBJ order is another"
+        );
+        for (order, mesh) in [("reversed", &reversed), ("read from OBJ", &read)] {
+            let found = humanoid_in(mesh);
+            let h = found
+                .humanoid
+                .unwrap_or_else(|e| panic!("{name}, {order}: {e}"));
+            let (mean, worst, at, _) = against(sk, &h);
+            eprintln!("{name}, {order}: mean {mean:.4}, worst {worst} {at:.4}");
+            assert!(
+                mean < 0.02,
+                "{name}, {order}: mean {mean} (worst {worst} {at})"
+            );
+        }
     }
 }
 

@@ -97,11 +97,17 @@ impl CurveTree {
 
     /// Removes leaf branches that end at a branch point (so that a plain chain is never
     /// eaten from its ends) and are shorter than `length` or than `thickness` times the
-    /// shape's radius at that branch point (a bump, not a limb), until none is left.
-    pub fn prune(&mut self, length: f64, thickness: f64) {
+    /// shape's radius at that branch point (a bump, not a limb), or than `fold` when
+    /// they turn back (their tip nearer the nodes' centroid than their branch point:
+    /// a spur up a shin from a thick ankle, where the foot's own twigs are short
+    /// against the ankle's radius), until none is left.
+    pub fn prune(&mut self, length: f64, thickness: f64, fold: f64) {
+        let live: Vec<usize> = (0..self.len()).filter(|&i| self.degree(i) > 0).collect();
+        let centre = live.iter().map(|&i| self.nodes[i]).sum::<DVec3>() / live.len().max(1) as f64;
         // The shortest twig first, then look again: two twigs at one branch point
         // leave the longer one a longer branch once the shorter is gone (a fingertip
-        // beside a bump is kept, not eaten twig by twig).
+        // beside a bump is kept, not eaten twig by twig). Twigs that turn back go
+        // before the others, so that the ones going on outward are the last kept.
         loop {
             let shortest = (0..self.len())
                 .filter(|&leaf| self.degree(leaf) == 1)
@@ -110,9 +116,15 @@ impl CurveTree {
                     let end = *path.last().expect("a path from a leaf") as usize;
                     let len = self.path_length(&path);
                     let bump = thickness * self.radius[end];
-                    (self.degree(end) >= 3 && len < length.max(bump)).then_some((len, path))
+                    let back = self.nodes[leaf].distance(centre) < self.nodes[end].distance(centre);
+                    let limit = if back {
+                        length.max(bump).max(fold)
+                    } else {
+                        length.max(bump)
+                    };
+                    (self.degree(end) >= 3 && len < limit).then_some(((!back, len), path))
                 })
-                .min_by(|a, b| a.0.total_cmp(&b.0));
+                .min_by(|a, b| a.0 .0.cmp(&b.0 .0).then(a.0 .1.total_cmp(&b.0 .1)));
             let Some((_, path)) = shortest else { break };
             for w in path.windows(2) {
                 let (a, b) = (w[0] as usize, w[1] as usize);
@@ -400,4 +412,67 @@ pub fn curve_joints(tree: &CurveTree, tolerance: f64) -> Vec<PlacedJoint> {
         // A piece that is a single node still has its root; nothing else to add.
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tree from points and edges (radii given per node).
+    fn tree(nodes: &[[f64; 3]], radius: &[f64], edges: &[(u32, u32)]) -> CurveTree {
+        let mut adjacency = vec![Vec::new(); nodes.len()];
+        for &(a, b) in edges {
+            adjacency[a as usize].push(b);
+            adjacency[b as usize].push(a);
+        }
+        CurveTree {
+            nodes: nodes.iter().map(|&p| DVec3::from(p)).collect(),
+            radius: radius.to_vec(),
+            adjacency,
+            cycles_broken: 0,
+            removed: vec![false; nodes.len()],
+        }
+    }
+
+    #[test]
+    fn a_spur_turning_back_goes_and_the_limb_going_on_stays() {
+        // A trunk (0-1-2) with two legs down to ankles (4, 8) of wide radius; at the
+        // first ankle a short foot twig going on down (5) and a longer spur back up
+        // the shin (6); at the second, only its foot (9). Twig and bump limits alone
+        // (length 1, bump 2 x the ankle's 1.5 = 3) keep the spur (3.5 long) and drop
+        // the foot (1.2): the ankle's end would be halfway up the shin.
+        let nodes = [
+            [0.0, 10.0, 0.0], // 0 head end
+            [0.0, 5.0, 0.0],  // 1 chest
+            [0.0, 0.0, 0.0],  // 2 pelvis (branch)
+            [-2.0, -5.0, 0.0],
+            [-2.0, -10.0, 0.0], // 4 ankle (branch)
+            [-2.0, -11.2, 0.0], // 5 foot end
+            [-1.6, -6.5, 0.0],  // 6 spur end, back up the shin
+            [2.0, -5.0, 0.0],
+            [2.0, -10.0, 0.0], // 8 ankle
+            [2.0, -11.2, 0.0], // 9 foot end
+        ];
+        let radius = [0.5, 2.0, 2.0, 1.0, 1.5, 0.5, 0.2, 1.0, 1.5, 0.5];
+        let edges = [
+            (0, 1),
+            (1, 2),
+            (2, 3),
+            (3, 4),
+            (4, 5),
+            (4, 6),
+            (2, 7),
+            (7, 8),
+            (8, 9),
+        ];
+        let mut without = tree(&nodes, &radius, &edges);
+        without.prune(1.0, 2.0, 0.0);
+        assert!(without.removed[5] && !without.removed[6]);
+        let mut with = tree(&nodes, &radius, &edges);
+        with.prune(1.0, 2.0, 4.0);
+        assert!(with.removed[6] && !with.removed[5], "{:?}", with.removed);
+        // Every leaf left is a real end: head and both feet.
+        let leaves: Vec<usize> = (0..with.len()).filter(|&i| with.degree(i) == 1).collect();
+        assert_eq!(leaves, vec![0, 5, 9]);
+    }
 }

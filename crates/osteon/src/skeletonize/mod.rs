@@ -41,6 +41,9 @@ pub struct CurveOptions {
     /// Leaf branches shorter than this many times the shape's radius where they
     /// branch off are pruned too.
     pub bump: f64,
+    /// Leaf branches that turn back toward the shape's centre, shorter than this
+    /// fraction of the size, are pruned too (spurs along a limb).
+    pub fold: f64,
     /// Rounds of smoothing of the curve's branches.
     pub smoothing: usize,
     /// Joints along a branch where the curve leaves its chord by this fraction of the
@@ -57,6 +60,7 @@ impl Default for CurveOptions {
             contraction: ContractionOptions::default(),
             twig: 0.04,
             bump: 2.0,
+            fold: 0.15,
             smoothing: 5,
             bend: 0.01,
         }
@@ -214,7 +218,7 @@ pub fn curve_skeleton(
     let graph = surgery(&pos, &contracted.positions, &tris);
     let mut tree = CurveTree::new(&graph);
     let size = mesh.diagonal() as f64;
-    tree.prune(options.twig * size, options.bump);
+    tree.prune(options.twig * size, options.bump, options.fold * size);
     tree.smooth(options.smoothing);
     let report = CurveReport {
         input_vertices: mesh.num_vertices(),

@@ -160,7 +160,9 @@ impl Sections {
             return out;
         }
         for _ in 0..most {
-            let within = out.last().map_or(f64::INFINITY, |c| c.reach);
+            // The next loop near the last one's reach: a wider one may follow (a
+            // forearm into the upper arm) up to the `merged` factor, another limb not.
+            let within = out.last().map_or(f64::INFINITY, |c| merged * c.reach);
             let Some(c) = self.cut(p, d, p, within) else {
                 break;
             };
@@ -291,6 +293,23 @@ mod tests {
         // The cone's radius reaches 0.36 at x = 0.4 (0.2 at 0.5, 0.6 at 0.25).
         assert!(end.centre.x > 0.38 && end.centre.x < 0.5, "{end:?}");
         assert!(inward.iter().all(|c| c.reach < 1.8 * 0.2 + 1e-3));
+    }
+
+    #[test]
+    fn a_forearm_is_followed_into_its_wider_upper_arm() {
+        // A forearm (radius 0.2, x 2 to 4) out of an upper arm a third wider (0.27,
+        // x 0.5 to 2) out of a chest (radius 1): followed in from x = 3, the sections
+        // go on through the elbow's step (a wider loop than the last one) and stop at
+        // the chest, not at the elbow.
+        let mut rings = vec![(-2.0, 1.0), (0.0, 1.0), (0.25, 0.6)];
+        rings.extend((0..=30).map(|k| (0.5 + 1.5 * k as f32 / 30.0, 0.27)));
+        rings.extend((1..=40).map(|k| (2.0 + 2.0 * k as f32 / 40.0, 0.2)));
+        let m = revolution(&rings, 32);
+        let s = Sections::new(&m, &DMat3::IDENTITY);
+        let inward = s.follow(DVec3::new(3.0, 0.0, 0.0), -DVec3::X, 0.05, 1.8, 500);
+        let end = inward.last().unwrap();
+        assert!(end.centre.x < 0.6, "stopped at {end:?}");
+        assert!(inward.iter().any(|c| (c.radius - 0.27).abs() < 0.01));
     }
 
     fn joined(a: Mesh, b: Mesh) -> Mesh {
