@@ -17,6 +17,13 @@ fn humanoid_in(mesh: &Mesh) -> Found {
     skeleton_of(mesh, &CurveOptions::default(), Want::Auto, Vec3::Y, Vec3::Z).unwrap()
 }
 
+/// The clip of `file` in the real data's `bvh` folder.
+fn real_clip(dir: &std::path::Path, file: &str) -> osteon::Clip {
+    osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
+        .unwrap()
+        .clip
+}
+
 fn ends(tree: &CurveTree) -> Vec<usize> {
     let piece = &tree.pieces()[0];
     piece
@@ -262,9 +269,7 @@ fn the_template_lands_on_the_joints_of_generated_bodies() {
         return;
     };
     for (file, bound) in [("games105_walk_forward.bvh", 0.02), ("cmu_01_03.bvh", 0.02)] {
-        let clip = osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
-            .unwrap()
-            .clip;
+        let clip = real_clip(&dir, file);
         let h = fit_body(clip.skeleton());
         let (mean, worst, at, n) = against(clip.skeleton(), &h);
         eprintln!(
@@ -295,9 +300,7 @@ fn the_fit_does_not_depend_on_the_order_of_the_vertices() {
             "games105_walk_forward.bvh",
             "games105_run_forward.bvh",
         ] {
-            let clip = osteon::io::bvh::read_bvh(dir.join("bvh").join(file))
-                .unwrap()
-                .clip;
+            let clip = real_clip(&dir, file);
             skeletons.push((file.to_string(), clip.skeleton().clone()));
         }
     }
@@ -470,9 +473,7 @@ fn the_hips_role_is_between_the_hip_joints() {
     let Some(dir) = common::shared_data() else {
         return;
     };
-    let clip = osteon::io::bvh::read_bvh(dir.join("bvh/cmu_01_03.bvh"))
-        .unwrap()
-        .clip;
+    let clip = real_clip(&dir, "cmu_01_03.bvh");
     let by_role = joints_by_role(clip.skeleton());
     let at = |role: &str| by_role.iter().find(|r| r.0 == role).unwrap().1;
     let (l, r) = (
@@ -501,9 +502,7 @@ fn retargeted_bones_point_where_the_source_bones_point() {
     let Some(dir) = common::shared_data() else {
         return;
     };
-    let clip = osteon::io::bvh::read_bvh(dir.join("bvh/cmu_01_03.bvh"))
-        .unwrap()
-        .clip;
+    let clip = real_clip(&dir, "cmu_01_03.bvh");
     let walker = osteon::builtin::walker();
     let body = osteon::rig::body(walker.skeleton(), &Default::default()).unwrap();
     let found = humanoid_in(&body);

@@ -102,8 +102,12 @@ impl CurveTree {
     /// a spur up a shin from a thick ankle, where the foot's own twigs are short
     /// against the ankle's radius), until none is left.
     pub fn prune(&mut self, length: f64, thickness: f64, fold: f64) {
-        let live: Vec<usize> = (0..self.len()).filter(|&i| self.degree(i) > 0).collect();
-        let centre = live.iter().map(|&i| self.nodes[i]).sum::<DVec3>() / live.len().max(1) as f64;
+        let (sum, live) = (0..self.len())
+            .filter(|&i| self.degree(i) > 0)
+            .fold((DVec3::ZERO, 0usize), |(s, n), i| {
+                (s + self.nodes[i], n + 1)
+            });
+        let centre = sum / live.max(1) as f64;
         // The shortest twig first, then look again: two twigs at one branch point
         // leave the longer one a longer branch once the shorter is gone (a fingertip
         // beside a bump is kept, not eaten twig by twig). Twigs that turn back go

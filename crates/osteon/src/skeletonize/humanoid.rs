@@ -523,7 +523,6 @@ pub fn fit_humanoid(
     up: Vec3,
     front: Vec3,
 ) -> Result<Humanoid, HumanoidError> {
-    let bounds = mesh.bounds().ok_or_else(|| not("the mesh is empty"))?;
     let (up, front) = (up.as_dvec3().normalize(), front.as_dvec3().normalize());
     if up.dot(front).abs() > 1e-6 {
         return Err(not("the up and front axes are not perpendicular"));
@@ -533,19 +532,15 @@ pub fn fit_humanoid(
     let frame = DMat3::from_cols(left, up, front).transpose();
     let back = frame.transpose();
     let cuts = Sections::new(mesh, &frame);
-    let corners: Vec<DVec3> = (0..8)
-        .map(|k| {
-            let (lo, hi) = (bounds.0.as_dvec3(), bounds.1.as_dvec3());
-            frame
-                * DVec3::new(
-                    if k & 1 == 0 { lo.x } else { hi.x },
-                    if k & 2 == 0 { lo.y } else { hi.y },
-                    if k & 4 == 0 { lo.z } else { hi.z },
-                )
-        })
-        .collect();
-    let lo = corners.iter().fold(DVec3::INFINITY, |a, &p| a.min(p));
-    let hi = corners.iter().fold(DVec3::NEG_INFINITY, |a, &p| a.max(p));
+    // The mesh's box in the canonical frame, from its points there.
+    let first = *cuts
+        .points()
+        .first()
+        .ok_or_else(|| not("the mesh is empty"))?;
+    let (lo, hi) = cuts
+        .points()
+        .iter()
+        .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p)));
     let height = hi.y - lo.y;
     let cx = 0.5 * (lo.x + hi.x);
     let pieces = tree.pieces();
@@ -664,10 +659,12 @@ pub fn fit_humanoid(
         .unwrap_or(0.05 * height);
     // The crotch: going down from the pelvis, the first height where the mesh's
     // horizontal section around the two legs' paths is two loops, not one.
-    let apart = |y: f64| {
-        let (a, b) = (paths[0].0.at_height(y)?, paths[1].0.at_height(y)?);
-        let (ca, cb) = (cuts.level(y, a, height)?, cuts.level(y, b, height)?);
-        (ca.centre.distance(cb.centre) > 1e-9 * height).then_some(())
+    let apart = |y: f64| -> bool {
+        let loops = || {
+            let (a, b) = (paths[0].0.at_height(y)?, paths[1].0.at_height(y)?);
+            Some((cuts.level(y, a, height)?, cuts.level(y, b, height)?))
+        };
+        loops().is_some_and(|(ca, cb)| ca.centre.distance(cb.centre) > 1e-9 * height)
     };
     // Else (a skirt, legs that touch all the way down), where the legs' paths are two
     // thighs' radii apart.
@@ -682,7 +679,7 @@ pub fn fit_humanoid(
     // first rule, was 0.3 to 3.3 % off); at the paths' parting where the surface has
     // none.
     let hip_y = down()
-        .find(|&y| apart(y).is_some())
+        .find(|&y| apart(y))
         .map(|y| y + 0.01 * height)
         .or_else(|| down().find(|&y| paths_apart(y)))
         .unwrap_or(pelvis_y)
